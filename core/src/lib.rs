@@ -1,0 +1,27 @@
+//! # vitastar-core
+//!
+//! The pure core of ViT-A*: it knows nothing of Zenoh, tract or ROS.
+//!
+//! - [`map`]: map metadata, occupancy maps, world ↔ cell conversion (conventions documented there).
+//! - [`mapio`]: ROS `map_server` YAML + PGM/PNG loading and saving, with its exact semantics.
+//! - [`grid`]: binary grids (thresholding, unknown cells, inflation).
+//! - [`search`]: the one search definition: Dijkstra, exact A*, guided A*.
+//! - [`plan`]: world-coordinate planning queries: tolerance, orientation, typed errors.
+//! - [`render`]: PNG pictures of searches (the paper's Fig. 4).
+//! - [`protocol`]: the benchmark protocol (random start/goal pairs, pair files).
+//! - [`rng`]: a small deterministic random generator shared by the benchmark and the dataset generator.
+
+pub mod error;
+pub mod grid;
+pub mod map;
+pub mod mapio;
+pub mod plan;
+pub mod protocol;
+pub mod render;
+pub mod rng;
+pub mod search;
+
+pub use error::{Endpoint, MapError, PlanError};
+pub use grid::{Grid, GridOptions, PlanningMap};
+pub use map::{Cell, MapInfo, OccupancyMap, Pose2};
+pub use search::{Mode, SearchObserver, SearchOutput, SearchParams, Searcher};

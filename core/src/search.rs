@@ -1,0 +1,544 @@
+//! Grid search: Dijkstra, exact A*, and the guided A* of Neural A* / ViT-A*.
+//!
+//! # The one search definition
+//! This module is the only definition of the search. The planners at run time and the
+//! differentiable search used in training (the PyO3 extension under `models/pyext`, which calls
+//! [`Searcher::search`] with a [`SearchObserver`]) both run this code, so the two cannot drift.
+//!
+//! - **Moves.** 8-connected. A straight move has length 1, a diagonal move length √2 (octile
+//!   metric, in cells). A move is allowed only onto a free cell; a diagonal move additionally
+//!   needs **both** orthogonal cells it passes between to be free (no corner cutting).
+//! - **Heuristic.** Octile distance to the goal, computed exactly as
+//!   `h0(v) = max(dx, dy) + (√2 − 1) · min(dx, dy)` with `dx = |col − goal.col|`,
+//!   `dy = |row − goal.row|` as `f64` (the Python references compute the same expression).
+//! - **Keys.** With `len(u, v)` the move length and `C` the guidance cost map:
+//!   - [`Mode::Dijkstra`]: `g(v) = g(u) + len(u, v)`, `f = g`, `h = 0`.
+//!   - [`Mode::AStar`]: `g(v) = g(u) + len(u, v)`, `h = h0(v)`, `f = g + h`. Exactly optimal.
+//!   - [`Mode::Guided`] (Neural A* semantics in the octile metric, `α` = `alpha`, default 0.5):
+//!     `g(v) = g(u) + len(u, v) · C(u)`, `h = (1 − α) · (h0(v) + C(v))`, `f = α · g(v) + h`.
+//!     The guidance lowers the cost of moving out of cells it believes are on the path and is
+//!     added to the heuristic, as in Neural A*. `C` must lie in (0, 1]; with `C ≡ 1` the guided
+//!     search expands nodes in exactly the order of [`Mode::AStar`] (its keys are an affine
+//!     function of the A* keys). It is not guaranteed optimal.
+//! - **Order.** The open node with the smallest `f` is expanded next; ties go to the smaller `h`
+//!   (i.e. the larger `g`: the node nearer the goal), then to the **lowest flat index**
+//!   (`row * width + col`, image order).
+//! - **Updates.** A neighbour is (re)opened when it is not closed and its new `g` is strictly
+//!   smaller than its current one. Closed nodes are never re-opened.
+//! - **Termination.** The search stops when the goal is selected for expansion (it counts as an
+//!   expansion and is in the closed set), when the open set is empty (unreachable), or after
+//!   `max_expansions` expansions.
+//! - **Path.** Parents are followed from the goal back to the start. The reported `cost` is the
+//!   octile length of the path in cells whatever the mode.
+
+use std::time::{Duration, Instant};
+
+use crate::error::{Endpoint, PlanError};
+use crate::grid::Grid;
+use crate::map::Cell;
+
+/// √2, the length of a diagonal move in cells.
+pub const SQRT2: f64 = std::f64::consts::SQRT_2;
+/// Default weight α of `g` in the guided key (Neural A*'s `g_ratio`).
+pub const DEFAULT_ALPHA: f64 = 0.5;
+
+/// Octile distance between two cells, in cells (the heuristic `h0`).
+#[inline]
+pub fn octile(a: Cell, b: Cell) -> f64 {
+    let dx = (a.col as f64 - b.col as f64).abs();
+    let dy = (a.row as f64 - b.row as f64).abs();
+    octile_dxdy(dx, dy)
+}
+
+#[inline]
+fn octile_dxdy(dx: f64, dy: f64) -> f64 {
+    let (lo, hi) = if dx < dy { (dx, dy) } else { (dy, dx) };
+    hi + (SQRT2 - 1.0) * lo
+}
+
+/// What orders the search (see the module docs for the exact keys).
+#[derive(Clone, Copy, Debug)]
+pub enum Mode<'a> {
+    /// Uniform-cost search: exactly optimal, no heuristic.
+    Dijkstra,
+    /// A* with the octile heuristic: exactly optimal.
+    AStar,
+    /// Guided A*: `cost` is the guidance map C, row-major in image order, values in (0, 1].
+    Guided { cost: &'a [f32], alpha: f64 },
+}
+
+impl Mode<'_> {
+    pub fn name(&self) -> &'static str {
+        match self {
+            Mode::Dijkstra => "dijkstra",
+            Mode::AStar => "astar",
+            Mode::Guided { .. } => "guided",
+        }
+    }
+}
+
+/// Limits of one search.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct SearchParams {
+    /// Stop after this many expansions (training caps the search at a fraction of H·W).
+    /// `None`: no limit.
+    pub max_expansions: Option<usize>,
+}
+
+/// Events of a search, in the order they happen. Used by the training extension to compute the
+/// straight-through gradient in closed form. Node ids are flat image-order indices.
+pub trait SearchObserver {
+    /// `node` entered the open set with key `f`.
+    fn opened(&mut self, _node: u32, _f: f64) {}
+    /// `node`, already open, got the smaller key `new_f` (was `old_f`).
+    fn updated(&mut self, _node: u32, _old_f: f64, _new_f: f64) {}
+    /// `node` was selected (it had the smallest key `f`), left the open set and was closed.
+    fn closed(&mut self, _node: u32, _f: f64) {}
+}
+
+/// An observer that ignores every event.
+pub struct NoObserver;
+impl SearchObserver for NoObserver {}
+
+/// What one search did.
+#[derive(Clone, Debug, Default)]
+pub struct SearchOutput {
+    /// True when the goal was reached.
+    pub found: bool,
+    /// Flat indices from start to goal (empty when not found).
+    pub path: Vec<u32>,
+    /// Octile length of the path in cells (0 when not found).
+    pub cost: f64,
+    /// Number of expanded (closed) nodes, the goal included.
+    pub expansions: usize,
+    /// Flat indices of the closed nodes in expansion order (the "search area").
+    pub closed: Vec<u32>,
+    /// Wall time of the search itself (no validation, no set-up of the map).
+    pub time: Duration,
+}
+
+#[derive(Clone, Copy)]
+struct Entry {
+    f: f64,
+    h: f64,
+    node: u32,
+}
+
+impl Entry {
+    #[inline(always)]
+    fn before(&self, other: &Entry) -> bool {
+        if self.f != other.f {
+            return self.f < other.f;
+        }
+        if self.h != other.h {
+            return self.h < other.h;
+        }
+        self.node < other.node
+    }
+}
+
+/// A binary min-heap of entries with lazy deletion (stale entries are skipped when popped).
+#[derive(Default)]
+struct Heap {
+    v: Vec<Entry>,
+}
+
+impl Heap {
+    #[inline(always)]
+    fn push(&mut self, e: Entry) {
+        let v = &mut self.v;
+        let mut i = v.len();
+        v.push(e);
+        while i > 0 {
+            let p = (i - 1) / 2;
+            // SAFETY: p < i < v.len()
+            let pe = unsafe { *v.get_unchecked(p) };
+            if !e.before(&pe) {
+                break;
+            }
+            unsafe { *v.get_unchecked_mut(i) = pe };
+            i = p;
+        }
+        unsafe { *v.get_unchecked_mut(i) = e };
+    }
+
+    #[inline(always)]
+    fn pop(&mut self) -> Option<Entry> {
+        let v = &mut self.v;
+        let last = v.pop()?;
+        if v.is_empty() {
+            return Some(last);
+        }
+        let top = v[0];
+        let n = v.len();
+        let mut i = 0;
+        loop {
+            let l = 2 * i + 1;
+            if l >= n {
+                break;
+            }
+            let r = l + 1;
+            // SAFETY: l < n, r checked.
+            let mut c = l;
+            unsafe {
+                if r < n && v.get_unchecked(r).before(v.get_unchecked(l)) {
+                    c = r;
+                }
+                let ce = *v.get_unchecked(c);
+                if !ce.before(&last) {
+                    break;
+                }
+                *v.get_unchecked_mut(i) = ce;
+            }
+            i = c;
+        }
+        unsafe { *v.get_unchecked_mut(i) = last };
+        Some(top)
+    }
+
+    fn clear(&mut self) {
+        self.v.clear();
+    }
+}
+
+const OPEN: u8 = 1;
+const CLOSED: u8 = 2;
+
+/// A reusable search over one grid: holds the grid padded with a blocked border, the allowed
+/// moves of every cell (corner rule applied once) and per-query buffers that are reset lazily
+/// with a generation stamp, so repeated queries cost nothing per map cell.
+pub struct Searcher {
+    width: u32,
+    height: u32,
+    /// Padded width (width + 2).
+    pw: usize,
+    /// Allowed moves per padded cell: bit k set = move k allowed (see `DIRS`). 0 for blocked cells.
+    moves: Vec<u8>,
+    /// The padded grid: 1 free, 0 blocked (the border is blocked).
+    free: Vec<u8>,
+    offsets: [isize; 8],
+    g: Vec<f64>,
+    parent: Vec<u32>,
+    state: Vec<u8>,
+    stamp: Vec<u32>,
+    generation: u32,
+    heap: Heap,
+    guidance: Vec<f32>,
+}
+
+/// The 8 moves as (dcol, drow); 0..4 straight, 4..8 diagonal.
+const DIRS: [(i32, i32); 8] = [(1, 0), (0, 1), (-1, 0), (0, -1), (1, 1), (-1, 1), (-1, -1), (1, -1)];
+
+impl Searcher {
+    /// Prepares a grid for searching: O(cells), done once per map.
+    pub fn new(grid: &Grid) -> Self {
+        let (w, h) = (grid.width as usize, grid.height as usize);
+        let pw = w + 2;
+        let ph = h + 2;
+        let mut padded = vec![0u8; pw * ph];
+        let free = grid.free_cells();
+        for r in 0..h {
+            padded[(r + 1) * pw + 1..(r + 1) * pw + 1 + w].copy_from_slice(&free[r * w..(r + 1) * w]);
+        }
+        let offsets: [isize; 8] = DIRS.map(|(dc, dr)| dr as isize * pw as isize + dc as isize);
+        let mut moves = vec![0u8; pw * ph];
+        for r in 1..=h {
+            for c in 1..=w {
+                let i = r * pw + c;
+                if padded[i] == 0 {
+                    continue;
+                }
+                let mut m = 0u8;
+                for (k, &(dc, dr)) in DIRS.iter().enumerate() {
+                    let j = (i as isize + offsets[k]) as usize;
+                    if padded[j] == 0 {
+                        continue;
+                    }
+                    if k >= 4 {
+                        let a = (i as isize + dc as isize) as usize;
+                        let b = (i as isize + dr as isize * pw as isize) as usize;
+                        if padded[a] == 0 || padded[b] == 0 {
+                            continue;
+                        }
+                    }
+                    m |= 1 << k;
+                }
+                moves[i] = m;
+            }
+        }
+        let n = pw * ph;
+        Self {
+            width: grid.width,
+            height: grid.height,
+            pw,
+            moves,
+            free: padded,
+            offsets,
+            g: vec![0.0; n],
+            parent: vec![0; n],
+            state: vec![0; n],
+            stamp: vec![0; n],
+            generation: 0,
+            heap: Heap::default(),
+            guidance: Vec::new(),
+        }
+    }
+
+    pub fn width(&self) -> u32 {
+        self.width
+    }
+
+    pub fn height(&self) -> u32 {
+        self.height
+    }
+
+    #[inline(always)]
+    fn pad(&self, cell: Cell) -> usize {
+        (cell.row as usize + 1) * self.pw + cell.col as usize + 1
+    }
+
+    #[inline(always)]
+    fn unpad(&self, p: usize) -> u32 {
+        let r = p / self.pw - 1;
+        let c = p % self.pw - 1;
+        (r * self.width as usize + c) as u32
+    }
+
+    /// True when the cell is on the grid and free.
+    pub fn is_free(&self, cell: Cell) -> bool {
+        cell.col < self.width && cell.row < self.height && self.free[self.pad(cell)] != 0
+    }
+
+    /// Checks start and goal and runs one search. See the module docs for the definition.
+    pub fn search<O: SearchObserver>(
+        &mut self,
+        start: Cell,
+        goal: Cell,
+        mode: Mode<'_>,
+        params: &SearchParams,
+        observer: &mut O,
+    ) -> Result<SearchOutput, PlanError> {
+        for (which, cell) in [(Endpoint::Start, start), (Endpoint::Goal, goal)] {
+            if cell.col >= self.width || cell.row >= self.height {
+                return Err(PlanError::CellOutsideMap {
+                    which,
+                    cell,
+                    width: self.width,
+                    height: self.height,
+                });
+            }
+            if !self.is_free(cell) {
+                return Err(PlanError::Occupied { which, cell });
+            }
+        }
+        let n = self.width as usize * self.height as usize;
+        let alpha = match mode {
+            Mode::Guided { cost, alpha } => {
+                if cost.len() != n {
+                    return Err(PlanError::GuidanceSize {
+                        expected: n,
+                        actual: cost.len(),
+                    });
+                }
+                if !(alpha.is_finite() && (0.0..=1.0).contains(&alpha)) {
+                    return Err(PlanError::BadParameter(format!("alpha must be in [0, 1], got {alpha}")));
+                }
+                if let Some((index, &value)) = cost
+                    .iter()
+                    .enumerate()
+                    .find(|(_, v)| !(v.is_finite() && **v > 0.0 && **v <= 1.0))
+                {
+                    return Err(PlanError::GuidanceValue { index, value });
+                }
+                // Lay the guidance out in padded order once per query.
+                let pw = self.pw;
+                self.guidance.clear();
+                self.guidance.resize(pw * (self.height as usize + 2), 1.0);
+                let w = self.width as usize;
+                for r in 0..self.height as usize {
+                    self.guidance[(r + 1) * pw + 1..(r + 1) * pw + 1 + w].copy_from_slice(&cost[r * w..(r + 1) * w]);
+                }
+                alpha
+            }
+            _ => 1.0,
+        };
+        Ok(match mode {
+            Mode::Dijkstra => self.run::<0, O>(start, goal, alpha, params, observer),
+            Mode::AStar => self.run::<1, O>(start, goal, alpha, params, observer),
+            Mode::Guided { .. } => self.run::<2, O>(start, goal, alpha, params, observer),
+        })
+    }
+
+    /// The search loop. `KIND`: 0 Dijkstra, 1 A*, 2 guided. Start/goal are on the map; a blocked
+    /// start or goal gives `found == false` here (the planning layer reports those earlier).
+    fn run<const KIND: u8, O: SearchObserver>(
+        &mut self,
+        start: Cell,
+        goal: Cell,
+        alpha: f64,
+        params: &SearchParams,
+        obs: &mut O,
+    ) -> SearchOutput {
+        let t0 = Instant::now();
+        self.generation = self.generation.wrapping_add(1);
+        if self.generation == 0 {
+            self.stamp.iter_mut().for_each(|s| *s = 0);
+            self.generation = 1;
+        }
+        let gen_ = self.generation;
+        self.heap.clear();
+        let limit = params.max_expansions.unwrap_or(usize::MAX);
+        let pw = self.pw;
+        let sp = self.pad(start);
+        let gp = self.pad(goal);
+        let (gc, gr) = (goal.col as f64 + 1.0, goal.row as f64 + 1.0); // padded coordinates
+        let one_m_alpha = 1.0 - alpha;
+
+        let heur = |p: usize, guidance: &[f32]| -> f64 {
+            match KIND {
+                0 => 0.0,
+                1 => {
+                    let (r, c) = ((p / pw) as f64, (p % pw) as f64);
+                    octile_dxdy((c - gc).abs(), (r - gr).abs())
+                }
+                _ => {
+                    let (r, c) = ((p / pw) as f64, (p % pw) as f64);
+                    one_m_alpha * (octile_dxdy((c - gc).abs(), (r - gr).abs()) + guidance[p] as f64)
+                }
+            }
+        };
+
+        let mut out = SearchOutput::default();
+        // The start must be free to be searched from (blocked cells have no moves; an isolated
+        // free start is handled by the goal check below).
+        self.stamp[sp] = gen_;
+        self.state[sp] = OPEN;
+        self.g[sp] = 0.0;
+        self.parent[sp] = sp as u32;
+        let h = heur(sp, &self.guidance);
+        let f0 = h; // g(start) = 0 in every mode
+        obs.opened(self.unpad(sp), f0);
+        self.heap.push(Entry { f: f0, h, node: sp as u32 });
+
+        while let Some(e) = self.heap.pop() {
+            let u = e.node as usize;
+            // SAFETY: every index pushed is a valid padded index.
+            unsafe {
+                if *self.state.get_unchecked(u) == CLOSED && *self.stamp.get_unchecked(u) == gen_ {
+                    continue;
+                }
+                *self.state.get_unchecked_mut(u) = CLOSED;
+            }
+            out.expansions += 1;
+            let uu = self.unpad(u);
+            out.closed.push(uu);
+            obs.closed(uu, e.f);
+            if u == gp {
+                out.found = true;
+                break;
+            }
+            if out.expansions >= limit {
+                break;
+            }
+            let gu = unsafe { *self.g.get_unchecked(u) };
+            let cu = if KIND == 2 { unsafe { *self.guidance.get_unchecked(u) as f64 } } else { 1.0 };
+            let mut m = unsafe { *self.moves.get_unchecked(u) };
+            while m != 0 {
+                let k = m.trailing_zeros() as usize;
+                m &= m - 1;
+                let v = (u as isize + self.offsets[k]) as usize;
+                let len = if k < 4 { 1.0 } else { SQRT2 };
+                let gv = gu + len * cu;
+                unsafe {
+                    let fresh = *self.stamp.get_unchecked(v) != gen_;
+                    if fresh {
+                        *self.stamp.get_unchecked_mut(v) = gen_;
+                        *self.state.get_unchecked_mut(v) = OPEN;
+                    } else {
+                        let st = *self.state.get_unchecked(v);
+                        if st == CLOSED || gv >= *self.g.get_unchecked(v) {
+                            continue;
+                        }
+                    }
+                    let old_g = *self.g.get_unchecked(v);
+                    *self.g.get_unchecked_mut(v) = gv;
+                    *self.parent.get_unchecked_mut(v) = u as u32;
+                    let h = heur(v, &self.guidance);
+                    let f = if KIND == 2 { alpha * gv + h } else { gv + h };
+                    if fresh {
+                        obs.opened(self.unpad(v), f);
+                    } else {
+                        let old_f = if KIND == 2 { alpha * old_g + h } else { old_g + h };
+                        obs.updated(self.unpad(v), old_f, f);
+                    }
+                    self.heap.push(Entry { f, h, node: v as u32 });
+                }
+            }
+        }
+
+        if out.found {
+            let mut p = gp;
+            let mut path = vec![self.unpad(p)];
+            while p != sp {
+                p = self.parent[p] as usize;
+                path.push(self.unpad(p));
+            }
+            path.reverse();
+            out.cost = path_cost(self.width, &path);
+            out.path = path;
+        }
+        out.time = t0.elapsed();
+        out
+    }
+}
+
+/// Octile length in cells of a path of flat indices.
+pub fn path_cost(width: u32, path: &[u32]) -> f64 {
+    let w = width as i64;
+    let mut cost = 0.0;
+    for pair in path.windows(2) {
+        let (a, b) = (pair[0] as i64, pair[1] as i64);
+        let (dc, dr) = ((a % w - b % w).abs(), (a / w - b / w).abs());
+        cost += if dc + dr == 2 { SQRT2 } else { (dc + dr) as f64 };
+    }
+    cost
+}
+
+/// One search on a grid (prepares a [`Searcher`]; use one directly for repeated queries).
+pub fn search(grid: &Grid, start: Cell, goal: Cell, mode: Mode<'_>, params: &SearchParams) -> Result<SearchOutput, PlanError> {
+    Searcher::new(grid).search(start, goal, mode, params, &mut NoObserver)
+}
+
+/// Checks that a path is valid on a grid: starts and ends where asked, every cell free, every
+/// step one of the 8 moves, no diagonal step cuts a blocked corner. Returns the first problem.
+pub fn validate_path(grid: &Grid, path: &[u32], start: Cell, goal: Cell) -> Result<(), String> {
+    let first = *path.first().ok_or("empty path")?;
+    let last = *path.last().unwrap();
+    if grid.cell(first as usize) != start {
+        return Err(format!("path starts at {} not {}", grid.cell(first as usize), start));
+    }
+    if grid.cell(last as usize) != goal {
+        return Err(format!("path ends at {} not {}", grid.cell(last as usize), goal));
+    }
+    for (i, &p) in path.iter().enumerate() {
+        if p as usize >= grid.len() || !grid.is_free(grid.cell(p as usize)) {
+            return Err(format!("path cell {i} ({}) is not free", p));
+        }
+    }
+    for pair in path.windows(2) {
+        let (a, b) = (grid.cell(pair[0] as usize), grid.cell(pair[1] as usize));
+        let dc = b.col as i64 - a.col as i64;
+        let dr = b.row as i64 - a.row as i64;
+        if dc.abs() > 1 || dr.abs() > 1 || (dc == 0 && dr == 0) {
+            return Err(format!("step {a} -> {b} is not an 8-connected move"));
+        }
+        if dc != 0 && dr != 0 {
+            let c1 = Cell::new(b.col, a.row);
+            let c2 = Cell::new(a.col, b.row);
+            if !grid.is_free(c1) || !grid.is_free(c2) {
+                return Err(format!("diagonal step {a} -> {b} cuts a blocked corner"));
+            }
+        }
+    }
+    Ok(())
+}
