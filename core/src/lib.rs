@@ -9,9 +9,11 @@
 //! - [`plan`]: world-coordinate planning queries: tolerance, orientation, typed errors.
 //! - [`render`]: PNG pictures of searches (the paper's Fig. 4).
 //! - [`protocol`]: the benchmark protocol (random start/goal pairs, pair files).
+//! - [`features`]: the input tensor layout of the guidance models (shared with the Python training code).
 //! - [`rng`]: a small deterministic random generator shared by the benchmark and the dataset generator.
 
 pub mod error;
+pub mod features;
 pub mod grid;
 pub mod map;
 pub mod mapio;

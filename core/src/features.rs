@@ -1,0 +1,1 @@
+//! Guidance-model input tensor layout (being written).
