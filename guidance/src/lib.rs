@@ -1,1 +1,2 @@
-//! Placeholder: this crate is being written.
+//! Guidance-map inference with tract (being written).
+pub use tract;
