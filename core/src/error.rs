@@ -77,11 +77,15 @@ pub enum PlanError {
     },
     #[error("{which} cell {cell} is inside an obstacle")]
     Occupied { which: Endpoint, cell: Cell },
-    #[error("goal cell {cell} is inside an obstacle and no free cell lies within the tolerance of {tolerance_m} m")]
+    #[error(
+        "goal cell {cell} is inside an obstacle and no free cell lies within the tolerance of {tolerance_m} m"
+    )]
     GoalOccupiedNoFreeWithinTolerance { cell: Cell, tolerance_m: f64 },
     #[error("no path from {start} to {goal}: the goal is not reachable from the start")]
     Unreachable { start: Cell, goal: Cell },
-    #[error("search stopped after {expansions} expansions (limit {limit}) without reaching the goal")]
+    #[error(
+        "search stopped after {expansions} expansions (limit {limit}) without reaching the goal"
+    )]
     ExpansionLimit { expansions: usize, limit: usize },
     #[error("guidance map has {actual} cells but the map has {expected}")]
     GuidanceSize { expected: usize, actual: usize },

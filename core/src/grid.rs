@@ -50,11 +50,19 @@ impl Grid {
             });
         }
         let free = free.into_iter().map(|v| (v != 0) as u8).collect();
-        Ok(Self { width, height, free })
+        Ok(Self {
+            width,
+            height,
+            free,
+        })
     }
 
     /// A grid from a predicate on cells.
-    pub fn from_fn(width: u32, height: u32, mut is_free: impl FnMut(Cell) -> bool) -> Result<Self, MapError> {
+    pub fn from_fn(
+        width: u32,
+        height: u32,
+        mut is_free: impl FnMut(Cell) -> bool,
+    ) -> Result<Self, MapError> {
         crate::map::check_size(width as u64, height as u64)?;
         let mut free = Vec::with_capacity(width as usize * height as usize);
         for row in 0..height {
@@ -62,7 +70,11 @@ impl Grid {
                 free.push(is_free(Cell::new(col, row)) as u8);
             }
         }
-        Ok(Self { width, height, free })
+        Ok(Self {
+            width,
+            height,
+            free,
+        })
     }
 
     /// Thresholds an occupancy map (and inflates it when asked).
@@ -88,7 +100,11 @@ impl Grid {
             free,
         };
         let radius_cells = opts.inflation_radius_m / map.info.resolution;
-        Ok(if radius_cells > 0.0 { grid.inflate(radius_cells) } else { grid })
+        Ok(if radius_cells > 0.0 {
+            grid.inflate(radius_cells)
+        } else {
+            grid
+        })
     }
 
     /// Number of cells.
@@ -160,7 +176,12 @@ impl Grid {
                 'n: for dy in -1..=1 {
                     for dx in -1..=1 {
                         let (c, r2) = (col + dx, row + dy);
-                        if c >= 0 && c < w && r2 >= 0 && r2 < h && self.free[(r2 * w + c) as usize] != 0 {
+                        if c >= 0
+                            && c < w
+                            && r2 >= 0
+                            && r2 < h
+                            && self.free[(r2 * w + c) as usize] != 0
+                        {
                             boundary = true;
                             break 'n;
                         }
@@ -193,7 +214,9 @@ impl Grid {
         if !(radius_cells >= 0.0) || !radius_cells.is_finite() {
             return None;
         }
-        let ri = radius_cells.floor().min((self.width.max(self.height)) as f64) as i64;
+        let ri = radius_cells
+            .floor()
+            .min((self.width.max(self.height)) as f64) as i64;
         let mut best: Option<(i64, usize, Cell)> = None;
         for dy in -ri..=ri {
             for dx in -ri..=ri {

@@ -71,7 +71,12 @@ pub struct MapInfo {
 impl MapInfo {
     /// Checks the size limits and that resolution and origin are finite and sensible.
     pub fn new(width: u32, height: u32, resolution: f64, origin: Pose2) -> Result<Self, MapError> {
-        let info = Self { width, height, resolution, origin };
+        let info = Self {
+            width,
+            height,
+            resolution,
+            origin,
+        };
         info.validate()?;
         Ok(info)
     }
@@ -82,7 +87,8 @@ impl MapInfo {
         if !(self.resolution.is_finite() && self.resolution > 0.0) {
             return Err(MapError::BadResolution(self.resolution));
         }
-        if !(self.origin.x.is_finite() && self.origin.y.is_finite() && self.origin.yaw.is_finite()) {
+        if !(self.origin.x.is_finite() && self.origin.y.is_finite() && self.origin.yaw.is_finite())
+        {
             return Err(MapError::BadOrigin(format!("{:?}", self.origin)));
         }
         Ok(())
@@ -119,7 +125,10 @@ impl MapInfo {
         let mx = (cell.col as f64 + 0.5) * self.resolution;
         let my = ((self.height - 1 - cell.row) as f64 + 0.5) * self.resolution;
         let (s, c) = self.origin.yaw.sin_cos();
-        (self.origin.x + c * mx - s * my, self.origin.y + s * mx + c * my)
+        (
+            self.origin.x + c * mx - s * my,
+            self.origin.y + s * mx + c * my,
+        )
     }
 
     /// The cell containing a world point (metres, map frame), or `None` when it is off the map

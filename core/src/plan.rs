@@ -1,1 +1,228 @@
-//! (being written)
+//! Planning queries in world coordinates: checks, goal tolerance, the search, and poses with
+//! headings.
+//!
+//! - Start and goal are poses in the map frame (metres, radians). Off-map or blocked ends give a
+//!   typed [`PlanError`].
+//! - `tolerance_m` (as nav2's `tolerance`, default 0): when the goal cell is blocked, the nearest
+//!   free cell within this distance (between cell centres) becomes the goal.
+//! - Poses: one per path cell at the cell centre, except the last, which is the requested goal
+//!   position when the goal was not moved by the tolerance. Each pose faces along the path: its
+//!   yaw is the direction of the segment to the next pose. The last pose keeps the requested goal
+//!   yaw. A one-cell path (start and goal in the same cell) is the goal pose alone.
+
+use std::time::Duration;
+
+use serde::{Deserialize, Serialize};
+
+use crate::error::{Endpoint, PlanError};
+use crate::grid::PlanningMap;
+use crate::map::{Cell, MapInfo, Pose2};
+use crate::search::{Mode, NoObserver, SearchParams, Searcher};
+
+/// Options of a planning query.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct PlanOptions {
+    /// Goal tolerance in metres (see the module docs). Default 0.
+    pub tolerance_m: f64,
+    /// Expansion limit of the search; `None` for none.
+    pub max_expansions: Option<usize>,
+}
+
+/// A planned path.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Plan {
+    /// Path cells in image pixel coordinates, start first.
+    pub cells: Vec<Cell>,
+    /// Poses in the map frame (see the module docs for positions and headings).
+    pub poses: Vec<Pose2>,
+    /// Octile length of the cell path, in cells.
+    pub cost: f64,
+    /// Length of the pose sequence in metres.
+    pub length_m: f64,
+    /// Number of expanded cells.
+    pub expansions: usize,
+    /// Expanded cells as flat image-order indices, in expansion order (the search area).
+    pub closed: Vec<u32>,
+    /// Time spent in the search itself.
+    pub search_time: Duration,
+    /// The goal cell actually planned to (differs from the requested one after snapping).
+    pub goal_cell: Cell,
+    /// True when the goal was moved to a free cell by the tolerance.
+    pub goal_snapped: bool,
+}
+
+/// Checks that a world position lies on the map and returns its cell.
+pub fn locate(info: &MapInfo, which: Endpoint, pose: Pose2) -> Result<Cell, PlanError> {
+    if !(pose.x.is_finite() && pose.y.is_finite() && pose.yaw.is_finite()) {
+        return Err(PlanError::BadParameter(format!(
+            "{which} pose must be finite, got ({}, {}, {})",
+            pose.x, pose.y, pose.yaw
+        )));
+    }
+    info.world_to_cell(pose.x, pose.y)
+        .ok_or(PlanError::OutsideMap {
+            which,
+            x: pose.x,
+            y: pose.y,
+        })
+}
+
+/// Plans between two world poses on a map (see the module docs).
+pub fn plan_world(
+    map: &PlanningMap,
+    searcher: &mut Searcher,
+    start: Pose2,
+    goal: Pose2,
+    mode: Mode<'_>,
+    opts: &PlanOptions,
+) -> Result<Plan, PlanError> {
+    let s = locate(&map.info, Endpoint::Start, start)?;
+    let g = locate(&map.info, Endpoint::Goal, goal)?;
+    plan_cells(map, searcher, s, g, Some(goal), mode, opts)
+}
+
+/// Plans between two cells. `goal_pose`, when given, sets the last pose (position unless the
+/// goal was snapped, and yaw); otherwise the last pose is the goal cell centre facing along the
+/// last segment.
+pub fn plan_cells(
+    map: &PlanningMap,
+    searcher: &mut Searcher,
+    start: Cell,
+    goal: Cell,
+    goal_pose: Option<Pose2>,
+    mode: Mode<'_>,
+    opts: &PlanOptions,
+) -> Result<Plan, PlanError> {
+    let info = &map.info;
+    for (which, cell) in [(Endpoint::Start, start), (Endpoint::Goal, goal)] {
+        if !info.contains(cell) {
+            return Err(PlanError::CellOutsideMap {
+                which,
+                cell,
+                width: info.width,
+                height: info.height,
+            });
+        }
+    }
+    if !(opts.tolerance_m.is_finite() && opts.tolerance_m >= 0.0) {
+        return Err(PlanError::BadParameter(format!(
+            "tolerance must be a finite number of metres >= 0, got {}",
+            opts.tolerance_m
+        )));
+    }
+    if !map.grid.is_free(start) {
+        return Err(PlanError::Occupied {
+            which: Endpoint::Start,
+            cell: start,
+        });
+    }
+    let mut goal_cell = goal;
+    let mut snapped = false;
+    if !map.grid.is_free(goal) {
+        if opts.tolerance_m <= 0.0 {
+            return Err(PlanError::Occupied {
+                which: Endpoint::Goal,
+                cell: goal,
+            });
+        }
+        goal_cell = map
+            .grid
+            .nearest_free(goal, opts.tolerance_m / info.resolution)
+            .ok_or(PlanError::GoalOccupiedNoFreeWithinTolerance {
+                cell: goal,
+                tolerance_m: opts.tolerance_m,
+            })?;
+        snapped = true;
+    }
+    let params = SearchParams {
+        max_expansions: opts.max_expansions,
+    };
+    let out = searcher.search(start, goal_cell, mode, &params, &mut NoObserver)?;
+    if !out.found {
+        return Err(match opts.max_expansions {
+            Some(limit) if out.expansions >= limit => PlanError::ExpansionLimit {
+                expansions: out.expansions,
+                limit,
+            },
+            _ => PlanError::Unreachable {
+                start,
+                goal: goal_cell,
+            },
+        });
+    }
+    let cells: Vec<Cell> = out.path.iter().map(|&i| info.cell(i as usize)).collect();
+    let mut positions: Vec<(f64, f64)> = cells.iter().map(|&c| info.cell_to_world(c)).collect();
+    let goal_yaw = match goal_pose {
+        Some(p) => {
+            if !snapped {
+                *positions.last_mut().unwrap() = (p.x, p.y);
+            }
+            Some(p.yaw)
+        }
+        None => None,
+    };
+    let poses = orient(&positions, goal_yaw);
+    let length_m = positions
+        .windows(2)
+        .map(|w| ((w[1].0 - w[0].0).powi(2) + (w[1].1 - w[0].1).powi(2)).sqrt())
+        .sum();
+    Ok(Plan {
+        cells,
+        poses,
+        cost: out.cost,
+        length_m,
+        expansions: out.expansions,
+        closed: out.closed,
+        search_time: out.time,
+        goal_cell,
+        goal_snapped: snapped,
+    })
+}
+
+/// Headings along a sequence of positions: each pose faces the next position; the last keeps
+/// `goal_yaw` (or the heading of the last segment when `None`). Zero-length segments take the
+/// heading of the next non-zero one. Yaw is normalised to (−π, π].
+pub fn orient(positions: &[(f64, f64)], goal_yaw: Option<f64>) -> Vec<Pose2> {
+    let n = positions.len();
+    let mut yaws = vec![f64::NAN; n];
+    for i in 0..n.saturating_sub(1) {
+        let (dx, dy) = (
+            positions[i + 1].0 - positions[i].0,
+            positions[i + 1].1 - positions[i].1,
+        );
+        if dx != 0.0 || dy != 0.0 {
+            yaws[i] = dy.atan2(dx);
+        }
+    }
+    let last_seg = yaws
+        .iter()
+        .rev()
+        .copied()
+        .find(|y| !y.is_nan())
+        .unwrap_or(0.0);
+    if n > 0 {
+        yaws[n - 1] = goal_yaw.unwrap_or(last_seg);
+    }
+    for i in (0..n.saturating_sub(1)).rev() {
+        if yaws[i].is_nan() {
+            yaws[i] = yaws[i + 1];
+        }
+    }
+    positions
+        .iter()
+        .zip(yaws)
+        .map(|(&(x, y), yaw)| Pose2::new(x, y, normalize_angle(yaw)))
+        .collect()
+}
+
+/// Wraps an angle to (−π, π].
+pub fn normalize_angle(a: f64) -> f64 {
+    use std::f64::consts::PI;
+    let mut a = a % (2.0 * PI);
+    if a <= -PI {
+        a += 2.0 * PI;
+    } else if a > PI {
+        a -= 2.0 * PI;
+    }
+    a
+}

@@ -227,7 +227,16 @@ pub struct Searcher {
 }
 
 /// The 8 moves as (dcol, drow); 0..4 straight, 4..8 diagonal.
-const DIRS: [(i32, i32); 8] = [(1, 0), (0, 1), (-1, 0), (0, -1), (1, 1), (-1, 1), (-1, -1), (1, -1)];
+const DIRS: [(i32, i32); 8] = [
+    (1, 0),
+    (0, 1),
+    (-1, 0),
+    (0, -1),
+    (1, 1),
+    (-1, 1),
+    (-1, -1),
+    (1, -1),
+];
 
 impl Searcher {
     /// Prepares a grid for searching: O(cells), done once per map.
@@ -238,7 +247,8 @@ impl Searcher {
         let mut padded = vec![0u8; pw * ph];
         let free = grid.free_cells();
         for r in 0..h {
-            padded[(r + 1) * pw + 1..(r + 1) * pw + 1 + w].copy_from_slice(&free[r * w..(r + 1) * w]);
+            padded[(r + 1) * pw + 1..(r + 1) * pw + 1 + w]
+                .copy_from_slice(&free[r * w..(r + 1) * w]);
         }
         let offsets: [isize; 8] = DIRS.map(|(dc, dr)| dr as isize * pw as isize + dc as isize);
         let mut moves = vec![0u8; pw * ph];
@@ -341,7 +351,9 @@ impl Searcher {
                     });
                 }
                 if !(alpha.is_finite() && (0.0..=1.0).contains(&alpha)) {
-                    return Err(PlanError::BadParameter(format!("alpha must be in [0, 1], got {alpha}")));
+                    return Err(PlanError::BadParameter(format!(
+                        "alpha must be in [0, 1], got {alpha}"
+                    )));
                 }
                 if let Some((index, &value)) = cost
                     .iter()
@@ -356,7 +368,8 @@ impl Searcher {
                 self.guidance.resize(pw * (self.height as usize + 2), 1.0);
                 let w = self.width as usize;
                 for r in 0..self.height as usize {
-                    self.guidance[(r + 1) * pw + 1..(r + 1) * pw + 1 + w].copy_from_slice(&cost[r * w..(r + 1) * w]);
+                    self.guidance[(r + 1) * pw + 1..(r + 1) * pw + 1 + w]
+                        .copy_from_slice(&cost[r * w..(r + 1) * w]);
                 }
                 alpha
             }
@@ -418,7 +431,11 @@ impl Searcher {
         let h = heur(sp, &self.guidance);
         let f0 = h; // g(start) = 0 in every mode
         obs.opened(self.unpad(sp), f0);
-        self.heap.push(Entry { f: f0, h, node: sp as u32 });
+        self.heap.push(Entry {
+            f: f0,
+            h,
+            node: sp as u32,
+        });
 
         while let Some(e) = self.heap.pop() {
             let u = e.node as usize;
@@ -441,7 +458,11 @@ impl Searcher {
                 break;
             }
             let gu = unsafe { *self.g.get_unchecked(u) };
-            let cu = if KIND == 2 { unsafe { *self.guidance.get_unchecked(u) as f64 } } else { 1.0 };
+            let cu = if KIND == 2 {
+                unsafe { *self.guidance.get_unchecked(u) as f64 }
+            } else {
+                1.0
+            };
             let mut m = unsafe { *self.moves.get_unchecked(u) };
             while m != 0 {
                 let k = m.trailing_zeros() as usize;
@@ -468,10 +489,18 @@ impl Searcher {
                     if fresh {
                         obs.opened(self.unpad(v), f);
                     } else {
-                        let old_f = if KIND == 2 { alpha * old_g + h } else { old_g + h };
+                        let old_f = if KIND == 2 {
+                            alpha * old_g + h
+                        } else {
+                            old_g + h
+                        };
                         obs.updated(self.unpad(v), old_f, f);
                     }
-                    self.heap.push(Entry { f, h, node: v as u32 });
+                    self.heap.push(Entry {
+                        f,
+                        h,
+                        node: v as u32,
+                    });
                 }
             }
         }
@@ -499,13 +528,23 @@ pub fn path_cost(width: u32, path: &[u32]) -> f64 {
     for pair in path.windows(2) {
         let (a, b) = (pair[0] as i64, pair[1] as i64);
         let (dc, dr) = ((a % w - b % w).abs(), (a / w - b / w).abs());
-        cost += if dc + dr == 2 { SQRT2 } else { (dc + dr) as f64 };
+        cost += if dc + dr == 2 {
+            SQRT2
+        } else {
+            (dc + dr) as f64
+        };
     }
     cost
 }
 
 /// One search on a grid (prepares a [`Searcher`]; use one directly for repeated queries).
-pub fn search(grid: &Grid, start: Cell, goal: Cell, mode: Mode<'_>, params: &SearchParams) -> Result<SearchOutput, PlanError> {
+pub fn search(
+    grid: &Grid,
+    start: Cell,
+    goal: Cell,
+    mode: Mode<'_>,
+    params: &SearchParams,
+) -> Result<SearchOutput, PlanError> {
     Searcher::new(grid).search(start, goal, mode, params, &mut NoObserver)
 }
 
@@ -515,10 +554,18 @@ pub fn validate_path(grid: &Grid, path: &[u32], start: Cell, goal: Cell) -> Resu
     let first = *path.first().ok_or("empty path")?;
     let last = *path.last().unwrap();
     if grid.cell(first as usize) != start {
-        return Err(format!("path starts at {} not {}", grid.cell(first as usize), start));
+        return Err(format!(
+            "path starts at {} not {}",
+            grid.cell(first as usize),
+            start
+        ));
     }
     if grid.cell(last as usize) != goal {
-        return Err(format!("path ends at {} not {}", grid.cell(last as usize), goal));
+        return Err(format!(
+            "path ends at {} not {}",
+            grid.cell(last as usize),
+            goal
+        ));
     }
     for (i, &p) in path.iter().enumerate() {
         if p as usize >= grid.len() || !grid.is_free(grid.cell(p as usize)) {
