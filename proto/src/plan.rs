@@ -1,0 +1,320 @@
+//! Plan requests and plans.
+
+use serde::{Deserialize, Serialize};
+
+use crate::PROTOCOL_VERSION;
+use crate::codec::Message;
+use crate::error::{ErrorCode, ErrorReply};
+
+/// A planar pose in the map frame: metres and radians (counter-clockwise from +x).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct PoseMsg {
+    pub x: f64,
+    pub y: f64,
+    pub yaw: f64,
+}
+
+impl PoseMsg {
+    pub const fn new(x: f64, y: f64, yaw: f64) -> Self {
+        Self { x, y, yaw }
+    }
+}
+
+/// A position with an optional heading, as a request gives it (metres, radians).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct PoseSpec {
+    pub x: f64,
+    pub y: f64,
+    /// Heading; `None` leaves it to the planner (start: unused; goal: the approach heading).
+    pub yaw: Option<f64>,
+}
+
+impl PoseSpec {
+    pub const fn new(x: f64, y: f64, yaw: Option<f64>) -> Self {
+        Self { x, y, yaw }
+    }
+}
+
+/// A cell in image pixel coordinates (col to the right, row 0 = top).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, Serialize, Deserialize)]
+pub struct CellMsg {
+    pub col: u32,
+    pub row: u32,
+}
+
+/// Which planner answers: the guided A* with a ViT or CNN guidance model, or plain A*.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Planner {
+    /// Guided A* with the Vision Transformer guidance (ViT-A*).
+    #[default]
+    Vit,
+    /// Guided A* with the CNN guidance (Neural A*).
+    Cnn,
+    /// Plain A* with the octile heuristic (exactly optimal).
+    Astar,
+}
+
+impl Planner {
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Planner::Vit => "vit",
+            Planner::Cnn => "cnn",
+            Planner::Astar => "astar",
+        }
+    }
+
+    /// True for the planners that need a guidance model.
+    pub fn is_guided(self) -> bool {
+        !matches!(self, Planner::Astar)
+    }
+}
+
+impl std::fmt::Display for Planner {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.as_str())
+    }
+}
+
+impl std::str::FromStr for Planner {
+    type Err = ParamError;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        match s {
+            "vit" => Ok(Planner::Vit),
+            "cnn" => Ok(Planner::Cnn),
+            "astar" => Ok(Planner::Astar),
+            other => Err(ParamError::BadPlanner(other.into())),
+        }
+    }
+}
+
+/// A bad selector parameter.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ParamError {
+    #[error("missing parameter `{0}`")]
+    Missing(&'static str),
+    #[error("parameter `{name}`: expected x,y or x,y,yaw (metres, radians), got `{value}`")]
+    BadPose { name: &'static str, value: String },
+    #[error("unknown planner `{0}`: expected vit, cnn or astar")]
+    BadPlanner(String),
+    #[error("parameter `tolerance`: expected metres >= 0, got `{0}`")]
+    BadTolerance(String),
+    #[error("unknown parameter `{0}` (known: map, start, goal, planner, tolerance, frame)")]
+    Unknown(String),
+    #[error("parameter `{0}` given twice")]
+    Duplicate(String),
+    #[error("parameter `map`: {0}")]
+    BadMapId(String),
+}
+
+impl ParamError {
+    pub fn code(&self) -> ErrorCode {
+        match self {
+            ParamError::BadPlanner(_) => ErrorCode::InvalidPlanner,
+            _ => ErrorCode::BadRequest,
+        }
+    }
+}
+
+impl From<ParamError> for ErrorReply {
+    fn from(e: ParamError) -> Self {
+        ErrorReply::new(e.code(), e.to_string())
+    }
+}
+
+/// A plan query: what `get vitastar/plan?map=..;start=..;goal=..` asks, or what a client sends
+/// as the query payload.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct PlanRequest {
+    pub version: u16,
+    pub map_id: String,
+    pub start: PoseSpec,
+    pub goal: PoseSpec,
+    pub planner: Planner,
+    /// Goal tolerance in metres: an occupied goal is moved to the nearest free cell within it.
+    /// `None`: the service's default.
+    pub tolerance_m: Option<f64>,
+    /// Frame of start and goal; `None` means the map's frame.
+    pub frame_id: Option<String>,
+}
+
+impl Message for PlanRequest {
+    const NAME: &'static str = "PlanRequest";
+}
+
+fn parse_pose(name: &'static str, value: &str) -> Result<PoseSpec, ParamError> {
+    let bad = || ParamError::BadPose {
+        name,
+        value: value.into(),
+    };
+    let parts: Vec<&str> = value.split(',').map(str::trim).collect();
+    if !(parts.len() == 2 || parts.len() == 3) {
+        return Err(bad());
+    }
+    let mut nums = [0.0f64; 3];
+    for (i, p) in parts.iter().enumerate() {
+        let v: f64 = p.parse().map_err(|_| bad())?;
+        if !v.is_finite() {
+            return Err(bad());
+        }
+        nums[i] = v;
+    }
+    Ok(PoseSpec::new(
+        nums[0],
+        nums[1],
+        (parts.len() == 3).then_some(nums[2]),
+    ))
+}
+
+impl PlanRequest {
+    pub fn new(
+        map_id: impl Into<String>,
+        start: PoseSpec,
+        goal: PoseSpec,
+        planner: Planner,
+    ) -> Self {
+        Self {
+            version: PROTOCOL_VERSION,
+            map_id: map_id.into(),
+            start,
+            goal,
+            planner,
+            tolerance_m: None,
+            frame_id: None,
+        }
+    }
+
+    /// Parses selector parameters: `map=<id>;start=x,y[,yaw];goal=x,y[,yaw]` and optionally
+    /// `planner=vit|cnn|astar` (default vit), `tolerance=<metres>`, `frame=<frame id>`.
+    /// Parameters starting with `_` are Zenoh's own and ignored. Unknown ones are an error.
+    pub fn from_params(params: &str) -> Result<Self, ParamError> {
+        let (mut map, mut start, mut goal, mut planner, mut tol, mut frame) =
+            (None, None, None, None, None, None);
+        for kv in params.split(';').filter(|s| !s.is_empty()) {
+            let (k, v) = kv.split_once('=').unwrap_or((kv, ""));
+            if k.starts_with('_') {
+                continue;
+            }
+            fn set<T>(slot: &mut Option<T>, k: &str, v: T) -> Result<(), ParamError> {
+                if slot.is_some() {
+                    return Err(ParamError::Duplicate(k.into()));
+                }
+                *slot = Some(v);
+                Ok(())
+            }
+            match k {
+                "map" => {
+                    crate::keys::validate_id("map id", v)
+                        .map_err(|e| ParamError::BadMapId(e.to_string()))?;
+                    set(&mut map, k, v.to_string())?
+                }
+                "start" => set(&mut start, k, parse_pose("start", v)?)?,
+                "goal" => set(&mut goal, k, parse_pose("goal", v)?)?,
+                "planner" => set(&mut planner, k, v.parse::<Planner>()?)?,
+                "tolerance" => {
+                    let t: f64 = v.parse().map_err(|_| ParamError::BadTolerance(v.into()))?;
+                    if !(t.is_finite() && t >= 0.0) {
+                        return Err(ParamError::BadTolerance(v.into()));
+                    }
+                    set(&mut tol, k, t)?
+                }
+                "frame" => set(&mut frame, k, v.to_string())?,
+                other => return Err(ParamError::Unknown(other.into())),
+            }
+        }
+        Ok(Self {
+            version: PROTOCOL_VERSION,
+            map_id: map.ok_or(ParamError::Missing("map"))?,
+            start: start.ok_or(ParamError::Missing("start"))?,
+            goal: goal.ok_or(ParamError::Missing("goal"))?,
+            planner: planner.unwrap_or_default(),
+            tolerance_m: tol,
+            frame_id: frame,
+        })
+    }
+
+    /// The selector parameters that [`PlanRequest::from_params`] parses back to this request.
+    pub fn to_params(&self) -> String {
+        fn pose(p: &PoseSpec) -> String {
+            match p.yaw {
+                Some(yaw) => format!("{},{},{}", p.x, p.y, yaw),
+                None => format!("{},{}", p.x, p.y),
+            }
+        }
+        let mut s = format!(
+            "map={};start={};goal={};planner={}",
+            self.map_id,
+            pose(&self.start),
+            pose(&self.goal),
+            self.planner
+        );
+        if let Some(t) = self.tolerance_m {
+            s.push_str(&format!(";tolerance={t}"));
+        }
+        if let Some(f) = &self.frame_id {
+            s.push_str(&format!(";frame={f}"));
+        }
+        s
+    }
+
+    /// Checks the fields a payload may carry wrong (a parsed request is already valid).
+    pub fn validate(&self) -> Result<(), ErrorReply> {
+        crate::keys::validate_id("map id", &self.map_id)
+            .map_err(|e| ErrorReply::new(ErrorCode::BadRequest, e.to_string()))?;
+        for (name, p) in [("start", &self.start), ("goal", &self.goal)] {
+            if !(p.x.is_finite() && p.y.is_finite() && p.yaw.is_none_or(f64::is_finite)) {
+                return Err(ErrorReply::new(
+                    ErrorCode::BadRequest,
+                    format!("{name} pose must be finite, got {p:?}"),
+                ));
+            }
+        }
+        if let Some(t) = self.tolerance_m
+            && !(t.is_finite() && t >= 0.0)
+        {
+            return Err(ParamError::BadTolerance(t.to_string()).into());
+        }
+        Ok(())
+    }
+}
+
+/// Where the time of one plan query went, milliseconds.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct PlanTimings {
+    /// From receiving the query to sending the reply.
+    pub total_ms: f64,
+    /// Getting the map (0 when it was cached).
+    pub map_ms: f64,
+    /// Getting the guidance (0 for plain A*).
+    pub guidance_ms: f64,
+    /// The search itself.
+    pub search_ms: f64,
+}
+
+/// A plan: the reply of `vitastar/plan`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Plan {
+    pub version: u16,
+    pub map_id: String,
+    pub map_revision: u64,
+    /// Frame of the poses (the map's frame).
+    pub frame_id: String,
+    pub planner: Planner,
+    /// Cell centres from start to goal, metres; yaw is the heading of travel (the last pose
+    /// takes the goal's yaw when one was given).
+    pub poses: Vec<PoseMsg>,
+    /// Octile path length in cells.
+    pub cost: f64,
+    /// Path length in metres.
+    pub length_m: f64,
+    /// Cells the search expanded.
+    pub expansions: u64,
+    pub start_cell: CellMsg,
+    /// The goal cell the path ends in (differs from the requested one when the tolerance moved it).
+    pub goal_cell: CellMsg,
+    pub timings: PlanTimings,
+}
+
+impl Message for Plan {
+    const NAME: &'static str = "Plan";
+}

@@ -1,0 +1,215 @@
+//! Golden wire-format fixtures: every message type, encoded once and committed under
+//! `tests/fixtures/*.msgpack`. The test checks that today's encoder writes exactly those bytes and
+//! that the decoder reads them back to the same value, so any change of the wire format shows up
+//! here. After an intended change, rewrite the fixtures with
+//! `VITASTAR_BLESS=1 cargo test -p vitastar-proto --test wire_format` and bump
+//! `PROTOCOL_VERSION` if old peers cannot read the new bytes.
+
+use std::path::PathBuf;
+
+use vitastar_proto::guidance::GridOptionsMsg;
+use vitastar_proto::*;
+
+fn fixture_path(name: &str) -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/fixtures")
+        .join(format!("{name}.msgpack"))
+}
+
+fn check<T: Message + PartialEq + std::fmt::Debug>(name: &str, msg: &T) {
+    let bytes = encode(msg).unwrap();
+    let path = fixture_path(name);
+    if std::env::var_os("VITASTAR_BLESS").is_some() {
+        std::fs::write(&path, &bytes).unwrap();
+    }
+    let golden = std::fs::read(&path)
+        .unwrap_or_else(|e| panic!("{}: {e} (bless with VITASTAR_BLESS=1)", path.display()));
+    assert_eq!(bytes, golden, "encoding of {name} changed");
+    let back: T = decode(&golden).unwrap();
+    assert_eq!(&back, msg, "decoding of {name} changed");
+}
+
+fn info() -> MapInfoMsg {
+    MapInfoMsg {
+        width: 3,
+        height: 2,
+        resolution: 0.05,
+        origin: PoseMsg::new(-1.5, -2.0, 0.0),
+    }
+}
+
+fn plan() -> Plan {
+    Plan {
+        version: PROTOCOL_VERSION,
+        map_id: "office01".into(),
+        map_revision: 1,
+        frame_id: "map".into(),
+        planner: Planner::Vit,
+        poses: vec![
+            PoseMsg::new(0.025, 0.075, 0.0),
+            PoseMsg::new(0.075, 0.075, 0.7853981633974483),
+        ],
+        cost: 1.0,
+        length_m: 0.05,
+        expansions: 2,
+        start_cell: CellMsg { col: 0, row: 1 },
+        goal_cell: CellMsg { col: 1, row: 1 },
+        timings: PlanTimings {
+            total_ms: 1.5,
+            map_ms: 0.25,
+            guidance_ms: 0.5,
+            search_ms: 0.125,
+        },
+    }
+}
+
+#[test]
+fn map_messages() {
+    check(
+        "map",
+        &MapMsg {
+            version: PROTOCOL_VERSION,
+            id: "room02".into(),
+            revision: 3,
+            frame_id: "map".into(),
+            info: info(),
+            data: vec![0, 100, 255, 0, 0, 50],
+        },
+    );
+    check(
+        "map_list",
+        &MapList::new(vec![MapSummary {
+            id: "room02".into(),
+            revision: 3,
+            frame_id: "map".into(),
+            info: info(),
+            source: "maps/mrpb/room02/map.yaml".into(),
+        }]),
+    );
+    check("map_changed", &MapChanged::new("room02", 4));
+    check("map_ack", &MapAck::new("room02", 4));
+}
+
+#[test]
+fn guidance_messages() {
+    let grid = GridOptionsMsg {
+        threshold: 65.0,
+        allow_unknown: false,
+        inflation_radius_m: 0.0,
+    };
+    check(
+        "guidance_request",
+        &GuidanceRequest::new(
+            "maze",
+            1,
+            grid,
+            CellMsg { col: 1, row: 2 },
+            CellMsg { col: 30, row: 40 },
+        ),
+    );
+    let reply = GuidanceReply::new("maze", 1, "vit", 2, 1, &[0.5, 1.0], 12.5);
+    check("guidance_reply", &reply);
+    assert_eq!(
+        reply.cost,
+        vec![0, 0, 0, 0x3f, 0, 0, 0x80, 0x3f],
+        "f32 little-endian"
+    );
+    assert_eq!(reply.values().unwrap(), vec![0.5, 1.0]);
+}
+
+#[test]
+fn plan_messages() {
+    let mut req = PlanRequest::new(
+        "mall",
+        PoseSpec::new(1.0, 2.0, None),
+        PoseSpec::new(-3.5, 4.25, Some(1.5)),
+        Planner::Cnn,
+    );
+    req.tolerance_m = Some(0.5);
+    check("plan_request", &req);
+    check("plan", &plan());
+    check(
+        "error_reply",
+        &ErrorReply::new(ErrorCode::NoValidPath, "no path from (1, 2) to (3, 4)"),
+    );
+}
+
+#[test]
+fn robot_messages() {
+    check(
+        "robot_pose",
+        &RobotPose::new(
+            "go1",
+            "map",
+            1_700_000_000_000_000_000,
+            PoseMsg::new(1.0, -2.0, 0.5),
+        ),
+    );
+    let mut goal = RobotGoal::new(
+        "go1",
+        7,
+        "office02",
+        PoseSpec::new(3.0, 4.0, Some(0.0)),
+        Planner::Vit,
+    );
+    goal.stamp_ns = 1_700_000_000_000_000_001;
+    goal.start = Some(PoseSpec::new(1.0, -2.0, None));
+    check("robot_goal", &goal);
+    check("robot_plan_ok", &RobotPlan::ok("go1", 7, plan()));
+    check(
+        "robot_plan_err",
+        &RobotPlan::err(
+            "go1",
+            8,
+            ErrorReply::new(
+                ErrorCode::GoalOccupied,
+                "goal cell (3, 4) is inside an obstacle",
+            ),
+        ),
+    );
+    let mut status =
+        PlanStatus::new("go1", 7, PlanState::Executing, "following").with_progress(3, 10);
+    status.stamp_ns = 1_700_000_000_000_000_002;
+    check("plan_status", &status);
+}
+
+/// The exact bytes of a small message, written out by hand from the MessagePack spec, so the
+/// fixtures are not only self-consistent but in the format other languages expect.
+#[test]
+fn map_changed_bytes_are_named_field_msgpack() {
+    let bytes = encode(&MapChanged::new("m", 2)).unwrap();
+    let expected: Vec<u8> = [
+        &[0x83][..], // fixmap, 3 entries
+        &[0xa7],
+        b"version",
+        &[0x01], // "version": 1
+        &[0xa2],
+        b"id",
+        &[0xa1],
+        b"m", // "id": "m"
+        &[0xa8],
+        b"revision",
+        &[0x02], // "revision": 2
+    ]
+    .concat();
+    assert_eq!(bytes, expected);
+}
+
+#[test]
+fn byte_buffers_are_msgpack_bin() {
+    let m = MapMsg {
+        version: PROTOCOL_VERSION,
+        id: "x".into(),
+        revision: 0,
+        frame_id: "map".into(),
+        info: info(),
+        data: vec![7; 6],
+    };
+    let bytes = encode(&m).unwrap();
+    // bin8 marker, length 6, then the raw bytes: not an array of integers.
+    let needle = [0xc4, 6, 7, 7, 7, 7, 7, 7];
+    assert!(
+        bytes.windows(needle.len()).any(|w| w == needle),
+        "data is not bin8"
+    );
+}
