@@ -1,0 +1,54 @@
+# Robot profile: Unitree Go1 driven through unitree_ros_to_real (unitree_legged_real's twist_sub
+# node) and move_base. Read by `robot-adapter --robot go1` (built into the binary; `--profile
+# FILE` loads an edited copy) and by the mock robot. Units: metres, seconds, radians.
+#
+# Sources:
+# - topics: unitreerobotics/unitree_ros_to_real v3.8.0 (Go1, unitree_legged_sdk 3.8):
+#   twist_sub subscribes `cmd_vel` (geometry_msgs/Twist) -> HighCmd mode 2. The official package
+#   publishes no nav_msgs/Odometry; `odom` comes from a community republisher (e.g.
+#   aatb-ch/go1_republisher) or from the motion capture itself.
+# - frames: unitree_ros robots/go1_description (link `base`, fixed joint to `trunk`).
+# - size: go1_description xacro/const.xacro (trunk 0.3762 m long, hips at x = +-0.1881 m,
+#   y = +-0.04675 m, thigh offset 0.08 m) gives a standing envelope of about 0.65 m x 0.28 m,
+#   so the circumscribed radius is sqrt(0.325^2 + 0.14^2) = 0.36 m.
+# - speed limits: conservative indoor navigation values, far below the robot's limit.
+# - move_base action interface and /move_base_simple/goal: ros-planning/navigation, move_base.cpp.
+robot: go1
+robot_id: go1
+frames:
+  map: map
+  odom: odom
+  base: base
+topics:
+  simple_goal: /move_base_simple/goal
+  move_base: /move_base
+  plan: /vit_astar/global_plan
+  map: /map
+  pose_out: /vit_astar/robot_pose
+  cmd_vel: /cmd_vel
+localisation:
+  source: rigids
+  topic: /phasespace/rigids
+  rigid_id: 2
+  scale: 1.0
+  axes: z_up
+  offset: { x: 0.0, y: 0.0, z: 0.0, yaw: 0.0 }
+  stale_after_s: 0.5
+map:
+  map_id: go1-map
+  threshold: 65.0
+  unknown: occupied
+  inflation_margin_m: 0.10
+footprint_radius_m: 0.36
+speed:
+  max_vel_x: 0.5
+  max_vel_y: 0.3
+  max_vel_theta: 1.0
+execution:
+  waypoint_spacing_m: 0.75
+  planner: vit
+  goal_tolerance_m: 0.2
+  blocked_progress_m: 0.15
+  blocked_after_s: 10.0
+  max_replans: 3
+  plan_timeout_s: 10.0

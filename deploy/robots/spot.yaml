@@ -1,0 +1,83 @@
+# Robot profile: Boston Dynamics Spot driven through its ROS 1 driver (spot_ros) and move_base.
+# Read by `robot-adapter --robot spot` (built into the binary; `--profile FILE` loads an edited
+# copy) and by the mock robot. Units: metres, seconds, radians.
+#
+# Sources:
+# - frames and topics: heuristicus/spot_ros (ROS 1, Noetic): spot_driver/launch/driver.launch,
+#   src/spot_driver/spot_ros.py, config/twist_mux.yaml. Odometry /spot/odometry has frame_id
+#   `vision` (default `mode_parent_odom_tf: vision`) and child `body`; twist_mux outputs
+#   /spot/cmd_vel.
+# - size: Spot SDK "About Spot" (spot-sdk docs, concepts/about_spot): 1100 mm x 500 mm, so the
+#   circumscribed radius is sqrt(0.55^2 + 0.25^2) = 0.60 m.
+# - speed limits: spot_ros launch defaults max_linear_velocity_x/y = 0.5 m/s and
+#   max_angular_velocity_z = 0.5 rad/s (the hardware allows 1.6 m/s).
+# - move_base action interface and /move_base_simple/goal: ros-planning/navigation, move_base.cpp.
+robot: spot
+# Zenoh robot id (vitastar/robot/<id>/...); `--robot-id` overrides it.
+robot_id: spot
+frames:
+  map: map
+  odom: vision
+  base: body
+topics:
+  # RViz "2D Nav Goal" (geometry_msgs/PoseStamped).
+  simple_goal: /move_base_simple/goal
+  # Namespace of the move_base action server (goal, cancel, status, feedback, result).
+  move_base: /move_base
+  # Our global plan (nav_msgs/Path, latched) for RViz and for a global-planner plugin.
+  plan: /vit_astar/global_plan
+  # The occupancy map (nav_msgs/OccupancyGrid, latched, map_server semantics).
+  map: /map
+  # The robot pose we publish for the navigation stack (geometry_msgs/PoseWithCovarianceStamped,
+  # the message amcl publishes on /amcl_pose); empty: not published.
+  pose_out: /vit_astar/robot_pose
+  # Velocity commands go from move_base to the robot, not through the adapter (documented here
+  # so the whole wiring is in one place).
+  cmd_vel: /spot/cmd_vel
+localisation:
+  # pose source: `rigids` (phasespace_msgs/Rigids) or `pose_stamped` (geometry_msgs/PoseStamped,
+  # e.g. a vrpn_client_ros tracker).
+  source: rigids
+  topic: /phasespace/rigids
+  # Rigid body id of the tracker mounted on the robot.
+  rigid_id: 1
+  # Units of the tracking system positions: metres per unit (PhaseSpace OWL streams
+  # millimetres unless the driver scales them; the common drivers divide by 1000 already).
+  scale: 1.0
+  # Axis convention of the tracking frame: `z_up` (ROS, REP 103) or `y_up` (PhaseSpace's
+  # native frame; converted by a +90 degree rotation about x, a proper rotation).
+  axes: z_up
+  # Pose of the tracking frame in the map frame after the axis change (x, y, z in metres,
+  # yaw in radians).
+  offset: { x: 0.0, y: 0.0, z: 0.0, yaw: 0.0 }
+  # A pose older than this is stale: no goal is sent and a running goal is paused.
+  stale_after_s: 0.5
+map:
+  # Zenoh map id under which the ROS /map is put to map-ingest.
+  map_id: spot-map
+  # Occupancy threshold in percent (paper eq. 6): p >= threshold is an obstacle.
+  threshold: 65.0
+  # What unknown (-1) cells become: occupied, free or unknown (left to the planner).
+  unknown: occupied
+  # Extra clearance added to the footprint radius when the map is inflated (gait sway).
+  inflation_margin_m: 0.10
+footprint_radius_m: 0.60
+speed:
+  max_vel_x: 0.5
+  max_vel_y: 0.5
+  max_vel_theta: 0.5
+execution:
+  # Distance between the waypoints sent to move_base along the plan.
+  waypoint_spacing_m: 1.0
+  # Planner asked for the plan: vit, cnn or astar.
+  planner: vit
+  # Goal tolerance sent with the goal (an occupied goal moves to a free cell within it).
+  goal_tolerance_m: 0.3
+  # No progress of this much...
+  blocked_progress_m: 0.2
+  # ...within this time (on top of the time the profile's speed needs) means blocked: re-plan.
+  blocked_after_s: 10.0
+  # Re-plans of one goal before it fails.
+  max_replans: 3
+  # Time to wait for the planner's answer.
+  plan_timeout_s: 10.0

@@ -1,0 +1,1 @@
+geometry_msgs/PoseStamped target_pose

@@ -1,0 +1,3 @@
+Header header
+MapMetaData info
+int8[] data
