@@ -116,24 +116,7 @@ pub fn plan_cells(
             cell: start,
         });
     }
-    let mut goal_cell = goal;
-    let mut snapped = false;
-    if !map.grid.is_free(goal) {
-        if opts.tolerance_m <= 0.0 {
-            return Err(PlanError::Occupied {
-                which: Endpoint::Goal,
-                cell: goal,
-            });
-        }
-        goal_cell = map
-            .grid
-            .nearest_free(goal, opts.tolerance_m / info.resolution)
-            .ok_or(PlanError::GoalOccupiedNoFreeWithinTolerance {
-                cell: goal,
-                tolerance_m: opts.tolerance_m,
-            })?;
-        snapped = true;
-    }
+    let (goal_cell, snapped) = resolve_goal(map, goal, opts.tolerance_m)?;
     let params = SearchParams {
         max_expansions: opts.max_expansions,
     };
@@ -177,6 +160,39 @@ pub fn plan_cells(
         goal_cell,
         goal_snapped: snapped,
     })
+}
+
+/// The goal cell a query plans to: the goal itself when free, else the nearest free cell within
+/// `tolerance_m` (see the module docs). Returns the cell and whether it was moved.
+pub fn resolve_goal(
+    map: &PlanningMap,
+    goal: Cell,
+    tolerance_m: f64,
+) -> Result<(Cell, bool), PlanError> {
+    if !map.info.contains(goal) {
+        return Err(PlanError::CellOutsideMap {
+            which: Endpoint::Goal,
+            cell: goal,
+            width: map.info.width,
+            height: map.info.height,
+        });
+    }
+    if map.grid.is_free(goal) {
+        return Ok((goal, false));
+    }
+    if !(tolerance_m.is_finite() && tolerance_m > 0.0) {
+        return Err(PlanError::Occupied {
+            which: Endpoint::Goal,
+            cell: goal,
+        });
+    }
+    map.grid
+        .nearest_free(goal, tolerance_m / map.info.resolution)
+        .map(|c| (c, true))
+        .ok_or(PlanError::GoalOccupiedNoFreeWithinTolerance {
+            cell: goal,
+            tolerance_m,
+        })
 }
 
 /// Headings along a sequence of positions: each pose faces the next position; the last keeps

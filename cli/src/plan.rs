@@ -1,0 +1,231 @@
+//! `vitastar plan`: one query on a map file, printed as text or JSON, optionally drawn as PNG.
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use anyhow::Context;
+use serde_json::json;
+use vitastar_core::plan::PlanOptions;
+use vitastar_core::protocol;
+use vitastar_core::render::{self, Panel};
+use vitastar_core::{Cell, Endpoint, PlanError, Pose2, Searcher};
+
+use crate::common::{self, GridArgs, Point, parse_point};
+use crate::exit;
+use crate::planners::{Outcome, Planner, PlannerKind, QueryError};
+
+#[derive(clap::Args, Debug)]
+pub struct PlanArgs {
+    /// Map to plan on: a ROS map_server YAML file (PGM or PNG image). Default: the embedded MRPB
+    /// office01 map.
+    #[arg(long, value_name = "MAP.yaml")]
+    pub map: Option<PathBuf>,
+    /// Start as X,Y[,YAW]: metres and radians in the map frame (or col,row pixels with --cells).
+    /// Default: the first pair of the benchmark protocol (seed 1) on the map.
+    #[arg(long, value_parser = parse_point, allow_hyphen_values = true)]
+    pub start: Option<Point>,
+    /// Goal as X,Y[,YAW]: metres and radians in the map frame (or col,row pixels with --cells).
+    /// The last pose of the path keeps this yaw (default 0).
+    #[arg(long, value_parser = parse_point, allow_hyphen_values = true)]
+    pub goal: Option<Point>,
+    /// Read --start and --goal as image pixel coordinates col,row (row 0 = top image row).
+    #[arg(long)]
+    pub cells: bool,
+    /// Planners to run, comma-separated; several are drawn side by side with --png and reported
+    /// one per line (one JSON object each with --json).
+    #[arg(long, value_enum, value_delimiter = ',', default_value = "astar")]
+    pub planner: Vec<PlannerKind>,
+    /// Guidance model file (ONNX) for vit/cnn. Default: models/vit.onnx or models/cnn.onnx.
+    #[arg(long, value_name = "FILE")]
+    pub model: Option<PathBuf>,
+    #[command(flatten)]
+    pub grid: GridArgs,
+    /// Goal tolerance in metres: a blocked goal moves to the nearest free cell within it.
+    #[arg(long, default_value_t = 0.0, value_name = "METRES")]
+    pub tolerance: f64,
+    /// Stop a search after this many expansions (default: no limit).
+    #[arg(long, value_name = "N")]
+    pub max_expansions: Option<usize>,
+    /// Write a PNG of the map with the explored cells (green), the path (red), start (blue) and
+    /// goal (magenta); one panel per planner, side by side.
+    #[arg(long, value_name = "FILE")]
+    pub png: Option<PathBuf>,
+    /// Print one JSON object per planner instead of text.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// The JSON object of one query (shared with `vitastar bench --json`).
+pub fn outcome_json(kind: PlannerKind, start: Cell, goal: Cell, o: &Outcome) -> serde_json::Value {
+    let p = &o.plan;
+    json!({
+        "planner": kind.name(),
+        "ok": true,
+        "start_cell": [start.col, start.row],
+        "requested_goal_cell": [goal.col, goal.row],
+        "goal_cell": [p.goal_cell.col, p.goal_cell.row],
+        "goal_snapped": p.goal_snapped,
+        "cost": p.cost,
+        "length_m": p.length_m,
+        "expansions": p.expansions,
+        "time_ms": p.search_time.as_secs_f64() * 1e3,
+        "inference_ms": o.inference_ms,
+        "total_ms": o.total_ms,
+        "path_cells": p.cells.iter().map(|c| [c.col, c.row]).collect::<Vec<_>>(),
+        "path": p.poses.iter().map(|q| [q.x, q.y, q.yaw]).collect::<Vec<_>>(),
+    })
+}
+
+/// The JSON object of a failed query.
+pub fn error_json(kind: PlannerKind, start: Cell, goal: Cell, e: &QueryError) -> serde_json::Value {
+    json!({
+        "planner": kind.name(),
+        "ok": false,
+        "start_cell": [start.col, start.row],
+        "goal_cell": [goal.col, goal.row],
+        "error": e.to_string(),
+    })
+}
+
+pub fn run(args: PlanArgs) -> anyhow::Result<ExitCode> {
+    let map = common::load_map(args.map.as_deref(), &args.grid)?;
+    let info = map.planning.info;
+    // Resolve start and goal to cells (and the goal pose for the last heading).
+    let (start, goal, goal_pose) = match (args.start, args.goal) {
+        (Some(s), Some(g)) => {
+            if args.cells {
+                let (s, g) = (s.cell("start")?, g.cell("goal")?);
+                for (which, c) in [(Endpoint::Start, s), (Endpoint::Goal, g)] {
+                    if !info.contains(c) {
+                        return Ok(no_plan(
+                            args.json,
+                            PlanError::CellOutsideMap {
+                                which,
+                                cell: c,
+                                width: info.width,
+                                height: info.height,
+                            },
+                        ));
+                    }
+                }
+                let (gx, gy) = info.cell_to_world(g);
+                (
+                    s,
+                    g,
+                    Pose2::new(gx, gy, args.goal.and_then(|p| p.yaw).unwrap_or(0.0)),
+                )
+            } else {
+                let (sp, gp) = (s.pose(), g.pose());
+                let sc = match vitastar_core::plan::locate(&info, Endpoint::Start, sp) {
+                    Ok(c) => c,
+                    Err(e) => return Ok(no_plan(args.json, e)),
+                };
+                let gc = match vitastar_core::plan::locate(&info, Endpoint::Goal, gp) {
+                    Ok(c) => c,
+                    Err(e) => return Ok(no_plan(args.json, e)),
+                };
+                (sc, gc, gp)
+            }
+        }
+        (None, None) => {
+            let pair = protocol::random_pairs(&map.planning.grid, 1, 1, 0.25)
+                .context("drawing a default start/goal pair")?[0];
+            let (gx, gy) = info.cell_to_world(pair.goal);
+            (pair.start, pair.goal, Pose2::new(gx, gy, 0.0))
+        }
+        _ => {
+            anyhow::bail!("give both --start and --goal, or neither (a default pair is then drawn)")
+        }
+    };
+    let opts = PlanOptions {
+        tolerance_m: args.tolerance,
+        max_expansions: args.max_expansions,
+    };
+    let mut searcher = Searcher::new(&map.planning.grid);
+    let mut outcomes = Vec::new();
+    let mut failed = false;
+    for &kind in &args.planner {
+        let planner = Planner::new(kind, args.model.as_deref())?;
+        match planner.plan(
+            &map.planning,
+            &mut searcher,
+            start,
+            goal,
+            Some(goal_pose),
+            &opts,
+        ) {
+            Ok(o) => {
+                if args.json {
+                    println!("{}", outcome_json(kind, start, goal, &o));
+                } else {
+                    let p = &o.plan;
+                    println!(
+                        "{:<9} map {}: start {} goal {}{}: cost {:.3} cells, {:.3} m, {} poses, {} expansions, search {:.3} ms, inference {:.3} ms, total {:.3} ms",
+                        kind.name(),
+                        map.name,
+                        start,
+                        p.goal_cell,
+                        if p.goal_snapped { " (snapped)" } else { "" },
+                        p.cost,
+                        p.length_m,
+                        p.poses.len(),
+                        p.expansions,
+                        p.search_time.as_secs_f64() * 1e3,
+                        o.inference_ms,
+                        o.total_ms
+                    );
+                }
+                outcomes.push((kind, o));
+            }
+            Err(QueryError::Plan(e)) => {
+                failed = true;
+                if args.json {
+                    println!("{}", error_json(kind, start, goal, &QueryError::Plan(e)));
+                } else {
+                    eprintln!("{}: no plan: {e}", kind.name());
+                }
+            }
+            Err(QueryError::Other(e)) => return Err(e),
+        }
+    }
+    if let Some(path) = &args.png {
+        let grid = &map.planning.grid;
+        let paths: Vec<Vec<u32>> = outcomes
+            .iter()
+            .map(|(_, o)| o.plan.cells.iter().map(|&c| grid.index(c) as u32).collect())
+            .collect();
+        let panels: Vec<Panel> = outcomes
+            .iter()
+            .zip(&paths)
+            .map(|((_, o), path)| Panel {
+                grid,
+                explored: &o.plan.closed,
+                path,
+                start,
+                goal: o.plan.goal_cell,
+                guidance: o.guidance.as_deref(),
+            })
+            .collect();
+        if !panels.is_empty() {
+            let refs: Vec<&Panel> = panels.iter().collect();
+            common::write_file(path, &render::render_side_by_side(&refs).to_png())?;
+            if !args.json {
+                println!("wrote {}", path.display());
+            }
+        }
+    }
+    Ok(ExitCode::from(if failed {
+        exit::NO_PLAN
+    } else {
+        exit::OK
+    }))
+}
+
+fn no_plan(json: bool, e: PlanError) -> ExitCode {
+    if json {
+        println!("{}", json!({"ok": false, "error": e.to_string()}));
+    } else {
+        eprintln!("no plan: {e}");
+    }
+    ExitCode::from(exit::NO_PLAN)
+}

@@ -1,0 +1,183 @@
+//! The planners the CLI offers, behind one interface: classic searches (A*, Dijkstra) and the
+//! learned ones (a guidance model followed by the guided search).
+
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use vitastar_core::plan::{self, Plan, PlanOptions};
+use vitastar_core::search::{DEFAULT_ALPHA, Mode};
+use vitastar_core::{Cell, Grid, PlanError, PlanningMap, Pose2, Searcher};
+
+/// Planner names accepted by `--planner`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum PlannerKind {
+    /// A* with the octile heuristic (exactly optimal).
+    Astar,
+    /// Dijkstra (exactly optimal, no heuristic).
+    Dijkstra,
+    /// ViT-A*: the Vision Transformer guidance model + guided A*.
+    Vit,
+    /// N-A*: Neural A*'s CNN guidance model + guided A*.
+    Cnn,
+}
+
+impl PlannerKind {
+    pub fn name(self) -> &'static str {
+        match self {
+            PlannerKind::Astar => "astar",
+            PlannerKind::Dijkstra => "dijkstra",
+            PlannerKind::Vit => "vit",
+            PlannerKind::Cnn => "cnn",
+        }
+    }
+
+    pub fn is_learned(self) -> bool {
+        matches!(self, PlannerKind::Vit | PlannerKind::Cnn)
+    }
+}
+
+/// A source of guidance cost maps (a learned model).
+pub trait GuidanceSource {
+    /// Guidance for a query: `width * height` values in (0, 1], image order.
+    fn infer(&self, grid: &Grid, start: Cell, goal: Cell) -> anyhow::Result<Vec<f32>>;
+}
+
+/// The default model file of a learned planner, relative to the repository's `models/` folder.
+pub fn default_model_path(kind: PlannerKind) -> Option<PathBuf> {
+    let file = match kind {
+        PlannerKind::Vit => "vit.onnx",
+        PlannerKind::Cnn => "cnn.onnx",
+        _ => return None,
+    };
+    Some(
+        Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("../models")
+            .join(file),
+    )
+}
+
+/// Loads the guidance model of a learned planner.
+fn load_guidance(
+    kind: PlannerKind,
+    model: Option<&Path>,
+) -> anyhow::Result<Box<dyn GuidanceSource>> {
+    let path = model
+        .map(Path::to_path_buf)
+        .or_else(|| default_model_path(kind))
+        .unwrap_or_default();
+    anyhow::bail!(
+        "the {} planner (model {}) needs the guidance inference library, which this build does not include",
+        kind.name(),
+        path.display()
+    )
+}
+
+fn check_start(map: &PlanningMap, start: Cell) -> Result<(), PlanError> {
+    use vitastar_core::Endpoint;
+    if !map.info.contains(start) {
+        return Err(PlanError::CellOutsideMap {
+            which: Endpoint::Start,
+            cell: start,
+            width: map.info.width,
+            height: map.info.height,
+        });
+    }
+    if !map.grid.is_free(start) {
+        return Err(PlanError::Occupied {
+            which: Endpoint::Start,
+            cell: start,
+        });
+    }
+    Ok(())
+}
+
+/// A ready planner.
+pub struct Planner {
+    pub kind: PlannerKind,
+    guidance: Option<Box<dyn GuidanceSource>>,
+}
+
+/// The result of one query.
+pub struct Outcome {
+    pub plan: Plan,
+    /// Time of the guidance inference in milliseconds (0 for classic planners).
+    pub inference_ms: f64,
+    /// Inference plus search, milliseconds.
+    pub total_ms: f64,
+    /// The guidance map used, if any.
+    pub guidance: Option<Vec<f32>>,
+}
+
+/// Why a query failed: a planning failure (exit code 3) or anything else (exit code 1).
+pub enum QueryError {
+    Plan(PlanError),
+    Other(anyhow::Error),
+}
+
+impl std::fmt::Display for QueryError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            QueryError::Plan(e) => write!(f, "{e}"),
+            QueryError::Other(e) => write!(f, "{e:#}"),
+        }
+    }
+}
+
+impl Planner {
+    /// Prepares a planner; learned planners load their model (`model` or the default file).
+    pub fn new(kind: PlannerKind, model: Option<&Path>) -> anyhow::Result<Self> {
+        let guidance = if kind.is_learned() {
+            Some(load_guidance(kind, model)?)
+        } else {
+            None
+        };
+        Ok(Self { kind, guidance })
+    }
+
+    /// Plans one query between two cells (`goal_pose` as in [`plan::plan_cells`]).
+    pub fn plan(
+        &self,
+        map: &PlanningMap,
+        searcher: &mut Searcher,
+        start: Cell,
+        goal: Cell,
+        goal_pose: Option<Pose2>,
+        opts: &PlanOptions,
+    ) -> Result<Outcome, QueryError> {
+        let t0 = Instant::now();
+        let (guidance, inference_ms) = match &self.guidance {
+            Some(model) => {
+                check_start(map, start).map_err(QueryError::Plan)?;
+                let (goal_cell, _) =
+                    plan::resolve_goal(map, goal, opts.tolerance_m).map_err(QueryError::Plan)?;
+                let t = Instant::now();
+                let g = model
+                    .infer(&map.grid, start, goal_cell)
+                    .map_err(QueryError::Other)?;
+                (Some(g), t.elapsed().as_secs_f64() * 1e3)
+            }
+            None => (None, 0.0),
+        };
+        let mode = match (self.kind, &guidance) {
+            (PlannerKind::Dijkstra, _) => Mode::Dijkstra,
+            (_, Some(g)) => Mode::Guided {
+                cost: g,
+                alpha: DEFAULT_ALPHA,
+            },
+            _ => Mode::AStar,
+        };
+        let plan = plan::plan_cells(map, searcher, start, goal, goal_pose, mode, opts)
+            .map_err(QueryError::Plan)?;
+        let total_ms = if guidance.is_some() {
+            t0.elapsed().as_secs_f64() * 1e3
+        } else {
+            plan.search_time.as_secs_f64() * 1e3
+        };
+        Ok(Outcome {
+            plan,
+            inference_ms,
+            total_ms,
+            guidance,
+        })
+    }
+}
