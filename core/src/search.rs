@@ -8,18 +8,24 @@
 //! - **Moves.** 8-connected. A straight move has length 1, a diagonal move length √2 (octile
 //!   metric, in cells). A move is allowed only onto a free cell; a diagonal move additionally
 //!   needs **both** orthogonal cells it passes between to be free (no corner cutting).
-//! - **Heuristic.** Octile distance to the goal, computed exactly as
-//!   `h0(v) = max(dx, dy) + (√2 − 1) · min(dx, dy)` with `dx = |col − goal.col|`,
-//!   `dy = |row − goal.row|` as `f64` (the Python references compute the same expression).
+//! - **Heuristic.** Octile distance to the goal, computed as
+//!   `h0(v) = (max(dx, dy) − min(dx, dy)) + √2 · min(dx, dy)` with `dx = |col − goal.col|`,
+//!   `dy = |row − goal.row|` (integers), in `f64` (the Python references compute the same
+//!   expression).
 //! - **Keys.** With `len(u, v)` the move length and `C` the guidance cost map:
 //!   - [`Mode::Dijkstra`]: `g(v) = g(u) + len(u, v)`, `f = g`, `h = 0`.
 //!   - [`Mode::AStar`]: `g(v) = g(u) + len(u, v)`, `h = h0(v)`, `f = g + h`. Exactly optimal.
+//!   - In these two exact modes g and h are kept as integer counts of straight and diagonal
+//!     steps, and a key `a + b·√2` is evaluated once as `a + b * SQRT2` in `f64`: equal lengths
+//!     give bit-identical keys, so ties are real ties and the tie-breaking below applies.
 //!   - [`Mode::Guided`] (Neural A* semantics in the octile metric, `α` = `alpha`, default 0.5):
 //!     `g(v) = g(u) + len(u, v) · C(u)`, `h = (1 − α) · (h0(v) + C(v))`, `f = α · g(v) + h`.
 //!     The guidance lowers the cost of moving out of cells it believes are on the path and is
-//!     added to the heuristic, as in Neural A*. `C` must lie in (0, 1]; with `C ≡ 1` the guided
-//!     search expands nodes in exactly the order of [`Mode::AStar`] (its keys are an affine
-//!     function of the A* keys). It is not guaranteed optimal.
+//!     added to the heuristic, as in Neural A*. The step is evaluated as `g(u) + C(u)` for a
+//!     straight move and `g(u) + √2 · C(u)` for a diagonal one (f64, C widened from f32).
+//!     `C` must lie in (0, 1]; with `C ≡ 1` the keys are an affine function of the A* keys, so
+//!     the expansion order equals A*'s up to floating-point rounding of near-ties. It is not
+//!     guaranteed optimal.
 //! - **Order.** The open node with the smallest `f` is expanded next; ties go to the smaller `h`
 //!   (i.e. the larger `g`: the node nearer the goal), then to the **lowest flat index**
 //!   (`row * width + col`, image order).
@@ -53,7 +59,7 @@ pub fn octile(a: Cell, b: Cell) -> f64 {
 #[inline]
 fn octile_dxdy(dx: f64, dy: f64) -> f64 {
     let (lo, hi) = if dx < dy { (dx, dy) } else { (dy, dx) };
-    hi + (SQRT2 - 1.0) * lo
+    (hi - lo) + SQRT2 * lo
 }
 
 /// What orders the search (see the module docs for the exact keys).
@@ -218,6 +224,8 @@ pub struct Searcher {
     free: Vec<u8>,
     offsets: [isize; 8],
     g: Vec<f64>,
+    /// Straight (high 32 bits) and diagonal (low 32 bits) step counts of g in the exact modes.
+    steps: Vec<u64>,
     parent: Vec<u32>,
     state: Vec<u8>,
     stamp: Vec<u32>,
@@ -285,6 +293,7 @@ impl Searcher {
             free: padded,
             offsets,
             g: vec![0.0; n],
+            steps: vec![0; n],
             parent: vec![0; n],
             state: vec![0; n],
             stamp: vec![0; n],
@@ -404,19 +413,31 @@ impl Searcher {
         let pw = self.pw;
         let sp = self.pad(start);
         let gp = self.pad(goal);
-        let (gc, gr) = (goal.col as f64 + 1.0, goal.row as f64 + 1.0); // padded coordinates
+        let (gc, gr) = (goal.col as usize + 1, goal.row as usize + 1); // padded coordinates
         let one_m_alpha = 1.0 - alpha;
 
-        let heur = |p: usize, guidance: &[f32]| -> f64 {
+        // Octile heuristic as exact integer parts: h0 = straight + diagonal * sqrt(2).
+        let octile_parts = |p: usize| -> (u64, u64) {
+            let (r, c) = (p / pw, p % pw);
+            let (dx, dy) = (c.abs_diff(gc) as u64, r.abs_diff(gr) as u64);
+            let (lo, hi) = if dx < dy { (dx, dy) } else { (dy, dx) };
+            (hi - lo, lo)
+        };
+        // Keys of a node from its g (integer step counts for the exact modes, a float for the
+        // guided mode): returns (f, h).
+        let keys = |p: usize, steps: u64, g: f64, guidance: &[f32]| -> (f64, f64) {
             match KIND {
-                0 => 0.0,
+                0 => (g, 0.0),
                 1 => {
-                    let (r, c) = ((p / pw) as f64, (p % pw) as f64);
-                    octile_dxdy((c - gc).abs(), (r - gr).abs())
+                    let (hs, hd) = octile_parts(p);
+                    let (a, b) = (steps >> 32, steps & 0xffff_ffff);
+                    let h = hs as f64 + hd as f64 * SQRT2;
+                    ((a + hs) as f64 + (b + hd) as f64 * SQRT2, h)
                 }
                 _ => {
-                    let (r, c) = ((p / pw) as f64, (p % pw) as f64);
-                    one_m_alpha * (octile_dxdy((c - gc).abs(), (r - gr).abs()) + guidance[p] as f64)
+                    let (hs, hd) = octile_parts(p);
+                    let h = one_m_alpha * ((hs as f64 + hd as f64 * SQRT2) + guidance[p] as f64);
+                    (alpha * g + h, h)
                 }
             }
         };
@@ -427,9 +448,9 @@ impl Searcher {
         self.stamp[sp] = gen_;
         self.state[sp] = OPEN;
         self.g[sp] = 0.0;
+        self.steps[sp] = 0;
         self.parent[sp] = sp as u32;
-        let h = heur(sp, &self.guidance);
-        let f0 = h; // g(start) = 0 in every mode
+        let (f0, h) = keys(sp, 0, 0.0, &self.guidance);
         obs.opened(self.unpad(sp), f0);
         self.heap.push(Entry {
             f: f0,
@@ -458,6 +479,7 @@ impl Searcher {
                 break;
             }
             let gu = unsafe { *self.g.get_unchecked(u) };
+            let su = unsafe { *self.steps.get_unchecked(u) };
             let cu = if KIND == 2 {
                 unsafe { *self.guidance.get_unchecked(u) as f64 }
             } else {
@@ -468,8 +490,14 @@ impl Searcher {
                 let k = m.trailing_zeros() as usize;
                 m &= m - 1;
                 let v = (u as isize + self.offsets[k]) as usize;
-                let len = if k < 4 { 1.0 } else { SQRT2 };
-                let gv = gu + len * cu;
+                // Exact modes count straight (high 32 bits) and diagonal (low 32 bits) steps, so
+                // equal path lengths give bit-identical keys; the guided mode accumulates floats.
+                let sv = if k < 4 { su + (1 << 32) } else { su + 1 };
+                let gv = if KIND == 2 {
+                    gu + if k < 4 { cu } else { SQRT2 * cu }
+                } else {
+                    (sv >> 32) as f64 + (sv & 0xffff_ffff) as f64 * SQRT2
+                };
                 unsafe {
                     let fresh = *self.stamp.get_unchecked(v) != gen_;
                     if fresh {
@@ -481,19 +509,15 @@ impl Searcher {
                             continue;
                         }
                     }
-                    let old_g = *self.g.get_unchecked(v);
+                    let old = (*self.steps.get_unchecked(v), *self.g.get_unchecked(v));
                     *self.g.get_unchecked_mut(v) = gv;
+                    *self.steps.get_unchecked_mut(v) = sv;
                     *self.parent.get_unchecked_mut(v) = u as u32;
-                    let h = heur(v, &self.guidance);
-                    let f = if KIND == 2 { alpha * gv + h } else { gv + h };
+                    let (f, h) = keys(v, sv, gv, &self.guidance);
                     if fresh {
                         obs.opened(self.unpad(v), f);
                     } else {
-                        let old_f = if KIND == 2 {
-                            alpha * old_g + h
-                        } else {
-                            old_g + h
-                        };
+                        let (old_f, _) = keys(v, old.0, old.1, &self.guidance);
                         obs.updated(self.unpad(v), old_f, f);
                     }
                     self.heap.push(Entry {
