@@ -75,7 +75,7 @@ execution:
   goal_tolerance_m: 0.3
   # No progress of this much...
   blocked_progress_m: 0.2
-  # ...within this time (on top of the time the profile's speed needs) means blocked: re-plan.
+  # ...within this time means blocked: the goal is cancelled and re-planned.
   blocked_after_s: 10.0
   # Re-plans of one goal before it fails.
   max_replans: 3

@@ -28,19 +28,71 @@ mod tests {
     #[test]
     fn md5_sums_match_ros() {
         let cases: &[(&str, String, &str)] = &[
-            ("std_msgs/Header", std_msgs::Header::md5sum(), "2176decaecbce78abc3b96ef049fabed"),
-            ("geometry_msgs/PoseStamped", geometry_msgs::PoseStamped::md5sum(), "d3812c3cbc69362b77dc0b19b345f8f5"),
-            ("geometry_msgs/PoseWithCovarianceStamped", geometry_msgs::PoseWithCovarianceStamped::md5sum(), "953b798c0f514ff060a53a3498ce6246"),
-            ("geometry_msgs/TransformStamped", geometry_msgs::TransformStamped::md5sum(), "b5764a33bfeb3588febc2682852579b0"),
-            ("geometry_msgs/Twist", geometry_msgs::Twist::md5sum(), "9f195f881246fdfa2798d1d3eebca84a"),
-            ("nav_msgs/Path", nav_msgs::Path::md5sum(), "6227e2b7e9cce15051f669a5e197bbf7"),
-            ("nav_msgs/OccupancyGrid", nav_msgs::OccupancyGrid::md5sum(), "3381f2d731d4076ec5c71b0759edbe4e"),
-            ("move_base_msgs/MoveBaseActionGoal", move_base_msgs::MoveBaseActionGoal::md5sum(), "660d6895a1b9a16dce51fbdd9a64a56b"),
-            ("move_base_msgs/MoveBaseActionResult", move_base_msgs::MoveBaseActionResult::md5sum(), "1eb06eeff08fa7ea874431638cb52332"),
-            ("move_base_msgs/MoveBaseActionFeedback", move_base_msgs::MoveBaseActionFeedback::md5sum(), "7d1870ff6e0decea702b943b5af0b42e"),
-            ("actionlib_msgs/GoalID", actionlib_msgs::GoalID::md5sum(), "302881f31927c1df708a2dbab0e80ee8"),
-            ("actionlib_msgs/GoalStatusArray", actionlib_msgs::GoalStatusArray::md5sum(), "8b2b82f13216d0a8ea88bd3af735e619"),
-            ("tf2_msgs/TFMessage", tf2_msgs::TFMessage::md5sum(), "94810edda583a504dfda3829e70d7eec"),
+            (
+                "std_msgs/Header",
+                std_msgs::Header::md5sum(),
+                "2176decaecbce78abc3b96ef049fabed",
+            ),
+            (
+                "geometry_msgs/PoseStamped",
+                geometry_msgs::PoseStamped::md5sum(),
+                "d3812c3cbc69362b77dc0b19b345f8f5",
+            ),
+            (
+                "geometry_msgs/PoseWithCovarianceStamped",
+                geometry_msgs::PoseWithCovarianceStamped::md5sum(),
+                "953b798c0f514ff060a53a3498ce6246",
+            ),
+            (
+                "geometry_msgs/TransformStamped",
+                geometry_msgs::TransformStamped::md5sum(),
+                "b5764a33bfeb3588febc2682852579b0",
+            ),
+            (
+                "geometry_msgs/Twist",
+                geometry_msgs::Twist::md5sum(),
+                "9f195f881246fdfa2798d1d3eebca84a",
+            ),
+            (
+                "nav_msgs/Path",
+                nav_msgs::Path::md5sum(),
+                "6227e2b7e9cce15051f669a5e197bbf7",
+            ),
+            (
+                "nav_msgs/OccupancyGrid",
+                nav_msgs::OccupancyGrid::md5sum(),
+                "3381f2d731d4076ec5c71b0759edbe4e",
+            ),
+            (
+                "move_base_msgs/MoveBaseActionGoal",
+                move_base_msgs::MoveBaseActionGoal::md5sum(),
+                "660d6895a1b9a16dce51fbdd9a64a56b",
+            ),
+            (
+                "move_base_msgs/MoveBaseActionResult",
+                move_base_msgs::MoveBaseActionResult::md5sum(),
+                "1eb06eeff08fa7ea874431638cb52332",
+            ),
+            (
+                "move_base_msgs/MoveBaseActionFeedback",
+                move_base_msgs::MoveBaseActionFeedback::md5sum(),
+                "7d1870ff6e0decea702b943b5af0b42e",
+            ),
+            (
+                "actionlib_msgs/GoalID",
+                actionlib_msgs::GoalID::md5sum(),
+                "302881f31927c1df708a2dbab0e80ee8",
+            ),
+            (
+                "actionlib_msgs/GoalStatusArray",
+                actionlib_msgs::GoalStatusArray::md5sum(),
+                "8b2b82f13216d0a8ea88bd3af735e619",
+            ),
+            (
+                "tf2_msgs/TFMessage",
+                tf2_msgs::TFMessage::md5sum(),
+                "94810edda583a504dfda3829e70d7eec",
+            ),
         ];
         for (name, got, want) in cases {
             assert_eq!(got, want, "md5 of {name}");

@@ -1,0 +1,1111 @@
+//! The goal state machine: from a goal to a plan request, from a plan to move_base waypoints,
+//! and back to the planner as plan status. Pure: it gets inputs, the current localisation and
+//! the time, and returns what to do; the ROS and Zenoh sides carry it out.
+//!
+//! Rules:
+//! - A new goal cancels the current one (its move_base goal too) and reports it `cancelled`.
+//! - No plan is requested and no waypoint is sent while the pose is stale: the goal waits and
+//!   continues (re-planned from the fresh pose) when localisation is back. A running goal whose
+//!   pose turns stale is paused: its move_base goal is cancelled.
+//! - A plan is checked before anything is sent: an error reply, no poses, non-finite poses, the
+//!   wrong frame, a start far from the robot or an end far from the goal fail the goal.
+//! - move_base ABORTED or REJECTED, or no progress towards the current waypoint for a while,
+//!   means blocked: the goal is re-planned from where the robot is (a bounded number of times).
+//!   A change of the map re-plans a running goal too.
+
+use std::time::{Duration, Instant};
+
+use vitastar_core::{MapInfo, Pose2};
+use vitastar_proto::{
+    ErrorCode, ErrorReply, PlanState, PlanStatus, Planner, PoseSpec, RobotGoal, RobotPlan,
+};
+
+use crate::localisation::LocalisationError;
+use crate::waypoints;
+
+/// actionlib_msgs/GoalStatus codes.
+pub mod goal_status {
+    pub const PENDING: u8 = 0;
+    pub const ACTIVE: u8 = 1;
+    pub const PREEMPTED: u8 = 2;
+    pub const SUCCEEDED: u8 = 3;
+    pub const ABORTED: u8 = 4;
+    pub const REJECTED: u8 = 5;
+    pub const PREEMPTING: u8 = 6;
+    pub const RECALLING: u8 = 7;
+    pub const RECALLED: u8 = 8;
+    pub const LOST: u8 = 9;
+
+    pub fn name(s: u8) -> &'static str {
+        match s {
+            PENDING => "PENDING",
+            ACTIVE => "ACTIVE",
+            PREEMPTED => "PREEMPTED",
+            SUCCEEDED => "SUCCEEDED",
+            ABORTED => "ABORTED",
+            REJECTED => "REJECTED",
+            PREEMPTING => "PREEMPTING",
+            RECALLING => "RECALLING",
+            RECALLED => "RECALLED",
+            LOST => "LOST",
+            _ => "UNKNOWN",
+        }
+    }
+}
+
+/// Parameters of goal execution (from the robot profile).
+#[derive(Clone, Debug, PartialEq)]
+pub struct ExecConfig {
+    pub robot_id: String,
+    pub map_id: String,
+    pub map_frame: String,
+    pub planner: Planner,
+    pub goal_tolerance_m: f64,
+    pub waypoint_spacing_m: f64,
+    pub blocked_progress_m: f64,
+    pub blocked_after: Duration,
+    pub max_replans: u32,
+    pub plan_timeout: Duration,
+    /// A plan must start within this distance of the robot, metres.
+    pub start_tolerance_m: f64,
+}
+
+/// Where a goal came from.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum GoalOrigin {
+    /// `/move_base_simple/goal` (RViz): the adapter publishes it to the planner.
+    Ros,
+    /// A [`RobotGoal`] someone else published on Zenoh: the planner answers it already.
+    Zenoh { goal_id: u64 },
+}
+
+/// What the state machine reacts to.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Input {
+    /// A goal, or why the goal message could not be read.
+    Goal {
+        goal: Result<PoseSpec, ErrorReply>,
+        origin: GoalOrigin,
+    },
+    /// The planner's answer on `vitastar/robot/<id>/plan`.
+    Plan(RobotPlan),
+    /// A move_base action result.
+    MoveBaseResult {
+        id: String,
+        status: u8,
+        text: String,
+    },
+    /// The geometry of the current map (to refuse goals off the map before planning).
+    MapInfo(MapInfo),
+    /// The map was replaced.
+    MapChanged,
+    /// Time passes.
+    Tick,
+}
+
+/// What the ROS and Zenoh sides must do.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Output {
+    /// Publish on `vitastar/robot/<id>/goal`.
+    RequestPlan(RobotGoal),
+    /// Publish as nav_msgs/Path (forward-facing poses, map frame).
+    PublishPath(Vec<Pose2>),
+    /// Send as a move_base action goal.
+    SendWaypoint { id: String, pose: Pose2 },
+    /// Cancel a move_base action goal.
+    Cancel { id: String },
+    /// Publish on `vitastar/robot/<id>/status`.
+    Status(PlanStatus),
+}
+
+#[derive(Clone, Debug)]
+struct Active {
+    goal_id: u64,
+    target: PoseSpec,
+    replans: u32,
+    /// Number of the plan being executed (part of the move_base goal ids).
+    attempt: u32,
+    /// Plans executed so far.
+    plans: u32,
+    /// The planner has been asked already (a goal from Zenoh is its own request).
+    requested: bool,
+}
+
+#[derive(Clone, Debug)]
+enum Phase {
+    Idle,
+    WaitingForPose,
+    Planning {
+        since: Instant,
+    },
+    Executing {
+        waypoints: Vec<Pose2>,
+        index: usize,
+        mb_id: String,
+        best_dist: f64,
+        best_at: Instant,
+    },
+}
+
+/// The state machine of one robot.
+#[derive(Debug)]
+pub struct Executor {
+    cfg: ExecConfig,
+    next_goal_id: u64,
+    active: Option<Active>,
+    phase: Phase,
+    map_info: Option<MapInfo>,
+}
+
+fn dist(a: Pose2, x: f64, y: f64) -> f64 {
+    (a.x - x).hypot(a.y - y)
+}
+
+impl Executor {
+    /// `first_goal_id` numbers the first goal from ROS (later ones count up).
+    pub fn new(cfg: ExecConfig, first_goal_id: u64) -> Self {
+        Self {
+            cfg,
+            next_goal_id: first_goal_id,
+            active: None,
+            phase: Phase::Idle,
+            map_info: None,
+        }
+    }
+
+    /// The goal being worked on, if any.
+    pub fn active_goal(&self) -> Option<u64> {
+        self.active.as_ref().map(|a| a.goal_id)
+    }
+
+    /// A short name of the current phase, for logs and tests.
+    pub fn phase_name(&self) -> &'static str {
+        match self.phase {
+            Phase::Idle => "idle",
+            Phase::WaitingForPose => "waiting-for-pose",
+            Phase::Planning { .. } => "planning",
+            Phase::Executing { .. } => "executing",
+        }
+    }
+
+    /// Handles one input given the localisation at `now`.
+    pub fn handle(
+        &mut self,
+        input: Input,
+        pose: Result<Pose2, LocalisationError>,
+        now: Instant,
+    ) -> Vec<Output> {
+        let mut out = Vec::new();
+        match input {
+            Input::Goal { goal, origin } => self.on_goal(goal, origin, &pose, now, &mut out),
+            Input::Plan(plan) => self.on_plan(plan, &pose, now, &mut out),
+            Input::MoveBaseResult { id, status, text } => {
+                self.on_result(&id, status, &text, &pose, now, &mut out)
+            }
+            Input::MapInfo(info) => self.map_info = Some(info),
+            Input::MapChanged => {
+                if matches!(self.phase, Phase::Planning { .. } | Phase::Executing { .. }) {
+                    self.replan("the map changed", false, &pose, now, &mut out);
+                }
+            }
+            Input::Tick => self.on_tick(&pose, now, &mut out),
+        }
+        out
+    }
+
+    fn status(&self, goal_id: u64, state: PlanState, message: impl Into<String>) -> Output {
+        let (index, n) = match &self.phase {
+            Phase::Executing {
+                waypoints, index, ..
+            } => (*index as u32, waypoints.len() as u32),
+            _ => (0, 0),
+        };
+        Output::Status(
+            PlanStatus::new(self.cfg.robot_id.clone(), goal_id, state, message)
+                .with_progress(index, n),
+        )
+    }
+
+    /// Ends the active goal in a terminal state.
+    fn finish(&mut self, state: PlanState, message: String, out: &mut Vec<Output>) {
+        if let Some(a) = &self.active {
+            out.push(self.status(a.goal_id, state, message));
+        }
+        self.active = None;
+        self.phase = Phase::Idle;
+    }
+
+    fn cancel_running(&mut self, out: &mut Vec<Output>) {
+        if let Phase::Executing { mb_id, .. } = &self.phase {
+            out.push(Output::Cancel { id: mb_id.clone() });
+        }
+    }
+
+    fn on_goal(
+        &mut self,
+        goal: Result<PoseSpec, ErrorReply>,
+        origin: GoalOrigin,
+        pose: &Result<Pose2, LocalisationError>,
+        now: Instant,
+        out: &mut Vec<Output>,
+    ) {
+        let goal_id = match origin {
+            GoalOrigin::Ros => self.next_goal_id,
+            GoalOrigin::Zenoh { goal_id } => goal_id,
+        };
+        if self.active.as_ref().is_some_and(|a| a.goal_id == goal_id) {
+            // Our own goal coming back, or a repeated publication: nothing new.
+            return;
+        }
+        self.next_goal_id = self.next_goal_id.max(goal_id.saturating_add(1));
+        if self.active.is_some() {
+            self.cancel_running(out);
+            self.finish(
+                PlanState::Cancelled,
+                format!("replaced by goal {goal_id}"),
+                out,
+            );
+        }
+        let target = match goal {
+            Ok(t) => t,
+            Err(e) => {
+                out.push(self.status(goal_id, PlanState::Failed, e.to_string()));
+                return;
+            }
+        };
+        if !(target.x.is_finite() && target.y.is_finite() && target.yaw.is_none_or(f64::is_finite))
+        {
+            let e = ErrorReply::new(
+                ErrorCode::BadRequest,
+                format!("goal must be finite, got {target:?}"),
+            );
+            out.push(self.status(goal_id, PlanState::Failed, e.to_string()));
+            return;
+        }
+        if let Some(info) = &self.map_info
+            && info.world_to_cell(target.x, target.y).is_none()
+        {
+            let e = ErrorReply::new(
+                ErrorCode::GoalOutsideMap,
+                format!(
+                    "goal ({:.3}, {:.3}) m is outside the map `{}` ({} x {} cells of {} m)",
+                    target.x, target.y, self.cfg.map_id, info.width, info.height, info.resolution
+                ),
+            );
+            out.push(self.status(goal_id, PlanState::Failed, e.to_string()));
+            return;
+        }
+        self.active = Some(Active {
+            goal_id,
+            target,
+            replans: 0,
+            attempt: 0,
+            plans: 0,
+            requested: matches!(origin, GoalOrigin::Zenoh { .. }),
+        });
+        out.push(self.status(
+            goal_id,
+            PlanState::Accepted,
+            format!("goal ({:.3}, {:.3}) m", target.x, target.y),
+        ));
+        self.start_planning(pose, now, "", out);
+    }
+
+    /// Asks the planner (or waits for a fresh pose first).
+    fn start_planning(
+        &mut self,
+        pose: &Result<Pose2, LocalisationError>,
+        now: Instant,
+        why: &str,
+        out: &mut Vec<Output>,
+    ) {
+        let Some(a) = self.active.as_mut() else {
+            return;
+        };
+        let goal_id = a.goal_id;
+        match pose {
+            Err(e) => {
+                self.phase = Phase::WaitingForPose;
+                let msg = format!("{why}waiting for localisation: {e}");
+                out.push(self.status(goal_id, PlanState::Accepted, msg));
+            }
+            Ok(p) => {
+                if !a.requested {
+                    let mut g = RobotGoal::new(
+                        self.cfg.robot_id.clone(),
+                        goal_id,
+                        self.cfg.map_id.clone(),
+                        a.target,
+                        self.cfg.planner,
+                    );
+                    g.frame_id = self.cfg.map_frame.clone();
+                    g.start = Some(PoseSpec::new(p.x, p.y, Some(p.yaw)));
+                    g.tolerance_m = Some(self.cfg.goal_tolerance_m);
+                    out.push(Output::RequestPlan(g));
+                }
+                a.requested = false;
+                self.phase = Phase::Planning { since: now };
+                let msg = format!("{why}planning from ({:.3}, {:.3}) m", p.x, p.y);
+                out.push(self.status(goal_id, PlanState::Planning, msg));
+            }
+        }
+    }
+
+    /// Re-plans the active goal from the current pose; `counts` makes it count against the limit.
+    fn replan(
+        &mut self,
+        reason: &str,
+        counts: bool,
+        pose: &Result<Pose2, LocalisationError>,
+        now: Instant,
+        out: &mut Vec<Output>,
+    ) {
+        let Some(a) = self.active.as_mut() else {
+            return;
+        };
+        if counts {
+            a.replans += 1;
+            if a.replans > self.cfg.max_replans {
+                let msg = format!("{reason}; gave up after {} re-plans", self.cfg.max_replans);
+                self.cancel_running(out);
+                self.finish(PlanState::Failed, msg, out);
+                return;
+            }
+        }
+        a.requested = false;
+        self.cancel_running(out);
+        self.start_planning(pose, now, &format!("re-planning ({reason}): "), out);
+    }
+
+    fn check_plan(
+        &self,
+        plan: &vitastar_proto::Plan,
+        robot: Pose2,
+        target: PoseSpec,
+    ) -> Result<(), String> {
+        let first = plan.poses.first().ok_or("the plan has no poses")?;
+        let last = plan.poses.last().ok_or("the plan has no poses")?;
+        if let Some((i, p)) = plan
+            .poses
+            .iter()
+            .enumerate()
+            .find(|(_, p)| !(p.x.is_finite() && p.y.is_finite() && p.yaw.is_finite()))
+        {
+            return Err(format!("pose {i} is not finite ({p:?})"));
+        }
+        if !plan.frame_id.is_empty() && plan.frame_id != self.cfg.map_frame {
+            return Err(format!(
+                "the plan is in frame `{}`, not `{}`",
+                plan.frame_id, self.cfg.map_frame
+            ));
+        }
+        if plan.map_id != self.cfg.map_id {
+            return Err(format!(
+                "the plan is on map `{}`, not `{}`",
+                plan.map_id, self.cfg.map_id
+            ));
+        }
+        let d0 = dist(robot, first.x, first.y);
+        if d0 > self.cfg.start_tolerance_m {
+            return Err(format!(
+                "the plan starts {d0:.3} m from the robot (limit {:.3} m)",
+                self.cfg.start_tolerance_m
+            ));
+        }
+        let d1 = (last.x - target.x).hypot(last.y - target.y);
+        let limit = self.cfg.goal_tolerance_m + 0.25;
+        if d1 > limit {
+            return Err(format!(
+                "the plan ends {d1:.3} m from the goal (limit {limit:.3} m)"
+            ));
+        }
+        Ok(())
+    }
+
+    fn on_plan(
+        &mut self,
+        rp: RobotPlan,
+        pose: &Result<Pose2, LocalisationError>,
+        now: Instant,
+        out: &mut Vec<Output>,
+    ) {
+        let Some(mut a) = self.active.clone() else {
+            return;
+        };
+        if rp.goal_id != a.goal_id || !matches!(self.phase, Phase::Planning { .. }) {
+            return;
+        }
+        if let Some(e) = rp.error {
+            self.finish(PlanState::Failed, format!("planner: {e}"), out);
+            return;
+        }
+        let Some(plan) = rp.plan else {
+            self.finish(
+                PlanState::Failed,
+                "invalid plan: the reply has neither a plan nor an error".into(),
+                out,
+            );
+            return;
+        };
+        let robot = match pose {
+            Ok(p) => *p,
+            Err(_) => {
+                // The plan may be fine but the robot is not where we know: plan again later.
+                self.start_planning(pose, now, "plan dropped: ", out);
+                return;
+            }
+        };
+        if let Err(why) = self.check_plan(&plan, robot, a.target) {
+            self.finish(PlanState::Failed, format!("invalid plan: {why}"), out);
+            return;
+        }
+        let pts: Vec<Pose2> = plan
+            .poses
+            .iter()
+            .map(|p| Pose2::new(p.x, p.y, p.yaw))
+            .collect();
+        let final_yaw = a.target.yaw.unwrap_or(pts[pts.len() - 1].yaw);
+        let path = waypoints::forward_headings(&pts, final_yaw);
+        let wps = waypoints::waypoints(&path, self.cfg.waypoint_spacing_m);
+        out.push(Output::PublishPath(path));
+        // Every executed plan numbers its move_base goals afresh: ids are never reused.
+        a.attempt = a.plans;
+        if let Some(active) = self.active.as_mut() {
+            active.attempt = a.plans;
+            active.plans += 1;
+        }
+        let mb_id = self.mb_id(&a, 0);
+        out.push(Output::SendWaypoint {
+            id: mb_id.clone(),
+            pose: wps[0],
+        });
+        let n = wps.len();
+        self.phase = Phase::Executing {
+            best_dist: dist(robot, wps[0].x, wps[0].y),
+            waypoints: wps,
+            index: 0,
+            mb_id,
+            best_at: now,
+        };
+        let msg = format!("following {n} waypoints, {:.2} m", plan.length_m);
+        out.push(self.status(a.goal_id, PlanState::Executing, msg));
+    }
+
+    fn mb_id(&self, a: &Active, index: usize) -> String {
+        format!(
+            "vitastar-{}-{}-{}-{}",
+            self.cfg.robot_id, a.goal_id, a.attempt, index
+        )
+    }
+
+    fn on_result(
+        &mut self,
+        id: &str,
+        status: u8,
+        text: &str,
+        pose: &Result<Pose2, LocalisationError>,
+        now: Instant,
+        out: &mut Vec<Output>,
+    ) {
+        let Some(a) = self.active.clone() else { return };
+        let Phase::Executing {
+            waypoints,
+            index,
+            mb_id,
+            ..
+        } = &self.phase
+        else {
+            return;
+        };
+        if mb_id != id {
+            return;
+        }
+        let (index, n) = (*index, waypoints.len());
+        match status {
+            goal_status::SUCCEEDED => {
+                let next = index + 1;
+                if next == n {
+                    if let Phase::Executing { index, .. } = &mut self.phase {
+                        *index = next;
+                    }
+                    self.finish(
+                        PlanState::Succeeded,
+                        format!("reached the goal after {n} waypoints"),
+                        out,
+                    );
+                    return;
+                }
+                match pose {
+                    Err(e) => {
+                        self.phase = Phase::WaitingForPose;
+                        out.push(self.status(
+                            a.goal_id,
+                            PlanState::Executing,
+                            format!("paused: {e}"),
+                        ));
+                    }
+                    Ok(p) => {
+                        let wp = waypoints[next];
+                        let mb_id = self.mb_id(&a, next);
+                        out.push(Output::SendWaypoint {
+                            id: mb_id.clone(),
+                            pose: wp,
+                        });
+                        if let Phase::Executing {
+                            index,
+                            mb_id: m,
+                            best_dist,
+                            best_at,
+                            ..
+                        } = &mut self.phase
+                        {
+                            *index = next;
+                            *m = mb_id;
+                            *best_dist = dist(*p, wp.x, wp.y);
+                            *best_at = now;
+                        }
+                        out.push(self.status(
+                            a.goal_id,
+                            PlanState::Executing,
+                            format!("waypoint {next} of {n}"),
+                        ));
+                    }
+                }
+            }
+            goal_status::ABORTED | goal_status::REJECTED => {
+                let reason = format!(
+                    "move_base {} waypoint {index}: {text}",
+                    goal_status::name(status)
+                );
+                // The goal is over on the move_base side: nothing to cancel.
+                self.phase = Phase::Idle;
+                self.replan(&reason, true, pose, now, out);
+            }
+            goal_status::PREEMPTED | goal_status::RECALLED => {
+                let msg = format!(
+                    "move_base {} waypoint {index} (another client took over): {text}",
+                    goal_status::name(status)
+                );
+                self.finish(PlanState::Cancelled, msg, out);
+            }
+            _ => {}
+        }
+    }
+
+    fn on_tick(
+        &mut self,
+        pose: &Result<Pose2, LocalisationError>,
+        now: Instant,
+        out: &mut Vec<Output>,
+    ) {
+        let Some(a) = self.active.clone() else { return };
+        enum Then {
+            Nothing,
+            Plan,
+            Timeout,
+            Pause(String),
+            Blocked,
+        }
+        let then = match &mut self.phase {
+            Phase::Idle => Then::Nothing,
+            Phase::WaitingForPose => {
+                if pose.is_ok() {
+                    Then::Plan
+                } else {
+                    Then::Nothing
+                }
+            }
+            Phase::Planning { since } => {
+                if now.saturating_duration_since(*since) > self.cfg.plan_timeout {
+                    Then::Timeout
+                } else {
+                    Then::Nothing
+                }
+            }
+            Phase::Executing {
+                waypoints,
+                index,
+                best_dist,
+                best_at,
+                ..
+            } => match pose {
+                Err(e) => Then::Pause(format!("paused: {e}")),
+                Ok(p) => {
+                    let wp = waypoints[*index];
+                    let d = dist(*p, wp.x, wp.y);
+                    if d <= *best_dist - self.cfg.blocked_progress_m {
+                        *best_dist = d;
+                        *best_at = now;
+                        Then::Nothing
+                    } else if now.saturating_duration_since(*best_at) > self.cfg.blocked_after {
+                        Then::Blocked
+                    } else {
+                        Then::Nothing
+                    }
+                }
+            },
+        };
+        match then {
+            Then::Nothing => {}
+            Then::Plan => self.start_planning(pose, now, "localisation is back: ", out),
+            Then::Timeout => {
+                let e = ErrorReply::new(
+                    ErrorCode::Timeout,
+                    format!(
+                        "no plan within {:.1} s (is astar-search running and does it serve map `{}`?)",
+                        self.cfg.plan_timeout.as_secs_f64(),
+                        self.cfg.map_id
+                    ),
+                );
+                self.finish(PlanState::Failed, e.to_string(), out);
+            }
+            Then::Pause(msg) => {
+                self.cancel_running(out);
+                self.phase = Phase::WaitingForPose;
+                out.push(self.status(a.goal_id, PlanState::Executing, msg));
+            }
+            Then::Blocked => {
+                let reason = format!(
+                    "blocked: less than {:.2} m of progress in {:.1} s",
+                    self.cfg.blocked_progress_m,
+                    self.cfg.blocked_after.as_secs_f64()
+                );
+                self.replan(&reason, true, pose, now, out);
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use vitastar_proto::{CellMsg, Plan, PlanTimings, PoseMsg};
+
+    fn cfg() -> ExecConfig {
+        ExecConfig {
+            robot_id: "r1".into(),
+            map_id: "m".into(),
+            map_frame: "map".into(),
+            planner: Planner::Astar,
+            goal_tolerance_m: 0.2,
+            waypoint_spacing_m: 1.0,
+            blocked_progress_m: 0.2,
+            blocked_after: Duration::from_secs(5),
+            max_replans: 2,
+            plan_timeout: Duration::from_secs(3),
+            start_tolerance_m: 0.5,
+        }
+    }
+
+    fn plan(goal_id: u64, pts: &[(f64, f64)]) -> RobotPlan {
+        RobotPlan::ok(
+            "r1",
+            goal_id,
+            Plan {
+                version: 1,
+                map_id: "m".into(),
+                map_revision: 1,
+                frame_id: "map".into(),
+                planner: Planner::Astar,
+                poses: pts.iter().map(|&(x, y)| PoseMsg::new(x, y, 0.0)).collect(),
+                cost: 0.0,
+                length_m: 3.0,
+                expansions: 10,
+                start_cell: CellMsg::default(),
+                goal_cell: CellMsg::default(),
+                timings: PlanTimings::default(),
+            },
+        )
+    }
+
+    fn line() -> Vec<(f64, f64)> {
+        (0..=6).map(|i| (i as f64 * 0.5, 0.0)).collect()
+    }
+
+    fn fresh() -> Result<Pose2, LocalisationError> {
+        Ok(Pose2::new(0.0, 0.0, 0.0))
+    }
+
+    fn stale() -> Result<Pose2, LocalisationError> {
+        Err(LocalisationError::Stale {
+            age_s: 1.0,
+            limit_s: 0.5,
+        })
+    }
+
+    fn goal(x: f64, y: f64) -> Input {
+        Input::Goal {
+            goal: Ok(PoseSpec::new(x, y, None)),
+            origin: GoalOrigin::Ros,
+        }
+    }
+
+    fn states(out: &[Output]) -> Vec<PlanState> {
+        out.iter()
+            .filter_map(|o| match o {
+                Output::Status(s) => Some(s.state),
+                _ => None,
+            })
+            .collect()
+    }
+
+    fn sent(out: &[Output]) -> Vec<(String, f64, f64, f64)> {
+        out.iter()
+            .filter_map(|o| match o {
+                Output::SendWaypoint { id, pose } => Some((id.clone(), pose.x, pose.y, pose.yaw)),
+                _ => None,
+            })
+            .collect()
+    }
+
+    fn result(id: &str, status: u8) -> Input {
+        Input::MoveBaseResult {
+            id: id.into(),
+            status,
+            text: "t".into(),
+        }
+    }
+
+    #[test]
+    fn goal_to_plan_to_waypoints_in_order_to_success() {
+        let t = Instant::now();
+        let mut ex = Executor::new(cfg(), 7);
+        let out = ex.handle(goal(3.0, 0.0), fresh(), t);
+        assert_eq!(states(&out), vec![PlanState::Accepted, PlanState::Planning]);
+        let Output::RequestPlan(g) = &out[1] else {
+            panic!("{out:?}")
+        };
+        assert_eq!(
+            (g.goal_id, g.map_id.as_str(), g.robot_id.as_str()),
+            (7, "m", "r1")
+        );
+        assert_eq!(g.start, Some(PoseSpec::new(0.0, 0.0, Some(0.0))));
+        assert_eq!(g.tolerance_m, Some(0.2));
+
+        let out = ex.handle(Input::Plan(plan(7, &line())), fresh(), t);
+        let Output::PublishPath(path) = &out[0] else {
+            panic!("{out:?}")
+        };
+        assert_eq!(path.len(), 7);
+        assert_eq!(
+            sent(&out),
+            vec![("vitastar-r1-7-0-0".to_string(), 1.0, 0.0, 0.0)]
+        );
+        assert_eq!(states(&out), vec![PlanState::Executing]);
+
+        let out = ex.handle(
+            result("vitastar-r1-7-0-0", goal_status::SUCCEEDED),
+            fresh(),
+            t,
+        );
+        assert_eq!(sent(&out)[0].0, "vitastar-r1-7-0-1");
+        let out = ex.handle(
+            result("vitastar-r1-7-0-1", goal_status::SUCCEEDED),
+            fresh(),
+            t,
+        );
+        assert_eq!(
+            sent(&out),
+            vec![("vitastar-r1-7-0-2".to_string(), 3.0, 0.0, 0.0)]
+        );
+        // A result for some other goal id changes nothing.
+        assert!(
+            ex.handle(result("other", goal_status::SUCCEEDED), fresh(), t)
+                .is_empty()
+        );
+        let out = ex.handle(
+            result("vitastar-r1-7-0-2", goal_status::SUCCEEDED),
+            fresh(),
+            t,
+        );
+        let Output::Status(s) = &out[0] else { panic!() };
+        assert_eq!(
+            (s.state, s.waypoint, s.waypoints),
+            (PlanState::Succeeded, 3, 3)
+        );
+        assert_eq!(ex.phase_name(), "idle");
+        // The next goal from ROS gets the next id.
+        let out = ex.handle(goal(1.0, 0.0), fresh(), t);
+        let Output::RequestPlan(g) = &out[1] else {
+            panic!()
+        };
+        assert_eq!(g.goal_id, 8);
+    }
+
+    #[test]
+    fn a_new_goal_cancels_the_running_one() {
+        let t = Instant::now();
+        let mut ex = Executor::new(cfg(), 1);
+        ex.handle(goal(3.0, 0.0), fresh(), t);
+        ex.handle(Input::Plan(plan(1, &line())), fresh(), t);
+        let out = ex.handle(goal(0.0, 3.0), fresh(), t);
+        assert_eq!(
+            out[0],
+            Output::Cancel {
+                id: "vitastar-r1-1-0-0".into()
+            }
+        );
+        let Output::Status(s) = &out[1] else { panic!() };
+        assert_eq!((s.goal_id, s.state), (1, PlanState::Cancelled));
+        assert_eq!(
+            states(&out[2..]),
+            vec![PlanState::Accepted, PlanState::Planning]
+        );
+        // A late plan for the old goal is ignored.
+        assert!(
+            ex.handle(Input::Plan(plan(1, &line())), fresh(), t)
+                .is_empty()
+        );
+        assert_eq!(ex.active_goal(), Some(2));
+    }
+
+    #[test]
+    fn nothing_is_sent_from_a_stale_pose() {
+        let t = Instant::now();
+        let mut ex = Executor::new(cfg(), 1);
+        let out = ex.handle(goal(3.0, 0.0), stale(), t);
+        assert!(
+            !out.iter()
+                .any(|o| matches!(o, Output::RequestPlan(_) | Output::SendWaypoint { .. }))
+        );
+        let Output::Status(s) = &out[1] else { panic!() };
+        assert!(
+            s.message
+                .contains("waiting for localisation: localisation is stale"),
+            "{}",
+            s.message
+        );
+        assert!(ex.handle(Input::Tick, stale(), t).is_empty());
+        // Localisation back: the plan is requested from the fresh pose.
+        let out = ex.handle(Input::Tick, fresh(), t);
+        assert!(matches!(out[0], Output::RequestPlan(_)));
+        // The plan arrives but the pose went stale meanwhile: no waypoint.
+        let out = ex.handle(Input::Plan(plan(1, &line())), stale(), t);
+        assert!(sent(&out).is_empty(), "{out:?}");
+        assert_eq!(ex.phase_name(), "waiting-for-pose");
+        ex.handle(Input::Tick, fresh(), t);
+        let out = ex.handle(Input::Plan(plan(1, &line())), fresh(), t);
+        assert_eq!(sent(&out).len(), 1);
+        // Stale while executing: the move_base goal is cancelled; after a waypoint succeeds
+        // while stale the next one is held back.
+        let out = ex.handle(Input::Tick, stale(), t);
+        assert_eq!(
+            out[0],
+            Output::Cancel {
+                id: "vitastar-r1-1-0-0".into()
+            }
+        );
+        assert!(ex.handle(Input::Tick, stale(), t).is_empty());
+        let out = ex.handle(Input::Tick, fresh(), t);
+        assert!(matches!(out[0], Output::RequestPlan(_)));
+        ex.handle(Input::Plan(plan(1, &line())), fresh(), t);
+        let out = ex.handle(
+            result("vitastar-r1-1-1-0", goal_status::SUCCEEDED),
+            stale(),
+            t,
+        );
+        assert!(sent(&out).is_empty() && out.len() == 1, "{out:?}");
+    }
+
+    #[test]
+    fn invalid_plans_are_never_executed() {
+        let t = Instant::now();
+        let cases: Vec<(RobotPlan, &str)> = vec![
+            (plan(1, &[]), "invalid plan: the plan has no poses"),
+            (
+                plan(1, &[(0.0, 0.0), (f64::NAN, 0.0), (3.0, 0.0)]),
+                "invalid plan: pose 1 is not finite",
+            ),
+            (
+                plan(1, &[(2.0, 0.0), (3.0, 0.0)]),
+                "invalid plan: the plan starts 2.000 m from the robot",
+            ),
+            (
+                plan(1, &[(0.0, 0.0), (1.0, 0.0)]),
+                "invalid plan: the plan ends 2.000 m from the goal",
+            ),
+            (
+                RobotPlan::err(
+                    "r1",
+                    1,
+                    ErrorReply::new(
+                        ErrorCode::GoalOccupied,
+                        "goal cell (3, 4) is inside an obstacle",
+                    ),
+                ),
+                "planner: GOAL_OCCUPIED (206): goal cell (3, 4) is inside an obstacle",
+            ),
+            (
+                RobotPlan {
+                    version: 1,
+                    robot_id: "r1".into(),
+                    goal_id: 1,
+                    plan: None,
+                    error: None,
+                },
+                "invalid plan: the reply has neither a plan nor an error",
+            ),
+        ];
+        for (p, want) in cases {
+            let mut ex = Executor::new(cfg(), 1);
+            ex.handle(goal(3.0, 0.0), fresh(), t);
+            let out = ex.handle(Input::Plan(p), fresh(), t);
+            assert!(sent(&out).is_empty(), "{out:?}");
+            let Output::Status(s) = &out[0] else {
+                panic!("{out:?}")
+            };
+            assert_eq!(s.state, PlanState::Failed);
+            assert!(s.message.starts_with(want), "{} vs {want}", s.message);
+            assert_eq!(ex.phase_name(), "idle");
+        }
+        let mut ex = Executor::new(cfg(), 1);
+        ex.handle(goal(3.0, 0.0), fresh(), t);
+        let mut p = plan(1, &line());
+        p.plan.as_mut().unwrap().frame_id = "odom".into();
+        let out = ex.handle(Input::Plan(p), fresh(), t);
+        assert!(
+            matches!(&out[0], Output::Status(s) if s.message == "invalid plan: the plan is in frame `odom`, not `map`")
+        );
+    }
+
+    #[test]
+    fn malformed_and_off_map_goals_fail_before_planning() {
+        let t = Instant::now();
+        let mut ex = Executor::new(cfg(), 1);
+        let bad = ErrorReply::new(
+            ErrorCode::TfError,
+            "goal frame `odom` is not the map frame `map`",
+        );
+        let out = ex.handle(
+            Input::Goal {
+                goal: Err(bad),
+                origin: GoalOrigin::Ros,
+            },
+            fresh(),
+            t,
+        );
+        assert_eq!(states(&out), vec![PlanState::Failed]);
+        let out = ex.handle(goal(f64::INFINITY, 0.0), fresh(), t);
+        assert!(
+            matches!(&out[0], Output::Status(s) if s.message.starts_with("BAD_REQUEST (250): goal must be finite"))
+        );
+        ex.handle(
+            Input::MapInfo(MapInfo::new(10, 10, 0.1, Pose2::new(0.0, 0.0, 0.0)).unwrap()),
+            fresh(),
+            t,
+        );
+        let out = ex.handle(goal(1.5, 0.5), fresh(), t);
+        let Output::Status(s) = &out[0] else { panic!() };
+        assert_eq!(
+            s.message,
+            "GOAL_OUTSIDE_MAP (204): goal (1.500, 0.500) m is outside the map `m` (10 x 10 cells of 0.1 m)"
+        );
+        assert!(!out.iter().any(|o| matches!(o, Output::RequestPlan(_))));
+        assert_eq!(ex.active_goal(), None);
+    }
+
+    #[test]
+    fn aborted_or_blocked_goals_are_replanned_then_fail() {
+        let t = Instant::now();
+        let mut ex = Executor::new(cfg(), 1);
+        ex.handle(goal(3.0, 0.0), fresh(), t);
+        ex.handle(Input::Plan(plan(1, &line())), fresh(), t);
+        let out = ex.handle(
+            result("vitastar-r1-1-0-0", goal_status::ABORTED),
+            fresh(),
+            t,
+        );
+        assert!(matches!(out[0], Output::RequestPlan(_)), "{out:?}");
+        assert!(!out.iter().any(|o| matches!(o, Output::Cancel { .. })));
+        ex.handle(Input::Plan(plan(1, &line())), fresh(), t);
+        // No progress for longer than blocked_after: cancel and re-plan (second re-plan).
+        assert!(
+            ex.handle(Input::Tick, fresh(), t + Duration::from_secs(4))
+                .is_empty()
+        );
+        let out = ex.handle(Input::Tick, fresh(), t + Duration::from_secs(6));
+        assert_eq!(
+            out[0],
+            Output::Cancel {
+                id: "vitastar-r1-1-1-0".into()
+            }
+        );
+        assert!(matches!(out[1], Output::RequestPlan(_)));
+        ex.handle(Input::Plan(plan(1, &line())), fresh(), t);
+        // Progress resets the clock.
+        let moved = || Ok(Pose2::new(0.5, 0.0, 0.0));
+        assert!(
+            ex.handle(Input::Tick, moved(), t + Duration::from_secs(4))
+                .is_empty()
+        );
+        assert!(
+            ex.handle(Input::Tick, moved(), t + Duration::from_secs(8))
+                .is_empty()
+        );
+        // Third failure exceeds max_replans = 2.
+        let out = ex.handle(
+            result("vitastar-r1-1-2-0", goal_status::REJECTED),
+            moved(),
+            t,
+        );
+        let Output::Status(s) = &out[0] else {
+            panic!("{out:?}")
+        };
+        assert_eq!(s.state, PlanState::Failed);
+        assert_eq!(
+            s.message,
+            "move_base REJECTED waypoint 0: t; gave up after 2 re-plans"
+        );
+    }
+
+    #[test]
+    fn map_change_replans_and_planner_silence_times_out() {
+        let t = Instant::now();
+        let mut ex = Executor::new(cfg(), 1);
+        ex.handle(goal(3.0, 0.0), fresh(), t);
+        ex.handle(Input::Plan(plan(1, &line())), fresh(), t);
+        let out = ex.handle(Input::MapChanged, fresh(), t);
+        assert_eq!(
+            out[0],
+            Output::Cancel {
+                id: "vitastar-r1-1-0-0".into()
+            }
+        );
+        assert!(matches!(out[1], Output::RequestPlan(_)));
+        let out = ex.handle(Input::Tick, fresh(), t + Duration::from_secs(4));
+        let Output::Status(s) = &out[0] else { panic!() };
+        assert_eq!(s.state, PlanState::Failed);
+        assert!(
+            s.message.starts_with("TIMEOUT (207): no plan within 3.0 s"),
+            "{}",
+            s.message
+        );
+    }
+
+    #[test]
+    fn zenoh_goals_are_not_requested_twice_and_preemption_cancels() {
+        let t = Instant::now();
+        let mut ex = Executor::new(cfg(), 1);
+        let z = Input::Goal {
+            goal: Ok(PoseSpec::new(3.0, 0.0, Some(1.0))),
+            origin: GoalOrigin::Zenoh { goal_id: 40 },
+        };
+        let out = ex.handle(z.clone(), fresh(), t);
+        assert!(!out.iter().any(|o| matches!(o, Output::RequestPlan(_))));
+        assert!(ex.handle(z, fresh(), t).is_empty());
+        let out = ex.handle(Input::Plan(plan(40, &line())), fresh(), t);
+        let Output::PublishPath(path) = &out[0] else {
+            panic!()
+        };
+        assert_eq!(path.last().unwrap().yaw, 1.0);
+        let out = ex.handle(
+            result("vitastar-r1-40-0-0", goal_status::PREEMPTED),
+            fresh(),
+            t,
+        );
+        assert_eq!(states(&out), vec![PlanState::Cancelled]);
+        // Later ROS goals are numbered after the Zenoh one.
+        let out = ex.handle(goal(1.0, 0.0), fresh(), t);
+        assert!(matches!(&out[1], Output::RequestPlan(g) if g.goal_id == 41));
+    }
+}

@@ -1,0 +1,507 @@
+//! Localisation from a motion-capture system (PhaseSpace): rigid-body samples, the transform
+//! from the tracking frame to the map frame, dropouts and staleness.
+//!
+//! The robot's heading is the direction of the rigid body's local **x axis** projected onto the
+//! map's ground plane, so it does not depend on which body axis the tracker calls "up".
+
+use std::time::{Duration, Instant};
+
+use serde::Deserialize;
+use vitastar_core::Pose2;
+
+/// A unit quaternion (w, x, y, z), Hamilton convention as in ROS.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Quat {
+    pub w: f64,
+    pub x: f64,
+    pub y: f64,
+    pub z: f64,
+}
+
+impl Quat {
+    pub const IDENTITY: Quat = Quat {
+        w: 1.0,
+        x: 0.0,
+        y: 0.0,
+        z: 0.0,
+    };
+
+    /// Rotation by `angle` radians about the unit axis `(ax, ay, az)`.
+    pub fn from_axis_angle(ax: f64, ay: f64, az: f64, angle: f64) -> Quat {
+        let (s, c) = (angle / 2.0).sin_cos();
+        Quat {
+            w: c,
+            x: ax * s,
+            y: ay * s,
+            z: az * s,
+        }
+    }
+
+    /// Rotation about +z (a heading).
+    pub fn from_yaw(yaw: f64) -> Quat {
+        Self::from_axis_angle(0.0, 0.0, 1.0, yaw)
+    }
+
+    /// Hamilton product `self ⊗ o` (apply `o` first, then `self`).
+    pub fn mul(self, o: Quat) -> Quat {
+        Quat {
+            w: self.w * o.w - self.x * o.x - self.y * o.y - self.z * o.z,
+            x: self.w * o.x + self.x * o.w + self.y * o.z - self.z * o.y,
+            y: self.w * o.y - self.x * o.z + self.y * o.w + self.z * o.x,
+            z: self.w * o.z + self.x * o.y - self.y * o.x + self.z * o.w,
+        }
+    }
+
+    /// The quaternion scaled to unit norm; `None` when it is not finite or (nearly) zero.
+    pub fn normalized(self) -> Option<Quat> {
+        let n = (self.w * self.w + self.x * self.x + self.y * self.y + self.z * self.z).sqrt();
+        if !n.is_finite() || n < 1e-6 {
+            return None;
+        }
+        Some(Quat {
+            w: self.w / n,
+            x: self.x / n,
+            y: self.y / n,
+            z: self.z / n,
+        })
+    }
+
+    /// Rotates a vector.
+    pub fn rotate(self, v: [f64; 3]) -> [f64; 3] {
+        let p = Quat {
+            w: 0.0,
+            x: v[0],
+            y: v[1],
+            z: v[2],
+        };
+        let conj = Quat {
+            w: self.w,
+            x: -self.x,
+            y: -self.y,
+            z: -self.z,
+        };
+        let r = self.mul(p).mul(conj);
+        [r.x, r.y, r.z]
+    }
+
+    /// Yaw of a rotation (ZYX convention): the heading of the rotated x axis in the x-y plane.
+    pub fn yaw(self) -> f64 {
+        (2.0 * (self.w * self.z + self.x * self.y))
+            .atan2(1.0 - 2.0 * (self.y * self.y + self.z * self.z))
+    }
+}
+
+/// A 3D pose: position and orientation.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Pose3 {
+    pub position: [f64; 3],
+    pub orientation: Quat,
+}
+
+/// Axis convention of the tracking frame.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Axes {
+    /// x forward, y left, z up: ROS (REP 103). No change.
+    ZUp,
+    /// y up, x and z on the floor (PhaseSpace's native frame): rotated +90° about x, so that
+    /// `(x, y, z)_map = (x, -z, y)_tracking`. This is a proper rotation (determinant +1): a body
+    /// turning counter-clockwise seen from above turns counter-clockwise in the map as well.
+    YUp,
+}
+
+/// Tracking frame → map frame: axis change, unit scale, then a planar offset.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct MocapTransform {
+    pub axes: Axes,
+    /// Metres per tracking unit (0.001 for millimetres).
+    pub scale: f64,
+    /// Position of the (axis-changed) tracking origin in the map frame, metres.
+    pub offset: [f64; 3],
+    /// Rotation of the (axis-changed) tracking frame about the map's z axis, radians.
+    pub offset_yaw: f64,
+}
+
+impl MocapTransform {
+    pub const IDENTITY: MocapTransform = MocapTransform {
+        axes: Axes::ZUp,
+        scale: 1.0,
+        offset: [0.0; 3],
+        offset_yaw: 0.0,
+    };
+
+    /// The pose in the map frame.
+    pub fn apply(&self, raw: Pose3) -> Result<Pose3, SampleError> {
+        if !raw.position.iter().all(|v| v.is_finite()) {
+            return Err(SampleError::NotFinite);
+        }
+        let q = raw
+            .orientation
+            .normalized()
+            .ok_or(SampleError::BadOrientation)?;
+        let p = raw.position.map(|v| v * self.scale);
+        let (p, q) = match self.axes {
+            Axes::ZUp => (p, q),
+            Axes::YUp => {
+                let c = Quat::from_axis_angle(1.0, 0.0, 0.0, std::f64::consts::FRAC_PI_2);
+                (c.rotate(p), c.mul(q))
+            }
+        };
+        let o = Quat::from_yaw(self.offset_yaw);
+        let p = o.rotate(p);
+        Ok(Pose3 {
+            position: [
+                p[0] + self.offset[0],
+                p[1] + self.offset[1],
+                p[2] + self.offset[2],
+            ],
+            orientation: o.mul(q),
+        })
+    }
+
+    /// The planar pose in the map frame: position x, y and the heading of the body's x axis.
+    pub fn to_map_pose2(&self, raw: Pose3) -> Result<Pose2, SampleError> {
+        let p = self.apply(raw)?;
+        let fwd = p.orientation.rotate([1.0, 0.0, 0.0]);
+        if fwd[0].hypot(fwd[1]) < 1e-3 {
+            return Err(SampleError::BodyAxisVertical);
+        }
+        Ok(Pose2::new(
+            p.position[0],
+            p.position[1],
+            fwd[1].atan2(fwd[0]),
+        ))
+    }
+}
+
+/// Why one sample gives no pose.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum SampleError {
+    #[error("rigid body {id} is not in the message")]
+    RigidMissing { id: u32 },
+    #[error("rigid body {id} dropped out (condition {cond})")]
+    Dropout { id: u32, cond: f32 },
+    #[error("position is not finite")]
+    NotFinite,
+    #[error("orientation quaternion is zero or not finite")]
+    BadOrientation,
+    #[error("the body's x axis points straight up or down: no heading")]
+    BodyAxisVertical,
+}
+
+/// One rigid body of a `phasespace_msgs/Rigids` message (raw tracking-frame values).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RigidSample {
+    pub id: u32,
+    pub cond: f32,
+    pub position: [f64; 3],
+    /// (w, x, y, z)
+    pub orientation: Quat,
+}
+
+/// The pose of rigid body `id` among `rigids`: a condition ≤ 0 (or not a number) is a dropout.
+pub fn select_rigid(rigids: &[RigidSample], id: u32) -> Result<Pose3, SampleError> {
+    let r = rigids
+        .iter()
+        .find(|r| r.id == id)
+        .ok_or(SampleError::RigidMissing { id })?;
+    if !(r.cond > 0.0) {
+        return Err(SampleError::Dropout { id, cond: r.cond });
+    }
+    Ok(Pose3 {
+        position: r.position,
+        orientation: r.orientation,
+    })
+}
+
+/// Why there is no usable robot pose right now.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum LocalisationError {
+    #[error("no pose received yet")]
+    NoPose,
+    #[error("localisation is stale: last good pose {age_s:.2} s ago (limit {limit_s:.2} s)")]
+    Stale { age_s: f64, limit_s: f64 },
+}
+
+/// Keeps the last good pose and says whether it is still fresh.
+#[derive(Clone, Debug)]
+pub struct PoseTracker {
+    stale_after: Duration,
+    last: Option<(Pose2, Instant)>,
+    /// Samples that gave no pose (dropouts, bad values), for logs.
+    pub rejected: u64,
+    pub accepted: u64,
+    /// The last rejection, for logs and status messages.
+    pub last_error: Option<SampleError>,
+}
+
+impl PoseTracker {
+    pub fn new(stale_after: Duration) -> Self {
+        Self {
+            stale_after,
+            last: None,
+            rejected: 0,
+            accepted: 0,
+            last_error: None,
+        }
+    }
+
+    /// Records one sample received at `now`. A rejected sample leaves the last good pose as it
+    /// was: it ages and turns stale after the timeout.
+    pub fn update(&mut self, sample: Result<Pose2, SampleError>, now: Instant) {
+        match sample {
+            Ok(p) => {
+                self.last = Some((p, now));
+                self.accepted += 1;
+            }
+            Err(e) => {
+                self.rejected += 1;
+                self.last_error = Some(e);
+            }
+        }
+    }
+
+    /// The pose when it is fresh at `now`.
+    pub fn current(&self, now: Instant) -> Result<Pose2, LocalisationError> {
+        let (p, at) = self.last.ok_or(LocalisationError::NoPose)?;
+        let age = now.saturating_duration_since(at);
+        if age > self.stale_after {
+            return Err(LocalisationError::Stale {
+                age_s: age.as_secs_f64(),
+                limit_s: self.stale_after.as_secs_f64(),
+            });
+        }
+        Ok(p)
+    }
+
+    /// The last good pose however old it is.
+    pub fn last(&self) -> Option<(Pose2, Instant)> {
+        self.last
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::f64::consts::{FRAC_PI_2, PI};
+
+    fn close(a: f64, b: f64) -> bool {
+        (a - b).abs() < 1e-9
+    }
+
+    fn yaw_diff(a: f64, b: f64) -> f64 {
+        let d = (a - b).rem_euclid(2.0 * PI);
+        d.min(2.0 * PI - d)
+    }
+
+    #[test]
+    fn z_up_identity_keeps_position_and_heading() {
+        let raw = Pose3 {
+            position: [1.0, 2.0, 0.3],
+            orientation: Quat::from_yaw(0.7),
+        };
+        let p = MocapTransform::IDENTITY.to_map_pose2(raw).unwrap();
+        assert!(
+            close(p.x, 1.0) && close(p.y, 2.0) && close(p.yaw, 0.7),
+            "{p:?}"
+        );
+    }
+
+    #[test]
+    fn y_up_positions_map_to_x_minus_z() {
+        let t = MocapTransform {
+            axes: Axes::YUp,
+            ..MocapTransform::IDENTITY
+        };
+        let p = t
+            .apply(Pose3 {
+                position: [1.0, 2.0, 3.0],
+                orientation: Quat::IDENTITY,
+            })
+            .unwrap();
+        let [x, y, z] = p.position;
+        assert!(
+            close(x, 1.0) && close(y, -3.0) && close(z, 2.0),
+            "{:?}",
+            p.position
+        );
+    }
+
+    /// Handedness: a rigid body turned by a known +θ about the tracking frame's up axis must
+    /// turn by +θ (counter-clockwise seen from above) in the map, for both conventions.
+    #[test]
+    fn a_known_rotation_about_up_keeps_its_sense() {
+        for theta in [0.3, FRAC_PI_2, 2.5, -1.2] {
+            let z_up = MocapTransform::IDENTITY
+                .to_map_pose2(Pose3 {
+                    position: [0.0; 3],
+                    orientation: Quat::from_axis_angle(0.0, 0.0, 1.0, theta),
+                })
+                .unwrap();
+            assert!(
+                yaw_diff(z_up.yaw, theta) < 1e-9,
+                "z_up {theta}: {}",
+                z_up.yaw
+            );
+            let t = MocapTransform {
+                axes: Axes::YUp,
+                ..MocapTransform::IDENTITY
+            };
+            let y_up = t
+                .to_map_pose2(Pose3 {
+                    position: [0.0; 3],
+                    orientation: Quat::from_axis_angle(0.0, 1.0, 0.0, theta),
+                })
+                .unwrap();
+            assert!(
+                yaw_diff(y_up.yaw, theta) < 1e-9,
+                "y_up {theta}: {}",
+                y_up.yaw
+            );
+        }
+        // The axis swap (x, z, y) some drivers use is a reflection: the same physical turn comes
+        // out with the opposite sign, which is why it is not offered.
+        let q = Quat::from_axis_angle(0.0, 1.0, 0.0, 0.5);
+        let fwd = q.rotate([1.0, 0.0, 0.0]);
+        let swapped_yaw = fwd[2].atan2(fwd[0]); // (x, z) of the tracking frame taken as (x, y)
+        assert!(yaw_diff(swapped_yaw, -0.5) < 1e-9);
+    }
+
+    #[test]
+    fn walking_in_a_y_up_frame_moves_the_robot_in_the_map_plane() {
+        // The robot walks along tracking -z (which is map +y) while facing that way.
+        let t = MocapTransform {
+            axes: Axes::YUp,
+            scale: 0.001,
+            offset: [10.0, 20.0, 0.0],
+            offset_yaw: 0.0,
+        };
+        let facing = Quat::from_axis_angle(0.0, 1.0, 0.0, FRAC_PI_2); // x turned towards -z
+        let p = t
+            .to_map_pose2(Pose3 {
+                position: [0.0, 500.0, -2000.0],
+                orientation: facing,
+            })
+            .unwrap();
+        assert!(close(p.x, 10.0) && close(p.y, 22.0), "{p:?}");
+        assert!(yaw_diff(p.yaw, FRAC_PI_2) < 1e-9, "{p:?}");
+    }
+
+    #[test]
+    fn offset_rotates_then_translates() {
+        let t = MocapTransform {
+            axes: Axes::ZUp,
+            scale: 1.0,
+            offset: [1.0, 0.0, 0.0],
+            offset_yaw: FRAC_PI_2,
+        };
+        let p = t
+            .to_map_pose2(Pose3 {
+                position: [2.0, 0.0, 0.0],
+                orientation: Quat::IDENTITY,
+            })
+            .unwrap();
+        assert!(
+            close(p.x, 1.0) && close(p.y, 2.0) && close(p.yaw, FRAC_PI_2),
+            "{p:?}"
+        );
+    }
+
+    #[test]
+    fn non_unit_quaternions_are_normalised_and_bad_ones_refused() {
+        let q = Quat::from_yaw(1.0);
+        let scaled = Quat {
+            w: q.w * 3.0,
+            x: 0.0,
+            y: 0.0,
+            z: q.z * 3.0,
+        };
+        let p = MocapTransform::IDENTITY
+            .to_map_pose2(Pose3 {
+                position: [0.0; 3],
+                orientation: scaled,
+            })
+            .unwrap();
+        assert!(close(p.yaw, 1.0));
+        let zero = Quat {
+            w: 0.0,
+            x: 0.0,
+            y: 0.0,
+            z: 0.0,
+        };
+        assert_eq!(
+            MocapTransform::IDENTITY.to_map_pose2(Pose3 {
+                position: [0.0; 3],
+                orientation: zero
+            }),
+            Err(SampleError::BadOrientation)
+        );
+        let nan = Pose3 {
+            position: [f64::NAN, 0.0, 0.0],
+            orientation: Quat::IDENTITY,
+        };
+        assert_eq!(
+            MocapTransform::IDENTITY.to_map_pose2(nan),
+            Err(SampleError::NotFinite)
+        );
+        let up = Quat::from_axis_angle(0.0, 1.0, 0.0, -FRAC_PI_2); // body x straight up
+        assert_eq!(
+            MocapTransform::IDENTITY.to_map_pose2(Pose3 {
+                position: [0.0; 3],
+                orientation: up
+            }),
+            Err(SampleError::BodyAxisVertical)
+        );
+    }
+
+    #[test]
+    fn rigid_selection_and_dropouts() {
+        let r = |id, cond| RigidSample {
+            id,
+            cond,
+            position: [id as f64, 0.0, 0.0],
+            orientation: Quat::IDENTITY,
+        };
+        let msg = [r(1, 1.0), r(2, 0.0), r(3, -1.0), r(4, f32::NAN)];
+        assert_eq!(select_rigid(&msg, 1).unwrap().position[0], 1.0);
+        assert_eq!(
+            select_rigid(&msg, 2),
+            Err(SampleError::Dropout { id: 2, cond: 0.0 })
+        );
+        assert_eq!(
+            select_rigid(&msg, 3),
+            Err(SampleError::Dropout { id: 3, cond: -1.0 })
+        );
+        assert!(matches!(
+            select_rigid(&msg, 4),
+            Err(SampleError::Dropout { id: 4, .. })
+        ));
+        assert_eq!(
+            select_rigid(&msg, 9),
+            Err(SampleError::RigidMissing { id: 9 })
+        );
+    }
+
+    #[test]
+    fn tracker_goes_stale_after_the_timeout_and_dropouts_do_not_refresh_it() {
+        let t0 = Instant::now();
+        let ms = Duration::from_millis;
+        let mut tr = PoseTracker::new(ms(500));
+        assert_eq!(tr.current(t0), Err(LocalisationError::NoPose));
+        tr.update(Ok(Pose2::new(1.0, 2.0, 0.0)), t0);
+        assert_eq!(tr.current(t0 + ms(500)).unwrap(), Pose2::new(1.0, 2.0, 0.0));
+        tr.update(
+            Err(SampleError::Dropout { id: 1, cond: -1.0 }),
+            t0 + ms(400),
+        );
+        match tr.current(t0 + ms(600)) {
+            Err(LocalisationError::Stale { age_s, limit_s }) => {
+                assert!((age_s - 0.6).abs() < 1e-9 && (limit_s - 0.5).abs() < 1e-9)
+            }
+            other => panic!("expected stale, got {other:?}"),
+        }
+        tr.update(Ok(Pose2::new(1.5, 2.0, 0.0)), t0 + ms(700));
+        assert_eq!(tr.current(t0 + ms(800)).unwrap().x, 1.5);
+        assert_eq!((tr.accepted, tr.rejected), (2, 1));
+    }
+}
