@@ -1,0 +1,231 @@
+//! `vitastar_search`: the project's search (`vitastar_core::search`, the one definition used at
+//! run time) for Python training code, batched, with the GIL released.
+//!
+//! - `search(free, starts, goals, mode, cost=None, alpha=0.5, max_expansions=None, threads=1)`
+//!   runs one search per batch element and returns `(closed, paths, expansions, found, costs)`.
+//! - `guided_grad(free, starts, goals, cost, upstream, alpha=0.5, tau=..., max_expansions=None,
+//!   threads=1)` returns `∂L/∂cost` of Neural A*'s straight-through search given
+//!   `upstream = ∂L/∂closed` (see `grad.rs` for the closed form).
+//!
+//! Arrays: `free` uint8 (B, H, W), non-zero = free; `cost` float32 (B, H, W) in (0, 1];
+//! `starts`/`goals` int64 (B, 2) as (row, col); `upstream` float64 (B, H, W). Every array must be
+//! C-contiguous. Errors (bad shapes, a blocked start, guidance out of range) raise `ValueError`.
+
+pub mod grad;
+
+use numpy::ndarray::{Array1, Array3};
+use numpy::{IntoPyArray, PyReadonlyArray2, PyReadonlyArray3, PyUntypedArrayMethods};
+use pyo3::exceptions::PyValueError;
+use pyo3::prelude::*;
+use pyo3::types::PyTuple;
+use vitastar_core::Cell;
+
+use grad::{Forward, Kind, Problem, parallel};
+
+struct Batch<'a> {
+    b: usize,
+    h: usize,
+    w: usize,
+    free: &'a [u8],
+    cost: Option<&'a [f32]>,
+    starts: &'a [i64],
+    goals: &'a [i64],
+}
+
+impl<'a> Batch<'a> {
+    fn problem(&self, i: usize) -> Result<Problem<'a>, String> {
+        let n = self.h * self.w;
+        let cell = |v: &[i64], what: &str| -> Result<Cell, String> {
+            let (r, c) = (v[2 * i], v[2 * i + 1]);
+            if r < 0 || c < 0 || r as usize >= self.h || c as usize >= self.w {
+                return Err(format!(
+                    "{what} {i} = (row {r}, col {c}) is outside the {}x{} map",
+                    self.w, self.h
+                ));
+            }
+            Ok(Cell::new(c as u32, r as u32))
+        };
+        Ok(Problem {
+            width: self.w as u32,
+            height: self.h as u32,
+            free: &self.free[i * n..(i + 1) * n],
+            cost: self.cost.map(|c| &c[i * n..(i + 1) * n]),
+            start: cell(self.starts, "start")?,
+            goal: cell(self.goals, "goal")?,
+        })
+    }
+}
+
+fn value_err(e: impl std::fmt::Display) -> PyErr {
+    PyValueError::new_err(e.to_string())
+}
+
+fn batch<'a>(
+    free: &'a PyReadonlyArray3<'_, u8>,
+    starts: &'a PyReadonlyArray2<'_, i64>,
+    goals: &'a PyReadonlyArray2<'_, i64>,
+    cost: Option<&'a PyReadonlyArray3<'_, f32>>,
+) -> PyResult<Batch<'a>> {
+    let shape = free.shape();
+    let (b, h, w) = (shape[0], shape[1], shape[2]);
+    if h == 0 || w == 0 {
+        return Err(value_err("maps must not be empty"));
+    }
+    for (name, s) in [("starts", starts.shape()), ("goals", goals.shape())] {
+        if s != [b, 2] {
+            return Err(value_err(format!(
+                "{name} must have shape ({b}, 2), got {s:?}"
+            )));
+        }
+    }
+    if let Some(c) = cost {
+        if c.shape() != shape {
+            return Err(value_err(format!(
+                "cost must have shape {shape:?}, got {:?}",
+                c.shape()
+            )));
+        }
+    }
+    Ok(Batch {
+        b,
+        h,
+        w,
+        free: free.as_slice().map_err(value_err)?,
+        cost: match cost {
+            Some(c) => Some(c.as_slice().map_err(value_err)?),
+            None => None,
+        },
+        starts: starts.as_slice().map_err(value_err)?,
+        goals: goals.as_slice().map_err(value_err)?,
+    })
+}
+
+/// Runs one search per batch element. `mode`: "dijkstra", "astar" or "guided" (needs `cost`).
+/// Returns `(closed, paths, expansions, found, costs)`: float32 (B,H,W) 0/1 maps of the closed
+/// set and of the path, int64 (B,) expansions, bool (B,) goal reached, float64 (B,) octile path
+/// length in cells (0 when not found).
+#[pyfunction]
+#[pyo3(signature = (free, starts, goals, mode, cost=None, alpha=0.5, max_expansions=None, threads=1))]
+#[allow(clippy::too_many_arguments)]
+fn search<'py>(
+    py: Python<'py>,
+    free: PyReadonlyArray3<'py, u8>,
+    starts: PyReadonlyArray2<'py, i64>,
+    goals: PyReadonlyArray2<'py, i64>,
+    mode: &str,
+    cost: Option<PyReadonlyArray3<'py, f32>>,
+    alpha: f64,
+    max_expansions: Option<usize>,
+    threads: usize,
+) -> PyResult<Bound<'py, PyTuple>> {
+    let kind = match mode {
+        "dijkstra" => Kind::Dijkstra,
+        "astar" => Kind::AStar,
+        "guided" => Kind::Guided { alpha },
+        other => {
+            return Err(value_err(format!(
+                "unknown mode {other:?}: use dijkstra, astar or guided"
+            )));
+        }
+    };
+    if matches!(kind, Kind::Guided { .. }) && cost.is_none() {
+        return Err(value_err("mode \"guided\" needs a cost array"));
+    }
+    let bt = batch(&free, &starts, &goals, cost.as_ref())?;
+    let (b, h, w) = (bt.b, bt.h, bt.w);
+    let mut outs: Vec<Forward> = vec![Forward::default(); b];
+    py.allow_threads(|| {
+        parallel(b, threads, &mut outs, |i, o| {
+            let p = bt.problem(i)?;
+            *o =
+                grad::forward(&p, kind, max_expansions).map_err(|e| format!("problem {i}: {e}"))?;
+            Ok(())
+        })
+    })
+    .map_err(value_err)?;
+    let n = h * w;
+    let mut closed = vec![0f32; b * n];
+    let mut paths = vec![0f32; b * n];
+    for (i, o) in outs.iter().enumerate() {
+        for &c in &o.closed {
+            closed[i * n + c as usize] = 1.0;
+        }
+        for &c in &o.path {
+            paths[i * n + c as usize] = 1.0;
+        }
+    }
+    let exps: Array1<i64> = outs.iter().map(|o| o.expansions as i64).collect();
+    let found: Array1<bool> = outs.iter().map(|o| o.found).collect();
+    let costs: Array1<f64> = outs.iter().map(|o| o.path_cost).collect();
+    let closed = Array3::from_shape_vec((b, h, w), closed).map_err(value_err)?;
+    let paths = Array3::from_shape_vec((b, h, w), paths).map_err(value_err)?;
+    PyTuple::new(
+        py,
+        [
+            closed.into_pyarray(py).into_any(),
+            paths.into_pyarray(py).into_any(),
+            exps.into_pyarray(py).into_any(),
+            found.into_pyarray(py).into_any(),
+            costs.into_pyarray(py).into_any(),
+        ],
+    )
+}
+
+/// `∂L/∂cost` (float64, (B,H,W)) of the straight-through guided search given
+/// `upstream = ∂L/∂closed`, with softmax temperature `tau` and the same `alpha` and
+/// `max_expansions` as the forward search.
+#[pyfunction]
+#[pyo3(signature = (free, starts, goals, cost, upstream, alpha=0.5, tau=1.0, max_expansions=None, threads=1))]
+#[allow(clippy::too_many_arguments)]
+fn guided_grad<'py>(
+    py: Python<'py>,
+    free: PyReadonlyArray3<'py, u8>,
+    starts: PyReadonlyArray2<'py, i64>,
+    goals: PyReadonlyArray2<'py, i64>,
+    cost: PyReadonlyArray3<'py, f32>,
+    upstream: PyReadonlyArray3<'py, f64>,
+    alpha: f64,
+    tau: f64,
+    max_expansions: Option<usize>,
+    threads: usize,
+) -> PyResult<Bound<'py, numpy::PyArray3<f64>>> {
+    if !(tau.is_finite() && tau > 0.0) {
+        return Err(value_err(format!("tau must be positive, got {tau}")));
+    }
+    let bt = batch(&free, &starts, &goals, Some(&cost))?;
+    if upstream.shape() != free.shape() {
+        return Err(value_err(format!(
+            "upstream must have shape {:?}, got {:?}",
+            free.shape(),
+            upstream.shape()
+        )));
+    }
+    let up = upstream.as_slice().map_err(value_err)?;
+    let (b, h, w) = (bt.b, bt.h, bt.w);
+    let n = h * w;
+    let mut grads: Vec<Vec<f64>> = vec![Vec::new(); b];
+    py.allow_threads(|| {
+        parallel(b, threads, &mut grads, |i, g| {
+            let p = bt.problem(i)?;
+            g.resize(n, 0.0);
+            grad::straight_through_grad(&p, alpha, tau, max_expansions, &up[i * n..(i + 1) * n], g)
+                .map_err(|e| format!("problem {i}: {e}"))?;
+            Ok(())
+        })
+    })
+    .map_err(value_err)?;
+    let flat: Vec<f64> = grads.into_iter().flatten().collect();
+    let arr = Array3::from_shape_vec((b, h, w), flat).map_err(value_err)?;
+    Ok(arr.into_pyarray(py))
+}
+
+#[pymodule]
+fn vitastar_search(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_function(wrap_pyfunction!(search, m)?)?;
+    m.add_function(wrap_pyfunction!(guided_grad, m)?)?;
+    m.add(
+        "__doc__",
+        "ViT-A* training extension: the project's search and its straight-through gradient.",
+    )?;
+    Ok(())
+}
