@@ -9,7 +9,8 @@
 //! same values; a test compares the two element by element.
 //!
 //! Conventions: channel-major (`data[(c * H' + row) * W' + col]`), cells in image order (row 0 at
-//! the top), `oct(a, b)` the octile distance in cells (`max(dx, dy) + (√2 − 1)·min(dx, dy)`),
+//! the top), `oct(a, b)` the octile distance in cells (`(max(dx, dy) − min(dx, dy)) + √2·min(dx, dy)`, as in
+//! the search),
 //! `euclid(a, b)` the Euclidean one, all computed in `f64` and rounded to `f32` at the end.
 //!
 //! # Spec `nastar-v1` (2 channels; Neural A*'s `m+` input, used by the CNN baseline)
@@ -130,7 +131,7 @@ impl ModelInput {
 #[inline]
 fn octile(dx: f64, dy: f64) -> f64 {
     let (lo, hi) = if dx < dy { (dx, dy) } else { (dy, dx) };
-    hi + (std::f64::consts::SQRT_2 - 1.0) * lo
+    (hi - lo) + std::f64::consts::SQRT_2 * lo
 }
 
 /// Builds the input of a model with feature layout `spec` and size multiple `multiple` for a
@@ -304,7 +305,7 @@ mod tests {
         let (ex, ey) = (at(4, 0, 0) as f64, at(5, 0, 0) as f64);
         assert!((ex * ex + ey * ey - 1.0).abs() < 1e-6 && ex > ey && ey > 0.0);
         // Relative distance: 0 at the goal, oct(s,g)/(oct(s,g)+1)/2 at the start.
-        let dsg = 4.0 + (std::f64::consts::SQRT_2 - 1.0) * 2.0;
+        let dsg = (4.0 - 2.0) + std::f64::consts::SQRT_2 * 2.0;
         assert_eq!(at(6, 4, 2), 0.0);
         assert_eq!(at(6, 0, 0), ((dsg / (dsg + 1.0)) / 2.0) as f32);
     }
