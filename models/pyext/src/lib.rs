@@ -219,10 +219,46 @@ fn guided_grad<'py>(
     Ok(arr.into_pyarray(py))
 }
 
+/// The guidance-model input (float32, (C, H', W')) of `vitastar_core::features::build_input`
+/// for a map `free` (uint8 (H, W), non-zero = free), `start`/`goal` as (row, col), feature spec
+/// name `spec` and size multiple `multiple`. Used to test the Python mirror against the Rust
+/// definition.
+#[pyfunction]
+fn features<'py>(
+    py: Python<'py>,
+    free: PyReadonlyArray2<'py, u8>,
+    start: (u32, u32),
+    goal: (u32, u32),
+    spec: &str,
+    multiple: u32,
+) -> PyResult<Bound<'py, numpy::PyArray3<f32>>> {
+    use vitastar_core::features::{FeatureSpec, build_input};
+    let shape = free.shape();
+    let grid = vitastar_core::Grid::from_free(
+        shape[1] as u32,
+        shape[0] as u32,
+        free.as_slice().map_err(value_err)?.to_vec(),
+    )
+    .map_err(value_err)?;
+    let spec = FeatureSpec::from_name(spec).map_err(value_err)?;
+    let x = build_input(
+        spec,
+        &grid,
+        Cell::new(start.1, start.0),
+        Cell::new(goal.1, goal.0),
+        multiple,
+    )
+    .map_err(value_err)?;
+    let arr = Array3::from_shape_vec((x.channels, x.height as usize, x.width as usize), x.data)
+        .map_err(value_err)?;
+    Ok(arr.into_pyarray(py))
+}
+
 #[pymodule]
 fn vitastar_search(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(search, m)?)?;
     m.add_function(wrap_pyfunction!(guided_grad, m)?)?;
+    m.add_function(wrap_pyfunction!(features, m)?)?;
     m.add(
         "__doc__",
         "ViT-A* training extension: the project's search and its straight-through gradient.",

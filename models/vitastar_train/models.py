@@ -1,0 +1,167 @@
+"""Guidance encoders: the ViT of ViT-A* and the fully convolutional CNN of Neural A*.
+
+Both map a (B, C, H, W) input (layout: ``features.py`` / ``core/src/features.rs``) to a
+(B, 1, H, W) guidance map in [1e-6, 1). H and W must already be multiples of the model's
+``size_multiple`` (the caller pads: ``features.build_input``), so the exported ONNX graphs have
+no internal padding and accept any multiple (symbolic ``H``, ``W``).
+
+ViTGuidance (ViT-A*):
+  1. stem: Conv 4x4 stride 4 (C -> stem) + GELU: a 1/4-resolution feature map that sees every
+     input pixel of its 4x4 block;
+  2. patch embedding: Conv 4x4 stride 4 (stem -> dim): one token per 16x16 patch (S = 16);
+  3. positional information: a depthwise 3x3 convolution over the token grid added to the tokens
+     (a convolutional, relative positional encoding: no table, so there is no bound on the number
+     of patches and nothing at run time was left untrained; absolute position carries no
+     information for path planning, the geometric input channels give the direction and distance
+     to the goal);
+  4. `depth` pre-norm transformer blocks with multi-head self-attention inside non-overlapping
+     windows of `window` x `window` tokens, the windows shifted by half a window on odd blocks
+     (torch.roll), MLP with GELU;
+  5. decoder: a transposed 4x4 stride-4 conv back to the 1/4 grid, added to the stem features,
+     a 3x3 conv, a transposed 4x4 stride-4 conv to one logit per pixel, plus a 1x1 conv of the
+     raw input (pixel-level detail); sigmoid.
+  size_multiple = 16 * window (128 for window 8). Attention is written out (q k^T, softmax, v):
+  torch 1.13 has no scaled_dot_product_attention, and the export stays MatMul/Softmax.
+
+CNNGuidance (Neural A*'s encoder, fully convolutional): `len(channels)` blocks of
+Conv3x3-BN-ReLU, then Conv3x3(-> 1)-BN and sigmoid. size_multiple = 1.
+"""
+
+from __future__ import annotations
+
+import math
+
+import torch
+import torch.nn as nn
+import torch.nn.functional as F
+
+EPS = 1e-6
+
+
+def guidance_from_logits(logits: torch.Tensor) -> torch.Tensor:
+    """Sigmoid, kept away from 0 (the search needs a cost in (0, 1])."""
+    return torch.clamp(torch.sigmoid(logits), min=EPS)
+
+
+class WindowAttention(nn.Module):
+    def __init__(self, dim: int, heads: int):
+        super().__init__()
+        assert dim % heads == 0
+        self.heads = heads
+        self.scale = 1.0 / math.sqrt(dim // heads)
+        self.qkv = nn.Linear(dim, 3 * dim)
+        self.proj = nn.Linear(dim, dim)
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        # x: (N, T, dim) with N windows of T tokens.
+        n, t, d = x.shape
+        qkv = self.qkv(x).reshape(n, t, 3, self.heads, d // self.heads).permute(2, 0, 3, 1, 4)
+        q, k, v = qkv[0], qkv[1], qkv[2]
+        att = torch.softmax(torch.matmul(q, k.transpose(-2, -1)) * self.scale, dim=-1)
+        y = torch.matmul(att, v).permute(0, 2, 1, 3).reshape(n, t, d)
+        return self.proj(y)
+
+
+class Block(nn.Module):
+    def __init__(self, dim: int, heads: int, window: int, shift: bool, mlp_ratio: int):
+        super().__init__()
+        self.window = window
+        self.shift = shift
+        self.norm1 = nn.LayerNorm(dim)
+        self.attn = WindowAttention(dim, heads)
+        self.norm2 = nn.LayerNorm(dim)
+        self.mlp = nn.Sequential(nn.Linear(dim, mlp_ratio * dim), nn.GELU(), nn.Linear(mlp_ratio * dim, dim))
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        # x: (B, h, w, dim), h and w multiples of the window.
+        b, h, w, d = x.shape
+        s = self.window
+        y = self.norm1(x)
+        if self.shift:
+            y = torch.roll(y, shifts=(-(s // 2), -(s // 2)), dims=(1, 2))
+        y = y.reshape(b, h // s, s, w // s, s, d).permute(0, 1, 3, 2, 4, 5).reshape(-1, s * s, d)
+        y = self.attn(y)
+        y = y.reshape(b, h // s, w // s, s, s, d).permute(0, 1, 3, 2, 4, 5).reshape(b, h, w, d)
+        if self.shift:
+            y = torch.roll(y, shifts=(s // 2, s // 2), dims=(1, 2))
+        x = x + y
+        return x + self.mlp(self.norm2(x))
+
+
+class ViTGuidance(nn.Module):
+    kind = "vit"
+
+    def __init__(
+        self,
+        in_channels: int = 7,
+        stem: int = 16,
+        dim: int = 64,
+        depth: int = 3,
+        heads: int = 4,
+        window: int = 8,
+        mlp_ratio: int = 2,
+    ):
+        super().__init__()
+        self.config = dict(
+            in_channels=in_channels, stem=stem, dim=dim, depth=depth, heads=heads, window=window, mlp_ratio=mlp_ratio
+        )
+        self.patch = 16
+        self.size_multiple = self.patch * window
+        self.stem = nn.Conv2d(in_channels, stem, 4, stride=4)
+        self.embed = nn.Conv2d(stem, dim, 4, stride=4)
+        self.pos = nn.Conv2d(dim, dim, 3, padding=1, groups=dim)
+        self.blocks = nn.ModuleList(Block(dim, heads, window, shift=(i % 2 == 1), mlp_ratio=mlp_ratio) for i in range(depth))
+        self.norm = nn.LayerNorm(dim)
+        self.up1 = nn.ConvTranspose2d(dim, stem, 4, stride=4)
+        self.fuse = nn.Conv2d(stem, stem, 3, padding=1)
+        self.up2 = nn.ConvTranspose2d(stem, 1, 4, stride=4)
+        self.pixel = nn.Conv2d(in_channels, 1, 1)
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        s4 = F.gelu(self.stem(x))
+        t = self.embed(s4)
+        t = t + self.pos(t)
+        t = t.permute(0, 2, 3, 1)
+        for blk in self.blocks:
+            t = blk(t)
+        t = self.norm(t).permute(0, 3, 1, 2)
+        y = F.gelu(self.up1(t) + s4)
+        y = F.gelu(self.fuse(y))
+        return guidance_from_logits(self.up2(y) + self.pixel(x))
+
+
+class CNNGuidance(nn.Module):
+    kind = "cnn"
+
+    def __init__(self, in_channels: int = 2, channels: tuple[int, ...] = (16, 32, 32, 32)):
+        super().__init__()
+        self.config = dict(in_channels=in_channels, channels=list(channels))
+        self.size_multiple = 1
+        layers: list[nn.Module] = []
+        c = in_channels
+        for n in channels:
+            layers += [nn.Conv2d(c, n, 3, padding=1), nn.BatchNorm2d(n), nn.ReLU()]
+            c = n
+        layers += [nn.Conv2d(c, 1, 3, padding=1), nn.BatchNorm2d(1)]
+        self.net = nn.Sequential(*layers)
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        return guidance_from_logits(self.net(x))
+
+
+FEATURES = {"vit": "vitastar-v1", "cnn": "nastar-v1"}
+
+
+def build_model(kind: str, **config) -> nn.Module:
+    """A model by kind ("vit" or "cnn") and its config (as stored in checkpoints)."""
+    if kind == "vit":
+        return ViTGuidance(**config)
+    if kind == "cnn":
+        if "channels" in config:
+            config["channels"] = tuple(config["channels"])
+        return CNNGuidance(**config)
+    raise ValueError(f"unknown model kind {kind!r} (use vit or cnn)")
+
+
+def count_parameters(model: nn.Module) -> int:
+    return sum(p.numel() for p in model.parameters())
