@@ -151,3 +151,30 @@ impl From<&MapError> for ErrorReply {
         ErrorReply::new(ErrorCode::BadRequest, format!("invalid map: {e}"))
     }
 }
+
+/// The wire form of a core plan.
+#[allow(clippy::too_many_arguments)]
+pub fn plan_to_msg(
+    plan: &vitastar_core::plan::Plan,
+    map_id: &str,
+    map_revision: u64,
+    frame_id: &str,
+    planner: crate::plan::Planner,
+    start_cell: Cell,
+    timings: crate::plan::PlanTimings,
+) -> crate::plan::Plan {
+    crate::plan::Plan {
+        version: PROTOCOL_VERSION,
+        map_id: map_id.into(),
+        map_revision,
+        frame_id: frame_id.into(),
+        planner,
+        poses: plan.poses.iter().map(|&p| p.into()).collect(),
+        cost: plan.cost,
+        length_m: plan.length_m,
+        expansions: plan.expansions as u64,
+        start_cell: start_cell.into(),
+        goal_cell: plan.goal_cell.into(),
+        timings,
+    }
+}

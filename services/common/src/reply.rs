@@ -1,0 +1,43 @@
+//! Answering queries and publishing in the one way every service uses.
+
+use tracing::{debug, warn};
+use vitastar_proto::{ENCODING_SCHEMA, ErrorReply, Message, encode};
+use zenoh::bytes::Encoding;
+use zenoh::query::Query;
+
+/// The encoding of every protocol message: `application/octet-stream;msgpack`.
+pub fn msgpack() -> Encoding {
+    Encoding::APPLICATION_OCTET_STREAM.with_schema(ENCODING_SCHEMA)
+}
+
+/// Replies with an encoded message on the query's key.
+pub async fn ok<T: Message>(query: &Query, msg: &T) {
+    let bytes = match encode(msg) {
+        Ok(b) => b,
+        Err(e) => {
+            err(query, &ErrorReply::from(e)).await;
+            return;
+        }
+    };
+    if let Err(e) = query
+        .reply(query.key_expr().clone(), bytes)
+        .encoding(msgpack())
+        .await
+    {
+        warn!(key = %query.key_expr(), "cannot send reply: {e}");
+    }
+}
+
+/// Replies with an error (an encoded [`ErrorReply`]).
+pub async fn err(query: &Query, error: &ErrorReply) {
+    debug!(key = %query.key_expr(), %error, "error reply");
+    let bytes = encode(error).unwrap_or_else(|_| error.to_string().into_bytes());
+    if let Err(e) = query.reply_err(bytes).encoding(msgpack()).await {
+        warn!(key = %query.key_expr(), "cannot send error reply: {e}");
+    }
+}
+
+/// The payload of a query, if any.
+pub fn payload(query: &Query) -> Option<Vec<u8>> {
+    query.payload().map(|p| p.to_bytes().into_owned())
+}
