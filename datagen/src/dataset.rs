@@ -37,9 +37,9 @@ impl Split {
     /// The word folded into the seed stream of the split's maps.
     pub fn tag(self) -> u64 {
         match self {
-            Split::Train => 0x7472_6169_6E, // "train"
-            Split::Val => 0x76_616C,        // "val"
-            Split::Test => 0x74_6573_74,    // "test"
+            Split::Train => 0x0074_7261_696E, // "train"
+            Split::Val => 0x0076_616C,      // "val"
+            Split::Test => 0x7465_7374,     // "test"
         }
     }
 }
@@ -58,12 +58,25 @@ pub struct SetSpec {
 impl SetSpec {
     /// `<family>_<size, 3 digits>_<split>.npz`, e.g. `forest_032_train.npz`.
     pub fn file_name(&self) -> String {
-        format!("{}_{:03}_{}.npz", self.family.name(), self.size, self.split.name())
+        format!(
+            "{}_{:03}_{}.npz",
+            self.family.name(),
+            self.size,
+            self.split.name()
+        )
     }
 
     /// The seed stream of map `index`.
     pub fn map_seed(&self, index: usize) -> u64 {
-        stream_seed(self.seed, &[self.split.tag(), self.family.id(), self.size as u64, index as u64])
+        stream_seed(
+            self.seed,
+            &[
+                self.split.tag(),
+                self.family.id(),
+                self.size as u64,
+                index as u64,
+            ],
+        )
     }
 }
 
@@ -83,7 +96,8 @@ pub fn generate_map(spec: &SetSpec, index: usize) -> Result<MapRecord, DataError
     let mut rng = Rng::new(seed);
     for attempt in 1..=MAX_ATTEMPTS {
         let canvas = spec.family.generate(spec.size, &mut rng);
-        let grid = Grid::from_free(spec.size, spec.size, canvas.cells).map_err(|e| DataError::BadParameter(e.to_string()))?;
+        let grid = Grid::from_free(spec.size, spec.size, canvas.cells)
+            .map_err(|e| DataError::BadParameter(e.to_string()))?;
         if let Some(problems) = problems::sample(&grid, &spec.problems, &mut rng)? {
             return Ok(MapRecord {
                 seed,
@@ -104,7 +118,10 @@ pub fn generate_map(spec: &SetSpec, index: usize) -> Result<MapRecord, DataError
 /// Generates all maps of a set on `threads` threads (the result does not depend on it).
 pub fn generate_set(spec: &SetSpec, threads: usize) -> Result<Vec<MapRecord>, DataError> {
     if spec.size < 16 {
-        return Err(DataError::BadParameter(format!("map size must be at least 16 cells, got {}", spec.size)));
+        return Err(DataError::BadParameter(format!(
+            "map size must be at least 16 cells, got {}",
+            spec.size
+        )));
     }
     if !(spec.problems.corner_frac > 0.0 && spec.problems.corner_frac <= 0.5) {
         return Err(DataError::BadParameter(format!(
@@ -119,7 +136,8 @@ pub fn generate_set(spec: &SetSpec, threads: usize) -> Result<Vec<MapRecord>, Da
         )));
     }
     let next = AtomicUsize::new(0);
-    let results: Mutex<Vec<Option<Result<MapRecord, DataError>>>> = Mutex::new((0..spec.maps).map(|_| None).collect());
+    let results: Mutex<Vec<Option<Result<MapRecord, DataError>>>> =
+        Mutex::new((0..spec.maps).map(|_| None).collect());
     std::thread::scope(|scope| {
         for _ in 0..threads.max(1).min(spec.maps.max(1)) {
             scope.spawn(|| {
@@ -148,7 +166,9 @@ pub fn generate_set(spec: &SetSpec, threads: usize) -> Result<Vec<MapRecord>, Da
     results
         .into_iter()
         .enumerate()
-        .map(|(i, r)| r.ok_or_else(|| DataError::Inconsistent(format!("map {i} was never generated"))))
+        .map(|(i, r)| {
+            r.ok_or_else(|| DataError::Inconsistent(format!("map {i} was never generated")))
+        })
         .map(|r| r.and_then(|x| x))
         .collect()
 }
@@ -167,7 +187,10 @@ pub struct SetStats {
 }
 
 pub fn stats(records: &[MapRecord]) -> SetStats {
-    let ff: Vec<f64> = records.iter().map(|r| r.grid.count_free() as f64 / r.grid.len() as f64).collect();
+    let ff: Vec<f64> = records
+        .iter()
+        .map(|r| r.grid.count_free() as f64 / r.grid.len() as f64)
+        .collect();
     let probs: Vec<&Problem> = records.iter().flat_map(|r| &r.problems).collect();
     let n = probs.len().max(1) as f64;
     SetStats {
@@ -178,7 +201,8 @@ pub fn stats(records: &[MapRecord]) -> SetStats {
         max_free_fraction: ff.iter().copied().fold(f64::NEG_INFINITY, f64::max),
         mean_opt_dist: probs.iter().map(|p| p.opt_dist).sum::<f64>() / n,
         mean_astar_expansions: probs.iter().map(|p| p.astar_expansions as f64).sum::<f64>() / n,
-        mean_attempts: records.iter().map(|r| r.attempts as f64).sum::<f64>() / records.len().max(1) as f64,
+        mean_attempts: records.iter().map(|r| r.attempts as f64).sum::<f64>()
+            / records.len().max(1) as f64,
     }
 }
 
@@ -192,6 +216,7 @@ pub fn arrays(spec: &SetSpec, records: &[MapRecord]) -> Vec<(&'static str, Array
     let mut goals = Vec::with_capacity(2 * n);
     let mut opt_dist = Vec::with_capacity(n);
     let mut max_dist = Vec::with_capacity(n);
+    let mut steps = Vec::with_capacity(2 * n);
     let mut path_len = Vec::with_capacity(n);
     let mut astar = Vec::with_capacity(n);
     let mut map_id = Vec::with_capacity(n);
@@ -208,6 +233,7 @@ pub fn arrays(spec: &SetSpec, records: &[MapRecord]) -> Vec<(&'static str, Array
             goals.extend_from_slice(&[p.goal.col as i32, p.goal.row as i32]);
             opt_dist.push(p.opt_dist);
             max_dist.push(p.max_dist);
+            steps.extend_from_slice(&[p.straight as i32, p.diagonal as i32]);
             path_len.push(p.path.len() as i32);
             astar.push(p.astar_expansions as i32);
             map_id.push(m as i32);
@@ -222,6 +248,7 @@ pub fn arrays(spec: &SetSpec, records: &[MapRecord]) -> Vec<(&'static str, Array
         ("goals", Array::from_i32(vec![n, 2], &goals)),
         ("opt_dist", Array::from_f64(vec![n], &opt_dist)),
         ("path_maps", Array::from_u8(vec![n, h, w], path_maps)),
+        ("opt_steps", Array::from_i32(vec![n, 2], &steps)),
         ("path_len", Array::from_i32(vec![n], &path_len)),
         ("astar_expansions", Array::from_i32(vec![n], &astar)),
         ("max_dist", Array::from_f64(vec![n], &max_dist)),
@@ -235,7 +262,11 @@ pub fn arrays(spec: &SetSpec, records: &[MapRecord]) -> Vec<(&'static str, Array
 /// validation and test draw `eval_per_band` per band.
 pub fn start_rule(split: Split, train_per_map: usize, eval_per_band: usize) -> StartRule {
     match split {
-        Split::Train => StartRule::RandomBand { count: train_per_map },
-        Split::Val | Split::Test => StartRule::PerBand { per_band: eval_per_band },
+        Split::Train => StartRule::RandomBand {
+            count: train_per_map,
+        },
+        Split::Val | Split::Test => StartRule::PerBand {
+            per_band: eval_per_band,
+        },
     }
 }

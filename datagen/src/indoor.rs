@@ -90,11 +90,16 @@ impl Plan<'_> {
         let vertical = if can_v && can_h {
             // Prefer cutting the longer side.
             let pv = r.w() as f64 / (r.w() + r.h()) as f64;
-            self.rng.chance(pv * pv / (pv * pv + (1.0 - pv) * (1.0 - pv)))
+            self.rng
+                .chance(pv * pv / (pv * pv + (1.0 - pv) * (1.0 - pv)))
         } else {
             can_v
         };
-        let (lo, hi, a0, a1) = if vertical { (r.x0, r.x1, r.y0, r.y1) } else { (r.y0, r.y1, r.x0, r.x1) };
+        let (lo, hi, a0, a1) = if vertical {
+            (r.x0, r.x1, r.y0, r.y1)
+        } else {
+            (r.y0, r.y1, r.x0, r.x1)
+        };
         let len = a1 - a0;
         let cw = ((self.size as f64 * self.rng.range_f(0.05, 0.09)).round() as i64).max(2);
         let doors = 1 + (len as f64 > 0.6 * self.size as f64 && self.rng.chance(0.5)) as u32;
@@ -125,7 +130,10 @@ impl Plan<'_> {
                         x1: p + t + cw,
                         ..r
                     },
-                    Rect { x0: p + 2 * t + cw, ..r },
+                    Rect {
+                        x0: p + 2 * t + cw,
+                        ..r
+                    },
                 )
             } else {
                 (
@@ -135,7 +143,10 @@ impl Plan<'_> {
                         y1: p + t + cw,
                         ..r
                     },
-                    Rect { y0: p + 2 * t + cw, ..r },
+                    Rect {
+                        y0: p + 2 * t + cw,
+                        ..r
+                    },
                 )
             };
             let _ = corridor; // corridors stay empty
@@ -193,7 +204,9 @@ pub fn floor_plan(size: u32, rng: &mut Rng) -> Canvas {
         rooms: Vec::new(),
     };
     plan.split(inner, 0);
-    let Plan { rng, walls, rooms, .. } = plan;
+    let Plan {
+        rng, walls, rooms, ..
+    } = plan;
     for w in &walls {
         let r = w.rect();
         c.block(r.x0, r.y0, r.x1, r.y1);
@@ -252,10 +265,15 @@ pub fn floor_plan(size: u32, rng: &mut Rng) -> Canvas {
     // Clutter: furniture blocks (often against a wall) and pillars in the larger rooms.
     for room in &rooms {
         let area = room.w() * room.h();
-        let items = rng.range_i(0, 2 + (area as f64 / (0.02 * (s * s) as f64)).min(4.0) as i64);
+        let items = rng.range_i(
+            0,
+            2 + (area as f64 / (0.02 * (s * s) as f64)).min(4.0) as i64,
+        );
         for _ in 0..items {
-            let fw = ((s as f64 * rng.range_f(0.03, 0.12)).round() as i64).clamp(1, (room.w() - 2).max(1));
-            let fh = ((s as f64 * rng.range_f(0.03, 0.12)).round() as i64).clamp(1, (room.h() - 2).max(1));
+            let fw = ((s as f64 * rng.range_f(0.03, 0.12)).round() as i64)
+                .clamp(1, (room.w() - 2).max(1));
+            let fh = ((s as f64 * rng.range_f(0.03, 0.12)).round() as i64)
+                .clamp(1, (room.h() - 2).max(1));
             let (mut x0, mut y0) = (
                 rng.range_i(room.x0, (room.x1 - fw).max(room.x0)),
                 rng.range_i(room.y0, (room.y1 - fh).max(room.y0)),
@@ -263,9 +281,17 @@ pub fn floor_plan(size: u32, rng: &mut Rng) -> Canvas {
             if rng.chance(0.5) {
                 // Push against the nearest wall along one axis.
                 if rng.chance(0.5) {
-                    x0 = if x0 - room.x0 < room.x1 - fw - x0 { room.x0 } else { room.x1 - fw };
+                    x0 = if x0 - room.x0 < room.x1 - fw - x0 {
+                        room.x0
+                    } else {
+                        room.x1 - fw
+                    };
                 } else {
-                    y0 = if y0 - room.y0 < room.y1 - fh - y0 { room.y0 } else { room.y1 - fh };
+                    y0 = if y0 - room.y0 < room.y1 - fh - y0 {
+                        room.y0
+                    } else {
+                        room.y1 - fh
+                    };
                 }
             }
             let f = Rect {
@@ -287,9 +313,15 @@ pub fn floor_plan(size: u32, rng: &mut Rng) -> Canvas {
             for k in 0..n {
                 let frac = (k + 1) as f64 / (n + 1) as f64;
                 let (px, py) = if horizontal {
-                    (room.x0 + (room.w() as f64 * frac) as i64, room.y0 + room.h() / 2)
+                    (
+                        room.x0 + (room.w() as f64 * frac) as i64,
+                        room.y0 + room.h() / 2,
+                    )
                 } else {
-                    (room.x0 + room.w() / 2, room.y0 + (room.h() as f64 * frac) as i64)
+                    (
+                        room.x0 + room.w() / 2,
+                        room.y0 + (room.h() as f64 * frac) as i64,
+                    )
                 };
                 let f = Rect {
                     x0: px,

@@ -44,7 +44,11 @@ struct Args {
     sizes: Vec<u32>,
     /// Maps per family for each size as SIZE=TRAIN/VAL/TEST, comma-separated; every size in
     /// --sizes needs an entry.
-    #[arg(long, default_value = "32=800/100/100,64=400/50/50,128=100/25/25,256=25/10/10", value_delimiter = ',')]
+    #[arg(
+        long,
+        default_value = "32=800/100/100,64=400/50/50,128=100/25/25,256=25/10/10",
+        value_delimiter = ','
+    )]
     counts: Vec<String>,
     /// Splits to write, comma-separated (train, val, test).
     #[arg(long, default_value = "train,val,test", value_delimiter = ',')]
@@ -77,15 +81,23 @@ struct Args {
 fn parse_counts(entries: &[String]) -> Result<BTreeMap<u32, [usize; 3]>> {
     let mut out = BTreeMap::new();
     for e in entries {
-        let (size, rest) = e.split_once('=').with_context(|| format!("--counts entry {e:?} is not SIZE=TRAIN/VAL/TEST"))?;
-        let size: u32 = size.trim().parse().with_context(|| format!("--counts entry {e:?}: bad size"))?;
+        let (size, rest) = e
+            .split_once('=')
+            .with_context(|| format!("--counts entry {e:?} is not SIZE=TRAIN/VAL/TEST"))?;
+        let size: u32 = size
+            .trim()
+            .parse()
+            .with_context(|| format!("--counts entry {e:?}: bad size"))?;
         let parts: Vec<&str> = rest.split('/').collect();
         if parts.len() != 3 {
             bail!("--counts entry {e:?} is not SIZE=TRAIN/VAL/TEST");
         }
         let mut c = [0usize; 3];
         for (k, p) in parts.iter().enumerate() {
-            c[k] = p.trim().parse().with_context(|| format!("--counts entry {e:?}: bad count {p:?}"))?;
+            c[k] = p
+                .trim()
+                .parse()
+                .with_context(|| format!("--counts entry {e:?}: bad count {p:?}"))?;
         }
         out.insert(size, c);
     }
@@ -99,7 +111,10 @@ fn parse_families(names: &[String]) -> Result<Vec<Family>> {
         match n {
             "all" => out.extend(Family::ALL),
             "mp" => out.extend(Family::MP),
-            _ => out.push(Family::from_name(n).ok_or_else(|| vitastar_datagen::DataError::UnknownFamily(n.to_string()))?),
+            _ => out.push(
+                Family::from_name(n)
+                    .ok_or_else(|| vitastar_datagen::DataError::UnknownFamily(n.to_string()))?,
+            ),
         }
     }
     out.sort();
@@ -150,7 +165,9 @@ struct Manifest {
 
 fn main() -> std::process::ExitCode {
     tracing_subscriber::fmt()
-        .with_env_filter(tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| "warn".into()))
+        .with_env_filter(
+            tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| "warn".into()),
+        )
         .with_writer(std::io::stderr)
         .init();
     let args = Args::parse();
@@ -181,18 +198,26 @@ fn run(args: Args) -> Result<()> {
     if args.train_problems_per_map == 0 || args.eval_starts_per_band == 0 {
         bail!("--train-problems-per-map and --eval-starts-per-band must be at least 1");
     }
-    let threads = args
-        .threads
-        .unwrap_or_else(|| std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1));
+    let threads = args.threads.unwrap_or_else(|| {
+        std::thread::available_parallelism()
+            .map(|n| n.get())
+            .unwrap_or(1)
+    });
     if threads == 0 {
         bail!("--threads must be at least 1");
     }
-    std::fs::create_dir_all(&args.out).with_context(|| format!("cannot create {}", args.out.display()))?;
+    std::fs::create_dir_all(&args.out)
+        .with_context(|| format!("cannot create {}", args.out.display()))?;
     let out = args.out.canonicalize().unwrap_or(args.out.clone());
     if args.preview {
-        std::fs::create_dir_all(out.join("preview")).context("cannot create the preview directory")?;
+        std::fs::create_dir_all(out.join("preview"))
+            .context("cannot create the preview directory")?;
     }
-    println!("writing to {} ({threads} threads, seed {})", out.display(), args.seed);
+    println!(
+        "writing to {} ({threads} threads, seed {})",
+        out.display(),
+        args.seed
+    );
     let t_all = Instant::now();
     let mut files = Vec::new();
     let mut total_bytes = 0u64;
@@ -214,19 +239,26 @@ fn run(args: Args) -> Result<()> {
                     split,
                     maps,
                     problems: ProblemSpec {
-                        starts: dataset::start_rule(split, args.train_problems_per_map, args.eval_starts_per_band),
+                        starts: dataset::start_rule(
+                            split,
+                            args.train_problems_per_map,
+                            args.eval_starts_per_band,
+                        ),
                         corner_frac: args.corner_frac,
                         min_component_frac: args.min_component_frac,
                     },
                     seed: args.seed,
                 };
                 let t0 = Instant::now();
-                let records = dataset::generate_set(&spec, threads).with_context(|| format!("generating {}", spec.file_name()))?;
+                let records = dataset::generate_set(&spec, threads)
+                    .with_context(|| format!("generating {}", spec.file_name()))?;
                 let arrays = dataset::arrays(&spec, &records);
                 let path = out.join(spec.file_name());
                 let bytes = npz::write_file(&path, &arrays, args.compression)?;
                 if args.preview {
-                    let p = out.join("preview").join(spec.file_name().replace(".npz", ".png"));
+                    let p = out
+                        .join("preview")
+                        .join(spec.file_name().replace(".npz", ".png"));
                     let scale = (256 / size as usize).clamp(1, 4);
                     preview::write_mosaic(&p, &records, 4, scale)?;
                 }
@@ -272,7 +304,8 @@ fn run(args: Args) -> Result<()> {
         files,
     };
     let mpath = out.join("manifest.json");
-    std::fs::write(&mpath, serde_json::to_string_pretty(&manifest)? + "\n").with_context(|| format!("cannot write {}", mpath.display()))?;
+    std::fs::write(&mpath, serde_json::to_string_pretty(&manifest)? + "\n")
+        .with_context(|| format!("cannot write {}", mpath.display()))?;
     println!(
         "wrote {} files, {} problems, {:.1} MB in {:.1} s; manifest {}",
         manifest.files.len(),

@@ -139,7 +139,8 @@ fn gaps(size: u32, rng: &mut Rng, style: GapStyle) -> Canvas {
     let margin = (s as f64 * rng.range_f(0.0, 0.1)).round() as i64;
     let staircase = rng.chance(0.5);
     let y_first = rng.range_i(0, s - g);
-    let step = rng.range_f(0.5, 1.2) * (s - g) as f64 / k as f64 * if rng.chance(0.5) { 1.0 } else { -1.0 };
+    let step = rng.range_f(0.5, 1.2) * (s - g) as f64 / k as f64
+        * if rng.chance(0.5) { 1.0 } else { -1.0 };
     for i in 0..k {
         let jitter = rng.range_f(-0.15, 0.15) * spacing;
         let x = ((i + 1) as f64 * spacing + jitter - t as f64 / 2.0).round() as i64;
@@ -279,6 +280,7 @@ enum Dir {
 
 /// Draws a U-shaped trap of outer size `w × h` centred at `(cx, cy)`, walls `t` thick, open
 /// towards `dir`; `lip` (a fraction of the mouth) grows inward lips from both ends of the mouth.
+#[allow(clippy::too_many_arguments)]
 fn bugtrap(c: &mut Canvas, cx: i64, cy: i64, w: i64, h: i64, t: i64, dir: Dir, lip: f64) {
     // Draw opening East in local coordinates, then map each rectangle.
     let (x0, y0) = (cx - w / 2, cy - h / 2);
@@ -318,7 +320,11 @@ fn single_bugtrap(size: u32, rng: &mut Rng) -> Canvas {
     let cx = s / 2 + (s as f64 * rng.range_f(-0.12, 0.12)) as i64;
     let cy = s / 2 + (s as f64 * rng.range_f(-0.12, 0.12)) as i64;
     let t = thickness(size, rng, 0.8, 2.0);
-    let lip = if rng.chance(0.6) { rng.range_f(0.1, 0.35) } else { 0.0 };
+    let lip = if rng.chance(0.6) {
+        rng.range_f(0.1, 0.35)
+    } else {
+        0.0
+    };
     bugtrap(&mut c, cx, cy, w, h, t, Dir::East, lip);
     c
 }
@@ -338,12 +344,24 @@ fn multiple_bugtraps(size: u32, rng: &mut Rng) -> Canvas {
             let m = w.max(h) / 2 + 1;
             let cx = rng.range_i(m.min(s / 2), (s - m).max(s / 2));
             let cy = rng.range_i(m.min(s / 2), (s - m).max(s / 2));
-            let bx = (cx - m - clearance, cy - m - clearance, cx + m + clearance, cy + m + clearance);
-            if boxes.iter().any(|b| bx.0 < b.2 && b.0 < bx.2 && bx.1 < b.3 && b.1 < bx.3) {
+            let bx = (
+                cx - m - clearance,
+                cy - m - clearance,
+                cx + m + clearance,
+                cy + m + clearance,
+            );
+            if boxes
+                .iter()
+                .any(|b| bx.0 < b.2 && b.0 < bx.2 && bx.1 < b.3 && b.1 < bx.3)
+            {
                 continue;
             }
             boxes.push((cx - m, cy - m, cx + m, cy + m));
-            let lip = if rng.chance(0.4) { rng.range_f(0.1, 0.3) } else { 0.0 };
+            let lip = if rng.chance(0.4) {
+                rng.range_f(0.1, 0.3)
+            } else {
+                0.0
+            };
             let dir = random_dir(rng);
             bugtrap(&mut c, cx, cy, w, h, t, dir, lip);
             break;
@@ -360,7 +378,11 @@ fn bugtrap_forest(size: u32, rng: &mut Rng) -> Canvas {
     let cx = s / 2 + (s as f64 * rng.range_f(-0.15, 0.15)) as i64;
     let cy = s / 2 + (s as f64 * rng.range_f(-0.15, 0.15)) as i64;
     let t = thickness(size, rng, 0.8, 2.0);
-    let lip = if rng.chance(0.4) { rng.range_f(0.1, 0.3) } else { 0.0 };
+    let lip = if rng.chance(0.4) {
+        rng.range_f(0.1, 0.3)
+    } else {
+        0.0
+    };
     bugtrap(&mut c, cx, cy, w, h, t, Dir::East, lip);
     let d = rng.range_f(0.08, 0.2);
     forest(&mut c, rng, d);

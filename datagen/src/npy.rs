@@ -61,7 +61,11 @@ pub struct Array {
 impl Array {
     fn checked(dtype: Dtype, shape: Vec<usize>, data: Vec<u8>) -> Self {
         let n: usize = shape.iter().product();
-        assert_eq!(n * dtype.size(), data.len(), "array data does not match its shape {shape:?}");
+        assert_eq!(
+            n * dtype.size(),
+            data.len(),
+            "array data does not match its shape {shape:?}"
+        );
         Self { dtype, shape, data }
     }
 
@@ -70,19 +74,35 @@ impl Array {
     }
 
     pub fn from_i32(shape: Vec<usize>, v: &[i32]) -> Self {
-        Self::checked(Dtype::I32, shape, v.iter().flat_map(|x| x.to_le_bytes()).collect())
+        Self::checked(
+            Dtype::I32,
+            shape,
+            v.iter().flat_map(|x| x.to_le_bytes()).collect(),
+        )
     }
 
     pub fn from_u64(shape: Vec<usize>, v: &[u64]) -> Self {
-        Self::checked(Dtype::U64, shape, v.iter().flat_map(|x| x.to_le_bytes()).collect())
+        Self::checked(
+            Dtype::U64,
+            shape,
+            v.iter().flat_map(|x| x.to_le_bytes()).collect(),
+        )
     }
 
     pub fn from_f32(shape: Vec<usize>, v: &[f32]) -> Self {
-        Self::checked(Dtype::F32, shape, v.iter().flat_map(|x| x.to_le_bytes()).collect())
+        Self::checked(
+            Dtype::F32,
+            shape,
+            v.iter().flat_map(|x| x.to_le_bytes()).collect(),
+        )
     }
 
     pub fn from_f64(shape: Vec<usize>, v: &[f64]) -> Self {
-        Self::checked(Dtype::F64, shape, v.iter().flat_map(|x| x.to_le_bytes()).collect())
+        Self::checked(
+            Dtype::F64,
+            shape,
+            v.iter().flat_map(|x| x.to_le_bytes()).collect(),
+        )
     }
 
     /// Number of elements.
@@ -96,7 +116,10 @@ impl Array {
 
     fn expect(&self, dtype: Dtype) -> Result<(), DataError> {
         if self.dtype != dtype {
-            return Err(DataError::Npy(format!("array is {:?}, not {:?}", self.dtype, dtype)));
+            return Err(DataError::Npy(format!(
+                "array is {:?}, not {:?}",
+                self.dtype, dtype
+            )));
         }
         Ok(())
     }
@@ -108,22 +131,38 @@ impl Array {
 
     pub fn to_i32(&self) -> Result<Vec<i32>, DataError> {
         self.expect(Dtype::I32)?;
-        Ok(self.data.chunks_exact(4).map(|c| i32::from_le_bytes(c.try_into().unwrap())).collect())
+        Ok(self
+            .data
+            .chunks_exact(4)
+            .map(|c| i32::from_le_bytes(c.try_into().unwrap()))
+            .collect())
     }
 
     pub fn to_u64(&self) -> Result<Vec<u64>, DataError> {
         self.expect(Dtype::U64)?;
-        Ok(self.data.chunks_exact(8).map(|c| u64::from_le_bytes(c.try_into().unwrap())).collect())
+        Ok(self
+            .data
+            .chunks_exact(8)
+            .map(|c| u64::from_le_bytes(c.try_into().unwrap()))
+            .collect())
     }
 
     pub fn to_f32(&self) -> Result<Vec<f32>, DataError> {
         self.expect(Dtype::F32)?;
-        Ok(self.data.chunks_exact(4).map(|c| f32::from_le_bytes(c.try_into().unwrap())).collect())
+        Ok(self
+            .data
+            .chunks_exact(4)
+            .map(|c| f32::from_le_bytes(c.try_into().unwrap()))
+            .collect())
     }
 
     pub fn to_f64(&self) -> Result<Vec<f64>, DataError> {
         self.expect(Dtype::F64)?;
-        Ok(self.data.chunks_exact(8).map(|c| f64::from_le_bytes(c.try_into().unwrap())).collect())
+        Ok(self
+            .data
+            .chunks_exact(8)
+            .map(|c| f64::from_le_bytes(c.try_into().unwrap()))
+            .collect())
     }
 }
 
@@ -134,9 +173,20 @@ pub fn header(dtype: Dtype, shape: &[usize]) -> Vec<u8> {
     let shape_s = match shape.len() {
         0 => "()".to_string(),
         1 => format!("({},)", shape[0]),
-        _ => format!("({})", shape.iter().map(|d| d.to_string()).collect::<Vec<_>>().join(", ")),
+        _ => format!(
+            "({})",
+            shape
+                .iter()
+                .map(|d| d.to_string())
+                .collect::<Vec<_>>()
+                .join(", ")
+        ),
     };
-    let mut dict = format!("{{'descr': '{}', 'fortran_order': False, 'shape': {}, }}", dtype.descr(), shape_s);
+    let mut dict = format!(
+        "{{'descr': '{}', 'fortran_order': False, 'shape': {}, }}",
+        dtype.descr(),
+        shape_s
+    );
     // magic(6) + version(2) + len(2) + dict + '\n' must be a multiple of 64.
     let unpadded = 10 + dict.len() + 1;
     let pad = (64 - unpadded % 64) % 64;
@@ -169,7 +219,10 @@ pub fn decode(bytes: &[u8]) -> Result<Array, DataError> {
             if bytes.len() < 12 {
                 return Err(bad("truncated header"));
             }
-            (u32::from_le_bytes(bytes[8..12].try_into().unwrap()) as usize, 12)
+            (
+                u32::from_le_bytes(bytes[8..12].try_into().unwrap()) as usize,
+                12,
+            )
         }
         v => return Err(DataError::Npy(format!("unsupported .npy version {v}"))),
     };
@@ -183,7 +236,9 @@ pub fn decode(bytes: &[u8]) -> Result<Array, DataError> {
     }
     let field = |key: &str| -> Result<&str, DataError> {
         let k = format!("'{key}':");
-        let i = dict.find(&k).ok_or_else(|| DataError::Npy(format!("header lacks '{key}'")))?;
+        let i = dict
+            .find(&k)
+            .ok_or_else(|| DataError::Npy(format!("header lacks '{key}'")))?;
         Ok(dict[i + k.len()..].trim_start())
     };
     let descr_s = field("descr")?;
@@ -191,7 +246,8 @@ pub fn decode(bytes: &[u8]) -> Result<Array, DataError> {
         .strip_prefix('\'')
         .and_then(|s| s.split('\'').next())
         .ok_or_else(|| bad("bad descr"))?;
-    let dtype = Dtype::from_descr(descr).ok_or_else(|| DataError::Npy(format!("unsupported dtype {descr}")))?;
+    let dtype = Dtype::from_descr(descr)
+        .ok_or_else(|| DataError::Npy(format!("unsupported dtype {descr}")))?;
     if !field("fortran_order")?.starts_with("False") {
         return Err(bad("fortran_order arrays are not supported"));
     }
@@ -202,7 +258,10 @@ pub fn decode(bytes: &[u8]) -> Result<Array, DataError> {
         .ok_or_else(|| bad("bad shape"))?;
     let mut shape = Vec::new();
     for part in shape_s.split(',').map(str::trim).filter(|p| !p.is_empty()) {
-        shape.push(part.parse::<usize>().map_err(|_| DataError::Npy(format!("bad shape entry {part:?}")))?);
+        shape.push(
+            part.parse::<usize>()
+                .map_err(|_| DataError::Npy(format!("bad shape entry {part:?}")))?,
+        );
     }
     let n: usize = shape.iter().product();
     let data = &bytes[end..];
@@ -235,7 +294,11 @@ mod tests {
         assert!(dict.ends_with(" \n"));
         assert_eq!(u16::from_le_bytes([h[8], h[9]]) as usize, h.len() - 10);
         let h1 = header(Dtype::F64, &[5]);
-        assert!(std::str::from_utf8(&h1[10..]).unwrap().contains("'shape': (5,), }"));
+        assert!(
+            std::str::from_utf8(&h1[10..])
+                .unwrap()
+                .contains("'shape': (5,), }")
+        );
     }
 
     #[test]

@@ -24,7 +24,11 @@ pub enum Compression {
 }
 
 /// Writes named arrays to a zip stream.
-pub fn write_to<W: Write + Seek>(w: W, arrays: &[(&str, Array)], compression: Compression) -> Result<W, zip::result::ZipError> {
+pub fn write_to<W: Write + Seek>(
+    w: W,
+    arrays: &[(&str, Array)],
+    compression: Compression,
+) -> Result<W, zip::result::ZipError> {
     let mut zw = ZipWriter::new(w);
     for (name, a) in arrays {
         let bytes = npy::encode(a);
@@ -48,16 +52,22 @@ pub fn write_to<W: Write + Seek>(w: W, arrays: &[(&str, Array)], compression: Co
 
 /// The complete archive bytes.
 pub fn encode(arrays: &[(&str, Array)], compression: Compression) -> Result<Vec<u8>, DataError> {
-    let cur = write_to(std::io::Cursor::new(Vec::new()), arrays, compression).map_err(|e| DataError::Npz {
-        path: "<memory>".into(),
-        message: e.to_string(),
+    let cur = write_to(std::io::Cursor::new(Vec::new()), arrays, compression).map_err(|e| {
+        DataError::Npz {
+            path: "<memory>".into(),
+            message: e.to_string(),
+        }
     })?;
     Ok(cur.into_inner())
 }
 
 /// Writes an archive to a file (through a temporary file renamed into place, so a reader never
 /// sees a half-written archive).
-pub fn write_file(path: &Path, arrays: &[(&str, Array)], compression: Compression) -> Result<u64, DataError> {
+pub fn write_file(
+    path: &Path,
+    arrays: &[(&str, Array)],
+    compression: Compression,
+) -> Result<u64, DataError> {
     let bytes = encode(arrays, compression)?;
     let werr = |source| DataError::Write {
         path: path.display().to_string(),
@@ -85,7 +95,8 @@ pub fn read_from<R: Read + Seek>(r: R, label: &str) -> Result<Vec<(String, Array
         };
         let stem = stem.to_string();
         let mut bytes = Vec::with_capacity(f.size() as usize);
-        f.read_to_end(&mut bytes).map_err(|e| zerr(format!("{name}: {e}")))?;
+        f.read_to_end(&mut bytes)
+            .map_err(|e| zerr(format!("{name}: {e}")))?;
         out.push((stem, npy::decode(&bytes)?));
     }
     Ok(out)
@@ -107,7 +118,10 @@ mod tests {
     #[test]
     fn round_trip_both_methods_and_deterministic() {
         let arrays = [
-            ("maps", Array::from_u8(vec![2, 3, 3], (0..18).map(|i| (i % 2) as u8).collect())),
+            (
+                "maps",
+                Array::from_u8(vec![2, 3, 3], (0..18).map(|i| (i % 2) as u8).collect()),
+            ),
             ("opt_dist", Array::from_f64(vec![2], &[1.5, 2.0])),
         ];
         for c in [Compression::Stored, Compression::Deflate] {

@@ -7,7 +7,12 @@ use crate::dataset::MapRecord;
 use crate::error::DataError;
 
 /// Writes the first problem of up to `cols × cols` maps side by side, each cell `scale` pixels.
-pub fn write_mosaic(path: &Path, records: &[MapRecord], cols: usize, scale: usize) -> Result<(), DataError> {
+pub fn write_mosaic(
+    path: &Path,
+    records: &[MapRecord],
+    cols: usize,
+    scale: usize,
+) -> Result<(), DataError> {
     let Some(first) = records.first() else {
         return Ok(());
     };

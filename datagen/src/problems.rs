@@ -16,8 +16,10 @@
 //!   for each problem; [`StartRule::PerBand`] takes `k` distinct cells per band (all of them,
 //!   repeated in order, when a band has fewer than `k`).
 //! - **Ground truth**: [`vitastar_core::search`] with `Mode::Dijkstra` from start to goal gives
-//!   the optimal path (start and goal both included) and `opt_dist`, its octile length; it must
-//!   agree with the distance field to 1e-9 relative. `Mode::AStar` gives the plain A*
+//!   the optimal path (start and goal both included); `opt_dist` is its octile length evaluated
+//!   from its step counts as `straight + diagonal · √2` (so every optimal path gives the same
+//!   bits), equal to the distance field exactly and to the search's `cost` to 1e-9 relative.
+//!   `Mode::AStar` gives the plain A*
 //!   expansion count (goal included) and must find the same length.
 
 use std::cmp::Ordering;
@@ -58,8 +60,12 @@ pub struct Problem {
     pub goal: Cell,
     /// Band index 0..3.
     pub band: u8,
-    /// Optimal octile distance from start to goal, in cells.
+    /// Optimal octile distance from start to goal, in cells: `straight + diagonal · √2`.
     pub opt_dist: f64,
+    /// Straight steps of the optimal path.
+    pub straight: u32,
+    /// Diagonal steps of the optimal path.
+    pub diagonal: u32,
     /// Largest finite distance to the goal on this map (the band reference).
     pub max_dist: f64,
     /// An optimal path as flat indices, start first, goal last.
@@ -109,7 +115,10 @@ pub fn largest_component(free: &[u8], w: usize, h: usize) -> (Vec<bool>, usize) 
         }
         next += 1;
     }
-    (label.iter().map(|&l| l == best.1 && best.0 > 0).collect(), best.0)
+    (
+        label.iter().map(|&l| l == best.1 && best.0 > 0).collect(),
+        best.0,
+    )
 }
 
 #[derive(PartialEq)]
@@ -136,7 +145,13 @@ pub fn distance_field(free: &[u8], w: usize, h: usize, goal: usize) -> Vec<f64> 
     if free[goal] == 0 {
         return d;
     }
-    let ok = |c: i64, r: i64| c >= 0 && r >= 0 && (c as usize) < w && (r as usize) < h && free[r as usize * w + c as usize] != 0;
+    let ok = |c: i64, r: i64| {
+        c >= 0
+            && r >= 0
+            && (c as usize) < w
+            && (r as usize) < h
+            && free[r as usize * w + c as usize] != 0
+    };
     let mut heap = BinaryHeap::new();
     d[goal] = 0.0;
     heap.push(Item(0.0, goal as u32));
@@ -147,7 +162,16 @@ pub fn distance_field(free: &[u8], w: usize, h: usize, goal: usize) -> Vec<f64> 
         }
         let (c, r) = ((u % w) as i64, (u / w) as i64);
         let (a, b) = steps[u];
-        for (dc, dr) in [(1, 0), (0, 1), (-1, 0), (0, -1), (1, 1), (-1, 1), (-1, -1), (1, -1)] {
+        for (dc, dr) in [
+            (1, 0),
+            (0, 1),
+            (-1, 0),
+            (0, -1),
+            (1, 1),
+            (-1, 1),
+            (-1, -1),
+            (1, -1),
+        ] {
             let (nc, nr) = (c + dc, r + dr);
             if !ok(nc, nr) {
                 continue;
@@ -172,6 +196,21 @@ pub fn distance_field(free: &[u8], w: usize, h: usize, goal: usize) -> Vec<f64> 
     d
 }
 
+/// Straight and diagonal step counts of a path of flat indices on a grid of width `width`.
+pub fn step_counts(width: u32, path: &[u32]) -> (u32, u32) {
+    let w = width as i64;
+    let (mut s, mut d) = (0, 0);
+    for pair in path.windows(2) {
+        let (a, b) = (pair[0] as i64, pair[1] as i64);
+        if a % w != b % w && a / w != b / w {
+            d += 1;
+        } else {
+            s += 1;
+        }
+    }
+    (s, d)
+}
+
 /// True when flat index `i` lies in one of the four corner squares of side `q`.
 pub fn in_corner(i: usize, w: usize, h: usize, q: usize) -> bool {
     let (c, r) = (i % w, i / w);
@@ -187,7 +226,11 @@ pub fn band_cells(field: &[f64], dmax: f64) -> [Vec<u32>; 3] {
         }
         let f = d / dmax;
         for (k, &(lo, hi)) in BANDS.iter().enumerate() {
-            let inside = if k == 2 { f >= lo && f <= hi } else { f >= lo && f < hi };
+            let inside = if k == 2 {
+                f >= lo && f <= hi
+            } else {
+                f >= lo && f < hi
+            };
             if inside {
                 out[k].push(i as u32);
             }
@@ -198,7 +241,11 @@ pub fn band_cells(field: &[f64], dmax: f64) -> [Vec<u32>; 3] {
 
 /// Draws the problems of one map, or `Ok(None)` when the map is unusable (component too small,
 /// a band empty). `Err` only on an internal inconsistency of the ground truth.
-pub fn sample(grid: &Grid, spec: &ProblemSpec, rng: &mut Rng) -> Result<Option<Vec<Problem>>, DataError> {
+pub fn sample(
+    grid: &Grid,
+    spec: &ProblemSpec,
+    rng: &mut Rng,
+) -> Result<Option<Vec<Problem>>, DataError> {
     let (w, h) = (grid.width as usize, grid.height as usize);
     let free = grid.free_cells();
     let (comp, comp_n) = largest_component(free, w, h);
@@ -206,13 +253,20 @@ pub fn sample(grid: &Grid, spec: &ProblemSpec, rng: &mut Rng) -> Result<Option<V
         return Ok(None);
     }
     let q = ((spec.corner_frac * w.min(h) as f64).round() as usize).max(1);
-    let mut candidates: Vec<u32> = (0..w * h).filter(|&i| comp[i] && in_corner(i, w, h, q)).map(|i| i as u32).collect();
+    let mut candidates: Vec<u32> = (0..w * h)
+        .filter(|&i| comp[i] && in_corner(i, w, h, q))
+        .map(|i| i as u32)
+        .collect();
     if candidates.is_empty() {
         candidates = (0..w * h).filter(|&i| comp[i]).map(|i| i as u32).collect();
     }
     let goal = *rng.pick(&candidates) as usize;
     let field = distance_field(free, w, h, goal);
-    let dmax = field.iter().copied().filter(|d| d.is_finite()).fold(0.0, f64::max);
+    let dmax = field
+        .iter()
+        .copied()
+        .filter(|d| d.is_finite())
+        .fold(0.0, f64::max);
     if dmax <= 0.0 {
         return Ok(None);
     }
@@ -260,6 +314,13 @@ pub fn sample(grid: &Grid, spec: &ProblemSpec, rng: &mut Rng) -> Result<Option<V
                 dj.found, dj.cost
             )));
         }
+        let (straight, diagonal) = step_counts(grid.width, &dj.path);
+        let opt_dist = straight as f64 + diagonal as f64 * SQRT2;
+        if opt_dist != expected {
+            return Err(DataError::Inconsistent(format!(
+                "dijkstra {start} -> {goal_cell}: path of {straight} straight + {diagonal} diagonal steps = {opt_dist}, distance field {expected}"
+            )));
+        }
         let a = searcher.search(start, goal_cell, Mode::AStar, &params, &mut NoObserver)?;
         if !a.found || (a.cost - dj.cost).abs() > 1e-9 * expected.max(1.0) {
             return Err(DataError::Inconsistent(format!(
@@ -271,7 +332,9 @@ pub fn sample(grid: &Grid, spec: &ProblemSpec, rng: &mut Rng) -> Result<Option<V
             start,
             goal: goal_cell,
             band,
-            opt_dist: dj.cost,
+            opt_dist,
+            straight,
+            diagonal,
             max_dist: dmax,
             path: dj.path,
             astar_expansions: a.expansions as u32,
