@@ -27,8 +27,8 @@
 //!     the expansion order equals A*'s up to floating-point rounding of near-ties. It is not
 //!     guaranteed optimal.
 //! - **Order.** The open node with the smallest `f` is expanded next; ties go to the smaller `h`
-//!   (i.e. the larger `g`: the node nearer the goal), then to the **lowest flat index**
-//!   (`row * width + col`, image order).
+//!   (compared at `f32` precision; in the exact modes the node nearer the goal), then to the
+//!   **lowest flat index** (`row * width + col`, image order).
 //! - **Updates.** A neighbour is (re)opened when it is not closed and its new `g` is strictly
 //!   smaller than its current one. Closed nodes are never re-opened.
 //! - **Termination.** The search stops when the goal is selected for expansion (it counts as an
@@ -123,27 +123,28 @@ pub struct SearchOutput {
     pub time: Duration,
 }
 
-#[derive(Clone, Copy)]
-struct Entry {
-    f: f64,
-    h: f64,
-    node: u32,
+/// A heap entry: `f` bits (high 64), the tie-breaker `h` as `f32` bits (32), the padded node
+/// index (low 32). Keys are never negative, so the IEEE bit patterns order like the numbers and
+/// one `u128` comparison orders entries by (f, h, node).
+type Entry = u128;
+
+#[inline(always)]
+fn entry(f: f64, h: f64, node: u32) -> Entry {
+    ((f.to_bits() as u128) << 64) | (((h as f32).to_bits() as u128) << 32) | node as u128
 }
 
-impl Entry {
-    #[inline(always)]
-    fn before(&self, other: &Entry) -> bool {
-        if self.f != other.f {
-            return self.f < other.f;
-        }
-        if self.h != other.h {
-            return self.h < other.h;
-        }
-        self.node < other.node
-    }
+#[inline(always)]
+fn entry_node(e: Entry) -> usize {
+    (e as u32) as usize
 }
 
-/// A binary min-heap of entries with lazy deletion (stale entries are skipped when popped).
+#[inline(always)]
+fn entry_f(e: Entry) -> f64 {
+    f64::from_bits((e >> 64) as u64)
+}
+
+/// A 4-ary min-heap with lazy deletion (stale entries are skipped when popped). Four 16-byte
+/// children fill one cache line.
 #[derive(Default)]
 struct Heap {
     v: Vec<Entry>,
@@ -155,51 +156,57 @@ impl Heap {
         let v = &mut self.v;
         let mut i = v.len();
         v.push(e);
-        while i > 0 {
-            let p = (i - 1) / 2;
-            // SAFETY: p < i < v.len()
-            let pe = unsafe { *v.get_unchecked(p) };
-            if !e.before(&pe) {
-                break;
+        // SAFETY: all indices are < v.len().
+        unsafe {
+            while i > 0 {
+                let p = (i - 1) >> 2;
+                let pe = *v.get_unchecked(p);
+                if pe <= e {
+                    break;
+                }
+                *v.get_unchecked_mut(i) = pe;
+                i = p;
             }
-            unsafe { *v.get_unchecked_mut(i) = pe };
-            i = p;
+            *v.get_unchecked_mut(i) = e;
         }
-        unsafe { *v.get_unchecked_mut(i) = e };
     }
 
     #[inline(always)]
     fn pop(&mut self) -> Option<Entry> {
         let v = &mut self.v;
         let last = v.pop()?;
-        if v.is_empty() {
+        let n = v.len();
+        if n == 0 {
             return Some(last);
         }
-        let top = v[0];
-        let n = v.len();
-        let mut i = 0;
-        loop {
-            let l = 2 * i + 1;
-            if l >= n {
-                break;
-            }
-            let r = l + 1;
-            // SAFETY: l < n, r checked.
-            let mut c = l;
-            unsafe {
-                if r < n && v.get_unchecked(r).before(v.get_unchecked(l)) {
-                    c = r;
+        // SAFETY: all indices are checked against n.
+        unsafe {
+            let top = *v.get_unchecked(0);
+            let mut i = 0;
+            loop {
+                let c0 = 4 * i + 1;
+                if c0 >= n {
+                    break;
                 }
-                let ce = *v.get_unchecked(c);
-                if !ce.before(&last) {
+                let mut c = c0;
+                let mut ce = *v.get_unchecked(c0);
+                let end = (c0 + 4).min(n);
+                for j in c0 + 1..end {
+                    let je = *v.get_unchecked(j);
+                    if je < ce {
+                        ce = je;
+                        c = j;
+                    }
+                }
+                if ce >= last {
                     break;
                 }
                 *v.get_unchecked_mut(i) = ce;
+                i = c;
             }
-            i = c;
+            *v.get_unchecked_mut(i) = last;
+            Some(top)
         }
-        unsafe { *v.get_unchecked_mut(i) = last };
-        Some(top)
     }
 
     fn clear(&mut self) {
@@ -207,11 +214,21 @@ impl Heap {
     }
 }
 
-const OPEN: u8 = 1;
-const CLOSED: u8 = 2;
+/// Per-node search state, 16 bytes: one cache line access per node visit.
+#[derive(Clone, Copy, Default)]
+#[repr(C)]
+struct NodeState {
+    /// `generation << 1 | closed`: the node belongs to the current query when the generation
+    /// matches (buffers are never cleared between queries).
+    mark: u32,
+    parent: u32,
+    /// Exact modes: straight steps (high 32 bits) and diagonal steps (low 32 bits) of g.
+    /// Guided mode: the bits of g as f64.
+    g: u64,
+}
 
 /// A reusable search over one grid: holds the grid padded with a blocked border, the allowed
-/// moves of every cell (corner rule applied once) and per-query buffers that are reset lazily
+/// moves of every cell (corner rule applied once) and per-query state that is reset lazily
 /// with a generation stamp, so repeated queries cost nothing per map cell.
 pub struct Searcher {
     width: u32,
@@ -223,12 +240,7 @@ pub struct Searcher {
     /// The padded grid: 1 free, 0 blocked (the border is blocked).
     free: Vec<u8>,
     offsets: [isize; 8],
-    g: Vec<f64>,
-    /// Straight (high 32 bits) and diagonal (low 32 bits) step counts of g in the exact modes.
-    steps: Vec<u64>,
-    parent: Vec<u32>,
-    state: Vec<u8>,
-    stamp: Vec<u32>,
+    nodes: Vec<NodeState>,
     generation: u32,
     heap: Heap,
     guidance: Vec<f32>,
@@ -292,11 +304,7 @@ impl Searcher {
             moves,
             free: padded,
             offsets,
-            g: vec![0.0; n],
-            steps: vec![0; n],
-            parent: vec![0; n],
-            state: vec![0; n],
-            stamp: vec![0; n],
+            nodes: vec![NodeState::default(); n],
             generation: 0,
             heap: Heap::default(),
             guidance: Vec::new(),
@@ -314,13 +322,6 @@ impl Searcher {
     #[inline(always)]
     fn pad(&self, cell: Cell) -> usize {
         (cell.row as usize + 1) * self.pw + cell.col as usize + 1
-    }
-
-    #[inline(always)]
-    fn unpad(&self, p: usize) -> u32 {
-        let r = p / self.pw - 1;
-        let c = p % self.pw - 1;
-        (r * self.width as usize + c) as u32
     }
 
     /// True when the cell is on the grid and free.
@@ -391,8 +392,7 @@ impl Searcher {
         })
     }
 
-    /// The search loop. `KIND`: 0 Dijkstra, 1 A*, 2 guided. Start/goal are on the map; a blocked
-    /// start or goal gives `found == false` here (the planning layer reports those earlier).
+    /// The search loop. `KIND`: 0 Dijkstra, 1 A*, 2 guided. Start and goal are free cells.
     fn run<const KIND: u8, O: SearchObserver>(
         &mut self,
         start: Cell,
@@ -402,75 +402,77 @@ impl Searcher {
         obs: &mut O,
     ) -> SearchOutput {
         let t0 = Instant::now();
-        self.generation = self.generation.wrapping_add(1);
-        if self.generation == 0 {
-            self.stamp.iter_mut().for_each(|s| *s = 0);
+        self.generation += 1;
+        if self.generation >= 1 << 31 {
+            self.nodes.iter_mut().for_each(|s| s.mark = 0);
             self.generation = 1;
         }
-        let gen_ = self.generation;
+        let open_mark = self.generation << 1;
+        let closed_mark = open_mark | 1;
         self.heap.clear();
         let limit = params.max_expansions.unwrap_or(usize::MAX);
         let pw = self.pw;
         let sp = self.pad(start);
         let gp = self.pad(goal);
-        let (gc, gr) = (goal.col as usize + 1, goal.row as usize + 1); // padded coordinates
+        let (gc, gr) = (goal.col as i64 + 1, goal.row as i64 + 1); // padded coordinates
         let one_m_alpha = 1.0 - alpha;
+        let offsets = self.offsets;
+        let moves = &self.moves[..];
+        let guidance = &self.guidance[..];
+        let nodes = &mut self.nodes[..];
+        let heap = &mut self.heap;
 
         // Octile heuristic as exact integer parts: h0 = straight + diagonal * sqrt(2).
-        let octile_parts = |p: usize| -> (u64, u64) {
-            let (r, c) = (p / pw, p % pw);
-            let (dx, dy) = (c.abs_diff(gc) as u64, r.abs_diff(gr) as u64);
+        #[inline(always)]
+        fn octile_parts(c: i64, r: i64, gc: i64, gr: i64) -> (u64, u64) {
+            let (dx, dy) = ((c - gc).unsigned_abs(), (r - gr).unsigned_abs());
             let (lo, hi) = if dx < dy { (dx, dy) } else { (dy, dx) };
             (hi - lo, lo)
-        };
-        // Keys of a node from its g (integer step counts for the exact modes, a float for the
-        // guided mode): returns (f, h).
-        let keys = |p: usize, steps: u64, g: f64, guidance: &[f32]| -> (f64, f64) {
+        }
+        // Keys (f, h) of the node at padded (c, r) / index p with stored g.
+        let keys = |p: usize, c: i64, r: i64, g: u64| -> (f64, f64) {
             match KIND {
-                0 => (g, 0.0),
+                0 => ((g >> 32) as f64 + (g & 0xffff_ffff) as f64 * SQRT2, 0.0),
                 1 => {
-                    let (hs, hd) = octile_parts(p);
-                    let (a, b) = (steps >> 32, steps & 0xffff_ffff);
+                    let (hs, hd) = octile_parts(c, r, gc, gr);
+                    let (a, b) = (g >> 32, g & 0xffff_ffff);
                     let h = hs as f64 + hd as f64 * SQRT2;
                     ((a + hs) as f64 + (b + hd) as f64 * SQRT2, h)
                 }
                 _ => {
-                    let (hs, hd) = octile_parts(p);
-                    let h = one_m_alpha * ((hs as f64 + hd as f64 * SQRT2) + guidance[p] as f64);
-                    (alpha * g + h, h)
+                    let (hs, hd) = octile_parts(c, r, gc, gr);
+                    // SAFETY: p is a valid padded index.
+                    let cv = unsafe { *guidance.get_unchecked(p) } as f64;
+                    let h = one_m_alpha * ((hs as f64 + hd as f64 * SQRT2) + cv);
+                    (alpha * f64::from_bits(g) + h, h)
                 }
             }
         };
+        let unpad = |p: usize| -> u32 { ((p / pw - 1) * (pw - 2) + p % pw - 1) as u32 };
 
         let mut out = SearchOutput::default();
-        // The start must be free to be searched from (blocked cells have no moves; an isolated
-        // free start is handled by the goal check below).
-        self.stamp[sp] = gen_;
-        self.state[sp] = OPEN;
-        self.g[sp] = 0.0;
-        self.steps[sp] = 0;
-        self.parent[sp] = sp as u32;
-        let (f0, h) = keys(sp, 0, 0.0, &self.guidance);
-        obs.opened(self.unpad(sp), f0);
-        self.heap.push(Entry {
-            f: f0,
-            h,
-            node: sp as u32,
-        });
+        let mut closed_padded: Vec<u32> = Vec::new();
+        nodes[sp] = NodeState {
+            mark: open_mark,
+            parent: sp as u32,
+            g: if KIND == 2 { 0f64.to_bits() } else { 0 },
+        };
+        let (f0, h0) = keys(sp, start.col as i64 + 1, start.row as i64 + 1, nodes[sp].g);
+        obs.opened(unpad(sp), f0);
+        heap.push(entry(f0, h0, sp as u32));
 
-        while let Some(e) = self.heap.pop() {
-            let u = e.node as usize;
+        while let Some(e) = heap.pop() {
+            let u = entry_node(e);
             // SAFETY: every index pushed is a valid padded index.
-            unsafe {
-                if *self.state.get_unchecked(u) == CLOSED && *self.stamp.get_unchecked(u) == gen_ {
-                    continue;
-                }
-                *self.state.get_unchecked_mut(u) = CLOSED;
+            let su = unsafe { nodes.get_unchecked_mut(u) };
+            if su.mark == closed_mark {
+                continue;
             }
+            su.mark = closed_mark;
+            let gu = su.g;
             out.expansions += 1;
-            let uu = self.unpad(u);
-            out.closed.push(uu);
-            obs.closed(uu, e.f);
+            closed_padded.push(u as u32);
+            obs.closed(unpad(u), entry_f(e));
             if u == gp {
                 out.found = true;
                 break;
@@ -478,63 +480,69 @@ impl Searcher {
             if out.expansions >= limit {
                 break;
             }
-            let gu = unsafe { *self.g.get_unchecked(u) };
-            let su = unsafe { *self.steps.get_unchecked(u) };
+            let (uc, ur) = ((u % pw) as i64, (u / pw) as i64);
             let cu = if KIND == 2 {
-                unsafe { *self.guidance.get_unchecked(u) as f64 }
+                unsafe { *guidance.get_unchecked(u) as f64 }
             } else {
                 1.0
             };
-            let mut m = unsafe { *self.moves.get_unchecked(u) };
+            let gu_f = f64::from_bits(gu);
+            let mut m = unsafe { *moves.get_unchecked(u) };
             while m != 0 {
                 let k = m.trailing_zeros() as usize;
                 m &= m - 1;
-                let v = (u as isize + self.offsets[k]) as usize;
+                let v = (u as isize + offsets[k]) as usize;
+                let sv = unsafe { nodes.get_unchecked_mut(v) };
+                if sv.mark == closed_mark {
+                    continue;
+                }
                 // Exact modes count straight (high 32 bits) and diagonal (low 32 bits) steps, so
                 // equal path lengths give bit-identical keys; the guided mode accumulates floats.
-                let sv = if k < 4 { su + (1 << 32) } else { su + 1 };
                 let gv = if KIND == 2 {
-                    gu + if k < 4 { cu } else { SQRT2 * cu }
+                    (gu_f + if k < 4 { cu } else { SQRT2 * cu }).to_bits()
+                } else if k < 4 {
+                    gu + (1 << 32)
                 } else {
-                    (sv >> 32) as f64 + (sv & 0xffff_ffff) as f64 * SQRT2
+                    gu + 1
                 };
-                unsafe {
-                    let fresh = *self.stamp.get_unchecked(v) != gen_;
-                    if fresh {
-                        *self.stamp.get_unchecked_mut(v) = gen_;
-                        *self.state.get_unchecked_mut(v) = OPEN;
+                let fresh = sv.mark != open_mark;
+                if !fresh {
+                    let better = if KIND == 2 {
+                        f64::from_bits(gv) < f64::from_bits(sv.g)
                     } else {
-                        let st = *self.state.get_unchecked(v);
-                        if st == CLOSED || gv >= *self.g.get_unchecked(v) {
-                            continue;
-                        }
+                        let val = |s: u64| (s >> 32) as f64 + (s & 0xffff_ffff) as f64 * SQRT2;
+                        val(gv) < val(sv.g)
+                    };
+                    if !better {
+                        continue;
                     }
-                    let old = (*self.steps.get_unchecked(v), *self.g.get_unchecked(v));
-                    *self.g.get_unchecked_mut(v) = gv;
-                    *self.steps.get_unchecked_mut(v) = sv;
-                    *self.parent.get_unchecked_mut(v) = u as u32;
-                    let (f, h) = keys(v, sv, gv, &self.guidance);
-                    if fresh {
-                        obs.opened(self.unpad(v), f);
-                    } else {
-                        let (old_f, _) = keys(v, old.0, old.1, &self.guidance);
-                        obs.updated(self.unpad(v), old_f, f);
-                    }
-                    self.heap.push(Entry {
-                        f,
-                        h,
-                        node: v as u32,
-                    });
                 }
+                let old_g = sv.g;
+                *sv = NodeState {
+                    mark: open_mark,
+                    parent: u as u32,
+                    g: gv,
+                };
+                let (dc, dr) = DIRS[k];
+                let (vc, vr) = (uc + dc as i64, ur + dr as i64);
+                let (f, h) = keys(v, vc, vr, gv);
+                if fresh {
+                    obs.opened(unpad(v), f);
+                } else {
+                    let (old_f, _) = keys(v, vc, vr, old_g);
+                    obs.updated(unpad(v), old_f, f);
+                }
+                heap.push(entry(f, h, v as u32));
             }
         }
 
+        out.closed = closed_padded.iter().map(|&p| unpad(p as usize)).collect();
         if out.found {
             let mut p = gp;
-            let mut path = vec![self.unpad(p)];
+            let mut path = vec![unpad(p)];
             while p != sp {
-                p = self.parent[p] as usize;
-                path.push(self.unpad(p));
+                p = nodes[p].parent as usize;
+                path.push(unpad(p));
             }
             path.reverse();
             out.cost = path_cost(self.width, &path);

@@ -1,0 +1,234 @@
+//! A* speed against a plain C++ binary-heap A* (bench/cxx/astar_baseline.cpp, built here with
+//! the system compiler), on the same maps and start/goal pairs, in the same run.
+//!
+//! Prints per map: mean expansions, mean and median per-query time of both, the speed-up (C++
+//! time / ours), expansions per second, and checks that every cost is identical.
+//!
+//! `cargo run --release -p vitastar-bench --bin astar_vs_cxx` (see `--help`).
+
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+
+use anyhow::{Context, bail, ensure};
+use clap::Parser;
+use vitastar_core::search::{Mode, NoObserver, SearchParams, Searcher};
+use vitastar_core::{GridOptions, PlanningMap, mapio, protocol};
+
+/// Benchmark our A* against a plain C++ binary-heap A* on the MRPB maps.
+#[derive(Parser)]
+struct Args {
+    /// Map YAML files. Default: the five bundled MRPB maps.
+    #[arg(long, value_delimiter = ',')]
+    maps: Vec<PathBuf>,
+    /// Random start/goal pairs per map (the paper's protocol).
+    #[arg(long, default_value_t = 25)]
+    pairs: usize,
+    /// Seed of the pairs.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Minimum start-goal distance as a fraction of the map diagonal.
+    #[arg(long, default_value_t = 0.25)]
+    min_separation: f64,
+    /// Timing repetitions per query (the median is kept, for both implementations).
+    #[arg(long, default_value_t = 5)]
+    repeats: usize,
+    /// C++ compiler.
+    #[arg(long, default_value = "g++")]
+    cxx: String,
+    /// C++ optimisation flags.
+    #[arg(long, default_value = "-O2")]
+    cxx_flags: String,
+}
+
+fn median(v: &mut [f64]) -> f64 {
+    v.sort_by(|a, b| a.total_cmp(b));
+    let n = v.len();
+    if n % 2 == 1 {
+        v[n / 2]
+    } else {
+        0.5 * (v[n / 2 - 1] + v[n / 2])
+    }
+}
+
+fn mean(v: &[f64]) -> f64 {
+    v.iter().sum::<f64>() / v.len() as f64
+}
+
+fn build_baseline(cxx: &str, flags: &str, dir: &Path) -> anyhow::Result<PathBuf> {
+    let src = Path::new(env!("CARGO_MANIFEST_DIR")).join("cxx/astar_baseline.cpp");
+    let exe = dir.join("astar_baseline");
+    let status = Command::new(cxx)
+        .args(flags.split_whitespace())
+        .arg("-o")
+        .arg(&exe)
+        .arg(&src)
+        .status()
+        .with_context(|| format!("running the C++ compiler {cxx}"))?;
+    ensure!(status.success(), "building {} failed", src.display());
+    Ok(exe)
+}
+
+struct CxxResult {
+    cost: f64,
+    expansions: u64,
+    micros: f64,
+}
+
+fn run_baseline(exe: &Path, input: &[u8]) -> anyhow::Result<Vec<CxxResult>> {
+    let mut child = Command::new(exe)
+        .stdin(Stdio::piped())
+        .stdout(Stdio::piped())
+        .spawn()?;
+    child.stdin.take().unwrap().write_all(input)?;
+    let out = child.wait_with_output()?;
+    ensure!(out.status.success(), "baseline failed");
+    let text = String::from_utf8(out.stdout)?;
+    text.lines()
+        .map(|l| {
+            let f: Vec<&str> = l.split_whitespace().collect();
+            ensure!(f.len() == 3, "bad baseline line {l:?}");
+            Ok(CxxResult {
+                cost: f[0].parse()?,
+                expansions: f[1].parse()?,
+                micros: f[2].parse()?,
+            })
+        })
+        .collect()
+}
+
+fn main() -> anyhow::Result<()> {
+    let args = Args::parse();
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
+    let maps = if args.maps.is_empty() {
+        ["office01", "room02", "office02", "maze", "mall"]
+            .iter()
+            .map(|m| root.join("maps/mrpb").join(m).join("map.yaml"))
+            .collect()
+    } else {
+        args.maps.clone()
+    };
+    let dir = std::env::temp_dir().join(format!("vitastar-bench-{}", std::process::id()));
+    std::fs::create_dir_all(&dir)?;
+    let exe = build_baseline(&args.cxx, &args.cxx_flags, &dir)?;
+    println!(
+        "A* per query, {} pairs per map (seed {}, separation >= {} x diagonal), median of {} runs per query; C++: {} {}",
+        args.pairs, args.seed, args.min_separation, args.repeats, args.cxx, args.cxx_flags
+    );
+    println!(
+        "{:<10} {:>10} {:>10} {:>10} {:>10} {:>10} {:>10} {:>8} {:>9} {:>9} {:>6}",
+        "map",
+        "exp ours",
+        "exp C++",
+        "ours mean",
+        "ours med",
+        "C++ mean",
+        "C++ med",
+        "speedup",
+        "Mexp/s us",
+        "Mexp/s C",
+        "costs"
+    );
+    let mut speedups = Vec::new();
+    for map_path in &maps {
+        let occ = mapio::load_map_yaml(map_path)?;
+        let map = PlanningMap::from_occupancy(&occ, &GridOptions::default())?;
+        let grid = &map.grid;
+        let pairs = protocol::random_pairs(grid, args.pairs, args.seed, args.min_separation)?;
+        let mut input = format!("{} {}\n", grid.width, grid.height).into_bytes();
+        for r in 0..grid.height as usize {
+            let row = &grid.free_cells()[r * grid.width as usize..(r + 1) * grid.width as usize];
+            input.extend(row.iter().map(|&f| if f != 0 { b'.' } else { b'#' }));
+            input.push(b'\n');
+        }
+        input.extend(format!("{}\n", pairs.len()).bytes());
+        for p in &pairs {
+            input.extend(
+                format!(
+                    "{} {} {} {}\n",
+                    p.start.col, p.start.row, p.goal.col, p.goal.row
+                )
+                .bytes(),
+            );
+        }
+        // C++: repeated runs, per-query median.
+        let mut cxx_times = vec![Vec::new(); pairs.len()];
+        let mut cxx_first = Vec::new();
+        for rep in 0..args.repeats {
+            let res = run_baseline(&exe, &input)?;
+            ensure!(
+                res.len() == pairs.len(),
+                "baseline answered {} of {} queries",
+                res.len(),
+                pairs.len()
+            );
+            for (i, r) in res.iter().enumerate() {
+                cxx_times[i].push(r.micros);
+            }
+            if rep == 0 {
+                cxx_first = res;
+            }
+        }
+        // Ours: one Searcher per map, reused across queries (as the services do).
+        let mut searcher = Searcher::new(grid);
+        let mut our_times = vec![Vec::new(); pairs.len()];
+        let mut our_exp = vec![0u64; pairs.len()];
+        let mut costs_equal = true;
+        for _ in 0..args.repeats {
+            for (i, p) in pairs.iter().enumerate() {
+                let out = searcher.search(
+                    p.start,
+                    p.goal,
+                    Mode::AStar,
+                    &SearchParams::default(),
+                    &mut NoObserver,
+                )?;
+                if !out.found {
+                    bail!("{}: pair {i} unreachable", map_path.display());
+                }
+                our_times[i].push(out.time.as_secs_f64() * 1e6);
+                our_exp[i] = out.expansions as u64;
+                if (out.cost - cxx_first[i].cost).abs() > 1e-6 {
+                    costs_equal = false;
+                    eprintln!(
+                        "cost differs on pair {i}: ours {} C++ {}",
+                        out.cost, cxx_first[i].cost
+                    );
+                }
+            }
+        }
+        let ours: Vec<f64> = our_times.iter_mut().map(|t| median(t)).collect();
+        let cxx: Vec<f64> = cxx_times.iter_mut().map(|t| median(t)).collect();
+        let exp_ours: Vec<f64> = our_exp.iter().map(|&e| e as f64).collect();
+        let exp_cxx: Vec<f64> = cxx_first.iter().map(|r| r.expansions as f64).collect();
+        let speedup = mean(&cxx) / mean(&ours);
+        speedups.push(speedup);
+        let name = map_path
+            .parent()
+            .and_then(|p| p.file_name())
+            .map(|s| s.to_string_lossy().into_owned())
+            .unwrap_or_default();
+        println!(
+            "{:<10} {:>10.0} {:>10.0} {:>7.3} ms {:>7.3} ms {:>7.3} ms {:>7.3} ms {:>7.2}x {:>9.2} {:>9.2} {:>6}",
+            name,
+            mean(&exp_ours),
+            mean(&exp_cxx),
+            mean(&ours) / 1e3,
+            median(&mut ours.clone()) / 1e3,
+            mean(&cxx) / 1e3,
+            median(&mut cxx.clone()) / 1e3,
+            speedup,
+            exp_ours.iter().sum::<f64>() / ours.iter().sum::<f64>(),
+            exp_cxx.iter().sum::<f64>() / cxx.iter().sum::<f64>(),
+            if costs_equal { "same" } else { "DIFFER" }
+        );
+        ensure!(costs_equal, "costs differ on {}", map_path.display());
+    }
+    let geo = speedups.iter().map(|s| s.ln()).sum::<f64>() / speedups.len() as f64;
+    println!(
+        "geometric-mean speed-up over the C++ baseline: {:.2}x",
+        geo.exp()
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+    Ok(())
+}

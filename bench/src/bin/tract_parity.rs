@@ -1,0 +1,302 @@
+//! Parity benchmark of the inference engine: the same model and the same input tensors in tract
+//! (through `vitastar-guidance`) and in onnxruntime (Python, `bench/ort_parity.py`). Prints the
+//! largest absolute output difference and the median times side by side per map size, and
+//! exits with status 1 when an output differs by more than `--tolerance`.
+//!
+//! Inputs: per size, a query on the MRPB map of that size (office01 280², room02 360², maze
+//! 600², mall 760²; a free synthetic map for other sizes), built with the model's own features
+//! and padding. The Python side needs numpy and onnxruntime: `scripts/install-train.sh` prints a
+//! python that has them.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use std::time::Instant;
+
+use anyhow::{Context, bail};
+use clap::Parser;
+use serde_json::{Value, json};
+use vitastar_core::mapio::load_map_yaml;
+use vitastar_core::protocol::random_pairs;
+use vitastar_core::{Grid, GridOptions, PlanningMap};
+use vitastar_guidance::{GuidanceModel, GuidanceOptions};
+
+/// tract vs onnxruntime on one guidance model: equal outputs, median times per map size.
+#[derive(Parser, Debug)]
+#[command(version, about)]
+struct Args {
+    /// The ONNX model (with its .json manifest beside it).
+    #[arg(long, default_value = "models/vit.onnx", value_name = "FILE")]
+    model: PathBuf,
+    /// Map sizes (square), comma-separated.
+    #[arg(long, value_delimiter = ',', default_value = "280,360,600,760")]
+    sizes: Vec<u32>,
+    /// Thread counts to measure, comma-separated (both engines get the same count).
+    #[arg(long, value_delimiter = ',', default_value = "1,2")]
+    threads: Vec<usize>,
+    /// Timed runs per size and engine (after 2 untimed ones).
+    #[arg(long, default_value_t = 10, value_name = "N")]
+    repeats: usize,
+    /// Largest allowed |tract - onnxruntime| on any output value.
+    #[arg(long, default_value_t = 1e-4)]
+    tolerance: f32,
+    /// Python with numpy and onnxruntime. Default: $VITASTAR_TRAIN_VENV/bin/python, else
+    /// ~/.cache/vitastar/train-venv/bin/python (made by scripts/install-train.sh).
+    #[arg(long, value_name = "PYTHON")]
+    python: Option<PathBuf>,
+    /// Folder holding <name>/map.yaml of the MRPB maps.
+    #[arg(long, default_value = "maps/mrpb", value_name = "DIR")]
+    maps_dir: PathBuf,
+    /// Work folder for the exchanged tensors; also receives parity.json and parity.md.
+    #[arg(long, default_value = "bench/out/parity", value_name = "DIR")]
+    out: PathBuf,
+}
+
+fn map_for(size: u32, dir: &Path) -> anyhow::Result<(String, Grid)> {
+    let name = match size {
+        280 => Some("office01"),
+        360 => Some("room02"),
+        600 => Some("maze"),
+        760 => Some("mall"),
+        _ => None,
+    };
+    match name {
+        Some(n) => {
+            let p = dir.join(n).join("map.yaml");
+            let occ = load_map_yaml(&p).with_context(|| format!("loading {}", p.display()))?;
+            Ok((
+                n.to_string(),
+                PlanningMap::from_occupancy(&occ, &GridOptions::default())?.grid,
+            ))
+        }
+        None => Ok((format!("free{size}"), Grid::from_fn(size, size, |_| true)?)),
+    }
+}
+
+fn median(v: &[f64]) -> f64 {
+    let mut s = v.to_vec();
+    s.sort_by(|a, b| a.total_cmp(b));
+    let n = s.len();
+    if n == 0 {
+        f64::NAN
+    } else if n % 2 == 1 {
+        s[n / 2]
+    } else {
+        0.5 * (s[n / 2 - 1] + s[n / 2])
+    }
+}
+
+fn read_f32(p: &Path) -> anyhow::Result<Vec<f32>> {
+    let b = std::fs::read(p).with_context(|| format!("reading {}", p.display()))?;
+    Ok(b.chunks_exact(4)
+        .map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]]))
+        .collect())
+}
+
+fn default_python() -> PathBuf {
+    let venv = std::env::var_os("VITASTAR_TRAIN_VENV")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| {
+            PathBuf::from(std::env::var_os("HOME").unwrap_or_default())
+                .join(".cache/vitastar/train-venv")
+        });
+    venv.join("bin/python")
+}
+
+struct Row {
+    size: u32,
+    map: String,
+    padded: (u32, u32),
+    threads: usize,
+    tract_ms: Vec<f64>,
+    ort_ms: Vec<f64>,
+    prepare_ms: f64,
+    max_diff: f32,
+}
+
+fn main() -> anyhow::Result<()> {
+    let args = Args::parse();
+    let python = args.python.clone().unwrap_or_else(default_python);
+    if !python.exists() {
+        bail!(
+            "python {} not found: run scripts/install-train.sh (it prints the python to use) or pass --python",
+            python.display()
+        );
+    }
+    std::fs::create_dir_all(&args.out)
+        .with_context(|| format!("creating {}", args.out.display()))?;
+    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("ort_parity.py");
+
+    // Inputs, built once with the model's own features (1 thread model just for that).
+    let probe = GuidanceModel::load(&args.model, &GuidanceOptions::default())
+        .with_context(|| format!("loading {}", args.model.display()))?;
+    let mut inputs = Vec::new();
+    let mut listing = Vec::new();
+    for &size in &args.sizes {
+        let (map, grid) = map_for(size, &args.maps_dir)?;
+        let pair = random_pairs(&grid, 1, size as u64, 0.25)?[0];
+        let (x, (pw, ph)) = probe.input_tensor(&grid, pair.start, pair.goal)?;
+        let file = format!("in_{size}.f32");
+        let bytes: Vec<u8> = x.iter().flat_map(|v| v.to_le_bytes()).collect();
+        std::fs::write(args.out.join(&file), bytes)?;
+        listing.push(json!({"name": size.to_string(), "shape": [1, probe.manifest().in_channels(), ph, pw], "file": file}));
+        inputs.push((size, map, x, (pw, ph)));
+    }
+    std::fs::write(
+        args.out.join("inputs.json"),
+        serde_json::to_string_pretty(&listing)?,
+    )?;
+    drop(probe);
+
+    let mut rows = Vec::new();
+    let mut ort_version = String::new();
+    for &threads in &args.threads {
+        // onnxruntime first, in its own process.
+        let t = Instant::now();
+        let res = Command::new(&python)
+            .arg(&script)
+            .arg("--model")
+            .arg(&args.model)
+            .arg("--dir")
+            .arg(&args.out)
+            .arg("--threads")
+            .arg(threads.to_string())
+            .arg("--repeats")
+            .arg(args.repeats.to_string())
+            .output()
+            .with_context(|| format!("running {} {}", python.display(), script.display()))?;
+        if !res.status.success() {
+            bail!(
+                "onnxruntime side failed ({}): {}",
+                res.status,
+                String::from_utf8_lossy(&res.stderr)
+            );
+        }
+        let ort: Value =
+            serde_json::from_slice(&res.stdout).context("parsing the onnxruntime side's JSON")?;
+        ort_version = ort["onnxruntime"].as_str().unwrap_or("?").to_string();
+        eprintln!(
+            "onnxruntime {ort_version}, {threads} thread(s): {:.1} s",
+            t.elapsed().as_secs_f64()
+        );
+
+        let model = GuidanceModel::load(
+            &args.model,
+            &GuidanceOptions {
+                threads,
+                ..Default::default()
+            },
+        )?;
+        for (size, map, x, (pw, ph)) in &inputs {
+            let prepare_ms = model.prepare(*pw, *ph)?.as_secs_f64() * 1e3;
+            let mut out = Vec::new();
+            for _ in 0..2 {
+                out = model.run_padded(x.clone(), *pw, *ph)?;
+            }
+            let mut times = Vec::new();
+            for _ in 0..args.repeats {
+                let x = x.clone();
+                let t = Instant::now();
+                out = model.run_padded(x, *pw, *ph)?;
+                times.push(t.elapsed().as_secs_f64() * 1e3);
+            }
+            let theirs = read_f32(&args.out.join(format!("ort_{size}.f32")))?;
+            if theirs.len() != out.len() {
+                bail!(
+                    "size {size}: tract gave {} values, onnxruntime {}",
+                    out.len(),
+                    theirs.len()
+                );
+            }
+            let max_diff = out
+                .iter()
+                .zip(&theirs)
+                .map(|(a, b)| (a - b).abs())
+                .fold(0f32, f32::max);
+            let ort_ms: Vec<f64> = ort["results"][size.to_string()]["ms"]
+                .as_array()
+                .context("onnxruntime timings missing")?
+                .iter()
+                .filter_map(Value::as_f64)
+                .collect();
+            eprintln!(
+                "{size}² ({map}, padded {pw}x{ph}), {threads} thread(s): tract {:.2} ms, onnxruntime {:.2} ms, max diff {max_diff:.2e}",
+                median(&times),
+                median(&ort_ms)
+            );
+            rows.push(Row {
+                size: *size,
+                map: map.clone(),
+                padded: (*pw, *ph),
+                threads,
+                tract_ms: times,
+                ort_ms,
+                prepare_ms,
+                max_diff,
+            });
+        }
+    }
+
+    let md = report(&args, &rows, &ort_version);
+    print!("{md}");
+    std::fs::write(args.out.join("parity.md"), &md)?;
+    let js = json!({
+        "model": args.model,
+        "tract": vitastar_guidance::tract_version(),
+        "onnxruntime": ort_version,
+        "rows": rows.iter().map(|r| json!({
+            "size": r.size, "map": r.map, "padded": [r.padded.0, r.padded.1], "threads": r.threads,
+            "tract_median_ms": median(&r.tract_ms), "ort_median_ms": median(&r.ort_ms),
+            "tract_ms": r.tract_ms, "ort_ms": r.ort_ms, "prepare_ms": r.prepare_ms, "max_abs_diff": r.max_diff,
+        })).collect::<Vec<_>>(),
+    });
+    std::fs::write(
+        args.out.join("parity.json"),
+        serde_json::to_string_pretty(&js)?,
+    )?;
+    let worst = rows.iter().map(|r| r.max_diff).fold(0f32, f32::max);
+    if worst > args.tolerance {
+        bail!(
+            "outputs differ: max |tract - onnxruntime| = {worst:.3e} > {:.1e}",
+            args.tolerance
+        );
+    }
+    Ok(())
+}
+
+fn report(args: &Args, rows: &[Row], ort: &str) -> String {
+    use std::fmt::Write;
+    let mut s = String::new();
+    let _ = writeln!(s, "# tract vs onnxruntime: {}\n", args.model.display());
+    let _ = writeln!(
+        s,
+        "tract {} (vitastar-guidance, one optimised plan per size), onnxruntime {ort} (CPU provider, all graph optimisations); \
+         same input tensors; {} timed runs after 2 warm-up runs. Command: `{}`\n",
+        vitastar_guidance::tract_version(),
+        args.repeats,
+        std::env::args().collect::<Vec<_>>().join(" ")
+    );
+    let _ = writeln!(
+        s,
+        "| size | map | padded | threads | tract median ms | tract min ms | onnxruntime median ms | tract / ort | plan build ms | max abs diff |"
+    );
+    let _ = writeln!(s, "|---|---|---|---:|---:|---:|---:|---:|---:|---:|");
+    for r in rows {
+        let (t, o) = (median(&r.tract_ms), median(&r.ort_ms));
+        let _ = writeln!(
+            s,
+            "| {}² | {} | {}x{} | {} | {:.2} | {:.2} | {:.2} | {:.2} | {:.1} | {:.2e} |",
+            r.size,
+            r.map,
+            r.padded.0,
+            r.padded.1,
+            r.threads,
+            t,
+            r.tract_ms.iter().cloned().fold(f64::INFINITY, f64::min),
+            o,
+            t / o,
+            r.prepare_ms,
+            r.max_diff
+        );
+    }
+    s
+}
