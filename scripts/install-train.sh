@@ -50,16 +50,16 @@ if [ ! -x "$VENV/bin/python" ]; then
   $SYSPY -m venv --system-site-packages "$VENV"
 fi
 PY="$VENV/bin/python"
-if ! "$PY" -c 'import onnx, onnxruntime, maturin, torch, numpy' >/dev/null 2>&1; then
+if ! "$PY" -c 'import onnx, onnxruntime, maturin, pytest, torch, numpy' >/dev/null 2>&1; then
   NUMPY_VERSION="$($SYSPY -c 'import numpy; print(numpy.__version__)')"
-  log "pip installing onnx, onnxruntime, maturin (numpy pinned to $NUMPY_VERSION)"
+  log "pip installing onnx, onnxruntime, maturin, pytest (numpy pinned to $NUMPY_VERSION)"
   CONSTRAINTS="$(mktemp)"
   echo "numpy==$NUMPY_VERSION" >"$CONSTRAINTS"
   "$PY" -m pip install -q --disable-pip-version-check -c "$CONSTRAINTS" \
-    "onnx>=1.14,<2" "onnxruntime>=1.16,<2" "maturin>=1.5,<2" >&2
+    "onnx>=1.14,<2" "onnxruntime>=1.16,<2" "maturin>=1.5,<2" "pytest>=7" >&2
   rm -f "$CONSTRAINTS"
 fi
-"$PY" -c 'import onnx, onnxruntime, maturin, torch, numpy' || { log "a python module is missing"; exit 1; }
+"$PY" -c 'import onnx, onnxruntime, maturin, pytest, torch, numpy' || { log "a python module is missing"; exit 1; }
 
 # 3. The PyO3 extension, rebuilt when its sources or the core search changed.
 STAMP_SRC="$(cat "$ROOT"/models/pyext/Cargo.toml "$ROOT"/models/pyext/Cargo.lock "$ROOT"/models/pyext/src/*.rs \

@@ -20,7 +20,7 @@ ViTGuidance (ViT-A*):
   5. decoder: a transposed 4x4 stride-4 conv back to the 1/4 grid, added to the stem features,
      a 3x3 conv, a transposed 4x4 stride-4 conv to one logit per pixel, plus a 1x1 conv of the
      raw input (pixel-level detail); sigmoid.
-  size_multiple = 16 * window (128 for window 8). Attention is written out (q k^T, softmax, v):
+  size_multiple = 16 * window (64 for the default window of 4 tokens). Attention is written out (q k^T, softmax, v):
   torch 1.13 has no scaled_dot_product_attention, and the export stays MatMul/Softmax.
 
 CNNGuidance (Neural A*'s encoder, fully convolutional): `len(channels)` blocks of
@@ -98,7 +98,7 @@ class ViTGuidance(nn.Module):
         dim: int = 64,
         depth: int = 3,
         heads: int = 4,
-        window: int = 8,
+        window: int = 4,
         mlp_ratio: int = 2,
     ):
         super().__init__()

@@ -1,0 +1,90 @@
+"""Neural A*'s metrics (anchors.md §1.8) with our octile cost.
+
+Per problem i: Opt_i = 1 when the planned path's octile length equals the optimal one (relative
+tolerance 1e-9: both are sums of 1 and sqrt(2)), Exp_i = max(1 − E_i / E_A*_i, 0) with E the
+closed nodes of the search and E_A* those of plain A* on the same problem. Per map: the means
+Opt_m, Exp_m over its problems, Hmean_m = 2 / (1/Opt_m + 1/Exp_m). Reported: the mean over maps
+of Opt_m, Exp_m and Hmean_m (×100), with a bootstrap 95% interval over maps.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import torch
+
+from .data import Bucket
+from .features import build_batch
+from .models import FEATURES
+from .search import ALPHA, run_search
+
+EPS = 1e-10
+
+
+def predict(model: torch.nn.Module, b: Bucket, idx: np.ndarray) -> np.ndarray:
+    """Guidance maps (len(idx), H, W) float32 of a model on problems idx of a bucket."""
+    x = build_batch(FEATURES[model.kind], b.free[idx], b.starts[idx], b.goals[idx], model.size_multiple)
+    with torch.no_grad():
+        y = model(torch.from_numpy(x))[:, 0, : b.size, : b.size]
+    return np.ascontiguousarray(y.numpy())
+
+
+def run_planner(model, b: Bucket, batch: int = 64, threads: int = 1, idx=None):
+    """(expansions, path costs, found) of the guided search with `model` (plain A* when None) on
+    every problem (or problems idx) of a bucket, without an expansion cap."""
+    if idx is None:
+        idx = np.arange(len(b))
+    exps, costs, found = [], [], []
+    for i in range(0, len(idx), batch):
+        j = idx[i : i + batch]
+        if model is None:
+            _, _, e, f, c = run_search(b.free[j], b.starts[j], b.goals[j], "astar", threads=threads)
+        else:
+            cost = predict(model, b, j)
+            _, _, e, f, c = run_search(b.free[j], b.starts[j], b.goals[j], "guided", cost=cost, alpha=ALPHA, threads=threads)
+        exps.append(e)
+        costs.append(c)
+        found.append(f)
+    return np.concatenate(exps), np.concatenate(costs), np.concatenate(found)
+
+
+def per_problem(b: Bucket, idx, exps, costs, found):
+    opt = found & (np.abs(costs - b.opt_dist[idx]) <= 1e-9 * np.maximum(b.opt_dist[idx], 1.0))
+    exp = np.maximum(1.0 - exps / b.astar_exp[idx], 0.0)
+    return opt.astype(np.float64), exp, found
+
+
+def per_map(keys, opt, exp, found):
+    """Arrays (Opt_m, Exp_m, Hmean_m) over maps (successful problems only, as Neural A*)."""
+    om, em, hm = [], [], []
+    for k in np.unique(keys):
+        s = (keys == k) & found
+        if not s.any():
+            o = e = 0.0
+        else:
+            o, e = opt[s].mean(), exp[s].mean()
+        om.append(o)
+        em.append(e)
+        hm.append(2.0 / (1.0 / (o + EPS) + 1.0 / (e + EPS)))
+    return np.array(om), np.array(em), np.array(hm)
+
+
+def bootstrap(values: np.ndarray, n: int = 1000, seed: int = 0):
+    """Mean and 95% percentile interval of the mean."""
+    rng = np.random.default_rng(seed)
+    if len(values) == 0:
+        return float("nan"), float("nan"), float("nan")
+    means = values[rng.integers(0, len(values), size=(n, len(values)))].mean(1)
+    return float(values.mean()), float(np.percentile(means, 2.5)), float(np.percentile(means, 97.5))
+
+
+def summary(keys, opt, exp, found, ci: bool = True) -> dict:
+    om, em, hm = per_map(keys, opt, exp, found)
+    out = {"maps": int(len(om)), "problems": int(len(opt)), "success": float(found.mean() * 100)}
+    for name, v in (("opt", om), ("exp", em), ("hmean", hm)):
+        if ci:
+            m, lo, hi = bootstrap(v)
+            out[name] = round(m * 100, 2)
+            out[name + "_ci"] = [round(lo * 100, 2), round(hi * 100, 2)]
+        else:
+            out[name] = round(float(v.mean()) * 100, 2)
+    return out

@@ -1,0 +1,189 @@
+"""Trains a guidance model end to end through the project's differentiable guided search.
+
+    python -m vitastar_train.train --kind vit --data data --out runs/vit --minutes 30
+
+Loss: Neural A*'s, the mean L1 between the 0/1 closed set of the guided search (alpha 0.5,
+softmax temperature sqrt(W), at most --tmax * H * W expansions) and the ground-truth path map.
+RMSprop, lr 1e-3, gradient norm clipped at 40. Batches hold problems of one map size; sizes are
+drawn with --size-weights. Every --val-every seconds the model is scored on a fixed validation
+subset (Hmean of Opt and Exp, anchors.md §1.8) and the best one is kept in ``<out>/best.pt``;
+``<out>/log.jsonl`` gets one line per validation and ``<out>/summary.json`` the final figures.
+One torch thread (oversubscription makes the small ops 10x slower).
+Exit codes: 0 done, 1 bad data or arguments.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import resource
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from .data import load_split
+from .features import build_batch
+from .metrics import per_problem, run_planner, summary
+from .models import FEATURES, build_model, count_parameters
+from .search import ALPHA, default_tau, guided_search
+
+
+def parse_map(s: str, cast=float) -> dict[int, float]:
+    out = {}
+    for part in s.split(","):
+        k, v = part.split(":")
+        out[int(k)] = cast(v)
+    return out
+
+
+def validate(model, val, threads):
+    model.eval()
+    keys, opt, exp, found = [], [], [], []
+    for size, b in val.items():
+        e, c, f = run_planner(model, b, batch=32, threads=threads)
+        o, x, f = per_problem(b, np.arange(len(b)), e, c, f)
+        keys.append(b.map_key + size * 10_000_000)
+        opt.append(o)
+        exp.append(x)
+        found.append(f)
+    model.train()
+    return summary(np.concatenate(keys), np.concatenate(opt), np.concatenate(exp), np.concatenate(found), ci=False)
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--kind", choices=["vit", "cnn"], required=True, help="model to train")
+    ap.add_argument("--data", type=Path, required=True, help="dataset directory written by vitastar-datagen")
+    ap.add_argument("--out", type=Path, required=True, help="run directory (checkpoints, logs)")
+    ap.add_argument("--minutes", type=float, default=30.0, help="wall-clock training budget in minutes (default 30)")
+    ap.add_argument("--max-steps", type=int, default=0, help="stop after this many steps (0: no limit; default 0)")
+    ap.add_argument("--sizes", default="32,64,128,256", help="map sizes to train on (default 32,64,128,256)")
+    ap.add_argument("--size-weights", default="32:0.4,64:0.25,128:0.2,256:0.15",
+                    help="probability of drawing a batch of each size (renormalised over the sizes present)")
+    ap.add_argument("--batch", default="32:48,64:24,128:8,256:3", help="batch size per map size")
+    ap.add_argument("--tmax", type=float, default=0.25, help="expansion cap during training, fraction of H*W (default 0.25)")
+    ap.add_argument("--lr", type=float, default=1e-3, help="RMSprop learning rate (default 1e-3)")
+    ap.add_argument("--clip", type=float, default=40.0, help="gradient norm clip (default 40)")
+    ap.add_argument("--val-every", type=float, default=180.0, help="seconds between validations (default 180)")
+    ap.add_argument("--val-maps", type=int, default=4, help="validation maps per file (default 4)")
+    ap.add_argument("--val-stride", type=int, default=3,
+                    help="keep every n-th validation problem of a map (default 3: 5 of 15, all bands)")
+    ap.add_argument("--threads", type=int, default=1, help="search threads (default 1)")
+    ap.add_argument("--seed", type=int, default=1993, help="seed (default 1993)")
+    ap.add_argument("--config", default="{}", help="model config as JSON (default: the model's defaults)")
+    args = ap.parse_args(argv)
+
+    torch.set_num_threads(1)
+    torch.manual_seed(args.seed)
+    rng = np.random.default_rng(args.seed)
+    sizes = [int(s) for s in args.sizes.split(",")]
+    train = load_split(args.data, "train", sizes=sizes)
+    val = load_split(args.data, "val", sizes=sizes, max_maps_per_file=args.val_maps)
+    for s_, vb in list(val.items()):
+        keep = np.concatenate([np.flatnonzero(vb.map_key == k)[:: args.val_stride] for k in np.unique(vb.map_key)])
+        val[s_] = vb.take(np.sort(keep))
+    if not train:
+        print(f"error: no training data for sizes {sizes} in {args.data}", file=sys.stderr)
+        return 1
+    weights = parse_map(args.size_weights)
+    batch = parse_map(args.batch, int)
+    present = [s for s in train if weights.get(s, 0) > 0]
+    p = np.array([weights[s] for s in present])
+    p = p / p.sum()
+
+    model = build_model(args.kind, **json.loads(args.config))
+    model.train()
+    spec = FEATURES[args.kind]
+    opt = torch.optim.RMSprop(model.parameters(), lr=args.lr)
+    args.out.mkdir(parents=True, exist_ok=True)
+    log = open(args.out / "log.jsonl", "a")
+    print(f"{args.kind}: {count_parameters(model)} parameters; train sizes "
+          + ", ".join(f"{s}: {len(train[s])}" for s in present)
+          + "; val " + ", ".join(f"{s}: {len(v)}" for s, v in val.items()), flush=True)
+
+    t_start = time.time()
+    budget = args.minutes * 60
+    last_val = t_start
+    best = -1.0
+    step = 0
+    seen = 0
+    search_time = 0.0
+    losses = []
+    per_size_time: dict[int, list] = {}
+
+    def do_validate(final=False):
+        nonlocal best, last_val
+        t0 = time.time()
+        s = validate(model, val, args.threads)
+        rec = dict(step=step, samples=seen, minutes=round((time.time() - t_start) / 60, 2),
+                   loss=round(float(np.mean(losses[-50:])) if losses else float("nan"), 5), val=s,
+                   val_seconds=round(time.time() - t0, 1))
+        improved = s["hmean"] > best
+        if improved:
+            best = s["hmean"]
+            torch.save(dict(kind=args.kind, config=model.config, state_dict=model.state_dict(), step=step, val=s),
+                       args.out / "best.pt")
+        rec["best"] = improved
+        log.write(json.dumps(rec) + "\n")
+        log.flush()
+        print(json.dumps(rec), flush=True)
+        last_val = time.time()
+
+    while True:
+        now = time.time()
+        if now - t_start >= budget or (args.max_steps and step >= args.max_steps):
+            break
+        if now - last_val >= args.val_every:
+            do_validate()
+        size = int(rng.choice(present, p=p))
+        b = train[size]
+        idx = rng.choice(len(b), size=min(batch.get(size, 8), len(b)), replace=False)
+        t0 = time.time()
+        x = torch.from_numpy(build_batch(spec, b.free[idx], b.starts[idx], b.goals[idx], model.size_multiple))
+        cost = model(x)[:, 0, :size, :size]
+        ts = time.time()
+        closed = guided_search(cost, b.free[idx], b.starts[idx], b.goals[idx], alpha=ALPHA, tau=default_tau(size),
+                               max_expansions=max(1, int(args.tmax * size * size)), threads=args.threads)
+        search_time += time.time() - ts
+        target = torch.from_numpy(b.paths[idx].astype(np.float32))
+        loss = (closed - target).abs().mean()
+        opt.zero_grad()
+        loss.backward()
+        torch.nn.utils.clip_grad_norm_(model.parameters(), args.clip)
+        opt.step()
+        losses.append(float(loss))
+        per_size_time.setdefault(size, []).append(time.time() - t0)
+        step += 1
+        seen += len(idx)
+        if step % 50 == 0:
+            print(f"step {step} samples {seen} loss {np.mean(losses[-50:]):.5f} "
+                  f"elapsed {(time.time() - t_start) / 60:.1f} min", flush=True)
+    do_validate(final=True)
+    train_minutes = (time.time() - t_start) / 60
+    summ = dict(
+        kind=args.kind,
+        steps=step,
+        samples=seen,
+        train_minutes=round(train_minutes, 2),
+        best_val_hmean=best,
+        mean_step_seconds={str(s): round(float(np.mean(v)), 4) for s, v in per_size_time.items()},
+        steps_per_size={str(s): len(v) for s, v in per_size_time.items()},
+        search_seconds_total=round(search_time, 1),
+        peak_rss_mb=round(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024, 1),
+        args={k: (str(v) if isinstance(v, Path) else v) for k, v in vars(args).items()},
+        torch=torch.__version__,
+    )
+    (args.out / "summary.json").write_text(json.dumps(summ, indent=2) + "\n")
+    ck = torch.load(args.out / "best.pt", map_location="cpu")
+    ck["summary"] = summ
+    torch.save(ck, args.out / "best.pt")
+    print(json.dumps(summ), flush=True)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
