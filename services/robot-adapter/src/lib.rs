@@ -9,9 +9,17 @@
 //! - [`waypoints`]: forward-facing path headings and waypoint spacing.
 //! - [`mapconv`]: `nav_msgs/OccupancyGrid` → thresholded, inflated map for map-ingest.
 //! - [`executor`]: the goal state machine (pure).
+//! - [`adapter`]: the logic between ROS and Zenoh, behind the [`adapter::RosLink`] trait.
+//! - [`convert`]: ROS messages ↔ the adapter's types.
+//! - [`ros`]: the rosrust node and its supervisor (reconnection after a master restart).
+//! - [`run`]: the service (command line, Zenoh, event loop).
+pub mod adapter;
+pub mod convert;
 pub mod executor;
 pub mod localisation;
 pub mod mapconv;
 pub mod msg;
 pub mod profile;
+pub mod ros;
+pub mod run;
 pub mod waypoints;

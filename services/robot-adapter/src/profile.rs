@@ -170,7 +170,8 @@ impl Profile {
         Ok(p)
     }
 
-    fn validate(&self, origin: &str) -> Result<(), ProfileError> {
+    /// Checks every value (`origin` names the profile in errors).
+    pub fn validate(&self, origin: &str) -> Result<(), ProfileError> {
         let bad = |field: &'static str, message: String| ProfileError::Invalid {
             origin: origin.into(),
             field,

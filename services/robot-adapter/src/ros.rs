@@ -1,0 +1,378 @@
+//! The rosrust node: the only module that talks to ROS. Everything it receives becomes an
+//! [`Event`] on a channel; everything the adapter sends goes through [`RosLink`].
+//!
+//! The master may be down when the adapter starts, or go away and come back (a new master knows
+//! nothing of earlier registrations). [`RosSupervisor`] connects when the master is reachable,
+//! checks every second that the master still lists our registrations, and registers everything
+//! again when it does not. Existing TCPROS connections between nodes survive a master restart.
+
+use std::net::{TcpStream, ToSocketAddrs};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
+
+use tracing::{debug, error, info, warn};
+use vitastar_core::Pose2;
+
+use crate::adapter::{Event, RosLink};
+use crate::convert;
+use crate::mapconv;
+use crate::msg::{actionlib_msgs, geometry_msgs, move_base_msgs, nav_msgs, phasespace_msgs};
+use crate::profile::{PoseSource, Profile};
+
+/// Where events go (a tokio unbounded sender works from rosrust's callback threads).
+pub type EventSender = tokio::sync::mpsc::UnboundedSender<(Event, Instant)>;
+
+/// The publishers and subscribers of one registration with the master.
+struct Registrations {
+    path: rosrust::Publisher<nav_msgs::Path>,
+    goal: rosrust::Publisher<move_base_msgs::MoveBaseActionGoal>,
+    cancel: rosrust::Publisher<actionlib_msgs::GoalID>,
+    pose: Option<rosrust::Publisher<geometry_msgs::PoseWithCovarianceStamped>>,
+    _subs: Vec<rosrust::Subscriber>,
+}
+
+/// A connected rosrust node.
+pub struct RosNode {
+    ros: rosrust::api::Ros,
+    profile: Profile,
+    tx: EventSender,
+    regs: Option<Registrations>,
+    last_path: Option<Vec<Pose2>>,
+}
+
+fn err(e: impl std::fmt::Display) -> String {
+    e.to_string()
+}
+
+/// True when a TCP connection to the master's host and port can be opened (checked before a
+/// node is created, because rosrust leaks a server thread for every failed attempt).
+pub fn master_reachable(uri: &str) -> bool {
+    let hostport = uri
+        .trim_start_matches("http://")
+        .trim_start_matches("https://")
+        .trim_end_matches('/');
+    let Ok(addrs) = hostport.to_socket_addrs() else {
+        return false;
+    };
+    addrs
+        .into_iter()
+        .any(|a| TcpStream::connect_timeout(&a, Duration::from_millis(300)).is_ok())
+}
+
+/// The master URI rosrust will use (`ROS_MASTER_URI`, default `http://localhost:11311/`).
+pub fn master_uri() -> String {
+    std::env::var("ROS_MASTER_URI").unwrap_or_else(|_| "http://localhost:11311/".into())
+}
+
+impl RosNode {
+    /// Creates the node and registers every topic.
+    pub fn connect(name: &str, profile: &Profile, tx: EventSender) -> Result<Self, String> {
+        let ros =
+            rosrust::api::Ros::new(name).map_err(|e| format!("cannot create the ROS node: {e}"))?;
+        let mut node = Self {
+            ros,
+            profile: profile.clone(),
+            tx,
+            regs: None,
+            last_path: None,
+        };
+        node.register()?;
+        Ok(node)
+    }
+
+    /// The node's resolved name (e.g. `/robot_adapter`).
+    pub fn name(&self) -> &str {
+        self.ros.name()
+    }
+
+    fn register(&mut self) -> Result<(), String> {
+        // Old registrations first: their topics are taken over by the new ones.
+        self.regs = None;
+        let p = &self.profile;
+        let mb = p.topics.move_base.trim_end_matches('/').to_string();
+        let mut path = self
+            .ros
+            .publish::<nav_msgs::Path>(&p.topics.plan, 1)
+            .map_err(err)?;
+        path.set_latching(true);
+        let goal = self.ros.publish(&format!("{mb}/goal"), 10).map_err(err)?;
+        let cancel = self.ros.publish(&format!("{mb}/cancel"), 10).map_err(err)?;
+        let pose = if p.topics.pose_out.is_empty() {
+            None
+        } else {
+            Some(self.ros.publish(&p.topics.pose_out, 10).map_err(err)?)
+        };
+        let mut subs = Vec::new();
+        let map_frame = p.frames.map.clone();
+        {
+            let tx = self.tx.clone();
+            let frame = map_frame.clone();
+            subs.push(
+                self.ros
+                    .subscribe::<geometry_msgs::PoseStamped, _>(
+                        &p.topics.simple_goal,
+                        10,
+                        move |m| {
+                            let _ = tx.send((
+                                Event::SimpleGoal(convert::goal_from_ros(&m, &frame)),
+                                Instant::now(),
+                            ));
+                        },
+                    )
+                    .map_err(err)?,
+            );
+        }
+        {
+            let tx = self.tx.clone();
+            subs.push(
+                self.ros
+                    .subscribe::<move_base_msgs::MoveBaseActionResult, _>(
+                        &format!("{mb}/result"),
+                        10,
+                        move |m| {
+                            let ev = Event::MoveBaseResult {
+                                id: m.status.goal_id.id.clone(),
+                                status: m.status.status,
+                                text: m.status.text.clone(),
+                            };
+                            let _ = tx.send((ev, Instant::now()));
+                        },
+                    )
+                    .map_err(err)?,
+            );
+        }
+        subs.push(
+            self.ros
+                .subscribe::<actionlib_msgs::GoalStatusArray, _>(&format!("{mb}/status"), 1, |m| {
+                    for s in &m.status_list {
+                        tracing::trace!(id = %s.goal_id.id, status = s.status, "move_base status");
+                    }
+                })
+                .map_err(err)?,
+        );
+        subs.push(
+            self.ros
+                .subscribe::<move_base_msgs::MoveBaseActionFeedback, _>(&format!("{mb}/feedback"), 1, |m| {
+                    let p = &m.feedback.base_position.pose.position;
+                    tracing::trace!(id = %m.status.goal_id.id, x = p.x, y = p.y, "move_base feedback");
+                })
+                .map_err(err)?,
+        );
+        {
+            let tx = self.tx.clone();
+            let frame = map_frame.clone();
+            subs.push(
+                self.ros
+                    .subscribe::<nav_msgs::OccupancyGrid, _>(&p.topics.map, 1, move |m| {
+                        let _ =
+                            tx.send((Event::RosMap(mapconv::from_ros(&m, &frame)), Instant::now()));
+                    })
+                    .map_err(err)?,
+            );
+        }
+        {
+            let tx = self.tx.clone();
+            let topic = &p.localisation.topic;
+            let sub = match p.localisation.source {
+                PoseSource::Rigids => {
+                    self.ros
+                        .subscribe::<phasespace_msgs::Rigids, _>(topic, 4, move |m| {
+                            let _ = tx.send((Event::Rigids(convert::rigids(&m)), Instant::now()));
+                        })
+                }
+                PoseSource::PoseStamped => {
+                    self.ros
+                        .subscribe::<geometry_msgs::PoseStamped, _>(topic, 4, move |m| {
+                            let _ =
+                                tx.send((Event::TrackerPose(convert::pose3(&m)), Instant::now()));
+                        })
+                }
+            };
+            subs.push(sub.map_err(err)?);
+        }
+        self.regs = Some(Registrations {
+            path,
+            goal,
+            cancel,
+            pose,
+            _subs: subs,
+        });
+        if let Some(last) = self.last_path.clone() {
+            // A late subscriber (or one that reconnected after a master restart) gets the plan.
+            let _ = self.publish_path(&last);
+        }
+        Ok(())
+    }
+
+    /// True while the master is reachable and lists our plan publisher.
+    fn registered(&self) -> Result<bool, String> {
+        let state = self.ros.state().map_err(err)?;
+        let me = self.ros.name();
+        Ok(state
+            .publishers
+            .iter()
+            .any(|t| t.name == self.profile.topics.plan && t.connections.iter().any(|c| c == me)))
+    }
+
+    fn regs(&self) -> Result<&Registrations, String> {
+        self.regs
+            .as_ref()
+            .ok_or_else(|| "not registered with the ROS master".to_string())
+    }
+}
+
+impl RosLink for RosNode {
+    fn publish_path(&mut self, path: &[Pose2]) -> Result<(), String> {
+        self.last_path = Some(path.to_vec());
+        let msg = convert::path_msg(&self.profile.frames.map, path, self.ros.now());
+        self.regs()?.path.send(msg).map_err(err)
+    }
+
+    fn send_goal(&mut self, id: &str, pose: Pose2) -> Result<(), String> {
+        let regs = self.regs()?;
+        if regs.goal.subscriber_count() == 0 {
+            return Err(format!(
+                "no move_base action server is connected to {}/goal",
+                self.profile.topics.move_base.trim_end_matches('/')
+            ));
+        }
+        let msg = convert::action_goal(id, &self.profile.frames.map, pose, self.ros.now());
+        regs.goal.send(msg).map_err(err)
+    }
+
+    fn cancel_goal(&mut self, id: &str) -> Result<(), String> {
+        self.regs()?.cancel.send(convert::cancel(id)).map_err(err)
+    }
+
+    fn publish_pose(&mut self, pose: Pose2) -> Result<(), String> {
+        let stamp = self.ros.now();
+        match &self.regs()?.pose {
+            Some(p) => p
+                .send(convert::pose_with_covariance(
+                    &self.profile.frames.map,
+                    pose,
+                    stamp,
+                ))
+                .map_err(err),
+            None => Ok(()),
+        }
+    }
+}
+
+/// The node, or nothing while the master has not been reached yet.
+#[derive(Clone, Default)]
+pub struct SharedRos(pub Arc<Mutex<Option<RosNode>>>);
+
+impl RosLink for SharedRos {
+    fn publish_path(&mut self, path: &[Pose2]) -> Result<(), String> {
+        self.with(|n| n.publish_path(path))
+    }
+    fn send_goal(&mut self, id: &str, pose: Pose2) -> Result<(), String> {
+        self.with(|n| n.send_goal(id, pose))
+    }
+    fn cancel_goal(&mut self, id: &str) -> Result<(), String> {
+        self.with(|n| n.cancel_goal(id))
+    }
+    fn publish_pose(&mut self, pose: Pose2) -> Result<(), String> {
+        self.with(|n| n.publish_pose(pose))
+    }
+}
+
+impl SharedRos {
+    fn with<T>(&self, f: impl FnOnce(&mut RosNode) -> Result<T, String>) -> Result<T, String> {
+        let mut g = self
+            .0
+            .lock()
+            .map_err(|_| "ROS node lock poisoned".to_string())?;
+        match g.as_mut() {
+            Some(n) => f(n),
+            None => Err(format!(
+                "not connected to the ROS master at {}",
+                master_uri()
+            )),
+        }
+    }
+}
+
+/// Keeps the node connected and registered; runs on its own thread until `stop` is set.
+pub struct RosSupervisor {
+    pub node_name: String,
+    pub profile: Profile,
+    pub tx: EventSender,
+    pub shared: SharedRos,
+    pub stop: Arc<AtomicBool>,
+    pub period: Duration,
+}
+
+impl RosSupervisor {
+    pub fn run(self) {
+        let uri = master_uri();
+        let mut reachable = true; // log the first failure
+        while !self.stop.load(Ordering::Relaxed) {
+            self.step(&uri, &mut reachable);
+            let until = Instant::now() + self.period;
+            while Instant::now() < until && !self.stop.load(Ordering::Relaxed) {
+                std::thread::sleep(Duration::from_millis(50));
+            }
+        }
+        // Unregister cleanly on shutdown (best effort).
+        if let Ok(mut g) = self.shared.0.lock() {
+            g.take();
+        }
+    }
+
+    fn step(&self, uri: &str, reachable: &mut bool) {
+        let connected = self.shared.0.lock().map(|g| g.is_some()).unwrap_or(false);
+        if !connected {
+            if !master_reachable(uri) {
+                if *reachable {
+                    warn!(%uri, "ROS master unreachable; retrying every {:?}", self.period);
+                    *reachable = false;
+                }
+                return;
+            }
+            match RosNode::connect(&self.node_name, &self.profile, self.tx.clone()) {
+                Ok(node) => {
+                    info!(%uri, node = node.name(), "connected to the ROS master");
+                    *reachable = true;
+                    if let Ok(mut g) = self.shared.0.lock() {
+                        *g = Some(node);
+                    }
+                }
+                Err(e) => error!(%uri, "cannot register with the ROS master: {e}"),
+            }
+            return;
+        }
+        let Ok(mut g) = self.shared.0.lock() else {
+            return;
+        };
+        let Some(node) = g.as_mut() else { return };
+        match node.registered() {
+            Ok(true) => {
+                if !*reachable {
+                    info!(%uri, "ROS master reachable again");
+                    *reachable = true;
+                }
+            }
+            Ok(false) => {
+                warn!(%uri, "the ROS master does not know this node (it was restarted): registering again");
+                match node.register() {
+                    Ok(()) => {
+                        info!(%uri, "registered again with the ROS master");
+                        *reachable = true;
+                    }
+                    Err(e) => error!(%uri, "cannot register again with the ROS master: {e}"),
+                }
+            }
+            Err(e) => {
+                if *reachable {
+                    warn!(%uri, "ROS master unreachable ({e}); existing connections stay up, retrying");
+                    *reachable = false;
+                } else {
+                    debug!(%uri, "ROS master still unreachable: {e}");
+                }
+            }
+        }
+    }
+}

@@ -1,0 +1,254 @@
+//! The service: command line, Zenoh side, the ROS supervisor thread and the event loop.
+
+use std::path::PathBuf;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::{Duration, Instant};
+
+use anyhow::Context;
+use tokio::sync::mpsc;
+use tracing::{info, warn};
+use vitastar_proto::{ErrorReply, MapAck, MapChanged, RobotGoal, RobotPlan, decode, encode, keys};
+use vitastar_svc::reply;
+use vitastar_svc::zenoh::{Session, qos::CongestionControl, sample::Locality};
+
+use crate::adapter::{Adapter, Event, ZenohOut};
+use crate::profile::Profile;
+use crate::ros::{EventSender, RosSupervisor, SharedRos};
+
+/// robot-adapter: bridges a robot's ROS 1 navigation stack (move_base, PhaseSpace motion
+/// capture, /map) and the ViT-A* planner on Zenoh.
+///
+/// The ROS master comes from ROS_MASTER_URI (default http://localhost:11311/); set ROS_IP or
+/// ROS_HOSTNAME to the address other nodes reach this one on. Exit codes: 0 after SIGINT or
+/// SIGTERM, 1 on a startup error (bad profile, bad Zenoh configuration), 2 on a usage error.
+#[derive(clap::Parser, Debug, Clone)]
+#[command(name = "robot-adapter", version, about, long_about = None)]
+pub struct Args {
+    #[command(flatten)]
+    pub zenoh: vitastar_svc::ZenohArgs,
+    /// Built-in robot profile (deploy/robots/<robot>.yaml): frames, topics, footprint radius,
+    /// speed limits, waypoint spacing.
+    #[arg(long, value_parser = ["spot", "go1"], default_value = "spot", env = "VITASTAR_ROBOT")]
+    pub robot: String,
+    /// Load the profile from this YAML file instead of the built-in one (same format).
+    #[arg(long, value_name = "FILE", env = "VITASTAR_ROBOT_PROFILE")]
+    pub profile: Option<PathBuf>,
+    /// Zenoh robot id (`vitastar/robot/<id>/...`). Default: the profile's `robot_id`.
+    #[arg(long, value_name = "ID", env = "VITASTAR_ROBOT_ID")]
+    pub robot_id: Option<String>,
+    /// Zenoh map id the ROS /map is uploaded under and plans are made on. Default: the
+    /// profile's `map.map_id`.
+    #[arg(long, value_name = "ID")]
+    pub map_id: Option<String>,
+    /// Occupancy threshold in percent (paper eq. 6): p >= threshold is an obstacle. Default:
+    /// the profile's `map.threshold`.
+    #[arg(long, value_name = "PERCENT")]
+    pub threshold: Option<f64>,
+    /// Distance between waypoints sent to move_base, metres. Default: the profile's
+    /// `execution.waypoint_spacing_m`.
+    #[arg(long, value_name = "METRES")]
+    pub waypoint_spacing: Option<f64>,
+    /// ROS node name.
+    #[arg(long, default_value = "vitastar_robot_adapter")]
+    pub node_name: String,
+    /// Highest rate at which the pose is published to Zenoh and ROS, Hz.
+    #[arg(long, default_value_t = 20.0, value_name = "HZ")]
+    pub pose_rate: f64,
+    /// Period of the executor's timers (staleness, blocked detection, plan timeout), milliseconds.
+    #[arg(long, default_value_t = 50, value_name = "MS")]
+    pub tick_ms: u64,
+    /// How often the ROS master is checked (and re-registered with after a restart), milliseconds.
+    #[arg(long, default_value_t = 1000, value_name = "MS")]
+    pub master_check_ms: u64,
+    /// Time to wait for map-ingest's answer to a map upload, milliseconds.
+    #[arg(long, default_value_t = 5000, value_name = "MS")]
+    pub map_upload_timeout_ms: u64,
+}
+
+/// The profile with the command-line overrides applied.
+pub fn effective_profile(args: &Args) -> anyhow::Result<Profile> {
+    let mut p = match &args.profile {
+        Some(path) => Profile::load(path)?,
+        None => Profile::builtin(&args.robot)?,
+    };
+    if let Some(id) = &args.robot_id {
+        p.robot_id = id.clone();
+    }
+    if let Some(id) = &args.map_id {
+        p.map.map_id = id.clone();
+    }
+    if let Some(t) = args.threshold {
+        p.map.threshold = t;
+    }
+    if let Some(s) = args.waypoint_spacing {
+        p.execution.waypoint_spacing_m = s;
+    }
+    // The overridden values obey the profile's own rules.
+    p.validate("with the command-line overrides")?;
+    Ok(p)
+}
+
+fn first_goal_id() -> u64 {
+    // Increasing across restarts of the adapter: microseconds since the epoch.
+    vitastar_proto::now_ns() / 1000
+}
+
+async fn put<T: vitastar_proto::Message>(session: &Session, key: &str, msg: &T) {
+    match encode(msg) {
+        Ok(bytes) => {
+            if let Err(e) = session
+                .put(key, bytes)
+                .encoding(reply::msgpack())
+                .congestion_control(CongestionControl::Block)
+                .await
+            {
+                warn!(%key, "cannot publish: {e}");
+            }
+        }
+        Err(e) => warn!(%key, "cannot encode: {e}"),
+    }
+}
+
+/// Uploads a map to map-ingest and reports the answer as an event.
+async fn upload_map(
+    session: Session,
+    msg: vitastar_proto::MapMsg,
+    timeout: Duration,
+    tx: EventSender,
+) {
+    let result = async {
+        let key = keys::map_update(&msg.id).map_err(|e| e.to_string())?;
+        let bytes = encode(&msg).map_err(|e| e.to_string())?;
+        let replies = session
+            .get(&key)
+            .payload(bytes)
+            .encoding(reply::msgpack())
+            .timeout(timeout)
+            .await
+            .map_err(|e| e.to_string())?;
+        match replies.recv_async().await {
+            Err(_) => Err(format!("no map-ingest answered on {key} (is it running?)")),
+            Ok(r) => match r.result() {
+                Ok(s) => decode::<MapAck>(&s.payload().to_bytes()).map_err(|e| e.to_string()),
+                Err(e) => Err(match decode::<ErrorReply>(&e.payload().to_bytes()) {
+                    Ok(er) => er.to_string(),
+                    Err(_) => String::from_utf8_lossy(&e.payload().to_bytes()).into_owned(),
+                }),
+            },
+        }
+    }
+    .await;
+    let _ = tx.send((Event::MapStored(result), Instant::now()));
+}
+
+/// Runs the adapter until SIGINT or SIGTERM.
+pub async fn run(args: Args) -> anyhow::Result<()> {
+    let profile = effective_profile(&args)?;
+    let robot_id = profile.robot_id.clone();
+    info!(
+        robot = %profile.robot,
+        %robot_id,
+        map = %profile.map.map_id,
+        master = %crate::ros::master_uri(),
+        "robot-adapter starting"
+    );
+    let Some(session) = args.zenoh.open(vitastar_svc::shutdown_signal()).await? else {
+        return Ok(());
+    };
+    let r = serve(&args, &profile, &session).await;
+    vitastar_svc::close(session).await;
+    r
+}
+
+async fn serve(args: &Args, profile: &Profile, session: &Session) -> anyhow::Result<()> {
+    let zerr = vitastar_svc::zerr;
+    let robot_id = profile.robot_id.clone();
+    let (tx, mut rx) = mpsc::unbounded_channel::<(Event, Instant)>();
+
+    let goal_key = keys::robot_goal(&robot_id)?;
+    let plan_key = keys::robot_plan(&robot_id)?;
+    let pose_key = keys::robot_pose(&robot_id)?;
+    let status_key = keys::robot_status(&robot_id)?;
+    let changed_key = keys::map_changed(&profile.map.map_id)?;
+
+    // Goals published by others (our own publications are not delivered back).
+    let goal_sub = session
+        .declare_subscriber(&goal_key)
+        .allowed_origin(Locality::Remote)
+        .await
+        .map_err(zerr)?;
+    let plan_sub = session.declare_subscriber(&plan_key).await.map_err(zerr)?;
+    let changed_sub = session
+        .declare_subscriber(&changed_key)
+        .await
+        .map_err(zerr)?;
+    let _token = vitastar_svc::declare_alive(session, keys::service::ROBOT_ADAPTER).await?;
+
+    let stop = Arc::new(AtomicBool::new(false));
+    let shared = SharedRos::default();
+    let supervisor = RosSupervisor {
+        node_name: args.node_name.clone(),
+        profile: profile.clone(),
+        tx: tx.clone(),
+        shared: shared.clone(),
+        stop: stop.clone(),
+        period: Duration::from_millis(args.master_check_ms.max(100)),
+    };
+    let sup_thread = std::thread::Builder::new()
+        .name("ros-supervisor".into())
+        .spawn(move || supervisor.run())
+        .context("cannot start the ROS supervisor thread")?;
+
+    let mut adapter = Adapter::new(profile, &robot_id, args.pose_rate, first_goal_id());
+    let mut ros = shared.clone();
+    let mut tick = tokio::time::interval(Duration::from_millis(args.tick_ms.max(5)));
+    tick.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Skip);
+    let shutdown = vitastar_svc::shutdown_signal();
+    tokio::pin!(shutdown);
+    info!(%goal_key, %plan_key, %pose_key, %status_key, "robot-adapter running");
+    loop {
+        let (ev, at) = tokio::select! {
+            _ = &mut shutdown => break,
+            _ = tick.tick() => (Event::Tick, Instant::now()),
+            ev = rx.recv() => match ev { Some(ev) => ev, None => break },
+            s = goal_sub.recv_async() => match s {
+                Ok(s) => (Event::ZenohGoal(decode::<RobotGoal>(&s.payload().to_bytes()).map_err(|e| e.to_string())), Instant::now()),
+                Err(_) => break,
+            },
+            s = plan_sub.recv_async() => match s {
+                Ok(s) => (Event::ZenohPlan(decode::<RobotPlan>(&s.payload().to_bytes()).map_err(|e| e.to_string())), Instant::now()),
+                Err(_) => break,
+            },
+            s = changed_sub.recv_async() => match s {
+                Ok(s) => match decode::<MapChanged>(&s.payload().to_bytes()) {
+                    Ok(c) => (Event::MapChanged(c), Instant::now()),
+                    Err(e) => { warn!("undecodable map change announcement: {e}"); continue }
+                },
+                Err(_) => break,
+            },
+        };
+        // Pose samples are judged by when they arrived, not by when the loop got to them.
+        let outs = adapter.handle(ev, at, &mut ros);
+        for o in outs {
+            match o {
+                ZenohOut::Pose(p) => put(session, &pose_key, &p).await,
+                ZenohOut::Goal(g) => put(session, &goal_key, &g).await,
+                ZenohOut::Status(s) => put(session, &status_key, &s).await,
+                ZenohOut::MapUpdate(m) => {
+                    tokio::spawn(upload_map(
+                        session.clone(),
+                        m,
+                        Duration::from_millis(args.map_upload_timeout_ms),
+                        tx.clone(),
+                    ));
+                }
+            }
+        }
+    }
+    info!(counters = ?adapter.counters, "robot-adapter stopping");
+    stop.store(true, Ordering::Relaxed);
+    let _ = tokio::task::spawn_blocking(move || sup_thread.join()).await;
+    info!("robot-adapter stopped");
+    Ok(())
+}
