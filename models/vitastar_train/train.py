@@ -60,6 +60,9 @@ def main(argv=None) -> int:
     ap.add_argument("--data", type=Path, required=True, help="dataset directory written by vitastar-datagen")
     ap.add_argument("--out", type=Path, required=True, help="run directory (checkpoints, logs)")
     ap.add_argument("--minutes", type=float, default=30.0, help="wall-clock training budget in minutes (default 30)")
+    ap.add_argument("--cpu-minutes", type=float, default=0.0,
+                    help="also stop after this much CPU time of this process, in minutes (0: no limit; default 0). "
+                         "On a shared machine this is the budget that transfers to a quiet one")
     ap.add_argument("--max-steps", type=int, default=0, help="stop after this many steps (0: no limit; default 0)")
     ap.add_argument("--sizes", default="32,64,128,256", help="map sizes to train on (default 32,64,128,256)")
     ap.add_argument("--size-weights", default="32:0.4,64:0.25,128:0.2,256:0.15",
@@ -106,6 +109,7 @@ def main(argv=None) -> int:
           + "; val " + ", ".join(f"{s}: {len(v)}" for s, v in val.items()), flush=True)
 
     t_start = time.time()
+    cpu_start = time.process_time()
     budget = args.minutes * 60
     last_val = t_start
     best = -1.0
@@ -120,6 +124,7 @@ def main(argv=None) -> int:
         t0 = time.time()
         s = validate(model, val, args.threads)
         rec = dict(step=step, samples=seen, minutes=round((time.time() - t_start) / 60, 2),
+                   cpu_minutes=round((time.process_time() - cpu_start) / 60, 2),
                    loss=round(float(np.mean(losses[-50:])) if losses else float("nan"), 5), val=s,
                    val_seconds=round(time.time() - t0, 1))
         improved = s["hmean"] > best
@@ -135,7 +140,10 @@ def main(argv=None) -> int:
 
     while True:
         now = time.time()
-        if now - t_start >= budget or (args.max_steps and step >= args.max_steps):
+        cpu = time.process_time() - cpu_start
+        if now - t_start >= budget or (args.max_steps and step >= args.max_steps) or (
+            args.cpu_minutes and cpu >= args.cpu_minutes * 60
+        ):
             break
         if now - last_val >= args.val_every:
             do_validate()
@@ -169,6 +177,7 @@ def main(argv=None) -> int:
         steps=step,
         samples=seen,
         train_minutes=round(train_minutes, 2),
+        cpu_minutes=round((time.process_time() - cpu_start) / 60, 2),
         best_val_hmean=best,
         mean_step_seconds={str(s): round(float(np.mean(v)), 4) for s, v in per_size_time.items()},
         steps_per_size={str(s): len(v) for s, v in per_size_time.items()},

@@ -1,0 +1,50 @@
+#!/usr/bin/env bash
+# Retrains both shipped guidance models from scratch and refreshes everything derived from them:
+#   1. generates the datasets (vitastar-datagen, default parameters, seed 1993),
+#   2. trains the ViT and the CNN at the same time (one torch thread each, MINUTES of wall clock
+#      each; both fit in one hour on 2 cores),
+#   3. exports both to models/{vit,cnn}.onnx with their manifests (onnxruntime checked against
+#      PyTorch), rewrites models/SHA256SUMS,
+#   4. scores plain A*, N-A* (CNN) and ViT-A* on the test split (models/eval/test_metrics.{json,txt})
+#      and measures training speed, fast search vs the plain-autograd reference
+#      (models/eval/speed.{json,txt}).
+#
+# Usage: models/retrain.sh            (from anywhere)
+# Environment: MINUTES (training budget per model, default 40), WORK (data and runs, default
+# target/vitastar-train at the repository root), CARGO_TARGET_DIR (as usual).
+# Exit codes: 0 done, non-zero the failing step's code.
+set -euo pipefail
+ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+MINUTES="${MINUTES:-40}"
+WORK="${WORK:-$ROOT/target/vitastar-train}"
+DATA="$WORK/data"
+RUNS="$WORK/runs"
+PY="$("$ROOT/scripts/install-train.sh" | tail -n1)"
+mkdir -p "$DATA" "$RUNS" "$ROOT/models/eval"
+
+echo "== datasets -> $DATA"
+(cd "$ROOT" && cargo run --release -q -p vitastar-datagen -- --out "$DATA")
+
+echo "== training ($MINUTES min each, in parallel) -> $RUNS"
+cd "$ROOT/models"
+"$PY" -m vitastar_train.train --kind vit --data "$DATA" --out "$RUNS/vit" --minutes "$MINUTES" --val-every 300 \
+  >"$RUNS/vit.log" 2>&1 &
+VIT=$!
+"$PY" -m vitastar_train.train --kind cnn --data "$DATA" --out "$RUNS/cnn" --minutes "$MINUTES" --val-every 300 \
+  >"$RUNS/cnn.log" 2>&1 &
+CNN=$!
+wait "$VIT"
+wait "$CNN"
+
+echo "== export"
+for kind in vit cnn; do
+  "$PY" -m vitastar_train.export --checkpoint "$RUNS/$kind/best.pt" --out "$ROOT/models/$kind.onnx"
+done
+(cd "$ROOT/models" && sha256sum vit.onnx cnn.onnx vit.json cnn.json >SHA256SUMS)
+
+echo "== evaluation (test split)"
+"$PY" -m vitastar_train.evaluate --data "$DATA" --split test --model "cnn=$ROOT/models/cnn.onnx" \
+  --model "vit=$ROOT/models/vit.onnx" --out "$ROOT/models/eval/test_metrics.json" | tee "$ROOT/models/eval/test_metrics.txt"
+
+echo "== training speed"
+"$PY" -m vitastar_train.bench_speed --data "$DATA" --out "$ROOT/models/eval/speed.json" | tee "$ROOT/models/eval/speed.txt"

@@ -1,0 +1,89 @@
+"""End-to-end training smoke test: generate a few maps with the project's dataset generator,
+train each model a few steps through the fast search, export it, and check onnxruntime against
+PyTorch on the exported file."""
+
+import json
+import os
+import shlex
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+
+MODELS = Path(__file__).resolve().parents[1]
+ROOT = MODELS.parent
+
+
+def datagen_cmd():
+    exe = os.environ.get("VITASTAR_DATAGEN")
+    if exe:
+        return shlex.split(exe)
+    return ["cargo", "run", "-q", "-p", "vitastar-datagen", "--"]
+
+
+@pytest.fixture(scope="module")
+def tiny_data(tmp_path_factory):
+    out = tmp_path_factory.mktemp("data")
+    cmd = datagen_cmd() + ["--out", str(out), "--sizes", "32", "--counts", "32=6/2/2",
+                           "--families", "forest,mazes,indoor", "--threads", "1"]
+    p = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=1200)
+    assert p.returncode == 0, p.stderr
+    files = sorted(f.name for f in out.glob("*.npz"))
+    assert "forest_032_train.npz" in files and "indoor_032_val.npz" in files, files
+    return out
+
+
+def run(args, **kw):
+    p = subprocess.run([sys.executable, "-m", *args], cwd=MODELS, capture_output=True, text=True, timeout=1200, **kw)
+    assert p.returncode == 0, p.stdout + p.stderr
+    return p
+
+
+@pytest.mark.parametrize("kind", ["vit", "cnn"])
+def test_train_export_check(tiny_data, tmp_path, kind):
+    from vitastar_train.export import load_checkpoint, sha256_of
+    from vitastar_train.models import build_model
+
+    run_dir = tmp_path / "run"
+    run(["vitastar_train.train", "--kind", kind, "--data", str(tiny_data), "--out", str(run_dir),
+         "--max-steps", "4", "--sizes", "32", "--batch", "32:6", "--val-every", "1e9", "--val-maps", "2",
+         "--seed", "5"])
+    summary = json.loads((run_dir / "summary.json").read_text())
+    assert summary["steps"] == 4 and summary["samples"] == 24
+    assert 0.0 <= summary["best_val_hmean"] <= 100.0
+    log = [json.loads(l) for l in (run_dir / "log.jsonl").read_text().splitlines()]
+    assert np.isfinite(log[-1]["loss"]) and log[-1]["val"]["problems"] > 0
+
+    # Training changed the weights (same seed, same initialisation).
+    model, ck = load_checkpoint(run_dir / "best.pt")
+    torch.manual_seed(5)
+    init = build_model(kind, **ck["config"])
+    changed = [k for k, v in init.state_dict().items() if v.dtype.is_floating_point and not torch.equal(v, ck["state_dict"][k])]
+    assert changed, "no parameter moved after 4 steps"
+
+    onnx_path = tmp_path / f"{kind}.onnx"
+    run(["vitastar_train.export", "--checkpoint", str(run_dir / "best.pt"), "--out", str(onnx_path), "--tolerance", "1e-4"])
+    manifest = json.loads(onnx_path.with_suffix(".json").read_text())
+    assert manifest["sha256"] == sha256_of(onnx_path)
+    assert manifest["trained"] is True and manifest["onnxruntime_max_abs_diff"] <= 1e-4
+    assert manifest["size_multiple"] == model.size_multiple
+
+    # Independent check here too: onnxruntime vs torch on a fresh non-square input.
+    import onnxruntime as ort
+
+    from vitastar_train.features import build_input
+    from vitastar_train.models import FEATURES
+
+    rng = np.random.default_rng(1)
+    free = (rng.random((40, 70)) > 0.3).astype(np.uint8)
+    x = build_input(FEATURES[kind], free, (1, 2), (38, 60), model.size_multiple)[None]
+    sess = ort.InferenceSession(str(onnx_path), providers=["CPUExecutionProvider"])
+    (y,) = sess.run([manifest["output_name"]], {manifest["input_name"]: x})
+    with torch.no_grad():
+        y_pt = model(torch.from_numpy(x)).numpy()
+    assert y.shape == (1, 1) + x.shape[2:]
+    assert np.abs(y - y_pt).max() <= 1e-4
+    assert (y > 0).all() and (y <= 1).all()

@@ -1,0 +1,119 @@
+"""Scores plain A*, N-A* (CNN) and ViT-A* on a generated split with Neural A*'s metrics.
+
+    python -m vitastar_train.evaluate --data data --split test --model cnn=runs/cnn/best.pt \
+        --model vit=runs/vit/best.pt --out eval.json
+
+For every (family, size) file, every size (all families pooled) and the 32x32 MP classes pooled
+(Neural A*'s MP table: all eight classes, 15 problems per test map), prints Opt / Exp / Hmean
+(mean over maps, ×100, bootstrap 95% interval) and the mean expansions, and writes them as JSON.
+Models may be checkpoints (.pt) or exported ONNX files (.onnx, run with onnxruntime).
+Exit codes: 0 done, 1 bad arguments or data.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from .data import FAMILIES, MP_FAMILIES, load_split
+from .metrics import per_problem, run_planner, summary
+
+
+class OnnxModel:
+    """An exported model run by onnxruntime, with the interface `metrics.predict` uses."""
+
+    def __init__(self, path: Path):
+        import onnxruntime as ort
+
+        manifest = json.loads(path.with_suffix(".json").read_text())
+        so = ort.SessionOptions()
+        so.intra_op_num_threads = 1
+        self.sess = ort.InferenceSession(str(path), so, providers=["CPUExecutionProvider"])
+        self.kind = manifest["kind"]
+        self.size_multiple = manifest["size_multiple"]
+        self.input_name = manifest["input_name"]
+
+    def eval(self):
+        return self
+
+    def __call__(self, x: torch.Tensor) -> torch.Tensor:
+        outs = [self.sess.run(None, {self.input_name: x[i : i + 1].numpy()})[0] for i in range(len(x))]
+        return torch.from_numpy(np.concatenate(outs))
+
+
+def load_any(path: Path):
+    if path.suffix == ".onnx":
+        return OnnxModel(path)
+    from .export import load_checkpoint
+
+    return load_checkpoint(path)[0]
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--data", type=Path, required=True, help="dataset directory written by vitastar-datagen")
+    ap.add_argument("--split", default="test", choices=["train", "val", "test"], help="split to score (default test)")
+    ap.add_argument("--model", action="append", default=[], metavar="NAME=PATH",
+                    help="a model to score (checkpoint .pt or .onnx with its .json manifest); repeatable")
+    ap.add_argument("--sizes", default=None, help="only these map sizes, comma-separated (default: all)")
+    ap.add_argument("--max-maps", type=int, default=None, help="only the first N maps of each file (default: all)")
+    ap.add_argument("--threads", type=int, default=2, help="search threads (default 2)")
+    ap.add_argument("--out", type=Path, help="write the results as JSON here")
+    args = ap.parse_args(argv)
+    torch.set_num_threads(1)
+    models = {"astar": None}
+    for spec in args.model:
+        name, _, path = spec.partition("=")
+        if not path:
+            ap.error(f"--model wants NAME=PATH, got {spec!r}")
+        models[name] = load_any(Path(path))
+    sizes = None if args.sizes is None else [int(s) for s in args.sizes.split(",")]
+    buckets = load_split(args.data, args.split, sizes=sizes, max_maps_per_file=args.max_maps)
+
+    results: dict = {"split": args.split, "data": str(args.data), "models": list(models), "groups": {}}
+    per = {}  # (model, size) -> arrays over the bucket
+    for name, model in models.items():
+        for size, b in buckets.items():
+            t0 = time.time()
+            e, c, f = run_planner(model, b, batch=16, threads=args.threads)
+            o, x, f = per_problem(b, np.arange(len(b)), e, c, f)
+            per[(name, size)] = dict(exp_count=e, opt=o, exp=x, found=f, seconds=time.time() - t0)
+            print(f"{name} {size}: {len(b)} problems in {time.time() - t0:.1f} s", file=sys.stderr, flush=True)
+
+    def group(label, size, mask_fn):
+        b = buckets[size]
+        m = mask_fn(b)
+        if not m.any():
+            return
+        g = results["groups"].setdefault(label, {})
+        for name in models:
+            r = per[(name, size)]
+            s = summary(b.map_key[m], r["opt"][m], r["exp"][m], r["found"][m])
+            s["mean_expansions"] = round(float(r["exp_count"][m].mean()), 1)
+            g[name] = s
+
+    for size, b in buckets.items():
+        if size == 32:
+            group("mp_032", size, lambda b: np.isin(b.family, [FAMILIES.index(f) for f in MP_FAMILIES]))
+        group(f"all_{size:03d}", size, lambda b: np.ones(len(b), bool))
+        for fam in FAMILIES:
+            group(f"{fam}_{size:03d}", size, lambda b, fam=fam: b.family == FAMILIES.index(fam))
+
+    print(f"{'group':28s} " + " ".join(f"{n:>26s}" for n in models))
+    for label, g in results["groups"].items():
+        cells = [f"{g[n]['opt']:6.1f} {g[n]['exp']:6.1f} {g[n]['hmean']:6.1f} {g[n]['mean_expansions']:6.0f}" for n in models]
+        print(f"{label:28s} " + " ".join(f"{c:>26s}" for c in cells))
+    print("(each cell: Opt Exp Hmean mean-expansions)")
+    if args.out:
+        args.out.write_text(json.dumps(results, indent=1) + "\n")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
