@@ -40,7 +40,7 @@ echo "== export"
 for kind in vit cnn; do
   "$PY" -m vitastar_train.export --checkpoint "$RUNS/$kind/best.pt" --out "$ROOT/models/$kind.onnx"
 done
-(cd "$ROOT/models" && sha256sum vit.onnx cnn.onnx vit.json cnn.json >SHA256SUMS)
+(cd "$ROOT/models" && sha256sum vit.onnx cnn.onnx vit.json cnn.json vit.golden.json cnn.golden.json >SHA256SUMS)
 
 echo "== evaluation (test split)"
 "$PY" -m vitastar_train.evaluate --data "$DATA" --split test --model "cnn=$ROOT/models/cnn.onnx" \

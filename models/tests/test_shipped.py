@@ -50,3 +50,18 @@ def test_runs_at_any_size(name, h, w):
     (y,) = sess.run([m["output_name"]], {m["input_name"]: x})
     assert y.shape == (1, 1) + x.shape[2:]
     assert np.isfinite(y).all() and (y >= 1e-6).all() and (y <= 1).all()
+
+
+@pytest.mark.parametrize("name", ["vit", "cnn"])
+def test_golden_file_matches_onnxruntime(name):
+    m = json.loads((MODELS / f"{name}.json").read_text())
+    g = json.loads((MODELS / m["golden"]).read_text())
+    h, w = g["height"], g["width"]
+    free = np.array([[c == "1" for c in row] for row in g["free_rows"]], dtype=np.uint8)
+    assert free.shape == (h, w)
+    x = build_input(g["features"], free, (g["start"]["row"], g["start"]["col"]), (g["goal"]["row"], g["goal"]["col"]),
+                    g["size_multiple"])[None]
+    sess = ort.InferenceSession(str(MODELS / m["file"]), providers=["CPUExecutionProvider"])
+    (y,) = sess.run([m["output_name"]], {m["input_name"]: x})
+    expected = np.array(g["guidance"], dtype=np.float32).reshape(h, w)
+    assert np.abs(y[0, 0, :h, :w] - expected).max() <= g["tolerance"]

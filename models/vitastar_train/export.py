@@ -111,6 +111,36 @@ def check_onnx(model: torch.nn.Module, path: Path, sides=((32, 32), (100, 132), 
     return worst
 
 
+GOLDEN_SHAPE = (70, 100)
+
+
+def write_golden(model: torch.nn.Module, onnx_path: Path, seed: int = 7) -> Path:
+    """`<name>.golden.json`: one problem on a 70x100 map (not a multiple, so padding and cropping
+    are exercised) and PyTorch's cropped guidance output, for checking another runtime (tract)
+    end to end: build the input with core/src/features.rs, run, crop, compare (|diff| <= 1e-5)."""
+    rng = np.random.default_rng(seed)
+    h, w = GOLDEN_SHAPE
+    free, s, g = random_problem(rng, h, w)
+    x = build_input(FEATURES[model.kind], free, s, g, model.size_multiple)[None]
+    with torch.no_grad():
+        y = model(torch.from_numpy(x))[0, 0, :h, :w].numpy()
+    golden = {
+        "model": onnx_path.name,
+        "features": FEATURES[model.kind],
+        "size_multiple": model.size_multiple,
+        "height": h,
+        "width": w,
+        "start": {"row": s[0], "col": s[1]},
+        "goal": {"row": g[0], "col": g[1]},
+        "free_rows": ["".join("1" if v else "0" for v in row) for row in free],
+        "guidance": [float(f"{v:.8g}") for v in y.reshape(-1)],
+        "tolerance": 1e-5,
+    }
+    path = onnx_path.with_suffix(".golden.json")
+    path.write_text(json.dumps(golden) + "\n")
+    return path
+
+
 def write_manifest(model: torch.nn.Module, onnx_path: Path, extra: dict | None = None) -> Path:
     spec = FEATURES[model.kind]
     manifest = {
@@ -171,6 +201,8 @@ def main(argv=None) -> int:
     export(model, args.out)
     diff = check_onnx(model, args.out, seed=args.seed)
     extra["onnxruntime_max_abs_diff"] = diff
+    gpath = write_golden(model, args.out)
+    extra["golden"] = gpath.name
     mpath = write_manifest(model, args.out, extra)
     print(f"exported {args.out} ({args.out.stat().st_size} bytes) and {mpath} in {time.time() - t0:.1f} s; "
           f"max |onnxruntime - torch| = {diff:.3g}")
