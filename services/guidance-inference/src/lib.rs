@@ -1,1 +1,304 @@
-//! Placeholder: this crate is being written.
+//! # guidance-inference
+//!
+//! Computes guidance cost maps with the inference library (`vitastar-guidance`, tract running
+//! an ONNX ViT or CNN) and serves them on `vitastar/guidance/<kind>` (`kind` is the model's:
+//! `vit`, `cnn`). It can run on any host (the GPU box): a [`GuidanceRequest`] names the map by
+//! id and revision only, and this service fetches the map from map-ingest once per revision and
+//! caches the thresholded grid.
+//!
+//! Replies: a [`GuidanceReply`] (f32 little-endian bytes, image order), or an [`ErrorReply`]:
+//! unknown map, revision mismatch, start/goal off the map, inference failure, malformed request.
+//! Inference runs on the blocking thread pool, at most `--workers` at a time.
+
+use std::collections::HashMap;
+use std::future::Future;
+use std::path::PathBuf;
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
+
+use anyhow::Context;
+use tracing::{info, warn};
+use vitastar_core::{Grid, GridOptions};
+use vitastar_guidance::{Device, GuidanceModel, GuidanceOptions};
+use vitastar_proto::guidance::GridOptionsMsg;
+use vitastar_proto::{
+    ErrorCode, ErrorReply, GuidanceReply, GuidanceRequest, MapChanged, MapMsg, decode, keys,
+};
+use vitastar_svc::reply;
+use vitastar_svc::zenoh::{Session, query::Query};
+
+/// Where the model runs.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum DeviceArg {
+    Cpu,
+    Cuda,
+}
+
+/// guidance-inference: serves guidance cost maps of ONNX guidance models over Zenoh.
+#[derive(clap::Parser, Debug, Clone)]
+#[command(name = "guidance-inference", version, about)]
+pub struct Args {
+    #[command(flatten)]
+    pub zenoh: vitastar_svc::ZenohArgs,
+    /// A guidance model (`NAME.onnx` with its manifest `NAME.json` beside it). Repeatable; each
+    /// is served under its kind (`vit`, `cnn`); two models of one kind are an error.
+    #[arg(
+        long = "model",
+        value_name = "FILE.onnx",
+        env = "VITASTAR_MODELS",
+        value_delimiter = ',',
+        required = true
+    )]
+    pub models: Vec<PathBuf>,
+    /// Threads for tract's matrix kernels per inference.
+    #[arg(long, default_value_t = 1, env = "VITASTAR_THREADS")]
+    pub threads: usize,
+    /// Inferences run at the same time.
+    #[arg(long, default_value_t = 2, env = "VITASTAR_WORKERS")]
+    pub workers: usize,
+    /// Device: cpu, or cuda (needs a build with the `cuda` feature).
+    #[arg(long, value_enum, default_value = "cpu", env = "VITASTAR_DEVICE")]
+    pub device: DeviceArg,
+    /// How long to wait for map-ingest, milliseconds.
+    #[arg(long, default_value_t = 3000, env = "VITASTAR_MAP_TIMEOUT_MS")]
+    pub map_timeout_ms: u64,
+}
+
+type GridKey = (String, u64, [u64; 3]);
+
+struct State {
+    session: Session,
+    args: Args,
+    grids: Mutex<HashMap<GridKey, Arc<Grid>>>,
+    fetch: tokio::sync::Mutex<()>,
+    slots: Arc<tokio::sync::Semaphore>,
+}
+
+/// Loads the models named by the arguments, keyed by kind.
+pub fn load_models(args: &Args) -> anyhow::Result<Vec<(String, Arc<GuidanceModel>)>> {
+    let opts = GuidanceOptions {
+        threads: args.threads.max(1),
+        device: match args.device {
+            DeviceArg::Cpu => Device::Cpu,
+            DeviceArg::Cuda => Device::Cuda,
+        },
+        ..Default::default()
+    };
+    let mut out: Vec<(String, Arc<GuidanceModel>)> = Vec::new();
+    for path in &args.models {
+        let t = Instant::now();
+        let model = GuidanceModel::load(path, &opts)
+            .with_context(|| format!("cannot load model {}", path.display()))?;
+        let kind = model.kind().to_string();
+        keys::validate_id("model kind", &kind)?;
+        if out.iter().any(|(k, _)| k == &kind) {
+            anyhow::bail!(
+                "two models of kind `{kind}` given (last: {})",
+                path.display()
+            );
+        }
+        info!(%kind, path = %path.display(), ms = t.elapsed().as_millis() as u64, "model loaded");
+        out.push((kind, Arc::new(model)));
+    }
+    Ok(out)
+}
+
+/// Runs the service until SIGINT/SIGTERM.
+pub async fn run(args: Args) -> anyhow::Result<()> {
+    let models = load_models(&args)?;
+    let Some(session) = args.zenoh.open(vitastar_svc::shutdown_signal()).await? else {
+        return Ok(());
+    };
+    let r = serve(
+        session.clone(),
+        args,
+        models,
+        vitastar_svc::shutdown_signal(),
+    )
+    .await;
+    vitastar_svc::close(session).await;
+    r
+}
+
+/// Serves the models on `session` until `shutdown` resolves.
+pub async fn serve(
+    session: Session,
+    args: Args,
+    models: Vec<(String, Arc<GuidanceModel>)>,
+    shutdown: impl Future<Output = ()>,
+) -> anyhow::Result<()> {
+    let zerr = vitastar_svc::zerr;
+    let (tx, mut rx) = tokio::sync::mpsc::channel::<(Arc<GuidanceModel>, Query)>(256);
+    let mut queryables = Vec::new();
+    for (kind, model) in &models {
+        let key = keys::guidance(kind)?;
+        let tx = tx.clone();
+        let model = model.clone();
+        // One callback per model: it only forwards the query to the serving loop.
+        let q = session
+            .declare_queryable(key.clone())
+            .callback(move |q| {
+                if tx.try_send((model.clone(), q)).is_err() {
+                    warn!("guidance queue full or closed, query dropped");
+                }
+            })
+            .await
+            .map_err(zerr)?;
+        info!(%key, "serving guidance");
+        queryables.push(q);
+    }
+    drop(tx);
+    let changed = session
+        .declare_subscriber(keys::MAP_CHANGED_ANY)
+        .await
+        .map_err(zerr)?;
+    let _token = vitastar_svc::declare_alive(&session, keys::service::GUIDANCE_INFERENCE).await?;
+    let state = Arc::new(State {
+        session: session.clone(),
+        slots: Arc::new(tokio::sync::Semaphore::new(args.workers.max(1))),
+        args,
+        grids: Mutex::default(),
+        fetch: tokio::sync::Mutex::new(()),
+    });
+    tokio::pin!(shutdown);
+    loop {
+        tokio::select! {
+            _ = &mut shutdown => break,
+            item = rx.recv() => {
+                let Some((model, q)) = item else { break };
+                let st = state.clone();
+                tokio::spawn(async move {
+                    match answer(&st, &model, &q).await {
+                        Ok(rep) => reply::ok(&q, &rep).await,
+                        Err(e) => reply::err(&q, &e).await,
+                    }
+                });
+            }
+            s = changed.recv_async() => {
+                let Ok(s) = s else { break };
+                if let Ok(c) = decode::<MapChanged>(&s.payload().to_bytes()) {
+                    state.grids.lock().unwrap().retain(|k, _| k.0 != c.id || k.1 == c.revision);
+                }
+            }
+        }
+    }
+    drop(queryables);
+    info!("guidance-inference stopped");
+    Ok(())
+}
+
+fn grid_key(map_id: &str, revision: u64, g: &GridOptionsMsg) -> GridKey {
+    (
+        map_id.to_string(),
+        revision,
+        [
+            g.threshold.to_bits(),
+            g.allow_unknown as u64,
+            g.inflation_radius_m.to_bits(),
+        ],
+    )
+}
+
+async fn answer(
+    st: &State,
+    model: &Arc<GuidanceModel>,
+    q: &Query,
+) -> Result<GuidanceReply, ErrorReply> {
+    let payload = reply::payload(q).ok_or_else(|| {
+        ErrorReply::new(
+            ErrorCode::BadRequest,
+            "a guidance query needs a GuidanceRequest payload",
+        )
+    })?;
+    let req: GuidanceRequest = decode(&payload)?;
+    let grid = get_grid(st, &req).await?;
+    let _slot = st
+        .slots
+        .clone()
+        .acquire_owned()
+        .await
+        .map_err(|_| ErrorReply::new(ErrorCode::Unknown, "shutting down"))?;
+    let model2 = model.clone();
+    let (w, h) = (grid.width, grid.height);
+    let (start, goal) = (req.start.into(), req.goal.into());
+    let t = Instant::now();
+    let values = tokio::task::spawn_blocking(move || model2.infer(&grid, start, goal))
+        .await
+        .map_err(|e| ErrorReply::new(ErrorCode::Unknown, format!("inference task failed: {e}")))?
+        .map_err(|e| {
+            let code = match e {
+                vitastar_guidance::GuidanceError::OutsideMap { .. } => ErrorCode::BadRequest,
+                _ => ErrorCode::InferenceFailed,
+            };
+            ErrorReply::new(code, e.to_string())
+        })?;
+    let inference_ms = t.elapsed().as_secs_f64() * 1e3;
+    Ok(GuidanceReply::new(
+        req.map_id,
+        req.map_revision,
+        model.kind(),
+        w,
+        h,
+        &values,
+        inference_ms,
+    ))
+}
+
+async fn get_grid(st: &State, req: &GuidanceRequest) -> Result<Arc<Grid>, ErrorReply> {
+    let key = grid_key(&req.map_id, req.map_revision, &req.grid);
+    if let Some(g) = st.grids.lock().unwrap().get(&key) {
+        return Ok(g.clone());
+    }
+    let _guard = st.fetch.lock().await;
+    if let Some(g) = st.grids.lock().unwrap().get(&key) {
+        return Ok(g.clone());
+    }
+    let map_key = keys::map(&req.map_id)
+        .map_err(|e| ErrorReply::new(ErrorCode::BadRequest, e.to_string()))?;
+    let timeout = Duration::from_millis(st.args.map_timeout_ms);
+    let replies = st
+        .session
+        .get(&map_key)
+        .timeout(timeout)
+        .await
+        .map_err(|e| ErrorReply::new(ErrorCode::Unknown, format!("query {map_key} failed: {e}")))?;
+    let reply = replies.recv_async().await.map_err(|_| {
+        ErrorReply::new(
+            ErrorCode::ServiceUnavailable,
+            format!("no map-ingest answered {map_key} (is it running?)"),
+        )
+    })?;
+    let bytes = match reply.result() {
+        Ok(s) => s.payload().to_bytes().into_owned(),
+        Err(e) => {
+            let b = e.payload().to_bytes();
+            return Err(decode::<ErrorReply>(&b).unwrap_or_else(|_| {
+                ErrorReply::new(
+                    ErrorCode::Timeout,
+                    format!("map-ingest: {}", String::from_utf8_lossy(&b)),
+                )
+            }));
+        }
+    };
+    let msg: MapMsg = decode(&bytes)?;
+    if msg.revision != req.map_revision {
+        return Err(ErrorReply::new(
+            ErrorCode::UnknownMap,
+            format!(
+                "map `{}` is at revision {}, the request is for revision {}",
+                msg.id, msg.revision, req.map_revision
+            ),
+        ));
+    }
+    let opts: GridOptions = req.grid.into();
+    let grid = tokio::task::spawn_blocking(move || {
+        let occ = msg.to_occupancy().map_err(|e| ErrorReply::from(&e))?;
+        Grid::from_occupancy(&occ, &opts).map_err(|e| ErrorReply::from(&e))
+    })
+    .await
+    .map_err(|e| ErrorReply::new(ErrorCode::Unknown, format!("map task failed: {e}")))??;
+    let grid = Arc::new(grid);
+    info!(map = %req.map_id, revision = req.map_revision, "grid cached");
+    st.grids.lock().unwrap().insert(key, grid.clone());
+    Ok(grid)
+}
