@@ -21,6 +21,7 @@ PY="$(scripts/install-train.sh | tail -n1)"
 echo "training python: $PY"
 step "install: Zenoh Python client, docker-compose"
 scripts/install-zenoh.sh
+python3 -c 'import numpy' 2>/dev/null || python3 -m pip install --quiet --disable-pip-version-check numpy
 command -v g++ >/dev/null || { apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq g++; }
 
 step "build: Rust workspace (tests included)"
