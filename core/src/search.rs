@@ -144,15 +144,47 @@ fn entry_f(e: Entry) -> f64 {
 }
 
 /// A 4-ary min-heap with lazy deletion (stale entries are skipped when popped). Four 16-byte
-/// children fill one cache line.
+/// children fill one cache line. A one-entry "hot slot" in front of it holds the entry to be
+/// popped next when that entry was the last one pushed and is smaller than everything in the
+/// heap: the common case of a search walking towards its goal costs no heap operation. The pop
+/// order is exactly the order of the keys either way.
 #[derive(Default)]
 struct Heap {
     v: Vec<Entry>,
+    slot: Option<Entry>,
 }
 
 impl Heap {
     #[inline(always)]
     fn push(&mut self, e: Entry) {
+        match self.slot {
+            None => {
+                if self.v.first().is_none_or(|&top| e < top) {
+                    self.slot = Some(e);
+                    return;
+                }
+            }
+            Some(s) => {
+                if e < s {
+                    self.slot = Some(e);
+                    self.push_heap(s);
+                    return;
+                }
+            }
+        }
+        self.push_heap(e);
+    }
+
+    #[inline(always)]
+    fn pop(&mut self) -> Option<Entry> {
+        match self.slot.take() {
+            Some(s) => Some(s),
+            None => self.pop_heap(),
+        }
+    }
+
+    #[inline(always)]
+    fn push_heap(&mut self, e: Entry) {
         let v = &mut self.v;
         let mut i = v.len();
         v.push(e);
@@ -172,7 +204,7 @@ impl Heap {
     }
 
     #[inline(always)]
-    fn pop(&mut self) -> Option<Entry> {
+    fn pop_heap(&mut self) -> Option<Entry> {
         let v = &mut self.v;
         let last = v.pop()?;
         let n = v.len();
@@ -211,6 +243,7 @@ impl Heap {
 
     fn clear(&mut self) {
         self.v.clear();
+        self.slot = None;
     }
 }
 
@@ -620,4 +653,30 @@ pub fn validate_path(grid: &Grid, path: &[u32], start: Cell, goal: Cell) -> Resu
         }
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The heap with its hot slot pops exactly the order of a reference binary heap.
+    #[test]
+    fn heap_pops_in_key_order() {
+        let mut rng = crate::rng::SplitMix64::new(42);
+        let mut heap = Heap::default();
+        let mut reference = std::collections::BinaryHeap::new();
+        for step in 0..20_000u32 {
+            if rng.chance(0.55) {
+                let e = entry((rng.below(50) as f64) * 0.5, rng.below(5) as f64, step);
+                heap.push(e);
+                reference.push(std::cmp::Reverse(e));
+            } else {
+                assert_eq!(heap.pop(), reference.pop().map(|r| r.0));
+            }
+        }
+        while let Some(std::cmp::Reverse(e)) = reference.pop() {
+            assert_eq!(heap.pop(), Some(e));
+        }
+        assert_eq!(heap.pop(), None);
+    }
 }
