@@ -44,7 +44,7 @@ done
 
 echo "== evaluation (test split)"
 "$PY" -m vitastar_train.evaluate --data "$DATA" --split test --model "cnn=$ROOT/models/cnn.onnx" \
-  --model "vit=$ROOT/models/vit.onnx" --out "$ROOT/models/eval/test_metrics.json" | tee "$ROOT/models/eval/test_metrics.txt"
+  --model "vit=$ROOT/models/vit.onnx" --max-maps-per-size 128:10,256:5 --out "$ROOT/models/eval/test_metrics.json" | tee "$ROOT/models/eval/test_metrics.txt"
 
 echo "== training speed"
 "$PY" -m vitastar_train.bench_speed --data "$DATA" --out "$ROOT/models/eval/speed.json" | tee "$ROOT/models/eval/speed.txt"

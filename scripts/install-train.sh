@@ -27,7 +27,7 @@ SYSPY=/usr/bin/python3
 log() { echo "install-train: $*" >&2; }
 
 # 1. Debian packages (torch 1.13 CPU, numpy, venv, headers for the extension).
-if ! $SYSPY -c 'import torch, numpy' >/dev/null 2>&1 || ! $SYSPY -c 'import venv, ensurepip' >/dev/null 2>&1; then
+if ! $SYSPY -c 'import torch, numpy, venv, ensurepip' >/dev/null 2>&1; then
   log "installing Debian python3-torch, python3-numpy, python3-venv"
   export DEBIAN_FRONTEND=noninteractive
   SUDO=""

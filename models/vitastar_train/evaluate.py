@@ -63,6 +63,8 @@ def main(argv=None) -> int:
                     help="a model to score (checkpoint .pt or .onnx with its .json manifest); repeatable")
     ap.add_argument("--sizes", default=None, help="only these map sizes, comma-separated (default: all)")
     ap.add_argument("--max-maps", type=int, default=None, help="only the first N maps of each file (default: all)")
+    ap.add_argument("--max-maps-per-size", default="", metavar="SIZE:N,...",
+                    help="only the first N maps of each file of these sizes (e.g. 128:10,256:5; default none)")
     ap.add_argument("--threads", type=int, default=2, help="search threads (default 2)")
     ap.add_argument("--out", type=Path, help="write the results as JSON here")
     args = ap.parse_args(argv)
@@ -73,17 +75,24 @@ def main(argv=None) -> int:
         if not path:
             ap.error(f"--model wants NAME=PATH, got {spec!r}")
         models[name] = load_any(Path(path))
+    results: dict = {"split": args.split, "data": str(args.data), "models": list(models), "groups": {}}
     sizes = None if args.sizes is None else [int(s) for s in args.sizes.split(",")]
     buckets = load_split(args.data, args.split, sizes=sizes, max_maps_per_file=args.max_maps)
+    for part in filter(None, args.max_maps_per_size.split(",")):
+        size, n = (int(v) for v in part.split(":"))
+        if size in buckets:
+            b = buckets[size]
+            buckets[size] = b.take(np.flatnonzero((b.map_key % 1_000_000) < n))
+    results["max_maps_per_size"] = args.max_maps_per_size
 
-    results: dict = {"split": args.split, "data": str(args.data), "models": list(models), "groups": {}}
     per = {}  # (model, size) -> arrays over the bucket
     for name, model in models.items():
         for size, b in buckets.items():
             t0 = time.time()
             e, c, f = run_planner(model, b, batch=16, threads=args.threads)
             o, x, f = per_problem(b, np.arange(len(b)), e, c, f)
-            per[(name, size)] = dict(exp_count=e, opt=o, exp=x, found=f, seconds=time.time() - t0)
+            ratio = np.where(f, c / np.maximum(b.opt_dist, 1e-12), np.nan)
+            per[(name, size)] = dict(exp_count=e, opt=o, exp=x, found=f, ratio=ratio, seconds=time.time() - t0)
             print(f"{name} {size}: {len(b)} problems in {time.time() - t0:.1f} s", file=sys.stderr, flush=True)
 
     def group(label, size, mask_fn):
@@ -96,6 +105,9 @@ def main(argv=None) -> int:
             r = per[(name, size)]
             s = summary(b.map_key[m], r["opt"][m], r["exp"][m], r["found"][m])
             s["mean_expansions"] = round(float(r["exp_count"][m].mean()), 1)
+            s["expansions_vs_astar"] = round(float(r["exp_count"][m].sum() / b.astar_exp[m].sum()), 4)
+            s["mean_cost_ratio"] = round(float(np.nanmean(r["ratio"][m])), 5)
+            s["seconds"] = round(r["seconds"], 1)
             g[name] = s
 
     for size, b in buckets.items():
@@ -105,11 +117,12 @@ def main(argv=None) -> int:
         for fam in FAMILIES:
             group(f"{fam}_{size:03d}", size, lambda b, fam=fam: b.family == FAMILIES.index(fam))
 
-    print(f"{'group':28s} " + " ".join(f"{n:>26s}" for n in models))
+    print(f"{'group':28s} " + " ".join(f"{n:>33s}" for n in models))
     for label, g in results["groups"].items():
-        cells = [f"{g[n]['opt']:6.1f} {g[n]['exp']:6.1f} {g[n]['hmean']:6.1f} {g[n]['mean_expansions']:6.0f}" for n in models]
-        print(f"{label:28s} " + " ".join(f"{c:>26s}" for c in cells))
-    print("(each cell: Opt Exp Hmean mean-expansions)")
+        cells = [f"{g[n]['opt']:6.1f} {g[n]['exp']:6.1f} {g[n]['hmean']:6.1f} {g[n]['mean_expansions']:6.0f} "
+                 f"{g[n]['mean_cost_ratio']:6.3f}" for n in models]
+        print(f"{label:28s} " + " ".join(f"{c:>33s}" for c in cells))
+    print("(each cell: Opt Exp Hmean mean-expansions mean-cost/optimal)")
     if args.out:
         args.out.write_text(json.dumps(results, indent=1) + "\n")
     return 0

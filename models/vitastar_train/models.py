@@ -19,7 +19,8 @@ ViTGuidance (ViT-A*):
      (torch.roll), MLP with GELU;
   5. decoder: a transposed 4x4 stride-4 conv back to the 1/4 grid, added to the stem features,
      a 3x3 conv, a transposed 4x4 stride-4 conv to one logit per pixel, plus a 1x1 conv of the
-     raw input (pixel-level detail); sigmoid.
+     raw input (pixel-level detail); the logits normalised per sample over the map (mean 0,
+     variance 1, then a learned scale and shift); sigmoid.
   size_multiple = 16 * window (64 for the default window of 4 tokens). Attention is written out (q k^T, softmax, v):
   torch 1.13 has no scaled_dot_product_attention, and the export stays MatMul/Softmax.
 
@@ -116,6 +117,11 @@ class ViTGuidance(nn.Module):
         self.fuse = nn.Conv2d(stem, stem, 3, padding=1)
         self.up2 = nn.ConvTranspose2d(stem, 1, 4, stride=4)
         self.pixel = nn.Conv2d(in_channels, 1, 1)
+        # Per-sample normalisation of the logits over the (padded) map, then a learned scale and
+        # shift: keeps the sigmoid out of saturation during training (the role of the final
+        # BatchNorm in Neural A*'s CNN) with no running statistics (the same at train and run time).
+        self.out_scale = nn.Parameter(torch.ones(1))
+        self.out_shift = nn.Parameter(torch.zeros(1))
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         s4 = F.gelu(self.stem(x))
@@ -127,7 +133,11 @@ class ViTGuidance(nn.Module):
         t = self.norm(t).permute(0, 3, 1, 2)
         y = F.gelu(self.up1(t) + s4)
         y = F.gelu(self.fuse(y))
-        return guidance_from_logits(self.up2(y) + self.pixel(x))
+        z = self.up2(y) + self.pixel(x)
+        mean = z.mean(dim=(2, 3), keepdim=True)
+        var = ((z - mean) ** 2).mean(dim=(2, 3), keepdim=True)
+        z = (z - mean) / torch.sqrt(var + 1e-5)
+        return guidance_from_logits(z * self.out_scale + self.out_shift)
 
 
 class CNNGuidance(nn.Module):
