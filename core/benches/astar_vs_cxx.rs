@@ -1,44 +1,71 @@
-//! A* speed against a plain C++ binary-heap A* (bench/cxx/astar_baseline.cpp, built here with
+//! A* speed against a plain C++ binary-heap A* (core/benches/astar_baseline.cpp, built here with
 //! the system compiler), on the same maps and start/goal pairs, in the same run.
 //!
 //! Prints per map: mean expansions, mean and median per-query time of both, the speed-up (C++
 //! time / ours), expansions per second, and checks that every cost is identical.
 //!
-//! `cargo run --release -p vitastar-bench --bin astar_vs_cxx` (see `--help`).
+//! `cargo bench -p vitastar-core --bench astar_vs_cxx [-- OPTIONS]` with options
+//! `--maps a.yaml,b.yaml` (default: the five bundled MRPB maps), `--pairs N` (25), `--seed S` (0),
+//! `--min-separation F` (0.25 × diagonal), `--repeats R` (5; the per-query median is kept for
+//! both), `--cxx COMPILER` (g++), `--cxx-flags FLAGS` (-O2).
 
 use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 
-use anyhow::{Context, bail, ensure};
-use clap::Parser;
 use vitastar_core::search::{Mode, NoObserver, SearchParams, Searcher};
 use vitastar_core::{GridOptions, PlanningMap, mapio, protocol};
 
-/// Benchmark our A* against a plain C++ binary-heap A* on the MRPB maps.
-#[derive(Parser)]
+type Result<T> = std::result::Result<T, Box<dyn std::error::Error>>;
+
+macro_rules! ensure {
+    ($cond:expr, $($msg:tt)+) => {
+        if !$cond {
+            return Err(format!($($msg)+).into());
+        }
+    };
+}
+
 struct Args {
-    /// Map YAML files. Default: the five bundled MRPB maps.
-    #[arg(long, value_delimiter = ',')]
     maps: Vec<PathBuf>,
-    /// Random start/goal pairs per map (the paper's protocol).
-    #[arg(long, default_value_t = 25)]
     pairs: usize,
-    /// Seed of the pairs.
-    #[arg(long, default_value_t = 0)]
     seed: u64,
-    /// Minimum start-goal distance as a fraction of the map diagonal.
-    #[arg(long, default_value_t = 0.25)]
     min_separation: f64,
-    /// Timing repetitions per query (the median is kept, for both implementations).
-    #[arg(long, default_value_t = 5)]
     repeats: usize,
-    /// C++ compiler.
-    #[arg(long, default_value = "g++")]
     cxx: String,
-    /// C++ optimisation flags.
-    #[arg(long, default_value = "-O2")]
     cxx_flags: String,
+}
+
+impl Args {
+    fn parse() -> Result<Self> {
+        let mut a = Args {
+            maps: Vec::new(),
+            pairs: 25,
+            seed: 0,
+            min_separation: 0.25,
+            repeats: 5,
+            cxx: "g++".into(),
+            cxx_flags: "-O2".into(),
+        };
+        let mut it = std::env::args().skip(1);
+        while let Some(flag) = it.next() {
+            if flag == "--bench" {
+                continue; // passed by cargo bench
+            }
+            let mut value = || it.next().ok_or_else(|| format!("{flag} needs a value"));
+            match flag.as_str() {
+                "--maps" => a.maps = value()?.split(',').map(PathBuf::from).collect(),
+                "--pairs" => a.pairs = value()?.parse()?,
+                "--seed" => a.seed = value()?.parse()?,
+                "--min-separation" => a.min_separation = value()?.parse()?,
+                "--repeats" => a.repeats = value()?.parse::<usize>()?.max(1),
+                "--cxx" => a.cxx = value()?,
+                "--cxx-flags" => a.cxx_flags = value()?,
+                other => return Err(format!("unknown option {other}").into()),
+            }
+        }
+        Ok(a)
+    }
 }
 
 fn median(v: &mut [f64]) -> f64 {
@@ -55,8 +82,8 @@ fn mean(v: &[f64]) -> f64 {
     v.iter().sum::<f64>() / v.len() as f64
 }
 
-fn build_baseline(cxx: &str, flags: &str, dir: &Path) -> anyhow::Result<PathBuf> {
-    let src = Path::new(env!("CARGO_MANIFEST_DIR")).join("cxx/astar_baseline.cpp");
+fn build_baseline(cxx: &str, flags: &str, dir: &Path) -> Result<PathBuf> {
+    let src = Path::new(env!("CARGO_MANIFEST_DIR")).join("benches/astar_baseline.cpp");
     let exe = dir.join("astar_baseline");
     let status = Command::new(cxx)
         .args(flags.split_whitespace())
@@ -64,7 +91,7 @@ fn build_baseline(cxx: &str, flags: &str, dir: &Path) -> anyhow::Result<PathBuf>
         .arg(&exe)
         .arg(&src)
         .status()
-        .with_context(|| format!("running the C++ compiler {cxx}"))?;
+        .map_err(|e| format!("running the C++ compiler {cxx}: {e}"))?;
     ensure!(status.success(), "building {} failed", src.display());
     Ok(exe)
 }
@@ -75,7 +102,7 @@ struct CxxResult {
     micros: f64,
 }
 
-fn run_baseline(exe: &Path, input: &[u8]) -> anyhow::Result<Vec<CxxResult>> {
+fn run_baseline(exe: &Path, input: &[u8]) -> Result<Vec<CxxResult>> {
     let mut child = Command::new(exe)
         .stdin(Stdio::piped())
         .stdout(Stdio::piped())
@@ -97,8 +124,8 @@ fn run_baseline(exe: &Path, input: &[u8]) -> anyhow::Result<Vec<CxxResult>> {
         .collect()
 }
 
-fn main() -> anyhow::Result<()> {
-    let args = Args::parse();
+fn main() -> Result<()> {
+    let args = Args::parse()?;
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
     let maps = if args.maps.is_empty() {
         ["office01", "room02", "office02", "maze", "mall"]
@@ -184,7 +211,7 @@ fn main() -> anyhow::Result<()> {
                     &mut NoObserver,
                 )?;
                 if !out.found {
-                    bail!("{}: pair {i} unreachable", map_path.display());
+                    return Err(format!("{}: pair {i} unreachable", map_path.display()).into());
                 }
                 our_times[i].push(out.time.as_secs_f64() * 1e6);
                 our_exp[i] = out.expansions as u64;
