@@ -13,7 +13,7 @@ use vitastar_core::{Pose2, Searcher};
 
 use crate::common::{self, GridArgs};
 use crate::plan::{error_json, outcome_json};
-use crate::planners::{Planner, PlannerKind, QueryError};
+use crate::planners::{GuidanceArgs, Planner, PlannerKind, QueryError};
 
 #[derive(clap::Args, Debug)]
 pub struct BenchArgs {
@@ -26,6 +26,8 @@ pub struct BenchArgs {
     /// Guidance model file (ONNX) for vit/cnn. Default: models/vit.onnx or models/cnn.onnx.
     #[arg(long, value_name = "FILE")]
     pub model: Option<PathBuf>,
+    #[command(flatten)]
+    pub guidance: GuidanceArgs,
     /// Number of random start/goal pairs (ignored with --pairs-file).
     #[arg(long, default_value_t = 25, value_name = "N")]
     pub pairs: usize,
@@ -97,7 +99,7 @@ pub fn run(args: BenchArgs) -> anyhow::Result<ExitCode> {
     let planners: Vec<Planner> = args
         .planner
         .iter()
-        .map(|&k| Planner::new(k, args.model.as_deref()))
+        .map(|&k| Planner::with_guidance(k, args.model.as_deref(), &args.guidance))
         .collect::<anyhow::Result<_>>()?;
     let mut searcher = Searcher::new(grid);
     // Optimal costs (A*) for the cost ratios.

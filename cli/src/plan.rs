@@ -12,7 +12,7 @@ use vitastar_core::{Cell, Endpoint, PlanError, Pose2, Searcher};
 
 use crate::common::{self, GridArgs, Point, parse_point};
 use crate::exit;
-use crate::planners::{Outcome, Planner, PlannerKind, QueryError};
+use crate::planners::{GuidanceArgs, Outcome, Planner, PlannerKind, QueryError};
 
 #[derive(clap::Args, Debug)]
 pub struct PlanArgs {
@@ -39,6 +39,8 @@ pub struct PlanArgs {
     #[arg(long, value_name = "FILE")]
     pub model: Option<PathBuf>,
     #[command(flatten)]
+    pub guidance: GuidanceArgs,
+    #[command(flatten)]
     pub grid: GridArgs,
     /// Goal tolerance in metres: a blocked goal moves to the nearest free cell within it.
     #[arg(long, default_value_t = 0.0, value_name = "METRES")]
@@ -58,7 +60,7 @@ pub struct PlanArgs {
 /// The JSON object of one query (shared with `vitastar bench --json`).
 pub fn outcome_json(kind: PlannerKind, start: Cell, goal: Cell, o: &Outcome) -> serde_json::Value {
     let p = &o.plan;
-    json!({
+    let mut v = json!({
         "planner": kind.name(),
         "ok": true,
         "start_cell": [start.col, start.row],
@@ -73,7 +75,11 @@ pub fn outcome_json(kind: PlannerKind, start: Cell, goal: Cell, o: &Outcome) -> 
         "total_ms": o.total_ms,
         "path_cells": p.cells.iter().map(|c| [c.col, c.row]).collect::<Vec<_>>(),
         "path": p.poses.iter().map(|q| [q.x, q.y, q.yaw]).collect::<Vec<_>>(),
-    })
+    });
+    if let Some(reason) = &o.fallback {
+        v["fallback"] = json!(reason);
+    }
+    v
 }
 
 /// The JSON object of a failed query.
@@ -145,7 +151,7 @@ pub fn run(args: PlanArgs) -> anyhow::Result<ExitCode> {
     let mut outcomes = Vec::new();
     let mut failed = false;
     for &kind in &args.planner {
-        let planner = Planner::new(kind, args.model.as_deref())?;
+        let planner = Planner::with_guidance(kind, args.model.as_deref(), &args.guidance)?;
         match planner.plan(
             &map.planning,
             &mut searcher,

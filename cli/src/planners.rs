@@ -4,6 +4,8 @@
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
+use anyhow::Context;
+
 use vitastar_core::plan::{self, Plan, PlanOptions};
 use vitastar_core::search::{DEFAULT_ALPHA, Mode};
 use vitastar_core::{Cell, Grid, PlanError, PlanningMap, Pose2, Searcher};
@@ -56,20 +58,72 @@ pub fn default_model_path(kind: PlannerKind) -> Option<PathBuf> {
     )
 }
 
-/// Loads the guidance model of a learned planner.
+/// Options of the learned planners (flattened into `plan` and `bench`).
+#[derive(clap::Args, Clone, Debug)]
+pub struct GuidanceArgs {
+    /// Threads for the guidance inference (tract's matrix kernels); 1 runs on the calling thread.
+    #[arg(
+        long,
+        default_value_t = 1,
+        value_name = "N",
+        env = "VITASTAR_INFERENCE_THREADS"
+    )]
+    pub inference_threads: usize,
+    /// When the guidance model cannot be loaded or run (missing or mismatched file, map over the
+    /// model's size bound, NaN output), plan with plain A* instead of failing; the JSON output
+    /// then carries `"fallback"` with the reason. Off by default: such errors exit with code 1.
+    #[arg(long)]
+    pub fallback_astar: bool,
+}
+
+impl Default for GuidanceArgs {
+    fn default() -> Self {
+        Self {
+            inference_threads: 1,
+            fallback_astar: false,
+        }
+    }
+}
+
+impl GuidanceSource for vitastar_guidance::GuidanceModel {
+    fn infer(&self, grid: &Grid, start: Cell, goal: Cell) -> anyhow::Result<Vec<f32>> {
+        Ok(vitastar_guidance::GuidanceModel::infer(
+            self, grid, start, goal,
+        )?)
+    }
+}
+
+/// Loads the guidance model of a learned planner and checks that it is of the planner's kind.
 fn load_guidance(
     kind: PlannerKind,
     model: Option<&Path>,
+    args: &GuidanceArgs,
 ) -> anyhow::Result<Box<dyn GuidanceSource>> {
     let path = model
         .map(Path::to_path_buf)
         .or_else(|| default_model_path(kind))
         .unwrap_or_default();
-    anyhow::bail!(
-        "the {} planner (model {}) needs the guidance inference library, which this build does not include",
-        kind.name(),
-        path.display()
-    )
+    let opts = vitastar_guidance::GuidanceOptions {
+        threads: args.inference_threads,
+        ..Default::default()
+    };
+    let m = vitastar_guidance::GuidanceModel::load(&path, &opts).with_context(|| {
+        format!(
+            "loading the {} guidance model {}",
+            kind.name(),
+            path.display()
+        )
+    })?;
+    if m.kind() != kind.name() {
+        anyhow::bail!(
+            "model {} is a {:?} model, the {} planner needs a {:?} one",
+            path.display(),
+            m.kind(),
+            kind.name(),
+            kind.name()
+        );
+    }
+    Ok(Box::new(m))
 }
 
 fn check_start(map: &PlanningMap, start: Cell) -> Result<(), PlanError> {
@@ -95,6 +149,10 @@ fn check_start(map: &PlanningMap, start: Cell) -> Result<(), PlanError> {
 pub struct Planner {
     pub kind: PlannerKind,
     guidance: Option<Box<dyn GuidanceSource>>,
+    /// Fall back to plain A* when the guidance fails (`--fallback-astar`).
+    fallback: bool,
+    /// Why the model could not be loaded, when the planner fell back at load time.
+    load_error: Option<String>,
 }
 
 /// The result of one query.
@@ -106,6 +164,8 @@ pub struct Outcome {
     pub total_ms: f64,
     /// The guidance map used, if any.
     pub guidance: Option<Vec<f32>>,
+    /// Why a learned planner fell back to plain A* (`--fallback-astar`), if it did.
+    pub fallback: Option<String>,
 }
 
 /// Why a query failed: a planning failure (exit code 3) or anything else (exit code 1).
@@ -126,12 +186,32 @@ impl std::fmt::Display for QueryError {
 impl Planner {
     /// Prepares a planner; learned planners load their model (`model` or the default file).
     pub fn new(kind: PlannerKind, model: Option<&Path>) -> anyhow::Result<Self> {
-        let guidance = if kind.is_learned() {
-            Some(load_guidance(kind, model)?)
-        } else {
-            None
-        };
-        Ok(Self { kind, guidance })
+        Self::with_guidance(kind, model, &GuidanceArgs::default())
+    }
+
+    /// [`Self::new`] with the inference options of the learned planners.
+    pub fn with_guidance(
+        kind: PlannerKind,
+        model: Option<&Path>,
+        args: &GuidanceArgs,
+    ) -> anyhow::Result<Self> {
+        let (mut guidance, mut load_error) = (None, None);
+        if kind.is_learned() {
+            match load_guidance(kind, model, args) {
+                Ok(g) => guidance = Some(g),
+                Err(e) if args.fallback_astar => {
+                    tracing::warn!("{e:#}; planning with plain A* instead (--fallback-astar)");
+                    load_error = Some(format!("{e:#}"));
+                }
+                Err(e) => return Err(e),
+            }
+        }
+        Ok(Self {
+            kind,
+            guidance,
+            fallback: args.fallback_astar,
+            load_error,
+        })
     }
 
     /// Plans one query between two cells (`goal_pose` as in [`plan::plan_cells`]).
@@ -145,16 +225,25 @@ impl Planner {
         opts: &PlanOptions,
     ) -> Result<Outcome, QueryError> {
         let t0 = Instant::now();
+        let mut fallback = self.load_error.clone();
         let (guidance, inference_ms) = match &self.guidance {
             Some(model) => {
                 check_start(map, start).map_err(QueryError::Plan)?;
                 let (goal_cell, _) =
                     plan::resolve_goal(map, goal, opts.tolerance_m).map_err(QueryError::Plan)?;
                 let t = Instant::now();
-                let g = model
-                    .infer(&map.grid, start, goal_cell)
-                    .map_err(QueryError::Other)?;
-                (Some(g), t.elapsed().as_secs_f64() * 1e3)
+                match model.infer(&map.grid, start, goal_cell) {
+                    Ok(g) => (Some(g), t.elapsed().as_secs_f64() * 1e3),
+                    Err(e) if self.fallback => {
+                        tracing::warn!(
+                            "{} guidance failed: {e:#}; planning with plain A* instead (--fallback-astar)",
+                            self.kind.name()
+                        );
+                        fallback = Some(format!("{e:#}"));
+                        (None, t.elapsed().as_secs_f64() * 1e3)
+                    }
+                    Err(e) => return Err(QueryError::Other(e)),
+                }
             }
             None => (None, 0.0),
         };
@@ -168,7 +257,7 @@ impl Planner {
         };
         let plan = plan::plan_cells(map, searcher, start, goal, goal_pose, mode, opts)
             .map_err(QueryError::Plan)?;
-        let total_ms = if guidance.is_some() {
+        let total_ms = if self.guidance.is_some() {
             t0.elapsed().as_secs_f64() * 1e3
         } else {
             plan.search_time.as_secs_f64() * 1e3
@@ -178,6 +267,7 @@ impl Planner {
             inference_ms,
             total_ms,
             guidance,
+            fallback,
         })
     }
 }

@@ -1,0 +1,343 @@
+//! The `vitastar` command as a user runs it: real processes, real map files, parsed outputs.
+
+use std::path::PathBuf;
+use std::process::{Command, Output};
+
+use serde_json::Value;
+
+fn bin() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_vitastar"))
+}
+
+fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..")
+}
+
+fn map(id: &str) -> String {
+    root()
+        .join("maps/mrpb")
+        .join(id)
+        .join("map.yaml")
+        .display()
+        .to_string()
+}
+
+fn run(args: &[&str]) -> Output {
+    bin().args(args).output().expect("run vitastar")
+}
+
+fn json_lines(out: &Output) -> Vec<Value> {
+    String::from_utf8_lossy(&out.stdout)
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap_or_else(|e| panic!("bad JSON line {l:?}: {e}")))
+        .collect()
+}
+
+fn tmp(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("vitastar-cli-{}", std::process::id()));
+    std::fs::create_dir_all(&d).unwrap();
+    d.join(name)
+}
+
+#[test]
+fn plan_on_the_embedded_map_prints_a_consistent_json_plan() {
+    let out = run(&["plan", "--json"]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v = &json_lines(&out)[0];
+    let cells = v["path_cells"].as_array().unwrap();
+    let path = v["path"].as_array().unwrap();
+    assert_eq!(cells.len(), path.len());
+    assert_eq!(cells[0], v["start_cell"]);
+    assert_eq!(cells[cells.len() - 1], v["goal_cell"]);
+    // The cost is the octile length of the cell path; the metric length follows at 0.05 m/cell.
+    let mut cost = 0.0;
+    for w in cells.windows(2) {
+        let dc = (w[1][0].as_i64().unwrap() - w[0][0].as_i64().unwrap()).abs();
+        let dr = (w[1][1].as_i64().unwrap() - w[0][1].as_i64().unwrap()).abs();
+        assert!(dc <= 1 && dr <= 1 && dc + dr > 0);
+        cost += if dc + dr == 2 {
+            std::f64::consts::SQRT_2
+        } else {
+            1.0
+        };
+    }
+    assert!((v["cost"].as_f64().unwrap() - cost).abs() < 1e-9);
+    assert!((v["length_m"].as_f64().unwrap() - 0.05 * cost).abs() < 0.05);
+    assert!(v["expansions"].as_u64().unwrap() >= cells.len() as u64);
+    assert!(v["time_ms"].as_f64().unwrap() >= 0.0);
+}
+
+#[test]
+fn plan_in_world_coordinates_keeps_the_goal_pose_and_faces_along_the_path() {
+    // maze: origin (-15, -15), 0.05 m; free cells near both points.
+    let out = run(&[
+        "plan",
+        "--map",
+        &map("maze"),
+        "--start",
+        "-13.5,-13.5",
+        "--goal",
+        "13,12.5,1.25",
+        "--json",
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v = &json_lines(&out)[0];
+    let path = v["path"].as_array().unwrap();
+    let last = &path[path.len() - 1];
+    assert_eq!(last[0].as_f64().unwrap(), 13.0);
+    assert_eq!(last[1].as_f64().unwrap(), 12.5);
+    assert_eq!(last[2].as_f64().unwrap(), 1.25);
+    for w in path.windows(2) {
+        let (x0, y0, yaw) = (
+            w[0][0].as_f64().unwrap(),
+            w[0][1].as_f64().unwrap(),
+            w[0][2].as_f64().unwrap(),
+        );
+        let (x1, y1) = (w[1][0].as_f64().unwrap(), w[1][1].as_f64().unwrap());
+        assert!(
+            ((y1 - y0).atan2(x1 - x0) - yaw).abs() < 1e-9,
+            "pose faces the next one"
+        );
+    }
+}
+
+#[test]
+fn cells_flag_takes_image_pixels() {
+    let out = run(&[
+        "plan",
+        "--map",
+        &map("office01"),
+        "--cells",
+        "--start",
+        "27,264",
+        "--goal",
+        "136,166",
+        "--json",
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v = &json_lines(&out)[0];
+    assert_eq!(v["start_cell"], serde_json::json!([27, 264]));
+    assert_eq!(v["goal_cell"], serde_json::json!([136, 166]));
+    let dijkstra = run(&[
+        "plan",
+        "--map",
+        &map("office01"),
+        "--cells",
+        "--start",
+        "27,264",
+        "--goal",
+        "136,166",
+        "--json",
+        "--planner",
+        "dijkstra",
+    ]);
+    let d = &json_lines(&dijkstra)[0];
+    assert!((v["cost"].as_f64().unwrap() - d["cost"].as_f64().unwrap()).abs() < 1e-9);
+}
+
+#[test]
+fn blocked_and_off_map_queries_exit_with_code_3() {
+    // Image pixel (33, 27) of office01 is a wall pixel (value 0).
+    let out = run(&["plan", "--cells", "--start", "27,264", "--goal", "33,27"]);
+    assert_eq!(out.status.code(), Some(3));
+    assert!(
+        String::from_utf8_lossy(&out.stderr).contains("goal cell (33, 27) is inside an obstacle"),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let out = run(&["plan", "--start", "100,100", "--goal", "0,0", "--json"]);
+    assert_eq!(out.status.code(), Some(3));
+    assert!(
+        json_lines(&out)[0]["error"]
+            .as_str()
+            .unwrap()
+            .contains("start (100.000, 100.000) m is outside the map")
+    );
+    let out = run(&["plan", "--cells", "--start", "27,264", "--goal", "999,5"]);
+    assert_eq!(out.status.code(), Some(3));
+}
+
+#[test]
+fn tolerance_snaps_a_blocked_goal() {
+    // office01 pixel (34, 250) lies inside a wall (unknown pixels between two occupied ones); the
+    // free pixel (32, 250) is 2 cells = 0.1 m away.
+    let args = [
+        "plan",
+        "--map",
+        &map("office01"),
+        "--cells",
+        "--start",
+        "27,264",
+        "--goal",
+        "34,250",
+        "--json",
+    ];
+    let plain = run(&args);
+    assert_eq!(plain.status.code(), Some(3));
+    assert!(
+        json_lines(&plain)[0]["error"]
+            .as_str()
+            .unwrap()
+            .contains("inside an obstacle")
+    );
+    let mut with_tol = args.to_vec();
+    with_tol.extend(["--tolerance", "0.2"]);
+    let out = run(&with_tol);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v = &json_lines(&out)[0];
+    assert_eq!(v["goal_snapped"], Value::Bool(true));
+    assert_eq!(v["goal_cell"], serde_json::json!([32, 250]));
+    let mut too_small = args.to_vec();
+    too_small.extend(["--tolerance", "0.05"]);
+    let out = run(&too_small);
+    assert_eq!(out.status.code(), Some(3));
+    assert!(
+        json_lines(&out)[0]["error"]
+            .as_str()
+            .unwrap()
+            .contains("no free cell lies within the tolerance of 0.05 m")
+    );
+}
+
+#[test]
+fn usage_and_runtime_errors_have_their_codes() {
+    assert_eq!(run(&["plan", "--planner", "bogus"]).status.code(), Some(2));
+    assert_eq!(run(&["plan", "--start", "1,2"]).status.code(), Some(1));
+    let out = run(&["plan", "--map", "/nonexistent/map.yaml"]);
+    assert_eq!(out.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("/nonexistent/map.yaml"));
+    let help = run(&["plan", "--help"]);
+    let h = String::from_utf8_lossy(&help.stdout);
+    for flag in [
+        "--inflation-radius",
+        "--allow-unknown",
+        "--cells",
+        "--png",
+        "--json",
+        "--tolerance",
+        "METRES",
+    ] {
+        assert!(h.contains(flag), "help lacks {flag}");
+    }
+}
+
+#[test]
+fn png_shows_the_path_and_the_search() {
+    let png = tmp("plan.png");
+    let out = run(&["plan", "--json", "--png", png.to_str().unwrap()]);
+    assert!(out.status.success());
+    let v = &json_lines(&out)[0];
+    let dec = png::Decoder::new(std::io::BufReader::new(std::fs::File::open(&png).unwrap()));
+    let mut r = dec.read_info().unwrap();
+    let mut buf = vec![0; r.output_buffer_size()];
+    let info = r.next_frame(&mut buf).unwrap();
+    assert_eq!((info.width, info.height), (280, 280));
+    let px = |c: &Value| {
+        let (x, y) = (
+            c[0].as_u64().unwrap() as usize,
+            c[1].as_u64().unwrap() as usize,
+        );
+        let i = (y * 280 + x) * 3;
+        [buf[i], buf[i + 1], buf[i + 2]]
+    };
+    let cells = v["path_cells"].as_array().unwrap();
+    assert_eq!(
+        px(&cells[cells.len() / 2]),
+        [255, 0, 0],
+        "path pixels are red"
+    );
+    let green = buf.chunks_exact(3).filter(|p| *p == [51, 204, 0]).count();
+    assert!(green > 0, "explored cells are green");
+}
+
+#[test]
+fn bench_prints_queries_then_summaries() {
+    let out = run(&[
+        "bench",
+        "--planner",
+        "astar,dijkstra",
+        "--pairs",
+        "3",
+        "--seed",
+        "7",
+        "--json",
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let lines = json_lines(&out);
+    assert_eq!(lines.len(), 3 * 2 + 2);
+    let astar: Vec<&Value> = lines
+        .iter()
+        .filter(|l| l["planner"] == "astar" && l.get("summary").is_none())
+        .collect();
+    let dijk: Vec<&Value> = lines
+        .iter()
+        .filter(|l| l["planner"] == "dijkstra" && l.get("summary").is_none())
+        .collect();
+    for (a, d) in astar.iter().zip(&dijk) {
+        assert_eq!(a["pair"], d["pair"]);
+        assert!((a["cost"].as_f64().unwrap() - d["cost"].as_f64().unwrap()).abs() < 1e-9);
+        assert!(a["expansions"].as_u64().unwrap() <= d["expansions"].as_u64().unwrap());
+    }
+    let summary = lines
+        .iter()
+        .find(|l| l["summary"] == true && l["planner"] == "astar")
+        .unwrap();
+    assert_eq!(summary["succeeded"], 3);
+    assert!((summary["mean_cost_ratio"].as_f64().unwrap() - 1.0).abs() < 1e-12);
+}
+
+#[test]
+fn bench_reads_and_writes_pairs_files() {
+    let saved = tmp("pairs.txt");
+    let out = run(&[
+        "bench",
+        "--pairs",
+        "4",
+        "--seed",
+        "3",
+        "--save-pairs",
+        saved.to_str().unwrap(),
+        "--json",
+    ]);
+    assert!(out.status.success());
+    let first = json_lines(&out);
+    let again = run(&["bench", "--pairs-file", saved.to_str().unwrap(), "--json"]);
+    assert!(
+        again.status.success(),
+        "{}",
+        String::from_utf8_lossy(&again.stderr)
+    );
+    let second = json_lines(&again);
+    for (a, b) in first.iter().zip(&second).take(4) {
+        assert_eq!(a["path_cells"], b["path_cells"]);
+    }
+    let bad = tmp("bad-pairs.txt");
+    std::fs::write(&bad, "1 2 3\n").unwrap();
+    let out = run(&["bench", "--pairs-file", bad.to_str().unwrap()]);
+    assert_eq!(out.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&out.stderr).contains(":1: expected four numbers"));
+    // The table mode prints a header and one row per planner.
+    let table = run(&["bench", "--pairs", "2"]);
+    let t = String::from_utf8_lossy(&table.stdout);
+    assert!(t.contains("planner") && t.contains("astar"), "{t}");
+}

@@ -1,0 +1,166 @@
+//! `vitastar plan` with the learned planners, on the guidance crate's tiny fixture models
+//! (guidance/tests/fixtures): JSON fields, side-by-side pictures, kind checks, fallback.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn fixture(name: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../guidance/tests/fixtures")
+        .join(name)
+}
+
+fn vitastar(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_vitastar"))
+        .args(args)
+        .env_remove("VITASTAR_INFERENCE_THREADS")
+        .output()
+        .expect("running vitastar")
+}
+
+fn json_lines(out: &Output) -> Vec<serde_json::Value> {
+    String::from_utf8_lossy(&out.stdout)
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap_or_else(|e| panic!("bad JSON line {l:?}: {e}")))
+        .collect()
+}
+
+fn tmp(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("vitastar-cli-learned-{}", std::process::id()));
+    std::fs::create_dir_all(&d).unwrap();
+    d.join(name)
+}
+
+#[test]
+fn cnn_planner_reports_inference_and_total_time_and_draws_side_by_side() {
+    let model = fixture("tiny_cnn.onnx");
+    let png = tmp("fig4.png");
+    let out = vitastar(&[
+        "plan",
+        "--planner",
+        "astar,cnn",
+        "--model",
+        model.to_str().unwrap(),
+        "--json",
+        "--png",
+        png.to_str().unwrap(),
+        "--inference-threads",
+        "2",
+    ]);
+    assert!(
+        out.status.success(),
+        "stderr: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let lines = json_lines(&out);
+    assert_eq!(lines.len(), 2);
+    let (astar, cnn) = (&lines[0], &lines[1]);
+    assert_eq!(astar["planner"], "astar");
+    assert_eq!(cnn["planner"], "cnn");
+    assert_eq!(astar["inference_ms"].as_f64().unwrap(), 0.0);
+    let inf = cnn["inference_ms"].as_f64().unwrap();
+    let total = cnn["total_ms"].as_f64().unwrap();
+    let search = cnn["time_ms"].as_f64().unwrap();
+    assert!(
+        inf > 0.0 && total >= inf + search * 0.99,
+        "inference {inf} search {search} total {total}"
+    );
+    assert!(cnn.get("fallback").is_none());
+    // The guided path is valid and no shorter than the optimal one.
+    assert!(cnn["cost"].as_f64().unwrap() >= astar["cost"].as_f64().unwrap() - 1e-9);
+    assert_eq!(cnn["path_cells"][0], astar["path_cells"][0]);
+    // Two 280-wide panels side by side.
+    let decoder = png::Decoder::new(std::io::BufReader::new(std::fs::File::open(&png).unwrap()));
+    let reader = decoder.read_info().unwrap();
+    let info = reader.info();
+    assert!(
+        info.width >= 2 * 280 && info.width < 3 * 280,
+        "width {}",
+        info.width
+    );
+    assert_eq!(info.height, 280);
+}
+
+#[test]
+fn a_model_of_the_wrong_kind_is_refused() {
+    let model = fixture("tiny_cnn.onnx");
+    let out = vitastar(&[
+        "plan",
+        "--planner",
+        "vit",
+        "--model",
+        model.to_str().unwrap(),
+    ]);
+    assert_eq!(out.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("is a \"cnn\" model, the vit planner needs a \"vit\" one"),
+        "{err}"
+    );
+}
+
+#[test]
+fn a_missing_model_fails_unless_fallback_is_asked_for() {
+    let missing = tmp("nope.onnx");
+    let out = vitastar(&[
+        "plan",
+        "--planner",
+        "vit",
+        "--model",
+        missing.to_str().unwrap(),
+    ]);
+    assert_eq!(out.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("nope.onnx"));
+
+    let out = vitastar(&[
+        "plan",
+        "--planner",
+        "vit,astar",
+        "--model",
+        missing.to_str().unwrap(),
+        "--fallback-astar",
+        "--json",
+    ]);
+    assert!(
+        out.status.success(),
+        "stderr: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let lines = json_lines(&out);
+    assert!(lines[0]["fallback"].as_str().unwrap().contains("nope.onnx"));
+    // The fallback is plain A*: the same path and expansions as the astar planner.
+    assert_eq!(lines[0]["path_cells"], lines[1]["path_cells"]);
+    assert_eq!(lines[0]["expansions"], lines[1]["expansions"]);
+}
+
+#[test]
+fn a_map_over_the_model_bound_falls_back_only_when_asked() {
+    // tiny_vit accepts at most 128x128; the embedded office01 map is 280x280.
+    let model = fixture("tiny_vit.onnx");
+    let out = vitastar(&[
+        "plan",
+        "--planner",
+        "vit",
+        "--model",
+        model.to_str().unwrap(),
+    ]);
+    assert_eq!(out.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("exceeds the model's bound of 128x128"),
+        "{err}"
+    );
+
+    let out = vitastar(&[
+        "plan",
+        "--planner",
+        "vit",
+        "--model",
+        model.to_str().unwrap(),
+        "--fallback-astar",
+        "--json",
+    ]);
+    assert!(out.status.success());
+    let lines = json_lines(&out);
+    assert!(lines[0]["fallback"].as_str().unwrap().contains("bound"));
+}
