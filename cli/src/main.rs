@@ -5,6 +5,7 @@ use clap::Parser;
 
 mod bench;
 mod common;
+mod net;
 mod plan;
 mod planners;
 
@@ -37,14 +38,29 @@ enum Command {
     Plan(plan::PlanArgs),
     /// Benchmark planners on a map: random start/goal pairs (the paper's protocol) or a pairs file.
     Bench(bench::BenchArgs),
+    /// Query a running stack over Zenoh: plans, maps, live services.
+    Query(net::QueryArgs),
+    /// Manage the maps of a running stack (upload with `maps add`).
+    Maps(net::MapsArgs),
+    /// Start the whole stack locally (router, services, mock robot) until Ctrl-C or SIGTERM.
+    Up(net::UpArgs),
 }
 
 fn main() -> ExitCode {
+    // Behave like other Unix tools when the reader of stdout goes away (`vitastar … | head`):
+    // end quietly instead of panicking on a broken pipe.
+    // SAFETY: restoring the default disposition of SIGPIPE before any thread is started.
+    unsafe {
+        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
+    }
     common::init_tracing();
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Plan(args) => plan::run(args),
         Command::Bench(args) => bench::run(args),
+        Command::Query(args) => net::query(args),
+        Command::Maps(args) => net::maps(args),
+        Command::Up(args) => net::up(args),
     };
     match result {
         Ok(code) => code,

@@ -1,0 +1,362 @@
+//! `vitastar query plan|maps|alive` and `vitastar maps add`.
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::time::Duration;
+
+use anyhow::{Context, bail};
+use vitastar_proto::{
+    ErrorCode, ErrorReply, MapAck, MapList, MapMsg, Message, Plan, PlanRequest, Planner, PoseSpec,
+    decode, encode, keys,
+};
+use vitastar_svc::{ZenohArgs, zenoh};
+
+use crate::exit;
+
+fn parse_pose(s: &str) -> Result<PoseSpec, String> {
+    let v: Result<Vec<f64>, _> = s.split(',').map(|p| p.trim().parse::<f64>()).collect();
+    match v.as_deref() {
+        Ok([x, y]) if x.is_finite() && y.is_finite() => Ok(PoseSpec::new(*x, *y, None)),
+        Ok([x, y, yaw]) if [x, y, yaw].iter().all(|v| v.is_finite()) => {
+            Ok(PoseSpec::new(*x, *y, Some(*yaw)))
+        }
+        _ => Err(format!("`{s}`: expected X,Y or X,Y,YAW (metres, radians)")),
+    }
+}
+
+fn parse_planner(s: &str) -> Result<Planner, String> {
+    s.parse::<Planner>().map_err(|e| e.to_string())
+}
+
+/// Query a running ViT-A* stack over Zenoh.
+#[derive(clap::Args, Debug)]
+pub struct QueryArgs {
+    #[command(subcommand)]
+    pub what: QueryCommand,
+}
+
+#[derive(clap::Subcommand, Debug)]
+pub enum QueryCommand {
+    /// Ask astar-search for a plan (`vitastar/plan`). Exit code 3 when there is no plan
+    /// (start/goal off the map or blocked, goal unreachable).
+    Plan(PlanQuery),
+    /// List the maps map-ingest serves (`vitastar/maps`).
+    Maps(CommonArgs),
+    /// List running services (liveliness tokens); with SERVICE, exit 0 only if it runs
+    /// (a healthcheck).
+    Alive(AliveArgs),
+}
+
+/// Flags every networked subcommand has.
+#[derive(clap::Args, Debug, Clone)]
+pub struct CommonArgs {
+    #[command(flatten)]
+    pub zenoh: ZenohArgs,
+    /// Print the reply as JSON (one object) instead of text.
+    #[arg(long)]
+    pub json: bool,
+    /// How long to wait for the reply, seconds.
+    #[arg(long, default_value_t = 10.0)]
+    pub timeout: f64,
+}
+
+impl CommonArgs {
+    fn timeout(&self) -> anyhow::Result<Duration> {
+        if !(self.timeout.is_finite() && self.timeout > 0.0) {
+            bail!("--timeout must be > 0 seconds");
+        }
+        Ok(Duration::from_secs_f64(self.timeout))
+    }
+}
+
+#[derive(clap::Args, Debug)]
+pub struct PlanQuery {
+    /// Map id (see `vitastar query maps`).
+    #[arg(long)]
+    pub map: String,
+    /// Start as X,Y[,YAW]: metres and radians in the map frame.
+    #[arg(long, value_parser = parse_pose, allow_hyphen_values = true)]
+    pub start: PoseSpec,
+    /// Goal as X,Y[,YAW]: metres and radians in the map frame; the last pose takes YAW.
+    #[arg(long, value_parser = parse_pose, allow_hyphen_values = true)]
+    pub goal: PoseSpec,
+    /// Planner: vit (ViT-A*), cnn (Neural A*) or astar (plain A*).
+    #[arg(long, value_parser = parse_planner, default_value = "vit")]
+    pub planner: Planner,
+    /// Goal tolerance in metres. Default: the service's (0 unless configured).
+    #[arg(long)]
+    pub tolerance: Option<f64>,
+    /// Print every pose (text output).
+    #[arg(long)]
+    pub poses: bool,
+    #[command(flatten)]
+    pub common: CommonArgs,
+}
+
+#[derive(clap::Args, Debug)]
+pub struct AliveArgs {
+    /// A service name (router, map-ingest, guidance-inference, astar-search, mock-robot,
+    /// robot-adapter). Without it, every live token is listed.
+    pub service: Option<String>,
+    #[command(flatten)]
+    pub common: CommonArgs,
+}
+
+/// Manage the maps of a running stack.
+#[derive(clap::Args, Debug)]
+pub struct MapsArgs {
+    #[command(subcommand)]
+    pub what: MapsCommand,
+}
+
+#[derive(clap::Subcommand, Debug)]
+pub enum MapsCommand {
+    /// Upload a ROS map_server YAML map to map-ingest under an id (a new map, or a new revision
+    /// of an existing one). Prints the stored revision.
+    Add(AddArgs),
+}
+
+#[derive(clap::Args, Debug)]
+pub struct AddArgs {
+    /// Map id (1-64 characters from A-Z a-z 0-9 _ - .).
+    #[arg(long)]
+    pub id: String,
+    /// The map: a ROS map_server YAML file (PGM or PNG image beside it).
+    pub map: PathBuf,
+    /// Frame id of the map's origin.
+    #[arg(long, default_value = "map")]
+    pub frame_id: String,
+    #[command(flatten)]
+    pub common: CommonArgs,
+}
+
+/// The outcome of one get.
+enum Reply<T> {
+    Ok(T),
+    Err(ErrorReply),
+}
+
+async fn open(z: &ZenohArgs) -> anyhow::Result<zenoh::Session> {
+    let cfg = super::client_args(z).to_config()?;
+    zenoh::open(cfg)
+        .await
+        .map_err(|e| anyhow::anyhow!("cannot connect to the stack: {e}"))
+}
+
+async fn get<T: Message>(
+    s: &zenoh::Session,
+    selector: &str,
+    payload: Option<Vec<u8>>,
+    timeout: Duration,
+    what: &str,
+) -> anyhow::Result<Reply<T>> {
+    let mut g = s.get(selector).timeout(timeout);
+    if let Some(p) = payload {
+        g = g.payload(p).encoding(vitastar_svc::reply::msgpack());
+    }
+    let replies = g
+        .await
+        .map_err(|e| anyhow::anyhow!("get {selector}: {e}"))?;
+    let Ok(reply) = replies.recv_async().await else {
+        bail!("no {what} answered {selector} (is the stack running? see `vitastar query alive`)");
+    };
+    Ok(match reply.result() {
+        Ok(sample) => Reply::Ok(
+            decode(&sample.payload().to_bytes())
+                .with_context(|| format!("bad reply from {what}"))?,
+        ),
+        Err(e) => {
+            let bytes = e.payload().to_bytes();
+            Reply::Err(decode::<ErrorReply>(&bytes).unwrap_or_else(|_| {
+                ErrorReply::new(
+                    ErrorCode::Timeout,
+                    String::from_utf8_lossy(&bytes).into_owned(),
+                )
+            }))
+        }
+    })
+}
+
+fn no_plan(code: ErrorCode) -> bool {
+    matches!(
+        code,
+        ErrorCode::StartOutsideMap
+            | ErrorCode::GoalOutsideMap
+            | ErrorCode::StartOccupied
+            | ErrorCode::GoalOccupied
+            | ErrorCode::NoValidPath
+    )
+}
+
+fn report_error(e: &ErrorReply, json: bool) -> ExitCode {
+    if json {
+        println!(
+            "{}",
+            serde_json::json!({ "error": { "code": e.code.as_u16(), "name": e.code.name(), "message": e.message } })
+        );
+    } else {
+        eprintln!("error: {e}");
+    }
+    ExitCode::from(if no_plan(e.code) {
+        exit::NO_PLAN
+    } else {
+        exit::FAILURE
+    })
+}
+
+pub async fn run(args: QueryArgs) -> anyhow::Result<ExitCode> {
+    match args.what {
+        QueryCommand::Plan(q) => plan(q).await,
+        QueryCommand::Maps(c) => list_maps(c).await,
+        QueryCommand::Alive(a) => alive(a).await,
+    }
+}
+
+async fn plan(q: PlanQuery) -> anyhow::Result<ExitCode> {
+    keys::validate_id("map id", &q.map)?;
+    let mut req = PlanRequest::new(&q.map, q.start, q.goal, q.planner);
+    req.tolerance_m = q.tolerance;
+    req.validate()
+        .map_err(|e| anyhow::anyhow!("{}", e.message))?;
+    let timeout = q.common.timeout()?;
+    let s = open(&q.common.zenoh).await?;
+    let selector = format!("{}?{}", keys::PLAN, req.to_params());
+    let r = get::<Plan>(&s, &selector, None, timeout, "astar-search").await;
+    let _ = s.close().await;
+    match r? {
+        Reply::Ok(p) => {
+            if q.common.json {
+                println!("{}", serde_json::to_string(&p)?);
+            } else {
+                println!(
+                    "plan on {} (revision {}) by {}: {} poses, {:.3} m, cost {:.3} cells, {} expansions",
+                    p.map_id,
+                    p.map_revision,
+                    p.planner,
+                    p.poses.len(),
+                    p.length_m,
+                    p.cost,
+                    p.expansions
+                );
+                println!(
+                    "time: total {:.2} ms (map {:.2}, guidance {:.2}, search {:.2})",
+                    p.timings.total_ms,
+                    p.timings.map_ms,
+                    p.timings.guidance_ms,
+                    p.timings.search_ms
+                );
+                if q.poses {
+                    for pose in &p.poses {
+                        println!("{:.4} {:.4} {:.4}", pose.x, pose.y, pose.yaw);
+                    }
+                }
+            }
+            Ok(ExitCode::SUCCESS)
+        }
+        Reply::Err(e) => Ok(report_error(&e, q.common.json)),
+    }
+}
+
+async fn list_maps(c: CommonArgs) -> anyhow::Result<ExitCode> {
+    let timeout = c.timeout()?;
+    let s = open(&c.zenoh).await?;
+    let r = get::<MapList>(&s, keys::MAPS, None, timeout, "map-ingest").await;
+    let _ = s.close().await;
+    match r? {
+        Reply::Ok(list) => {
+            if c.json {
+                println!("{}", serde_json::to_string(&list)?);
+            } else {
+                println!(
+                    "{:<16} {:>4} {:>11} {:>8}  {:<18} source",
+                    "id", "rev", "cells", "m/cell", "origin (m)"
+                );
+                for m in &list.maps {
+                    println!(
+                        "{:<16} {:>4} {:>11} {:>8.3}  {:<18} {}",
+                        m.id,
+                        m.revision,
+                        format!("{}x{}", m.info.width, m.info.height),
+                        m.info.resolution,
+                        format!("({:.2}, {:.2})", m.info.origin.x, m.info.origin.y),
+                        m.source
+                    );
+                }
+            }
+            Ok(ExitCode::SUCCESS)
+        }
+        Reply::Err(e) => Ok(report_error(&e, c.json)),
+    }
+}
+
+async fn alive(a: AliveArgs) -> anyhow::Result<ExitCode> {
+    let timeout = a.common.timeout()?;
+    let key = match &a.service {
+        Some(svc) => keys::alive_any(svc)?,
+        None => keys::ALIVE_ALL.to_string(),
+    };
+    let s = open(&a.common.zenoh).await?;
+    let replies = s
+        .liveliness()
+        .get(&key)
+        .timeout(timeout.min(Duration::from_secs(3)))
+        .await
+        .map_err(|e| anyhow::anyhow!("liveliness query: {e}"))?;
+    let mut found: Vec<String> = Vec::new();
+    while let Ok(r) = replies.recv_async().await {
+        if let Ok(sample) = r.result() {
+            found.push(sample.key_expr().to_string());
+        }
+    }
+    let _ = s.close().await;
+    found.sort();
+    if a.common.json {
+        println!("{}", serde_json::json!({ "alive": found }));
+    } else {
+        for k in &found {
+            println!("{}", k.strip_prefix("vitastar/alive/").unwrap_or(k));
+        }
+    }
+    Ok(if a.service.is_some() && found.is_empty() {
+        if !a.common.json {
+            eprintln!("{} is not running", a.service.unwrap());
+        }
+        ExitCode::from(exit::FAILURE)
+    } else {
+        ExitCode::SUCCESS
+    })
+}
+
+pub async fn run_maps(args: MapsArgs) -> anyhow::Result<ExitCode> {
+    let MapsCommand::Add(a) = args.what;
+    keys::validate_id("map id", &a.id)?;
+    let occ = vitastar_core::mapio::load_map_yaml(&a.map)
+        .with_context(|| format!("cannot load {}", a.map.display()))?;
+    let msg = MapMsg::from_occupancy(&a.id, 0, &a.frame_id, &occ);
+    let payload = encode(&msg)?;
+    let timeout = a.common.timeout()?;
+    let s = open(&a.common.zenoh).await?;
+    let r = get::<MapAck>(
+        &s,
+        &keys::map_update(&a.id)?,
+        Some(payload),
+        timeout,
+        "map-ingest",
+    )
+    .await;
+    let _ = s.close().await;
+    match r? {
+        Reply::Ok(ack) => {
+            if a.common.json {
+                println!("{}", serde_json::to_string(&ack)?);
+            } else {
+                println!(
+                    "map {} stored as revision {} ({}x{} cells)",
+                    ack.id, ack.revision, occ.info.width, occ.info.height
+                );
+            }
+            Ok(ExitCode::SUCCESS)
+        }
+        Reply::Err(e) => Ok(report_error(&e, a.common.json)),
+    }
+}
