@@ -17,6 +17,9 @@ use crate::localisation::{MocapTransform, Pose3, PoseTracker, RigidSample, selec
 use crate::mapconv::{self, MapConvError};
 use crate::profile::Profile;
 
+/// Delay before a ROS map that map-ingest did not store is uploaded again.
+pub const MAP_RETRY: Duration = Duration::from_secs(2);
+
 /// What the adapter does on the ROS side. Errors are human-readable.
 pub trait RosLink {
     /// Publishes the plan as nav_msgs/Path (latched).
@@ -93,6 +96,8 @@ pub struct Adapter {
     pose_period: Duration,
     last_pose_out: Option<Instant>,
     map_sent: Option<MapMsg>,
+    /// When to upload the last ROS map again (map-ingest did not store it yet).
+    map_retry_at: Option<Instant>,
     pub counters: Counters,
 }
 
@@ -127,6 +132,7 @@ impl Adapter {
             pose_period: Duration::from_secs_f64(1.0 / pose_rate_hz.max(0.1)),
             last_pose_out: None,
             map_sent: None,
+            map_retry_at: None,
             counters: Counters::default(),
         }
     }
@@ -191,6 +197,7 @@ impl Adapter {
                 Input::MapChanged
             }),
             Event::MapStored(Ok(ack)) => {
+                self.map_retry_at = None;
                 info!(map = %ack.id, revision = ack.revision, "map stored by map-ingest");
                 self.map_sent
                     .as_ref()
@@ -198,10 +205,20 @@ impl Adapter {
                     .map(Input::MapInfo)
             }
             Event::MapStored(Err(e)) => {
-                warn!("map-ingest did not store the ROS map: {e}");
+                warn!("map-ingest did not store the ROS map (retrying in {MAP_RETRY:?}): {e}");
+                self.map_retry_at = Some(now + MAP_RETRY);
                 None
             }
-            Event::Tick => Some(Input::Tick),
+            Event::Tick => {
+                // /map is latched and arrives once: keep offering it until map-ingest stores it.
+                if self.map_retry_at.is_some_and(|t| now >= t) {
+                    self.map_retry_at = None;
+                    if let Some(m) = &self.map_sent {
+                        out.push(ZenohOut::MapUpdate(m.clone()));
+                    }
+                }
+                Some(Input::Tick)
+            }
         };
         if let Some(input) = input {
             self.run_executor(input, now, ros, &mut out);
@@ -569,6 +586,23 @@ mod tests {
         let bad = mapconv::from_ros(&crate::msg::nav_msgs::OccupancyGrid::default(), "map");
         assert!(a.handle(Event::RosMap(bad), t, &mut ros).is_empty());
         assert_eq!((a.counters.maps_forwarded, a.counters.maps_refused), (1, 1));
+        // Not stored (map-ingest down): offered again after the retry delay, once.
+        a.handle(
+            Event::MapStored(Err("no map-ingest answered".into())),
+            t,
+            &mut ros,
+        );
+        assert!(
+            !a.handle(Event::Tick, t + Duration::from_secs(1), &mut ros)
+                .iter()
+                .any(|o| matches!(o, ZenohOut::MapUpdate(_)))
+        );
+        let out = a.handle(Event::Tick, t + MAP_RETRY, &mut ros);
+        assert!(matches!(&out[0], ZenohOut::MapUpdate(m) if m.data == vec![100u8, 100]));
+        assert!(
+            a.handle(Event::Tick, t + MAP_RETRY * 2, &mut ros)
+                .is_empty()
+        );
         // Once stored, goals off the map fail at once.
         a.handle(Event::MapStored(Ok(MapAck::new("m", 1))), t, &mut ros);
         a.handle(rigid(2, 0.0, 1.0), t, &mut ros);

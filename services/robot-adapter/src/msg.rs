@@ -19,6 +19,48 @@ rosrust::rosmsg_include!(
     phasespace_msgs / Rigids
 );
 
+/// Every ROS type the adapter speaks, with the md5 sum rosrust computed from the vendored
+/// definition (for checks against a ROS installation: `rosmsg md5 <type>`).
+pub fn md5_table() -> Vec<(&'static str, String)> {
+    use rosrust::Message;
+    vec![
+        ("std_msgs/Header", std_msgs::Header::md5sum()),
+        (
+            "geometry_msgs/PoseStamped",
+            geometry_msgs::PoseStamped::md5sum(),
+        ),
+        (
+            "geometry_msgs/PoseWithCovarianceStamped",
+            geometry_msgs::PoseWithCovarianceStamped::md5sum(),
+        ),
+        (
+            "geometry_msgs/TransformStamped",
+            geometry_msgs::TransformStamped::md5sum(),
+        ),
+        ("geometry_msgs/Twist", geometry_msgs::Twist::md5sum()),
+        ("nav_msgs/Path", nav_msgs::Path::md5sum()),
+        ("nav_msgs/OccupancyGrid", nav_msgs::OccupancyGrid::md5sum()),
+        (
+            "move_base_msgs/MoveBaseActionGoal",
+            move_base_msgs::MoveBaseActionGoal::md5sum(),
+        ),
+        (
+            "move_base_msgs/MoveBaseActionResult",
+            move_base_msgs::MoveBaseActionResult::md5sum(),
+        ),
+        (
+            "move_base_msgs/MoveBaseActionFeedback",
+            move_base_msgs::MoveBaseActionFeedback::md5sum(),
+        ),
+        ("actionlib_msgs/GoalID", actionlib_msgs::GoalID::md5sum()),
+        (
+            "actionlib_msgs/GoalStatusArray",
+            actionlib_msgs::GoalStatusArray::md5sum(),
+        ),
+        ("tf2_msgs/TFMessage", tf2_msgs::TFMessage::md5sum()),
+    ]
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
