@@ -1,0 +1,158 @@
+//! Overhead benchmark: per-query time of a plan over Zenoh (client → router → astar-search,
+//! map cached, guidance from guidance-inference) against the same plan computed in-process
+//! (map loaded, searcher built, guidance inferred in this process), on the five MRPB maps.
+//! Prints medians and the added time; the target is ≤ 5 ms added at 760 × 760.
+//!
+//! Usage: `zenoh-overhead [--queries N] [--planners astar,vit]` (build the services with the
+//! same profile first; the benchmark builds them with `cargo build` if needed).
+//! Exit codes: 0 figures printed, 1 a failure (a query failed, a plan differed).
+
+use std::time::{Duration, Instant};
+
+use vitastar_e2e::*;
+use vitastar_proto::Planner;
+
+fn median(v: &mut [f64]) -> f64 {
+    v.sort_by(|a, b| a.total_cmp(b));
+    let n = v.len();
+    if n % 2 == 1 {
+        v[n / 2]
+    } else {
+        (v[n / 2 - 1] + v[n / 2]) / 2.0
+    }
+}
+
+#[tokio::main]
+async fn main() -> anyhow::Result<()> {
+    let mut queries = 10usize;
+    let mut planners = vec![Planner::Astar, Planner::Vit];
+    let mut it = std::env::args().skip(1);
+    while let Some(a) = it.next() {
+        match a.as_str() {
+            "--queries" => {
+                queries = it
+                    .next()
+                    .and_then(|v| v.parse().ok())
+                    .ok_or_else(|| anyhow::anyhow!("--queries N"))?
+            }
+            "--planners" => {
+                planners = it
+                    .next()
+                    .ok_or_else(|| anyhow::anyhow!("--planners LIST"))?
+                    .split(',')
+                    .map(|p| p.parse::<Planner>().map_err(|e| anyhow::anyhow!("{e}")))
+                    .collect::<Result<_, _>>()?
+            }
+            "-h" | "--help" => {
+                println!(
+                    "zenoh-overhead [--queries N (default 10)] [--planners astar,vit,cnn (default astar,vit)]"
+                );
+                return Ok(());
+            }
+            other => anyhow::bail!("unknown argument {other} (see --help)"),
+        }
+    }
+    let kinds: Vec<String> = planners
+        .iter()
+        .filter(|p| p.is_guided())
+        .map(|p| p.to_string())
+        .collect();
+    let stack = Stack::start(StackOptions {
+        maps: MRPB_MAPS.iter().map(|s| s.to_string()).collect(),
+        guidance: kinds.clone(),
+        ..Default::default()
+    })
+    .await?;
+    let s = stack.client().await?;
+    let mut models = Vec::new();
+    for k in &kinds {
+        let path = model_path(k)?;
+        println!("model {k}: {}", path.display());
+        models.push((
+            k.clone(),
+            vitastar_guidance::GuidanceModel::load(&path, &Default::default())?,
+        ));
+    }
+    println!(
+        "profile: {}, {} queries per map and planner (medians, ms)",
+        profile(),
+        queries
+    );
+    println!(
+        "{:<9} {:>9} {:<6} {:>11} {:>11} {:>9} {:>10} {:>10}",
+        "map", "cells", "plnr", "in-process", "over-zenoh", "added", "svc-search", "svc-guid"
+    );
+    for map in MRPB_MAPS {
+        let (_, pm) = load_mrpb(map)?;
+        let pairs = world_pairs(&pm, queries + 2, 77);
+        for &planner in &planners {
+            let model = models
+                .iter()
+                .find(|(k, _)| k == planner.as_str())
+                .map(|(_, m)| m);
+            let mut searcher = vitastar_core::Searcher::new(&pm.grid);
+            let (mut local_ms, mut zenoh_ms, mut search_ms, mut guid_ms) =
+                (vec![], vec![], vec![], vec![]);
+            for (i, &(a, b)) in pairs.iter().enumerate() {
+                // In-process: guidance (when guided) + search, with a reused searcher (as the service does).
+                let t = Instant::now();
+                let sc = pm.info.world_to_cell(a.x, a.y).unwrap();
+                let gc = pm.info.world_to_cell(b.x, b.y).unwrap();
+                let guidance = match model {
+                    Some(m) => Some(m.infer(&pm.grid, sc, gc)?),
+                    None => None,
+                };
+                let mode = match &guidance {
+                    Some(c) => vitastar_core::Mode::Guided {
+                        cost: c,
+                        alpha: vitastar_core::search::DEFAULT_ALPHA,
+                    },
+                    None => vitastar_core::Mode::AStar,
+                };
+                let local = vitastar_core::plan::plan_world(
+                    &pm,
+                    &mut searcher,
+                    vitastar_core::Pose2::new(a.x, a.y, 0.0),
+                    vitastar_core::Pose2::new(b.x, b.y, b.yaw.unwrap()),
+                    mode,
+                    &Default::default(),
+                )?;
+                let lt = t.elapsed().as_secs_f64() * 1e3;
+                // Over Zenoh.
+                let t = Instant::now();
+                let got = query_plan(&s, map, a, b, planner, Duration::from_secs(120)).await?;
+                let zt = t.elapsed().as_secs_f64() * 1e3;
+                let plan = match got {
+                    Got::Ok(p) => p,
+                    other => anyhow::bail!("{map} {planner}: {other:?}"),
+                };
+                let poses: Vec<vitastar_proto::PoseMsg> =
+                    local.poses.iter().map(|&p| p.into()).collect();
+                anyhow::ensure!(
+                    plan.poses == poses,
+                    "{map} {planner}: the plan over Zenoh differs from the in-process plan"
+                );
+                if i < 2 {
+                    continue; // warm-up: the first query fetches the map, the model builds its plan
+                }
+                local_ms.push(lt);
+                zenoh_ms.push(zt);
+                search_ms.push(plan.timings.search_ms);
+                guid_ms.push(plan.timings.guidance_ms);
+            }
+            let (l, z) = (median(&mut local_ms), median(&mut zenoh_ms));
+            println!(
+                "{:<9} {:>9} {:<6} {:>11.2} {:>11.2} {:>9.2} {:>10.2} {:>10.2}",
+                map,
+                format!("{}x{}", pm.info.width, pm.info.height),
+                planner.as_str(),
+                l,
+                z,
+                z - l,
+                median(&mut search_ms),
+                median(&mut guid_ms)
+            );
+        }
+    }
+    Ok(())
+}

@@ -1,0 +1,330 @@
+//! Faults: services killed with SIGKILL during a stream of queries, a router restart, malformed
+//! payloads and wrong versions. Every query must end, within its timeout, with a plan or a
+//! clear coded error; after a restart, queries succeed again within seconds.
+
+use std::time::{Duration, Instant};
+
+use vitastar_e2e::*;
+use vitastar_proto::{ErrorCode, Plan, PlanRequest, Planner, PoseSpec, encode, keys};
+
+/// Query timeout of the test client; astar-search's own timeouts are shorter (below).
+const QUERY_TIMEOUT: Duration = Duration::from_secs(8);
+
+fn fast_timeouts() -> Vec<String> {
+    ["--guidance-timeout-ms", "3000", "--map-timeout-ms", "2000"]
+        .map(String::from)
+        .to_vec()
+}
+
+/// One query; checks it ended within the timeout; returns what it got.
+async fn timed_query(
+    s: &zenoh::Session,
+    map: &str,
+    start: PoseSpec,
+    goal: PoseSpec,
+    planner: Planner,
+) -> Got<Plan> {
+    let t0 = Instant::now();
+    let got = query_plan(s, map, start, goal, planner, QUERY_TIMEOUT)
+        .await
+        .unwrap();
+    let took = t0.elapsed();
+    assert!(
+        took < QUERY_TIMEOUT + Duration::from_secs(1),
+        "query took {took:?}"
+    );
+    got
+}
+
+/// Queries until one succeeds; returns the time it took. Every failure must be a coded error
+/// or (router down) no reply.
+async fn until_ok(
+    s: &zenoh::Session,
+    map: &str,
+    pairs: &[(PoseSpec, PoseSpec)],
+    planner: Planner,
+    within: Duration,
+) -> Duration {
+    let t0 = Instant::now();
+    let mut i = 0;
+    loop {
+        let (a, b) = pairs[i % pairs.len()];
+        i += 1;
+        match timed_query(s, map, a, b, planner).await {
+            Got::Ok(_) => return t0.elapsed(),
+            Got::Err(e) => assert!(
+                matches!(
+                    e.code,
+                    ErrorCode::ServiceUnavailable | ErrorCode::Timeout | ErrorCode::UnknownMap
+                ),
+                "unexpected error while recovering: {e}"
+            ),
+            Got::NoReply => {}
+        }
+        assert!(t0.elapsed() < within, "no success within {within:?}");
+        tokio::time::sleep(Duration::from_millis(100)).await;
+    }
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn guidance_inference_killed_and_restarted_during_a_query_stream() {
+    let mut stack = Stack::start(StackOptions {
+        guidance: vec!["vit".into()],
+        astar_args: fast_timeouts(),
+        ..Default::default()
+    })
+    .await
+    .unwrap();
+    let s = stack.client().await.unwrap();
+    let (_, pm) = load_mrpb("office01").unwrap();
+    // Distinct pairs, so no answer comes from the guidance cache.
+    let pairs = world_pairs(&pm, 60, 99);
+    let mut next = pairs.iter().copied();
+    for _ in 0..3 {
+        let (a, b) = next.next().unwrap();
+        timed_query(&s, "office01", a, b, Planner::Vit)
+            .await
+            .unwrap();
+    }
+    // Kill it while a query is in flight.
+    let (a, b) = next.next().unwrap();
+    let s2 = s.clone();
+    let inflight =
+        tokio::spawn(async move { timed_query(&s2, "office01", a, b, Planner::Vit).await });
+    tokio::time::sleep(Duration::from_millis(5)).await;
+    stack.kill_guidance();
+    match inflight.await.unwrap() {
+        Got::Ok(_) => {}
+        Got::Err(e) => assert!(
+            matches!(e.code, ErrorCode::ServiceUnavailable | ErrorCode::Timeout),
+            "{e}"
+        ),
+        Got::NoReply => panic!("the in-flight query got no answer"),
+    }
+    let mut unavailable = 0;
+    for _ in 0..5 {
+        let (a, b) = next.next().unwrap();
+        match timed_query(&s, "office01", a, b, Planner::Vit).await {
+            Got::Err(e) => {
+                assert!(
+                    matches!(e.code, ErrorCode::ServiceUnavailable | ErrorCode::Timeout),
+                    "{e}"
+                );
+                unavailable += (e.code == ErrorCode::ServiceUnavailable) as usize;
+                assert!(e.message.contains("guidance-inference"), "{e}");
+            }
+            other => panic!("guidance-inference is dead, got {other:?}"),
+        }
+    }
+    assert!(
+        unavailable >= 4,
+        "a dead service must be reported as unavailable"
+    );
+    // Plain A* does not need it and keeps working.
+    let (a, b) = next.next().unwrap();
+    timed_query(&s, "office01", a, b, Planner::Astar)
+        .await
+        .unwrap();
+
+    Stack::restart(&mut stack.guidance).unwrap();
+    let rest: Vec<_> = next.collect();
+    let took = until_ok(&s, "office01", &rest, Planner::Vit, Duration::from_secs(30)).await;
+    println!(
+        "guidance-inference: first plan {took:?} after the restart (includes process start and model load)"
+    );
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn map_ingest_killed_and_restarted_during_a_query_stream() {
+    let mut stack = Stack::start(StackOptions {
+        maps: vec!["office01".into(), "room02".into()],
+        astar_args: fast_timeouts(),
+        ..Default::default()
+    })
+    .await
+    .unwrap();
+    let s = stack.client().await.unwrap();
+    let (_, office) = load_mrpb("office01").unwrap();
+    let (_, room) = load_mrpb("room02").unwrap();
+    let office_pairs = world_pairs(&office, 10, 4);
+    let room_pairs = world_pairs(&room, 10, 4);
+    timed_query(
+        &s,
+        "office01",
+        office_pairs[0].0,
+        office_pairs[0].1,
+        Planner::Astar,
+    )
+    .await
+    .unwrap();
+    stack.kill_map_ingest();
+    // office01 is cached by astar-search: still planned. room02 was never fetched: a clear error.
+    for (a, b) in &office_pairs[1..4] {
+        timed_query(&s, "office01", *a, *b, Planner::Astar)
+            .await
+            .unwrap();
+    }
+    for (a, b) in &room_pairs[..3] {
+        let e = timed_query(&s, "room02", *a, *b, Planner::Astar)
+            .await
+            .unwrap_err();
+        assert_eq!(e.code, ErrorCode::ServiceUnavailable, "{e}");
+        assert!(e.message.contains("map-ingest"), "{e}");
+    }
+    Stack::restart(&mut stack.map_ingest).unwrap();
+    let took = until_ok(
+        &s,
+        "room02",
+        &room_pairs,
+        Planner::Astar,
+        Duration::from_secs(20),
+    )
+    .await;
+    println!("map-ingest: first plan on an uncached map {took:?} after the restart");
+    assert!(took < Duration::from_secs(15), "recovery took {took:?}");
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn router_restart_is_survived() {
+    let mut stack = Stack::start(StackOptions {
+        astar_args: fast_timeouts(),
+        ..Default::default()
+    })
+    .await
+    .unwrap();
+    let s = stack.client().await.unwrap();
+    let (_, pm) = load_mrpb("office01").unwrap();
+    let pairs = world_pairs(&pm, 10, 6);
+    timed_query(&s, "office01", pairs[0].0, pairs[0].1, Planner::Astar)
+        .await
+        .unwrap();
+    let port = stack.router.port;
+    stack.router.proc.kill9();
+    for (a, b) in &pairs[1..3] {
+        // With the router down the client gets no reply, at once or within the timeout.
+        match timed_query(&s, "office01", *a, *b, Planner::Astar).await {
+            Got::Ok(p) => panic!("a plan without a router? {p:?}"),
+            Got::Err(_) | Got::NoReply => {}
+        }
+    }
+    tokio::time::sleep(Duration::from_secs(1)).await;
+    stack.router = Router::start_on(stack.dir.path(), None, port).unwrap();
+    let took = until_ok(
+        &s,
+        "office01",
+        &pairs,
+        Planner::Astar,
+        Duration::from_secs(30),
+    )
+    .await;
+    println!("router: first plan {took:?} after the restart");
+    assert!(took < Duration::from_secs(20), "recovery took {took:?}");
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn malformed_payloads_and_wrong_versions_get_errors_and_never_crash_a_service() {
+    let mut stack = Stack::start(StackOptions {
+        guidance: vec!["vit".into()],
+        ..Default::default()
+    })
+    .await
+    .unwrap();
+    let s = stack.client().await.unwrap();
+    let t = Duration::from_secs(10);
+    let (_, pm) = load_mrpb("office01").unwrap();
+    let (a, b) = world_pairs(&pm, 1, 2)[0];
+
+    let plan_with = |payload: Vec<u8>| {
+        let s = s.clone();
+        async move {
+            get_one::<Plan>(&s, keys::PLAN, Some(payload), t)
+                .await
+                .unwrap()
+                .unwrap_err()
+        }
+    };
+    let e = plan_with(b"\xff\x00garbage".to_vec()).await;
+    assert_eq!(e.code, ErrorCode::MalformedPayload, "{e}");
+    let mut req = PlanRequest::new("office01", a, b, Planner::Astar);
+    req.version = 7;
+    let e = plan_with(encode(&req).unwrap()).await;
+    assert_eq!(e.code, ErrorCode::UnsupportedVersion, "{e}");
+    assert!(e.message.contains("version 7"), "{e}");
+    let mut bytes = encode(&PlanRequest::new("office01", a, b, Planner::Astar)).unwrap();
+    bytes.push(0xc0);
+    let e = plan_with(bytes).await;
+    assert_eq!(e.code, ErrorCode::MalformedPayload, "{e}");
+    assert!(e.message.contains("trailing"), "{e}");
+    let mut bad = PlanRequest::new("office01", a, b, Planner::Astar);
+    bad.start.x = f64::NAN;
+    let e = plan_with(encode(&bad).unwrap()).await;
+    assert_eq!(e.code, ErrorCode::BadRequest, "{e}");
+    // A valid payload request works.
+    get_one::<Plan>(
+        &s,
+        keys::PLAN,
+        Some(encode(&PlanRequest::new("office01", a, b, Planner::Astar)).unwrap()),
+        t,
+    )
+    .await
+    .unwrap()
+    .unwrap();
+
+    // Guidance and map services answer garbage with errors too.
+    let e = get_one::<vitastar_proto::GuidanceReply>(
+        &s,
+        &keys::guidance("vit").unwrap(),
+        Some(b"junk".to_vec()),
+        t,
+    )
+    .await
+    .unwrap()
+    .unwrap_err();
+    assert_eq!(e.code, ErrorCode::MalformedPayload, "{e}");
+    let e = get_one::<vitastar_proto::GuidanceReply>(&s, &keys::guidance("vit").unwrap(), None, t)
+        .await
+        .unwrap()
+        .unwrap_err();
+    assert_eq!(e.code, ErrorCode::BadRequest, "{e}");
+    let e = get_one::<vitastar_proto::MapAck>(
+        &s,
+        &keys::map_update("office01").unwrap(),
+        Some(vec![0x81, 0xa1, b'x', 0x01]),
+        t,
+    )
+    .await
+    .unwrap()
+    .unwrap_err();
+    assert_eq!(e.code, ErrorCode::MalformedPayload, "{e}");
+
+    // Garbage on the subscribed topics is dropped with a log line.
+    for key in [
+        keys::map_update("office01").unwrap(),
+        keys::robot_goal("r1").unwrap(),
+        keys::robot_pose("r1").unwrap(),
+        keys::map_changed("office01").unwrap(),
+    ] {
+        s.put(key, b"\x00\x01\x02not msgpack".to_vec())
+            .await
+            .unwrap();
+    }
+    tokio::time::sleep(Duration::from_millis(500)).await;
+    // Everyone is still alive and serving.
+    for p in [&mut stack.map_ingest, &mut stack.guidance, &mut stack.astar] {
+        let p = p.as_mut().unwrap();
+        assert_eq!(p.try_exit(), None, "{} died:\n{}", p.name, p.log());
+    }
+    let plan = query_plan(&s, "office01", a, b, Planner::Vit, Duration::from_secs(60))
+        .await
+        .unwrap()
+        .unwrap();
+    assert_eq!(plan.planner, Planner::Vit);
+    assert!(
+        stack
+            .map_ingest
+            .as_ref()
+            .unwrap()
+            .log()
+            .contains("map update refused")
+    );
+}

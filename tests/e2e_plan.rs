@@ -1,0 +1,182 @@
+//! End to end: plans over Zenoh (router + map-ingest + guidance-inference + astar-search, each
+//! its own process) equal the in-process plans of the same queries.
+
+use std::time::Duration;
+
+use vitastar_e2e::*;
+use vitastar_proto::{ErrorCode, Planner};
+
+fn assert_same(map: &str, over: &vitastar_proto::Plan, local: &vitastar_core::plan::Plan) {
+    let poses: Vec<vitastar_proto::PoseMsg> = local.poses.iter().map(|&p| p.into()).collect();
+    assert_eq!(over.poses, poses, "{map}: poses differ");
+    assert_eq!(over.cost, local.cost, "{map}: cost differs");
+    assert_eq!(over.length_m, local.length_m, "{map}: length differs");
+    assert_eq!(
+        over.expansions, local.expansions as u64,
+        "{map}: expansions differ"
+    );
+    assert_eq!(
+        over.goal_cell,
+        local.goal_cell.into(),
+        "{map}: goal cell differs"
+    );
+    assert_eq!(over.map_id, map);
+    assert_eq!(over.map_revision, 1);
+    assert_eq!(over.frame_id, "map");
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn astar_plans_over_zenoh_equal_in_process_plans_on_the_five_mrpb_maps() {
+    let stack = Stack::start(StackOptions {
+        maps: MRPB_MAPS.iter().map(|s| s.to_string()).collect(),
+        ..Default::default()
+    })
+    .await
+    .unwrap();
+    let s = stack.client().await.unwrap();
+    for map in MRPB_MAPS {
+        let (_, pm) = load_mrpb(map).unwrap();
+        for (i, (start, goal)) in world_pairs(&pm, 3, 11).into_iter().enumerate() {
+            let local = in_process_plan(&pm, start, goal, None).unwrap();
+            let over = query_plan(
+                &s,
+                map,
+                start,
+                goal,
+                Planner::Astar,
+                Duration::from_secs(20),
+            )
+            .await
+            .unwrap();
+            let over = match over {
+                Got::Ok(p) => p,
+                other => panic!("{map} pair {i}: {other:?}\n{}", stack.logs()),
+            };
+            assert_same(map, &over, &local);
+            assert_eq!(over.planner, Planner::Astar);
+            assert!(over.poses.len() > 10, "{map}: trivial path");
+            assert_eq!(over.timings.guidance_ms, 0.0);
+        }
+    }
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn guided_plans_over_zenoh_equal_in_process_guided_plans() {
+    let stack = Stack::start(StackOptions {
+        maps: vec!["office01".into()],
+        guidance: vec!["vit".into(), "cnn".into()],
+        ..Default::default()
+    })
+    .await
+    .unwrap();
+    let s = stack.client().await.unwrap();
+    let (_, pm) = load_mrpb("office01").unwrap();
+    for (kind, planner) in [("vit", Planner::Vit), ("cnn", Planner::Cnn)] {
+        let model =
+            vitastar_guidance::GuidanceModel::load(&model_path(kind).unwrap(), &Default::default())
+                .unwrap();
+        assert_eq!(model.kind(), kind);
+        for (start, goal) in world_pairs(&pm, 2, 5) {
+            let sc = pm.info.world_to_cell(start.x, start.y).unwrap();
+            let gc = pm.info.world_to_cell(goal.x, goal.y).unwrap();
+            let guidance = model.infer(&pm.grid, sc, gc).unwrap();
+            let local = in_process_plan(&pm, start, goal, Some(&guidance)).unwrap();
+            let over = match query_plan(
+                &s,
+                "office01",
+                start,
+                goal,
+                planner,
+                Duration::from_secs(60),
+            )
+            .await
+            .unwrap()
+            {
+                Got::Ok(p) => p,
+                other => panic!("{kind}: {other:?}\n{}", stack.logs()),
+            };
+            assert_same("office01", &over, &local);
+            assert_eq!(over.planner, planner);
+            assert!(over.timings.guidance_ms > 0.0);
+            // The same query again is answered from the guidance cache: no second transfer.
+            let again = query_plan(
+                &s,
+                "office01",
+                start,
+                goal,
+                planner,
+                Duration::from_secs(60),
+            )
+            .await
+            .unwrap()
+            .unwrap();
+            assert_eq!(again.poses, over.poses);
+            assert!(
+                again.timings.guidance_ms < over.timings.guidance_ms,
+                "{:?} vs {:?}",
+                again.timings,
+                over.timings
+            );
+        }
+    }
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn bad_queries_get_coded_errors() {
+    let stack = Stack::start(StackOptions::default()).await.unwrap();
+    let s = stack.client().await.unwrap();
+    let t = Duration::from_secs(10);
+    let get = |sel: String| {
+        let s = s.clone();
+        async move {
+            get_one::<vitastar_proto::Plan>(&s, &sel, None, t)
+                .await
+                .unwrap()
+                .unwrap_err()
+        }
+    };
+    let e = get("vitastar/plan?start=0,0;goal=1,1".into()).await;
+    assert_eq!(
+        (e.code, e.message.as_str()),
+        (ErrorCode::BadRequest, "missing parameter `map`")
+    );
+    let e = get("vitastar/plan?map=office01;start=0,0;goal=1,1;planner=rrt".into()).await;
+    assert_eq!(e.code, ErrorCode::InvalidPlanner);
+    let e = get("vitastar/plan?map=nowhere;start=0,0;goal=1,1;planner=astar".into()).await;
+    assert_eq!(e.code, ErrorCode::UnknownMap, "{e}");
+    assert!(e.message.contains("nowhere"), "{e}");
+    let e = get("vitastar/plan?map=office01;start=100,0;goal=1,1;planner=astar".into()).await;
+    assert_eq!(e.code, ErrorCode::StartOutsideMap, "{e}");
+    let e = get("vitastar/plan?map=office01;start=0,0;goal=1,-100;planner=astar".into()).await;
+    assert_eq!(e.code, ErrorCode::GoalOutsideMap, "{e}");
+    // The first blocked cell of office01 (image order).
+    let (_, pm) = load_mrpb("office01").unwrap();
+    let wall = (0..pm.grid.len())
+        .map(|i| pm.grid.cell(i))
+        .find(|&c| !pm.grid.is_free(c))
+        .unwrap();
+    let (wx, wy) = pm.info.cell_to_world(wall);
+    let (start, goal) = world_pairs(&pm, 1, 3)[0];
+    let e = get(format!(
+        "vitastar/plan?map=office01;start={wx},{wy};goal={},{};planner=astar",
+        goal.x, goal.y
+    ))
+    .await;
+    assert_eq!(e.code, ErrorCode::StartOccupied, "{e}");
+    let e = get(format!(
+        "vitastar/plan?map=office01;start={},{};goal={wx},{wy};planner=astar",
+        start.x, start.y
+    ))
+    .await;
+    assert_eq!(e.code, ErrorCode::GoalOccupied, "{e}");
+    // No guidance-inference in this stack: a guided query says so, quickly.
+    let t0 = std::time::Instant::now();
+    let e = get(format!(
+        "vitastar/plan?map=office01;start={},{};goal={},{};planner=vit",
+        start.x, start.y, goal.x, goal.y
+    ))
+    .await;
+    assert_eq!(e.code, ErrorCode::ServiceUnavailable, "{e}");
+    assert!(e.message.contains("guidance-inference"), "{e}");
+    assert!(t0.elapsed() < Duration::from_secs(5));
+}

@@ -1,0 +1,146 @@
+//! The mock robot (a separate process speaking the robot adapter's protocol) publishes a goal,
+//! gets its plan from astar-search over Zenoh, follows it and reaches the goal.
+
+use std::sync::{Arc, Mutex};
+use std::time::Duration;
+
+use vitastar_e2e::*;
+use vitastar_proto::{PlanState, PlanStatus, RobotPlan, RobotPose, decode, keys};
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn mock_robot_reaches_its_goal() {
+    let stack = Stack::start(StackOptions::default()).await.unwrap();
+    let s = stack.client().await.unwrap();
+    let (_, pm) = load_mrpb("office01").unwrap();
+    let (start, goal) = world_pairs(&pm, 1, 8)[0];
+
+    let statuses: Arc<Mutex<Vec<PlanStatus>>> = Arc::default();
+    let plans: Arc<Mutex<Vec<RobotPlan>>> = Arc::default();
+    let poses: Arc<Mutex<Vec<RobotPose>>> = Arc::default();
+    let st = statuses.clone();
+    let _s1 = s
+        .declare_subscriber(keys::robot_status("go1").unwrap())
+        .callback(move |x| {
+            st.lock()
+                .unwrap()
+                .push(decode(&x.payload().to_bytes()).unwrap())
+        })
+        .await
+        .unwrap();
+    let pl = plans.clone();
+    let _s2 = s
+        .declare_subscriber(keys::robot_plan("go1").unwrap())
+        .callback(move |x| {
+            pl.lock()
+                .unwrap()
+                .push(decode(&x.payload().to_bytes()).unwrap())
+        })
+        .await
+        .unwrap();
+    let po = poses.clone();
+    let _s3 = s
+        .declare_subscriber(keys::robot_pose("go1").unwrap())
+        .callback(move |x| {
+            po.lock()
+                .unwrap()
+                .push(decode(&x.payload().to_bytes()).unwrap())
+        })
+        .await
+        .unwrap();
+
+    let mut args = client_args(&stack.router.endpoint());
+    args.extend(
+        [
+            "--robot-id",
+            "go1",
+            "--map",
+            "office01",
+            "--profile",
+            "go1",
+            "--time-scale",
+            "20",
+            "--exit-when-done",
+            "--start",
+            &format!("{},{},0", start.x, start.y),
+            "--goal",
+            &format!("{},{},{}", goal.x, goal.y, goal.yaw.unwrap()),
+        ]
+        .map(String::from),
+    );
+    let mut robot = Proc::bin("mock-robot", "mock-robot", &args, stack.dir.path()).unwrap();
+    let exited = wait_until(Duration::from_secs(90), || robot.try_exit().is_some());
+    assert!(
+        exited,
+        "mock robot did not finish in 90 s\n{}\n{}",
+        robot.log(),
+        stack.logs()
+    );
+    assert_eq!(
+        robot.try_exit(),
+        Some(Some(0)),
+        "mock robot failed\n{}",
+        robot.log()
+    );
+    tokio::time::sleep(Duration::from_millis(300)).await;
+
+    // The status sequence of the goal.
+    let statuses = statuses.lock().unwrap().clone();
+    let states: Vec<PlanState> = statuses.iter().map(|s| s.state).collect();
+    let mut dedup = states.clone();
+    dedup.dedup();
+    assert_eq!(
+        dedup,
+        [
+            PlanState::Accepted,
+            PlanState::Planning,
+            PlanState::Executing,
+            PlanState::Succeeded
+        ],
+        "{statuses:?}"
+    );
+    let last = statuses.last().unwrap();
+    assert_eq!(last.robot_id, "go1");
+    assert!(
+        last.waypoints > 10 && last.waypoint == last.waypoints,
+        "{last:?}"
+    );
+
+    // The plan it followed is the in-process plan from its start to its goal.
+    let plans = plans.lock().unwrap().clone();
+    let plan = plans
+        .iter()
+        .find_map(|p| p.plan.clone())
+        .expect("a plan was published");
+    assert_eq!(plans[0].goal_id, last.goal_id);
+    let local = in_process_plan(
+        &pm,
+        vitastar_proto::PoseSpec::new(start.x, start.y, Some(0.0)),
+        goal,
+        None,
+    )
+    .unwrap();
+    let local_poses: Vec<vitastar_proto::PoseMsg> = local.poses.iter().map(|&p| p.into()).collect();
+    assert_eq!(plan.poses, local_poses);
+
+    // It walked there: poses moved from the start to exactly the goal pose.
+    let poses = poses.lock().unwrap().clone();
+    let first = poses.first().unwrap().pose;
+    let end = poses.last().unwrap().pose;
+    assert!(
+        (first.x - start.x).abs() < 1e-9 && (first.y - start.y).abs() < 1e-9,
+        "{first:?}"
+    );
+    assert_eq!((end.x, end.y, end.yaw), (goal.x, goal.y, goal.yaw.unwrap()));
+    let distinct = poses.windows(2).filter(|w| w[0].pose != w[1].pose).count();
+    assert!(
+        distinct > 5,
+        "the robot jumped instead of walking ({distinct} moves)"
+    );
+    // At 0.8 m/s x 20 the walk takes length / 16 s of wall time, so a path of L m gives about
+    // 20 Hz x L / 16 poses in motion; at least a few.
+    assert!(
+        poses
+            .iter()
+            .all(|p| p.frame_id == "map" && p.robot_id == "go1")
+    );
+}

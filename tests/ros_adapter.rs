@@ -1,0 +1,913 @@
+//! The ROS 1 robot adapter against real ROS software: Debian's rosmaster, rospy (an actionlib
+//! move_base mock, a PhaseSpace mock, a latched /map publisher) and rostopic as a client; and on
+//! the Zenoh side the real router, map-ingest and astar-search binaries.
+//!
+//! Needs the ROS 1 tools installed by `scripts/install-ros.sh` (the test command runs it first);
+//! without them the tests fail with a message saying so.
+
+use std::collections::HashSet;
+use std::path::{Path, PathBuf};
+use std::sync::{Arc, Mutex};
+use std::time::Duration;
+
+use vitastar_e2e::*;
+use vitastar_proto::{MapMsg, PlanState, PlanStatus, decode, keys};
+
+const ROBOT: &str = "go1";
+const MAP_ID: &str = "lab";
+const RIGID_ID: u32 = 2;
+
+// ---------------------------------------------------------------------------------------------
+// ROS helpers
+
+fn require_ros() {
+    for tool in ["rosmaster", "rostopic", "rosmsg"] {
+        let found = std::env::var_os("PATH")
+            .map(|p| std::env::split_paths(&p).any(|d| d.join(tool).is_file()))
+            .unwrap_or(false);
+        assert!(
+            found,
+            "`{tool}` not found: run scripts/install-ros.sh (ROS 1 from Debian) first"
+        );
+    }
+}
+
+fn ros_script(name: &str) -> String {
+    workspace_root()
+        .join("tests/ros")
+        .join(name)
+        .display()
+        .to_string()
+}
+
+/// Makes sure the robot-adapter binary is built and current (the whole workspace, see
+/// `vitastar_e2e::build_workspace`).
+fn build_adapter() {
+    build_workspace().unwrap();
+}
+
+/// A ROS master on a free loopback port, with the environment its clients need.
+struct Ros {
+    master: Option<Proc>,
+    port: u16,
+    home: PathBuf,
+}
+
+impl Ros {
+    fn start(dir: &Path) -> Ros {
+        require_ros();
+        let port = free_port();
+        let home = dir.join("ros_home");
+        std::fs::create_dir_all(&home).unwrap();
+        let mut r = Ros {
+            master: None,
+            port,
+            home,
+        };
+        r.start_master();
+        r
+    }
+
+    fn start_master(&mut self) {
+        let dir = self.home.parent().unwrap().to_path_buf();
+        let envs = self.env();
+        let envs: Vec<(&str, &str)> = envs.iter().map(|(k, v)| (*k, v.as_str())).collect();
+        let p = Proc::spawn(
+            "rosmaster",
+            Path::new("rosmaster"),
+            &["--core".into(), "-p".into(), self.port.to_string()],
+            &envs,
+            &dir,
+        )
+        .unwrap();
+        let port = self.port;
+        assert!(
+            wait_until(Duration::from_secs(15), || std::net::TcpStream::connect((
+                "127.0.0.1",
+                port
+            ))
+            .is_ok()),
+            "rosmaster did not open port {port}:\n{}",
+            p.log()
+        );
+        self.master = Some(p);
+    }
+
+    fn env(&self) -> Vec<(&'static str, String)> {
+        vec![
+            ("ROS_MASTER_URI", format!("http://127.0.0.1:{}", self.port)),
+            ("ROS_IP", "127.0.0.1".into()),
+            ("ROS_HOME", self.home.display().to_string()),
+            ("PYTHONUNBUFFERED", "1".into()),
+        ]
+    }
+
+    /// Starts a ROS program (a rospy script or a ROS tool) with this master's environment.
+    fn spawn(&self, name: &str, program: &str, args: &[&str], dir: &Path) -> Proc {
+        let envs = self.env();
+        let envs: Vec<(&str, &str)> = envs.iter().map(|(k, v)| (*k, v.as_str())).collect();
+        let (prog, mut all): (&str, Vec<String>) = if program.ends_with(".py") {
+            ("/usr/bin/python3", vec![program.to_string()])
+        } else {
+            (program, vec![])
+        };
+        all.extend(args.iter().map(|s| s.to_string()));
+        Proc::spawn(name, Path::new(prog), &all, &envs, dir).unwrap()
+    }
+
+    /// Runs a ROS tool to completion (bounded by `timeout`) and returns its output.
+    fn run(
+        &self,
+        name: &str,
+        program: &str,
+        args: &[&str],
+        dir: &Path,
+        timeout: Duration,
+    ) -> String {
+        let mut p = self.spawn(name, program, args, dir);
+        let done = wait_until(timeout, || p.try_exit().is_some());
+        let log = p.log();
+        assert!(done, "{name} did not finish within {timeout:?}:\n{log}");
+        log
+    }
+}
+
+/// Waits for a line of a process's output.
+fn wait_line(p: &Proc, timeout: Duration, pred: impl Fn(&str) -> bool) -> bool {
+    wait_until(timeout, || p.log().lines().any(&pred))
+}
+
+fn goal_lines(mb: &Proc) -> Vec<(String, f64, f64, f64)> {
+    mb.log()
+        .lines()
+        .filter_map(|l| {
+            let w: Vec<&str> = l.split_whitespace().collect();
+            (w.len() == 6 && w[0] == "GOAL").then(|| {
+                (
+                    w[1].to_string(),
+                    w[2].parse().unwrap(),
+                    w[3].parse().unwrap(),
+                    w[4].parse().unwrap(),
+                )
+            })
+        })
+        .collect()
+}
+
+fn results(mb: &Proc, what: &str) -> Vec<String> {
+    mb.log()
+        .lines()
+        .filter_map(|l| {
+            let w: Vec<&str> = l.split_whitespace().collect();
+            (w.len() == 3 && w[0] == "RESULT" && w[2] == what).then(|| w[1].to_string())
+        })
+        .collect()
+}
+
+fn rviz_goal(ros: &Ros, dir: &Path, frame: &str, x: f64, y: f64) {
+    let msg = format!(
+        "{{header: {{frame_id: {frame}}}, pose: {{position: {{x: {x:?}, y: {y:?}}}, orientation: {{w: 1.0}}}}}}"
+    );
+    // `rostopic pub -1` latches the message for 3 s, which is enough for the adapter to connect.
+    ros.run(
+        "rostopic-pub",
+        "rostopic",
+        &[
+            "pub",
+            "-1",
+            "/move_base_simple/goal",
+            "geometry_msgs/PoseStamped",
+            &msg,
+        ],
+        dir,
+        Duration::from_secs(20),
+    );
+}
+
+// ---------------------------------------------------------------------------------------------
+// The robot side: profile, adapter, Zenoh status watcher
+
+/// The Go1 profile of deploy/robots with test values: plain A*, map `lab`, a 0.1 m footprint
+/// and no goal tolerance (so a goal in a wall stays in the wall).
+fn write_profile(dir: &Path) -> PathBuf {
+    let text = std::fs::read_to_string(workspace_root().join("deploy/robots/go1.yaml")).unwrap();
+    let t = text
+        .replace("  map_id: go1-map", &format!("  map_id: {MAP_ID}"))
+        .replace("  planner: vit", "  planner: astar")
+        .replace("footprint_radius_m: 0.36", "footprint_radius_m: 0.1")
+        .replace("  inflation_margin_m: 0.10", "  inflation_margin_m: 0.0")
+        .replace("  goal_tolerance_m: 0.2", "  goal_tolerance_m: 0.0")
+        .replace("  waypoint_spacing_m: 0.75", "  waypoint_spacing_m: 1.0");
+    assert!(
+        t.contains(&format!("  rigid_id: {RIGID_ID}")),
+        "the Go1 profile's rigid id changed"
+    );
+    for needle in [
+        "map_id: lab",
+        "planner: astar",
+        "footprint_radius_m: 0.1",
+        "goal_tolerance_m: 0.0",
+    ] {
+        assert!(t.contains(needle), "profile edit `{needle}` did not apply");
+    }
+    let p = dir.join("go1-test.yaml");
+    std::fs::write(&p, t).unwrap();
+    p
+}
+
+fn start_adapter(ros: &Ros, router: &Router, dir: &Path) -> Proc {
+    build_adapter();
+    let profile = write_profile(dir);
+    let mut args = client_args(&router.endpoint());
+    args.extend([
+        "--profile".into(),
+        profile.display().to_string(),
+        "--master-check-ms".into(),
+        "300".into(),
+    ]);
+    let envs = ros.env();
+    let mut envs: Vec<(&str, &str)> = envs.iter().map(|(k, v)| (*k, v.as_str())).collect();
+    envs.push(("RUST_LOG", "info,robot_adapter=debug"));
+    let p = Proc::spawn(
+        "robot-adapter",
+        &bin_path("robot-adapter"),
+        &args,
+        &envs,
+        dir,
+    )
+    .unwrap();
+    assert!(
+        wait_line(&p, Duration::from_secs(30), |l| l
+            .contains("connected to the ROS master")),
+        "robot-adapter did not connect to the master:\n{}",
+        p.log()
+    );
+    p
+}
+
+/// Every PlanStatus the adapter publishes.
+struct Statuses(
+    Arc<Mutex<Vec<PlanStatus>>>,
+    #[allow(dead_code)] vitastar_svc::zenoh::pubsub::Subscriber<()>,
+);
+
+impl Statuses {
+    async fn watch(session: &vitastar_svc::zenoh::Session) -> Statuses {
+        let seen = Arc::new(Mutex::new(Vec::new()));
+        let s2 = seen.clone();
+        let sub = session
+            .declare_subscriber(keys::robot_status(ROBOT).unwrap())
+            .callback(move |s| {
+                if let Ok(st) = decode::<PlanStatus>(&s.payload().to_bytes()) {
+                    s2.lock().unwrap().push(st);
+                }
+            })
+            .await
+            .unwrap();
+        Statuses(seen, sub)
+    }
+
+    fn all(&self) -> Vec<PlanStatus> {
+        self.0.lock().unwrap().clone()
+    }
+
+    fn goal_ids(&self) -> Vec<u64> {
+        let mut seen = HashSet::new();
+        self.all()
+            .into_iter()
+            .map(|s| s.goal_id)
+            .filter(|g| seen.insert(*g))
+            .collect()
+    }
+
+    /// Waits for a new goal (one not in `known`) and returns its id.
+    fn new_goal(&self, known: &[u64], timeout: Duration) -> u64 {
+        let mut id = None;
+        wait_until(timeout, || {
+            id = self.goal_ids().into_iter().find(|g| !known.contains(g));
+            id.is_some()
+        });
+        id.unwrap_or_else(|| panic!("no new goal status within {timeout:?}: {:?}", self.all()))
+    }
+
+    /// Waits for a terminal state of `goal_id`.
+    fn terminal(&self, goal_id: u64, timeout: Duration) -> PlanStatus {
+        let mut found = None;
+        wait_until(timeout, || {
+            found = self
+                .all()
+                .into_iter()
+                .find(|s| s.goal_id == goal_id && s.state.is_terminal());
+            found.is_some()
+        });
+        found.unwrap_or_else(|| {
+            panic!(
+                "goal {goal_id} did not finish within {timeout:?}: {:?}",
+                self.all()
+            )
+        })
+    }
+
+    fn of(&self, goal_id: u64) -> Vec<PlanStatus> {
+        self.all()
+            .into_iter()
+            .filter(|s| s.goal_id == goal_id)
+            .collect()
+    }
+}
+
+/// Map-ingest's copy of a map, once it has a revision >= `min_revision`.
+async fn fetched_map(session: &vitastar_svc::zenoh::Session, min_revision: u64) -> Option<MapMsg> {
+    wait_until_async(Duration::from_secs(20), || async {
+        match get_one::<MapMsg>(
+            session,
+            &keys::map(MAP_ID).unwrap(),
+            None,
+            Duration::from_secs(2),
+        )
+        .await
+        {
+            Ok(Got::Ok(m)) if m.revision >= min_revision => Some(m),
+            _ => None,
+        }
+    })
+    .await
+}
+
+/// Router, map-ingest (no maps: the ROS /map arrives over Zenoh) and astar-search.
+struct Planner {
+    router: Router,
+    _map_ingest: Proc,
+    _astar: Proc,
+}
+
+impl Planner {
+    async fn start(dir: &Path) -> Planner {
+        build_bins().unwrap();
+        let router = Router::start(dir, None).unwrap();
+        let args = client_args(&router.endpoint());
+        let map_ingest = Proc::bin("map-ingest", "map-ingest", &args, dir).unwrap();
+        let astar = Proc::bin("astar-search", "astar-search", &args, dir).unwrap();
+        let s = client(&router.endpoint(), &[]).await.unwrap();
+        wait_alive(&s, keys::service::MAP_INGEST, Duration::from_secs(30))
+            .await
+            .unwrap();
+        wait_alive(&s, keys::service::ASTAR_SEARCH, Duration::from_secs(30))
+            .await
+            .unwrap();
+        let _ = s.close().await;
+        Planner {
+            router,
+            _map_ingest: map_ingest,
+            _astar: astar,
+        }
+    }
+}
+
+/// The map the mocks publish: 6 m x 4 m at 0.1 m, a wall at x = 3.0..3.1 m from y = 0 to 3 m,
+/// unknown cells in the top-right 3 x 3 corner.
+const MAP_ARGS: [&str; 10] = [
+    "--width",
+    "60",
+    "--height",
+    "40",
+    "--resolution",
+    "0.1",
+    "--wall-col",
+    "30",
+    "--wall-rows",
+    "30",
+];
+
+fn expected_map() -> Vec<u8> {
+    use vitastar_core::{GridOptions, MapInfo, OccupancyMap, Pose2};
+    let (w, h) = (60usize, 40usize);
+    let mut ros = vec![0i8; w * h];
+    for row in 0..30 {
+        ros[row * w + 30] = 100;
+    }
+    for row in h - 3..h {
+        for col in w - 3..w {
+            ros[row * w + col] = -1;
+        }
+    }
+    let info = MapInfo::new(60, 40, 0.1, Pose2::new(0.0, 0.0, 0.0)).unwrap();
+    let occ = OccupancyMap::from_ros_grid(info, &ros).unwrap();
+    let opts = GridOptions {
+        threshold: 65.0,
+        allow_unknown: false,
+        inflation_radius_m: 0.1,
+    };
+    let grid = vitastar_core::Grid::from_occupancy(&occ, &opts).unwrap();
+    grid.free_cells()
+        .iter()
+        .map(|&f| if f != 0 { 0 } else { 100 })
+        .collect()
+}
+
+// ---------------------------------------------------------------------------------------------
+// Parsing `rostopic echo` of a nav_msgs/Path
+
+fn yaw_of(q: &serde_yaml::Value) -> f64 {
+    let f = |k: &str| q[k].as_f64().unwrap();
+    (2.0 * (f("w") * f("z") + f("x") * f("y")))
+        .atan2(1.0 - 2.0 * (f("y") * f("y") + f("z") * f("z")))
+}
+
+fn path_from_echo(out: &str) -> (String, Vec<(f64, f64, f64)>) {
+    let doc = out.split("\n---").next().unwrap();
+    let start = doc
+        .find("header:")
+        .unwrap_or_else(|| panic!("no Path in rostopic output:\n{out}"));
+    let v: serde_yaml::Value = serde_yaml::from_str(&doc[start..]).unwrap();
+    let frame = v["header"]["frame_id"].as_str().unwrap().to_string();
+    let poses = v["poses"]
+        .as_sequence()
+        .unwrap()
+        .iter()
+        .map(|p| {
+            assert_eq!(p["header"]["frame_id"].as_str(), Some("map"));
+            let pos = &p["pose"]["position"];
+            (
+                pos["x"].as_f64().unwrap(),
+                pos["y"].as_f64().unwrap(),
+                yaw_of(&p["pose"]["orientation"]),
+            )
+        })
+        .collect();
+    (frame, poses)
+}
+
+fn angle_diff(a: f64, b: f64) -> f64 {
+    let d = (a - b).rem_euclid(std::f64::consts::TAU);
+    d.min(std::f64::consts::TAU - d)
+}
+
+// ---------------------------------------------------------------------------------------------
+
+/// The vendored message definitions have the md5 sums of the real ROS ones (`rosmsg md5`).
+#[test]
+fn ros_vendored_messages_have_the_md5_sums_of_debian_ros() {
+    require_ros();
+    let dir = TempDir::new("ros-md5");
+    for (ty, md5) in robot_adapter::msg::md5_table() {
+        let out = std::process::Command::new("rosmsg")
+            .args(["md5", ty])
+            .env("ROS_HOME", dir.path())
+            .output()
+            .unwrap();
+        let got = String::from_utf8_lossy(&out.stdout).trim().to_string();
+        assert_eq!(
+            got, md5,
+            "{ty}: rosmsg md5 says {got}, the vendored definition gives {md5}"
+        );
+    }
+}
+
+/// The whole chain: RViz-style goal → adapter → Zenoh planner (map-ingest + astar-search) →
+/// waypoints to a rospy move_base action server in order → SUCCEEDED, with the pose from the
+/// mock PhaseSpace; the latched /map reaches map-ingest thresholded and inflated, unknown cells
+/// as obstacles; the Path (seen by rostopic) has forward headings; during a PhaseSpace dropout
+/// no goal is sent, and the goal goes on once the pose is back.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn ros_rviz_goal_through_zenoh_planner_to_move_base_succeeds() {
+    let dir = TempDir::new("ros-chain");
+    let d = dir.path();
+    let planner = Planner::start(d).await;
+    let ros = Ros::start(d);
+    let mb = ros.spawn(
+        "mock_move_base",
+        &ros_script("mock_move_base.py"),
+        &["--start", "1.0,1.0", "--goal-time", "0.3"],
+        d,
+    );
+    let dropout = d.join("dropout");
+    let dropout_s = dropout.display().to_string();
+    let ps = ros.spawn(
+        "mock_phasespace",
+        &ros_script("mock_phasespace.py"),
+        &[
+            "--id",
+            &RIGID_ID.to_string(),
+            "--start",
+            "1.0,1.0",
+            "--dropout-file",
+            &dropout_s,
+        ],
+        d,
+    );
+    let mut map_args: Vec<&str> = MAP_ARGS.to_vec();
+    map_args.extend(["--unknown", "3"]);
+    let map_pub = ros.spawn("publish_map", &ros_script("publish_map.py"), &map_args, d);
+    for p in [&mb, &ps, &map_pub] {
+        assert!(
+            wait_line(p, Duration::from_secs(30), |l| l.starts_with("READY")),
+            "{} not ready:\n{}",
+            p.name,
+            p.log()
+        );
+    }
+    let session = client(&planner.router.endpoint(), &[]).await.unwrap();
+    let statuses = Statuses::watch(&session).await;
+    let adapter = start_adapter(&ros, &planner.router, d);
+    // A real ROS client records the action goals the adapter sends, in order.
+    let echo = ros.spawn(
+        "rostopic-echo-goals",
+        "rostopic",
+        &["echo", "/move_base/goal/goal_id/id"],
+        d,
+    );
+
+    // The latched /map reached map-ingest: thresholded, unknown cells occupied, inflated.
+    let m = fetched_map(&session, 1)
+        .await
+        .unwrap_or_else(|| panic!("map never reached map-ingest:\n{}", adapter.log()));
+    assert_eq!(
+        (m.info.width, m.info.height, m.info.resolution),
+        (60, 40, 0.1)
+    );
+    assert_eq!(
+        m.data,
+        expected_map(),
+        "map-ingest's map differs from the thresholded, inflated /map"
+    );
+    assert_eq!(
+        m.data[2 * 60 - 1],
+        100,
+        "an unknown cell is not an obstacle"
+    );
+
+    // Wait for the pose to be fresh in the adapter before the goal.
+    let pose_sub = session
+        .declare_subscriber(keys::robot_pose(ROBOT).unwrap())
+        .await
+        .unwrap();
+    let pose = tokio::time::timeout(Duration::from_secs(20), pose_sub.recv_async())
+        .await
+        .expect("no pose on zenoh")
+        .unwrap();
+    let pose: vitastar_proto::RobotPose = decode(&pose.payload().to_bytes()).unwrap();
+    assert!(
+        (pose.pose.x - 1.0).abs() < 1e-6 && (pose.pose.y - 1.0).abs() < 1e-6,
+        "{pose:?}"
+    );
+
+    // An RViz "2D Nav Goal" on the far side of the wall.
+    rviz_goal(&ros, d, "map", 5.0, 1.0);
+    let g1 = statuses.new_goal(&[], Duration::from_secs(20));
+    let done = statuses.terminal(g1, Duration::from_secs(60));
+    assert_eq!(
+        done.state,
+        PlanState::Succeeded,
+        "{done:?}\n{}",
+        adapter.log()
+    );
+    let states: Vec<PlanState> = statuses.of(g1).iter().map(|s| s.state).collect();
+    assert_eq!(
+        &states[..3],
+        &[
+            PlanState::Accepted,
+            PlanState::Planning,
+            PlanState::Executing
+        ],
+        "{states:?}"
+    );
+
+    // move_base got the waypoints in order, each SUCCEEDED, the last one at the goal.
+    let goals = goal_lines(&mb);
+    assert!(
+        goals.len() >= 5,
+        "only {} waypoints for a ~8 m detour: {goals:?}",
+        goals.len()
+    );
+    let ids: Vec<String> = goals.iter().map(|g| g.0.clone()).collect();
+    let want: Vec<String> = (0..goals.len())
+        .map(|i| format!("vitastar-{ROBOT}-{g1}-0-{i}"))
+        .collect();
+    assert_eq!(ids, want, "waypoints not in order");
+    assert_eq!(results(&mb, "SUCCEEDED"), ids);
+    assert_eq!(done.waypoints as usize, goals.len());
+    let last = goals.last().unwrap();
+    // The last waypoint is the requested goal itself (not its cell centre), with its yaw.
+    assert!(
+        (last.1 - 5.0).abs() < 1e-6 && (last.2 - 1.0).abs() < 1e-6 && last.3.abs() < 1e-6,
+        "{last:?}"
+    );
+    // rostopic saw the same goal ids in the same order.
+    assert!(wait_until(Duration::from_secs(5), || echo
+        .log()
+        .lines()
+        .filter(|l| l.contains("vitastar-"))
+        .count()
+        >= ids.len()));
+    let echoed: Vec<String> = echo
+        .log()
+        .lines()
+        .filter(|l| l.contains("vitastar-"))
+        .map(|l| l.trim().trim_matches('"').to_string())
+        .collect();
+    assert_eq!(echoed, ids);
+
+    // The latched Path, read by rostopic: map frame, forward headings, the goal's heading last.
+    let out = ros.run(
+        "rostopic-echo-path",
+        "rostopic",
+        &["echo", "-n", "1", "/vit_astar/global_plan"],
+        d,
+        Duration::from_secs(20),
+    );
+    let (frame, path) = path_from_echo(&out);
+    assert_eq!(frame, "map");
+    assert!(path.len() > 40, "{path:?}");
+    for i in 0..path.len() - 1 {
+        let (x0, y0, yaw) = path[i];
+        let (x1, y1, _) = path[i + 1];
+        assert!(
+            angle_diff(yaw, (y1 - y0).atan2(x1 - x0)) < 1e-6,
+            "pose {i}: yaw {yaw} does not face the next pose"
+        );
+    }
+    assert!(path.last().unwrap().2.abs() < 1e-6);
+    // The detour crosses the wall's column (x = 3.0..3.1 m) only in the gap above it (y > 3 m).
+    let crossing: Vec<_> = path.iter().filter(|p| (3.0..3.1).contains(&p.0)).collect();
+    assert!(
+        !crossing.is_empty() && crossing.iter().all(|p| p.1 > 3.0),
+        "{crossing:?}"
+    );
+    // Each waypoint is a path vertex with that vertex's heading; consecutive ones >= 1 m apart.
+    for g in &goals {
+        let v = path
+            .iter()
+            .find(|p| (p.0 - g.1).abs() < 1e-6 && (p.1 - g.2).abs() < 1e-6)
+            .unwrap_or_else(|| panic!("{g:?} not on the path"));
+        assert!(
+            angle_diff(v.2, g.3) < 1e-6,
+            "{g:?} heading differs from its path vertex {v:?}"
+        );
+    }
+
+    // PhaseSpace dropout: the body is reported with cond = -1, the pose turns stale, a new goal
+    // waits and nothing reaches move_base; when the body is seen again the goal goes on.
+    std::fs::write(&dropout, b"").unwrap();
+    tokio::time::sleep(Duration::from_millis(1200)).await;
+    let sent_before = goal_lines(&mb).len();
+    rviz_goal(&ros, d, "map", 1.0, 1.0);
+    let g2 = statuses.new_goal(&[g1], Duration::from_secs(20));
+    tokio::time::sleep(Duration::from_secs(2)).await;
+    assert_eq!(
+        goal_lines(&mb).len(),
+        sent_before,
+        "a goal was sent from a stale pose"
+    );
+    let waiting = statuses.of(g2);
+    assert!(
+        waiting.iter().any(|s| s.state == PlanState::Accepted
+            && s.message
+                .contains("waiting for localisation: localisation is stale")),
+        "{waiting:?}"
+    );
+    assert!(
+        !waiting.iter().any(|s| s.state == PlanState::Planning),
+        "{waiting:?}"
+    );
+    std::fs::remove_file(&dropout).unwrap();
+    let done2 = statuses.terminal(g2, Duration::from_secs(60));
+    assert_eq!(
+        done2.state,
+        PlanState::Succeeded,
+        "{done2:?}\n{}",
+        adapter.log()
+    );
+    assert!(goal_lines(&mb).len() > sent_before);
+    assert!(
+        adapter
+            .log()
+            .contains("pose sample rejected: rigid body 2 dropped out (condition -1)")
+    );
+    let _ = session.close().await;
+}
+
+/// Bad input: a goal in another frame, a goal off the map, a goal in a wall, an OccupancyGrid
+/// whose data length does not match its size, garbage on the goal key — each a clear error,
+/// the adapter keeps running and the next good goal succeeds.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn ros_bad_goals_and_bad_maps_are_clear_errors_and_nothing_crashes() {
+    let dir = TempDir::new("ros-bad");
+    let d = dir.path();
+    let planner = Planner::start(d).await;
+    let ros = Ros::start(d);
+    let mb = ros.spawn(
+        "mock_move_base",
+        &ros_script("mock_move_base.py"),
+        &["--start", "1.0,1.0", "--goal-time", "0.2"],
+        d,
+    );
+    let ps = ros.spawn(
+        "mock_phasespace",
+        &ros_script("mock_phasespace.py"),
+        &["--id", &RIGID_ID.to_string(), "--start", "1.0,1.0"],
+        d,
+    );
+    let map_pub = ros.spawn("publish_map", &ros_script("publish_map.py"), &MAP_ARGS, d);
+    for p in [&mb, &ps, &map_pub] {
+        assert!(
+            wait_line(p, Duration::from_secs(30), |l| l.starts_with("READY")),
+            "{} not ready:\n{}",
+            p.name,
+            p.log()
+        );
+    }
+    let session = client(&planner.router.endpoint(), &[]).await.unwrap();
+    let statuses = Statuses::watch(&session).await;
+    let mut adapter = start_adapter(&ros, &planner.router, d);
+    assert_eq!(
+        fetched_map(&session, 1)
+            .await
+            .expect("map never reached map-ingest")
+            .revision,
+        1
+    );
+    assert!(wait_line(&adapter, Duration::from_secs(10), |l| l
+        .contains("map stored by map-ingest")));
+
+    let mut known = vec![];
+    let mut expect_failure = |frame: &str, x: f64, y: f64, want: &str| {
+        rviz_goal(&ros, d, frame, x, y);
+        let g = statuses.new_goal(&known, Duration::from_secs(20));
+        known.push(g);
+        let s = statuses.terminal(g, Duration::from_secs(20));
+        assert_eq!(s.state, PlanState::Failed, "{s:?}");
+        assert!(
+            s.message.contains(want),
+            "goal ({x}, {y}) in `{frame}`: `{}` does not say `{want}`",
+            s.message
+        );
+    };
+    expect_failure(
+        "odom",
+        2.0,
+        1.0,
+        "TF_ERROR (202): goal frame `odom` is not the map frame `map`",
+    );
+    expect_failure(
+        "map",
+        20.0,
+        1.0,
+        "GOAL_OUTSIDE_MAP (204): goal (20.000, 1.000) m is outside the map `lab`",
+    );
+    expect_failure("map", 3.05, 1.0, "planner: GOAL_OCCUPIED (206)");
+    assert!(
+        goal_lines(&mb).is_empty(),
+        "a bad goal reached move_base: {:?}",
+        goal_lines(&mb)
+    );
+
+    // A second /map publisher sends a grid claiming 60 x 40 cells with 100 cells of data.
+    let mut bad_args = MAP_ARGS.to_vec();
+    bad_args.extend(["--bad-length", "100", "--node", "bad_map_server"]);
+    let bad = ros.spawn(
+        "publish_bad_map",
+        &ros_script("publish_map.py"),
+        &bad_args,
+        d,
+    );
+    assert!(wait_line(&bad, Duration::from_secs(30), |l| l.starts_with("READY")));
+    assert!(
+        wait_line(&adapter, Duration::from_secs(20), |l| {
+            l.contains(
+            "OccupancyGrid refused, not forwarded: invalid OccupancyGrid: occupancy data has 100 cells but the map is 2400 cells"
+        )
+        }),
+        "{}",
+        adapter.log()
+    );
+    // Garbage and a wrong protocol version on the goal key.
+    let goal_key = keys::robot_goal(ROBOT).unwrap();
+    session.put(&goal_key, vec![1u8, 2, 3]).await.unwrap();
+    session
+        .put(
+            &goal_key,
+            vec![0x81, 0xa7, b'v', b'e', b'r', b's', b'i', b'o', b'n', 0x09],
+        )
+        .await
+        .unwrap();
+    assert!(
+        wait_line(&adapter, Duration::from_secs(10), |l| l
+            .contains("unsupported protocol version 9")),
+        "{}",
+        adapter.log()
+    );
+    assert!(adapter.log().contains("undecodable robot message on zenoh"));
+
+    // Still alive, still the first map, and a good goal still works.
+    assert_eq!(
+        adapter.try_exit(),
+        None,
+        "the adapter exited:\n{}",
+        adapter.log()
+    );
+    let m = fetched_map(&session, 1).await.unwrap();
+    assert_eq!(m.revision, 1, "the malformed grid replaced the map");
+    rviz_goal(&ros, d, "map", 2.0, 1.0);
+    let g = statuses.new_goal(&known, Duration::from_secs(20));
+    let s = statuses.terminal(g, Duration::from_secs(30));
+    assert_eq!(s.state, PlanState::Succeeded, "{s:?}\n{}", adapter.log());
+    assert_eq!(goal_lines(&mb).len(), s.waypoints as usize);
+    let _ = session.close().await;
+}
+
+/// The master goes away and comes back: the adapter reports it, keeps running, registers again
+/// with the new master, and a new move_base and PhaseSpace (as after a robot restart) work with
+/// it: the goal of a fresh rostopic client reaches the planner and the robot.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn ros_master_restart_is_survived_and_registrations_are_renewed() {
+    let dir = TempDir::new("ros-restart");
+    let d = dir.path();
+    let planner = Planner::start(d).await;
+    let mut ros = Ros::start(d);
+    let map_pub = ros.spawn("publish_map", &ros_script("publish_map.py"), &MAP_ARGS, d);
+    assert!(wait_line(&map_pub, Duration::from_secs(30), |l| l
+        .starts_with("READY")));
+    let session = client(&planner.router.endpoint(), &[]).await.unwrap();
+    let statuses = Statuses::watch(&session).await;
+    let mut adapter = start_adapter(&ros, &planner.router, d);
+    assert!(
+        fetched_map(&session, 1).await.is_some(),
+        "{}",
+        adapter.log()
+    );
+
+    // The master dies (and with it, for the test, every other node).
+    drop(map_pub);
+    ros.master.take().unwrap().kill9();
+    assert!(
+        wait_line(&adapter, Duration::from_secs(10), |l| l
+            .contains("ROS master unreachable")),
+        "{}",
+        adapter.log()
+    );
+    tokio::time::sleep(Duration::from_secs(1)).await;
+    assert_eq!(
+        adapter.try_exit(),
+        None,
+        "the adapter exited when the master went away:\n{}",
+        adapter.log()
+    );
+
+    // A new master on the same port; the adapter registers again.
+    ros.start_master();
+    assert!(
+        wait_line(&adapter, Duration::from_secs(15), |l| l
+            .contains("registered again with the ROS master")),
+        "{}",
+        adapter.log()
+    );
+    let info = ros.run(
+        "rostopic-info",
+        "rostopic",
+        &["info", "/vit_astar/global_plan"],
+        d,
+        Duration::from_secs(20),
+    );
+    assert!(
+        info.contains("/vitastar_robot_adapter"),
+        "the new master does not list the adapter:\n{info}"
+    );
+    let info = ros.run(
+        "rostopic-info-goal",
+        "rostopic",
+        &["info", "/move_base_simple/goal"],
+        d,
+        Duration::from_secs(20),
+    );
+    assert!(info.contains("/vitastar_robot_adapter"), "{info}");
+
+    // The robot's nodes come back too; the whole loop works again.
+    let mb = ros.spawn(
+        "mock_move_base",
+        &ros_script("mock_move_base.py"),
+        &["--start", "1.0,1.0", "--goal-time", "0.2"],
+        d,
+    );
+    let ps = ros.spawn(
+        "mock_phasespace",
+        &ros_script("mock_phasespace.py"),
+        &["--id", &RIGID_ID.to_string(), "--start", "1.0,1.0"],
+        d,
+    );
+    for p in [&mb, &ps] {
+        assert!(
+            wait_line(p, Duration::from_secs(30), |l| l.starts_with("READY")),
+            "{} not ready:\n{}",
+            p.name,
+            p.log()
+        );
+    }
+    tokio::time::sleep(Duration::from_secs(1)).await;
+    rviz_goal(&ros, d, "map", 2.0, 2.0);
+    let g = statuses.new_goal(&[], Duration::from_secs(20));
+    let s = statuses.terminal(g, Duration::from_secs(30));
+    assert_eq!(s.state, PlanState::Succeeded, "{s:?}\n{}", adapter.log());
+    assert!(!goal_lines(&mb).is_empty());
+    let _ = session.close().await;
+}
