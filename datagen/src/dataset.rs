@@ -38,8 +38,8 @@ impl Split {
     pub fn tag(self) -> u64 {
         match self {
             Split::Train => 0x0074_7261_696E, // "train"
-            Split::Val => 0x0076_616C,      // "val"
-            Split::Test => 0x7465_7374,     // "test"
+            Split::Val => 0x0076_616C,        // "val"
+            Split::Test => 0x7465_7374,       // "test"
         }
     }
 }
