@@ -27,7 +27,7 @@ echo "== datasets -> $DATA"
 
 echo "== training ($MINUTES min each, in parallel) -> $RUNS"
 cd "$ROOT/models"
-"$PY" -m vitastar_train.train --kind vit --data "$DATA" --out "$RUNS/vit" --minutes "$MINUTES" --val-every 300 \
+"$PY" -m vitastar_train.train --kind vit --data "$DATA" --out "$RUNS/vit" --minutes "$MINUTES" --val-every 300 --lr 2e-4 \
   >"$RUNS/vit.log" 2>&1 &
 VIT=$!
 "$PY" -m vitastar_train.train --kind cnn --data "$DATA" --out "$RUNS/cnn" --minutes "$MINUTES" --val-every 300 \

@@ -115,7 +115,8 @@ pub const BINS: [(&str, &str); 5] = [
 ];
 
 /// Builds the whole workspace once per test process, with the selection `cargo test --workspace`
-/// and `scripts/test.sh` use (`--workspace --all-targets`): every package of the workspace is
+/// and `scripts/test.sh` use (`--workspace --all-targets`; release builds, the benchmarks,
+/// use `--workspace --bins`): every package of the workspace is
 /// then built with the same unified features, so this finds the artifacts of the test build and
 /// only checks them. (Building single packages with `-p` would unify features differently and
 /// rebuild Zenoh and tract in another configuration.)
@@ -125,14 +126,13 @@ pub fn build_workspace() -> anyhow::Result<()> {
         .get_or_init(|| {
             let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
             let mut cmd = Command::new(cargo);
-            cmd.current_dir(workspace_root()).args([
-                "build",
-                "--quiet",
-                "--workspace",
-                "--all-targets",
-            ]);
+            cmd.current_dir(workspace_root())
+                .args(["build", "--quiet", "--workspace"]);
             if profile() == "release" {
-                cmd.arg("--release");
+                // The benchmarks: `cargo build --release --workspace --bins` (see the README).
+                cmd.args(["--release", "--bins"]);
+            } else {
+                cmd.arg("--all-targets");
             }
             match cmd.status() {
                 Ok(s) if s.success() => Ok(()),
