@@ -129,3 +129,43 @@ fn shipped_models_equal_onnxruntime() {
     }
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// The shipped ViT runs on a 1024 × 1024 map (not a multiple of its size multiple on purpose:
+/// padded to 1024, nothing to crop; and 1000 × 1000, padded to 1024 and cropped back), and its
+/// guidance finds a path there.
+#[test]
+fn shipped_vit_runs_on_large_maps() {
+    let model =
+        GuidanceModel::load(&root().join("models/vit.onnx"), &GuidanceOptions::default()).unwrap();
+    for side in [1024u32, 1000] {
+        let n = side as usize;
+        // Free space with a wall across the middle that leaves a gap at the right end.
+        let mut free = vec![1u8; n * n];
+        for c in 0..n - 40 {
+            free[(n / 2) * n + c] = 0;
+        }
+        let grid = vitastar_core::Grid::from_free(side, side, free).unwrap();
+        let (start, goal) = (
+            vitastar_core::Cell::new(10, 10),
+            vitastar_core::Cell::new(side - 10, side - 10),
+        );
+        let cost = model.infer(&grid, start, goal).unwrap();
+        assert_eq!(cost.len(), n * n, "{side}: output not cropped to the map");
+        assert!(
+            cost.iter().all(|&v| v > 0.0 && v < 1.0),
+            "{side}: guidance out of (0, 1)"
+        );
+        let out = search(
+            &grid,
+            start,
+            goal,
+            Mode::Guided {
+                cost: &cost,
+                alpha: 0.5,
+            },
+            &SearchParams::default(),
+        )
+        .unwrap();
+        assert!(out.found, "{side}: no path through the gap");
+    }
+}
