@@ -184,12 +184,8 @@ impl std::fmt::Display for QueryError {
 }
 
 impl Planner {
-    /// Prepares a planner; learned planners load their model (`model` or the default file).
-    pub fn new(kind: PlannerKind, model: Option<&Path>) -> anyhow::Result<Self> {
-        Self::with_guidance(kind, model, &GuidanceArgs::default())
-    }
-
-    /// [`Self::new`] with the inference options of the learned planners.
+    /// Prepares a planner; learned planners load their model (`model` or the default file)
+    /// with the inference options `args`.
     pub fn with_guidance(
         kind: PlannerKind,
         model: Option<&Path>,
