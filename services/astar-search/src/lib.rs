@@ -442,6 +442,7 @@ async fn get_guidance(
     );
     let payload = encode(&req).map_err(ErrorReply::from)?;
     let timeout = Duration::from_millis(st.args.guidance_timeout_ms);
+    let t0 = std::time::Instant::now();
     let bytes = query_once(
         &st.session,
         &key,
@@ -472,6 +473,14 @@ async fn get_guidance(
         ));
     }
     let values = Arc::new(rep.values()?);
+    // Where a guided query's time goes: the service's inference against the whole round trip
+    // (request, inference, reply through the router, decoding).
+    debug!(
+        planner = %planner,
+        inference_ms = rep.inference_ms,
+        round_trip_ms = t0.elapsed().as_secs_f64() * 1e3,
+        "guidance received"
+    );
     if st.args.guidance_cache > 0 {
         let mut cache = st.guidance.lock().unwrap();
         cache.push_front((k, values.clone()));
