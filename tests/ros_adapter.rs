@@ -552,6 +552,29 @@ async fn ros_rviz_goal_through_zenoh_planner_to_move_base_succeeds() {
         "{pose:?}"
     );
 
+    // rostopic must be subscribed to the action goals before the first one goes out (a Python
+    // process starts slowly): wait until the master lists it, then give TCPROS a moment.
+    let mut attempt = 0;
+    let subscribed = wait_until(Duration::from_secs(30), || {
+        attempt += 1;
+        ros.run(
+            &format!("rostopic-info-goal-{attempt}"),
+            "rostopic",
+            &["info", "/move_base/goal"],
+            d,
+            Duration::from_secs(15),
+        )
+        .lines()
+        .skip_while(|l| !l.starts_with("Subscribers"))
+        .any(|l| l.contains("/rostopic_"))
+    });
+    assert!(
+        subscribed,
+        "rostopic echo never subscribed to /move_base/goal:\n{}",
+        echo.log()
+    );
+    tokio::time::sleep(Duration::from_millis(500)).await;
+
     // An RViz "2D Nav Goal" on the far side of the wall.
     rviz_goal(&ros, d, "map", 5.0, 1.0);
     let g1 = statuses.new_goal(&[], Duration::from_secs(20));
