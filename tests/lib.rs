@@ -26,7 +26,7 @@ use std::sync::{Mutex, OnceLock};
 use std::time::{Duration, Instant};
 
 use anyhow::{Context, bail};
-use vitastar_proto::{ErrorCode, ErrorReply, Message, decode, keys};
+use vitastar_proto::{ErrorReply, Message, decode, keys};
 pub use vitastar_svc::zenoh;
 use vitastar_svc::zenoh::Session;
 
@@ -105,15 +105,6 @@ pub fn bin_path(name: &str) -> PathBuf {
         .join(format!("{name}{}", std::env::consts::EXE_SUFFIX))
 }
 
-/// The service binaries and the packages they come from.
-pub const BINS: [(&str, &str); 5] = [
-    ("vitastar-svc", "vitastar-router"),
-    ("map-ingest", "map-ingest"),
-    ("astar-search", "astar-search"),
-    ("guidance-inference", "guidance-inference"),
-    ("mock-robot", "mock-robot"),
-];
-
 /// Builds the whole workspace once per test process, with the selection `cargo test --workspace`
 /// and `scripts/test.sh` use (`--workspace --all-targets`; release builds, the benchmarks,
 /// use `--workspace --bins`): every package of the workspace is
@@ -142,16 +133,6 @@ pub fn build_workspace() -> anyhow::Result<()> {
         })
         .clone()
         .map_err(anyhow::Error::msg)
-}
-
-/// Makes sure every binary of [`BINS`] is built and current (see [`build_workspace`]).
-pub fn build_bins() -> anyhow::Result<()> {
-    build_workspace()
-}
-
-/// Makes sure the `vitastar` command is built and current (see [`build_workspace`]).
-pub fn build_cli() -> anyhow::Result<()> {
-    build_workspace()
 }
 
 /// A directory for one test's logs and files, removed on drop unless `VITASTAR_KEEP_LOGS` is set.
@@ -471,15 +452,7 @@ pub async fn get_one<T: Message>(
             decode::<T>(&sample.payload().to_bytes())
                 .with_context(|| format!("reply of {selector}"))?,
         ),
-        Err(err) => {
-            let bytes = err.payload().to_bytes();
-            Got::Err(decode::<ErrorReply>(&bytes).unwrap_or_else(|_| {
-                ErrorReply::new(
-                    ErrorCode::Timeout,
-                    String::from_utf8_lossy(&bytes).into_owned(),
-                )
-            }))
-        }
+        Err(err) => Got::Err(vitastar_svc::reply::error_reply(&err.payload().to_bytes())),
     })
 }
 
@@ -529,7 +502,7 @@ impl Stack {
     /// service's liveliness token (60 s at most: the first start of guidance-inference loads
     /// the models).
     pub async fn start(opts: StackOptions) -> anyhow::Result<Stack> {
-        build_bins()?;
+        build_workspace()?;
         let dir = TempDir::new("stack");
         let router = Router::start(dir.path(), opts.router_config.as_deref())?;
         let mut stack = Stack {

@@ -165,15 +165,7 @@ async fn get<T: Message>(
             decode(&sample.payload().to_bytes())
                 .with_context(|| format!("bad reply from {what}"))?,
         ),
-        Err(e) => {
-            let bytes = e.payload().to_bytes();
-            Reply::Err(decode::<ErrorReply>(&bytes).unwrap_or_else(|_| {
-                ErrorReply::new(
-                    ErrorCode::Timeout,
-                    String::from_utf8_lossy(&bytes).into_owned(),
-                )
-            }))
-        }
+        Err(e) => Reply::Err(vitastar_svc::reply::error_reply(&e.payload().to_bytes())),
     })
 }
 

@@ -1,7 +1,7 @@
 //! Answering queries and publishing in the one way every service uses.
 
 use tracing::{debug, warn};
-use vitastar_proto::{ENCODING_SCHEMA, ErrorReply, Message, encode};
+use vitastar_proto::{ENCODING_SCHEMA, ErrorReply, Message, decode, encode};
 use zenoh::bytes::Encoding;
 use zenoh::query::Query;
 
@@ -40,4 +40,15 @@ pub async fn err(query: &Query, error: &ErrorReply) {
 /// The payload of a query, if any.
 pub fn payload(query: &Query) -> Option<Vec<u8>> {
     query.payload().map(|p| p.to_bytes().into_owned())
+}
+
+/// The [`ErrorReply`] of an error reply's payload: the encoded message a service sent with
+/// [`err`], or, for an error Zenoh made itself (a query timeout), its text with code `TIMEOUT`.
+pub fn error_reply(payload: &[u8]) -> ErrorReply {
+    decode::<ErrorReply>(payload).unwrap_or_else(|_| {
+        ErrorReply::new(
+            vitastar_proto::ErrorCode::Timeout,
+            String::from_utf8_lossy(payload).into_owned(),
+        )
+    })
 }
