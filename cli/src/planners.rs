@@ -76,15 +76,6 @@ pub struct GuidanceArgs {
     pub fallback_astar: bool,
 }
 
-impl Default for GuidanceArgs {
-    fn default() -> Self {
-        Self {
-            inference_threads: 1,
-            fallback_astar: false,
-        }
-    }
-}
-
 impl GuidanceSource for vitastar_guidance::GuidanceModel {
     fn infer(&self, grid: &Grid, start: Cell, goal: Cell) -> anyhow::Result<Vec<f32>> {
         Ok(vitastar_guidance::GuidanceModel::infer(
