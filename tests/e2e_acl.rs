@@ -17,7 +17,7 @@ fn creds(user: &str, pw: &str) -> [(String, String); 2] {
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn only_the_robot_may_publish_its_goals() {
-    build_bins().unwrap();
+    build_workspace().unwrap();
     let dir = TempDir::new("acl");
     let users = dir.path().join("users.txt");
     std::fs::write(&users, "router:rpw\nsvc:spw\ngo1:gpw\nspot:xpw\nuser:upw\n").unwrap();

@@ -16,8 +16,7 @@ fn vitastar(args: &[&str]) -> std::process::Output {
 
 #[test]
 fn vitastar_up_query_and_maps_add() {
-    build_bins().unwrap();
-    build_cli().unwrap();
+    build_workspace().unwrap();
     let dir = TempDir::new("cli");
     let port = free_port();
     let ep = format!("tcp/127.0.0.1:{port}");

@@ -40,12 +40,6 @@ fn ros_script(name: &str) -> String {
         .to_string()
 }
 
-/// Makes sure the robot-adapter binary is built and current (the whole workspace, see
-/// `vitastar_e2e::build_workspace`).
-fn build_adapter() {
-    build_workspace().unwrap();
-}
-
 /// A ROS master on a free loopback port, with the environment its clients need.
 struct Ros {
     master: Option<Proc>,
@@ -133,6 +127,16 @@ impl Ros {
 }
 
 /// Waits for a line of a process's output.
+/// Waits until a mock prints its `READY` line (it is registered with the master).
+fn wait_ready(p: &Proc) {
+    assert!(
+        wait_line(p, Duration::from_secs(30), |l| l.starts_with("READY")),
+        "{} not ready:\n{}",
+        p.name,
+        p.log()
+    );
+}
+
 fn wait_line(p: &Proc, timeout: Duration, pred: impl Fn(&str) -> bool) -> bool {
     wait_until(timeout, || p.log().lines().any(&pred))
 }
@@ -216,7 +220,7 @@ fn write_profile(dir: &Path) -> PathBuf {
 }
 
 fn start_adapter(ros: &Ros, router: &Router, dir: &Path) -> Proc {
-    build_adapter();
+    build_workspace().unwrap();
     let profile = write_profile(dir);
     let mut args = client_args(&router.endpoint());
     args.extend([
@@ -343,7 +347,7 @@ struct Planner {
 
 impl Planner {
     async fn start(dir: &Path) -> Planner {
-        build_bins().unwrap();
+        build_workspace().unwrap();
         let router = Router::start(dir, None).unwrap();
         let args = client_args(&router.endpoint());
         let map_ingest = Proc::bin("map-ingest", "map-ingest", &args, dir).unwrap();
@@ -500,12 +504,7 @@ async fn ros_rviz_goal_through_zenoh_planner_to_move_base_succeeds() {
     map_args.extend(["--unknown", "3"]);
     let map_pub = ros.spawn("publish_map", &ros_script("publish_map.py"), &map_args, d);
     for p in [&mb, &ps, &map_pub] {
-        assert!(
-            wait_line(p, Duration::from_secs(30), |l| l.starts_with("READY")),
-            "{} not ready:\n{}",
-            p.name,
-            p.log()
-        );
+        wait_ready(p);
     }
     let session = client(&planner.router.endpoint(), &[]).await.unwrap();
     let statuses = Statuses::watch(&session).await;
@@ -733,12 +732,7 @@ async fn ros_bad_goals_and_bad_maps_are_clear_errors_and_nothing_crashes() {
     );
     let map_pub = ros.spawn("publish_map", &ros_script("publish_map.py"), &MAP_ARGS, d);
     for p in [&mb, &ps, &map_pub] {
-        assert!(
-            wait_line(p, Duration::from_secs(30), |l| l.starts_with("READY")),
-            "{} not ready:\n{}",
-            p.name,
-            p.log()
-        );
+        wait_ready(p);
     }
     let session = client(&planner.router.endpoint(), &[]).await.unwrap();
     let statuses = Statuses::watch(&session).await;
@@ -794,7 +788,7 @@ async fn ros_bad_goals_and_bad_maps_are_clear_errors_and_nothing_crashes() {
         &bad_args,
         d,
     );
-    assert!(wait_line(&bad, Duration::from_secs(30), |l| l.starts_with("READY")));
+    wait_ready(&bad);
     assert!(
         wait_line(&adapter, Duration::from_secs(20), |l| {
             l.contains(
@@ -849,8 +843,7 @@ async fn ros_master_restart_is_survived_and_registrations_are_renewed() {
     let planner = Planner::start(d).await;
     let mut ros = Ros::start(d);
     let map_pub = ros.spawn("publish_map", &ros_script("publish_map.py"), &MAP_ARGS, d);
-    assert!(wait_line(&map_pub, Duration::from_secs(30), |l| l
-        .starts_with("READY")));
+    wait_ready(&map_pub);
     let session = client(&planner.router.endpoint(), &[]).await.unwrap();
     let statuses = Statuses::watch(&session).await;
     let mut adapter = start_adapter(&ros, &planner.router, d);
@@ -919,12 +912,7 @@ async fn ros_master_restart_is_survived_and_registrations_are_renewed() {
         d,
     );
     for p in [&mb, &ps] {
-        assert!(
-            wait_line(p, Duration::from_secs(30), |l| l.starts_with("READY")),
-            "{} not ready:\n{}",
-            p.name,
-            p.log()
-        );
+        wait_ready(p);
     }
     tokio::time::sleep(Duration::from_secs(1)).await;
     rviz_goal(&ros, d, "map", 2.0, 2.0);

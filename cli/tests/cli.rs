@@ -1,17 +1,10 @@
 //! The `vitastar` command as a user runs it: real processes, real map files, parsed outputs.
 
-use std::path::PathBuf;
-use std::process::{Command, Output};
+mod common;
 
 use serde_json::Value;
 
-fn bin() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_vitastar"))
-}
-
-fn root() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..")
-}
+use common::{json_lines, root, tmp, vitastar as run};
 
 fn map(id: &str) -> String {
     root()
@@ -20,23 +13,6 @@ fn map(id: &str) -> String {
         .join("map.yaml")
         .display()
         .to_string()
-}
-
-fn run(args: &[&str]) -> Output {
-    bin().args(args).output().expect("run vitastar")
-}
-
-fn json_lines(out: &Output) -> Vec<Value> {
-    String::from_utf8_lossy(&out.stdout)
-        .lines()
-        .map(|l| serde_json::from_str(l).unwrap_or_else(|e| panic!("bad JSON line {l:?}: {e}")))
-        .collect()
-}
-
-fn tmp(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("vitastar-cli-{}", std::process::id()));
-    std::fs::create_dir_all(&d).unwrap();
-    d.join(name)
 }
 
 #[test]

@@ -1,34 +1,14 @@
 //! `vitastar plan` with the learned planners, on the guidance crate's tiny fixture models
 //! (guidance/tests/fixtures): JSON fields, side-by-side pictures, kind checks, fallback.
 
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+mod common;
+
+use std::path::PathBuf;
+
+use common::{json_lines, root, tmp, vitastar};
 
 fn fixture(name: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../guidance/tests/fixtures")
-        .join(name)
-}
-
-fn vitastar(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_vitastar"))
-        .args(args)
-        .env_remove("VITASTAR_INFERENCE_THREADS")
-        .output()
-        .expect("running vitastar")
-}
-
-fn json_lines(out: &Output) -> Vec<serde_json::Value> {
-    String::from_utf8_lossy(&out.stdout)
-        .lines()
-        .map(|l| serde_json::from_str(l).unwrap_or_else(|e| panic!("bad JSON line {l:?}: {e}")))
-        .collect()
-}
-
-fn tmp(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("vitastar-cli-learned-{}", std::process::id()));
-    std::fs::create_dir_all(&d).unwrap();
-    d.join(name)
+    root().join("guidance/tests/fixtures").join(name)
 }
 
 #[test]
