@@ -41,7 +41,7 @@ use std::time::{Duration, Instant};
 
 use crate::error::{Endpoint, PlanError};
 use crate::grid::Grid;
-use crate::map::Cell;
+use crate::map::{Cell, MAX_CELLS};
 
 /// √2, the length of a diagonal move in cells.
 pub const SQRT2: f64 = std::f64::consts::SQRT_2;
@@ -205,16 +205,23 @@ impl Heap {
 
     #[inline(always)]
     fn pop_heap(&mut self) -> Option<Entry> {
-        let v = &mut self.v;
-        let last = v.pop()?;
-        let n = v.len();
-        if n == 0 {
+        let last = self.v.pop()?;
+        if self.v.is_empty() {
             return Some(last);
         }
-        // SAFETY: all indices are checked against n.
+        let top = std::mem::replace(&mut self.v[0], last);
+        self.sift_down(0);
+        Some(top)
+    }
+
+    /// Moves the entry at `i` down to its place below `i`.
+    #[inline(always)]
+    fn sift_down(&mut self, mut i: usize) {
+        let v = &mut self.v;
+        let n = v.len();
+        // SAFETY: all indices are checked against n = v.len(), and i < n.
         unsafe {
-            let top = *v.get_unchecked(0);
-            let mut i = 0;
+            let e = *v.get_unchecked(i);
             loop {
                 let c0 = 4 * i + 1;
                 if c0 >= n {
@@ -230,14 +237,28 @@ impl Heap {
                         c = j;
                     }
                 }
-                if ce >= last {
+                if ce >= e {
                     break;
                 }
                 *v.get_unchecked_mut(i) = ce;
                 i = c;
             }
-            *v.get_unchecked_mut(i) = last;
-            Some(top)
+            *v.get_unchecked_mut(i) = e;
+        }
+    }
+
+    /// The smallest entry, without removing it.
+    #[inline(always)]
+    fn peek(&self) -> Option<Entry> {
+        self.slot.or_else(|| self.v.first().copied())
+    }
+
+    /// Replaces the (empty) heap by the entries of `entries`, which gets the old buffer.
+    fn fill_from(&mut self, entries: &mut Vec<Entry>) {
+        debug_assert!(self.v.is_empty() && self.slot.is_none());
+        std::mem::swap(&mut self.v, entries);
+        for i in (0..self.v.len().div_ceil(4)).rev() {
+            self.sift_down(i);
         }
     }
 
@@ -247,22 +268,155 @@ impl Heap {
     }
 }
 
-/// Per-node search state, 16 bytes: one cache line access per node visit.
-#[derive(Clone, Copy, Default)]
-#[repr(C)]
-struct NodeState {
-    /// `generation << 1 | closed`: the node belongs to the current query when the generation
-    /// matches (buffers are never cleared between queries).
-    mark: u32,
-    parent: u32,
-    /// Exact modes: straight steps (high 32 bits) and diagonal steps (low 32 bits) of g.
-    /// Guided mode: the bits of g as f64.
-    g: u64,
+/// Buckets per unit of `f` in [`Open`]'s bucketed form.
+const BUCKETS_PER_UNIT: f64 = 16.0;
+/// Number of buckets in [`Open`]'s ring: one bit each in a `u64` mask. The ring spans 4 units of
+/// `f`, more than the 2√2 by which a consistent heuristic lets the keys of the open set spread.
+const RING: u64 = 64;
+
+/// The open set. Guided mode: the [`Heap`] alone. Exact modes, where the heuristic is consistent
+/// so a pushed key exceeds the last popped one by at most 2·len(u, v) ≤ 2√2: a bucket queue in
+/// front of the heap. `f` is cut into buckets of width 1/[`BUCKETS_PER_UNIT`]; the heap holds the
+/// entries of buckets up to the current one `cur`, a ring of unsorted buckets those of the next
+/// [`RING`] − 1 buckets, and `far` anything beyond (never used by a consistent heuristic, kept
+/// so the order stays exact whatever the keys). A push to a later bucket is an append; a bucket
+/// is heapified when it becomes current, so the heap stays as small as one bucket, and the stale
+/// entries of nodes closed meanwhile (those left behind when a node's g improved) are dropped
+/// first instead of costing a pop each. Buckets are monotone in `f` and the heap is ordered on
+/// the whole entry, so the pop order is exactly the order of the keys, as with the heap alone.
+#[derive(Default)]
+struct Open {
+    heap: Heap,
+    ring: Vec<Vec<Entry>>,
+    /// Bit `j` set: `ring[j]` is not empty.
+    mask: u64,
+    cur: u64,
+    far: Heap,
+}
+
+/// The bucket of key `f`: monotone in `f`.
+#[inline(always)]
+fn bucket(f: f64) -> u64 {
+    // SAFETY: exact-mode keys are finite, non-negative and below 2^28 (g and h are lengths of
+    // at most 2^26 steps, see `STEP_BITS`), so the product fits an i64.
+    unsafe { (f * BUCKETS_PER_UNIT).to_int_unchecked::<i64>() as u64 }
+}
+
+impl Open {
+    /// Empties the set; the first key pushed will be `f0` (or larger).
+    fn reset(&mut self, f0: f64) {
+        self.heap.clear();
+        self.far.clear();
+        if self.ring.is_empty() {
+            self.ring = vec![Vec::new(); RING as usize];
+        }
+        while self.mask != 0 {
+            self.ring[self.mask.trailing_zeros() as usize].clear();
+            self.mask &= self.mask - 1;
+        }
+        self.cur = bucket(f0);
+    }
+
+    #[inline(always)]
+    fn push(&mut self, bucketed: bool, e: Entry, f: f64) {
+        if !bucketed {
+            return self.heap.push(e);
+        }
+        let b = bucket(f);
+        if b <= self.cur {
+            self.heap.push(e);
+        } else if b - self.cur < RING {
+            let j = (b % RING) as usize;
+            // SAFETY: the ring has RING buckets (set up by `reset`) and j < RING.
+            unsafe { self.ring.get_unchecked_mut(j) }.push(e);
+            self.mask |= 1 << j;
+        } else {
+            self.far.push(e);
+        }
+    }
+
+    /// Pops the smallest entry. `closed(node)`: the node is closed, so its entries are stale
+    /// (they may or may not be dropped before they would be popped).
+    #[inline(always)]
+    fn pop(&mut self, bucketed: bool, closed: impl Fn(usize) -> bool) -> Option<Entry> {
+        loop {
+            if let Some(e) = self.heap.pop() {
+                return Some(e);
+            }
+            if !bucketed {
+                return None;
+            }
+            self.advance(&closed)?;
+        }
+    }
+
+    /// The heap is empty: makes the next non-empty bucket current, less its stale entries (the
+    /// states of a whole bucket are loaded together, not one cache miss per pop). None when the
+    /// set is empty.
+    #[cold]
+    fn advance(&mut self, closed: &impl Fn(usize) -> bool) -> Option<()> {
+        if self.mask == 0 {
+            let e = self.far.pop()?;
+            self.cur = bucket(entry_f(e));
+            self.heap.push(e);
+        } else {
+            let d = self
+                .mask
+                .rotate_right(((self.cur + 1) % RING) as u32)
+                .trailing_zeros();
+            self.cur += 1 + d as u64;
+            let j = (self.cur % RING) as usize;
+            self.mask &= !(1 << j);
+            self.ring[j].retain(|&e| !closed(entry_node(e)));
+            self.heap.fill_from(&mut self.ring[j]);
+        }
+        // Keys in `far` that the ring now covers move in.
+        while let Some(e) = self.far.peek() {
+            if bucket(entry_f(e)) - self.cur >= RING {
+                break;
+            }
+            self.far.pop();
+            self.push(true, e, entry_f(e));
+        }
+        Some(())
+    }
+}
+
+/// Per-node search state, one `u64` word (8 bytes: a cache line holds the states of 8 cells):
+///
+/// - bits 0..26: diagonal steps of g, bits 26..52: straight steps of g (exact modes; in guided
+///   mode these bits are 0 and g lives in `Searcher::guided_g`);
+/// - bits 52..55: the move (index into `DIRS`) from the parent to the node;
+/// - bits 55..64: the tag `generation << 1 | closed`. The node belongs to the current query when
+///   the generation matches (the words are not cleared between queries).
+///
+/// A step count never exceeds the number of cells (g is the length of a path in the search tree),
+/// which [`MAX_CELLS`] bounds by 2^26.
+type NodeState = u64;
+
+/// Bits of each step count in a [`NodeState`].
+const STEP_BITS: u32 = 26;
+const _: () = assert!(MAX_CELLS <= 1 << STEP_BITS);
+/// The two step counts of a [`NodeState`], the bits of g in the exact modes.
+const STEPS: u64 = (1 << (2 * STEP_BITS)) - 1;
+/// One straight step, one diagonal step, in the [`STEPS`] bits.
+const STRAIGHT_STEP: u64 = 1 << STEP_BITS;
+const DIAGONAL_STEP: u64 = 1;
+const DIR_SHIFT: u32 = 2 * STEP_BITS;
+const TAG_SHIFT: u32 = DIR_SHIFT + 3;
+/// Generations run from 1 to this; then every word is cleared and they restart at 1.
+const MAX_GENERATION: u32 = (1 << (64 - TAG_SHIFT - 1)) - 1;
+
+/// The exact length `a + b·√2` of step counts in the [`STEPS`] layout, as a key.
+#[inline(always)]
+fn steps_len(g: u64) -> f64 {
+    (g >> STEP_BITS) as f64 + (g & (STRAIGHT_STEP - 1)) as f64 * SQRT2
 }
 
 /// A reusable search over one grid: holds the grid padded with a blocked border, the allowed
 /// moves of every cell (corner rule applied once) and per-query state that is reset lazily
-/// with a generation stamp, so repeated queries cost nothing per map cell.
+/// with a generation stamp, so repeated queries cost nothing per map cell (the stamp has 8 bits:
+/// the states are cleared once every 255 queries).
 pub struct Searcher {
     width: u32,
     height: u32,
@@ -274,8 +428,10 @@ pub struct Searcher {
     free: Vec<u8>,
     offsets: [isize; 8],
     nodes: Vec<NodeState>,
+    /// Guided mode: g of each padded cell (valid where the node's tag is current).
+    guided_g: Vec<f64>,
     generation: u32,
-    heap: Heap,
+    open: Open,
     guidance: Vec<f32>,
 }
 
@@ -337,9 +493,10 @@ impl Searcher {
             moves,
             free: padded,
             offsets,
-            nodes: vec![NodeState::default(); n],
+            nodes: vec![0; n],
+            guided_g: Vec::new(),
             generation: 0,
-            heap: Heap::default(),
+            open: Open::default(),
             guidance: Vec::new(),
         }
     }
@@ -414,6 +571,7 @@ impl Searcher {
                     self.guidance[(r + 1) * pw + 1..(r + 1) * pw + 1 + w]
                         .copy_from_slice(&cost[r * w..(r + 1) * w]);
                 }
+                self.guided_g.resize(self.nodes.len(), 0.0);
                 alpha
             }
             _ => 1.0,
@@ -436,15 +594,15 @@ impl Searcher {
     ) -> SearchOutput {
         let t0 = Instant::now();
         self.generation += 1;
-        if self.generation >= 1 << 31 {
-            self.nodes.iter_mut().for_each(|s| s.mark = 0);
+        if self.generation > MAX_GENERATION {
+            self.nodes.fill(0);
             self.generation = 1;
         }
-        let open_mark = self.generation << 1;
-        let closed_mark = open_mark | 1;
-        self.heap.clear();
+        let open_tag = (self.generation as u64) << 1;
+        let closed_tag = open_tag | 1;
         let limit = params.max_expansions.unwrap_or(usize::MAX);
         let pw = self.pw;
+        let w = self.width as usize;
         let sp = self.pad(start);
         let gp = self.pad(goal);
         let (gc, gr) = (goal.col as i64 + 1, goal.row as i64 + 1); // padded coordinates
@@ -453,7 +611,8 @@ impl Searcher {
         let moves = &self.moves[..];
         let guidance = &self.guidance[..];
         let nodes = &mut self.nodes[..];
-        let heap = &mut self.heap;
+        let guided_g = &mut self.guided_g[..];
+        let open = &mut self.open;
 
         // Octile heuristic as exact integer parts: h0 = straight + diagonal * sqrt(2).
         #[inline(always)]
@@ -462,13 +621,14 @@ impl Searcher {
             let (lo, hi) = if dx < dy { (dx, dy) } else { (dy, dx) };
             (hi - lo, lo)
         }
-        // Keys (f, h) of the node at padded (c, r) / index p with stored g.
+        // Keys (f, h) of the node at padded (c, r) / index p with g: step counts in the exact
+        // modes, the bits of an f64 in guided mode.
         let keys = |p: usize, c: i64, r: i64, g: u64| -> (f64, f64) {
             match KIND {
-                0 => ((g >> 32) as f64 + (g & 0xffff_ffff) as f64 * SQRT2, 0.0),
+                0 => (steps_len(g), 0.0),
                 1 => {
                     let (hs, hd) = octile_parts(c, r, gc, gr);
-                    let (a, b) = (g >> 32, g & 0xffff_ffff);
+                    let (a, b) = (g >> STEP_BITS, g & (STRAIGHT_STEP - 1));
                     let h = hs as f64 + hd as f64 * SQRT2;
                     ((a + hs) as f64 + (b + hd) as f64 * SQRT2, h)
                 }
@@ -481,31 +641,35 @@ impl Searcher {
                 }
             }
         };
-        let unpad = |p: usize| -> u32 { ((p / pw - 1) * (pw - 2) + p % pw - 1) as u32 };
+        let unpad = |p: usize| -> u32 { ((p / pw - 1) * w + p % pw - 1) as u32 };
 
         let mut out = SearchOutput::default();
-        let mut closed_padded: Vec<u32> = Vec::new();
-        nodes[sp] = NodeState {
-            mark: open_mark,
-            parent: sp as u32,
-            g: if KIND == 2 { 0f64.to_bits() } else { 0 },
-        };
-        let (f0, h0) = keys(sp, start.col as i64 + 1, start.row as i64 + 1, nodes[sp].g);
+        nodes[sp] = open_tag << TAG_SHIFT;
+        if KIND == 2 {
+            guided_g[sp] = 0.0;
+        }
+        let (f0, h0) = keys(sp, start.col as i64 + 1, start.row as i64 + 1, 0);
         obs.opened(unpad(sp), f0);
-        heap.push(entry(f0, h0, sp as u32));
+        open.reset(f0);
+        open.push(KIND != 2, entry(f0, h0, sp as u32), f0);
 
-        while let Some(e) = heap.pop() {
+        while let Some(e) = open.pop(KIND != 2, |v| {
+            // SAFETY: every index pushed is a valid padded index.
+            unsafe { *nodes.get_unchecked(v) >> TAG_SHIFT == closed_tag }
+        }) {
             let u = entry_node(e);
             // SAFETY: every index pushed is a valid padded index.
             let su = unsafe { nodes.get_unchecked_mut(u) };
-            if su.mark == closed_mark {
+            if *su >> TAG_SHIFT == closed_tag {
                 continue;
             }
-            su.mark = closed_mark;
-            let gu = su.g;
+            *su |= 1 << TAG_SHIFT;
+            let gu = *su & STEPS;
             out.expansions += 1;
-            closed_padded.push(u as u32);
-            obs.closed(unpad(u), entry_f(e));
+            let (uc, ur) = (u % pw, u / pw);
+            let flat = ((ur - 1) * w + uc - 1) as u32;
+            out.closed.push(flat);
+            obs.closed(flat, entry_f(e));
             if u == gp {
                 out.found = true;
                 break;
@@ -513,49 +677,67 @@ impl Searcher {
             if out.expansions >= limit {
                 break;
             }
-            let (uc, ur) = ((u % pw) as i64, (u / pw) as i64);
-            let cu = if KIND == 2 {
-                unsafe { *guidance.get_unchecked(u) as f64 }
+            let (uc, ur) = (uc as i64, ur as i64);
+            let (cu, gu_f) = if KIND == 2 {
+                // SAFETY: u is a valid padded index.
+                unsafe {
+                    (
+                        *guidance.get_unchecked(u) as f64,
+                        *guided_g.get_unchecked(u),
+                    )
+                }
             } else {
-                1.0
+                (1.0, 0.0)
             };
-            let gu_f = f64::from_bits(gu);
+            // SAFETY: u is a valid padded index.
             let mut m = unsafe { *moves.get_unchecked(u) };
             while m != 0 {
                 let k = m.trailing_zeros() as usize;
                 m &= m - 1;
+                // The moves of a cell only lead to free cells inside the padded grid.
                 let v = (u as isize + offsets[k]) as usize;
+                // SAFETY: v is a valid padded index (see above).
                 let sv = unsafe { nodes.get_unchecked_mut(v) };
-                if sv.mark == closed_mark {
+                let tag = *sv >> TAG_SHIFT;
+                if tag == closed_tag {
                     continue;
                 }
-                // Exact modes count straight (high 32 bits) and diagonal (low 32 bits) steps, so
-                // equal path lengths give bit-identical keys; the guided mode accumulates floats.
+                // Exact modes count straight and diagonal steps, so equal path lengths give
+                // bit-identical keys; the guided mode accumulates floats.
                 let gv = if KIND == 2 {
                     (gu_f + if k < 4 { cu } else { SQRT2 * cu }).to_bits()
                 } else if k < 4 {
-                    gu + (1 << 32)
+                    gu + STRAIGHT_STEP
                 } else {
-                    gu + 1
+                    gu + DIAGONAL_STEP
                 };
-                let fresh = sv.mark != open_mark;
+                let fresh = tag != open_tag;
+                // g of the node before this update, when it is open.
+                let old_g = if fresh {
+                    0
+                } else if KIND == 2 {
+                    // SAFETY: v is a valid padded index.
+                    unsafe { *guided_g.get_unchecked(v) }.to_bits()
+                } else {
+                    *sv & STEPS
+                };
                 if !fresh {
                     let better = if KIND == 2 {
-                        f64::from_bits(gv) < f64::from_bits(sv.g)
+                        f64::from_bits(gv) < f64::from_bits(old_g)
                     } else {
-                        let val = |s: u64| (s >> 32) as f64 + (s & 0xffff_ffff) as f64 * SQRT2;
-                        val(gv) < val(sv.g)
+                        steps_len(gv) < steps_len(old_g)
                     };
                     if !better {
                         continue;
                     }
                 }
-                let old_g = sv.g;
-                *sv = NodeState {
-                    mark: open_mark,
-                    parent: u as u32,
-                    g: gv,
-                };
+                *sv = open_tag << TAG_SHIFT | (k as u64) << DIR_SHIFT;
+                if KIND == 2 {
+                    // SAFETY: v is a valid padded index.
+                    unsafe { *guided_g.get_unchecked_mut(v) = f64::from_bits(gv) };
+                } else {
+                    *sv |= gv;
+                }
                 let (dc, dr) = DIRS[k];
                 let (vc, vr) = (uc + dc as i64, ur + dr as i64);
                 let (f, h) = keys(v, vc, vr, gv);
@@ -565,16 +747,16 @@ impl Searcher {
                     let (old_f, _) = keys(v, vc, vr, old_g);
                     obs.updated(unpad(v), old_f, f);
                 }
-                heap.push(entry(f, h, v as u32));
+                open.push(KIND != 2, entry(f, h, v as u32), f);
             }
         }
 
-        out.closed = closed_padded.iter().map(|&p| unpad(p as usize)).collect();
         if out.found {
             let mut p = gp;
             let mut path = vec![unpad(p)];
             while p != sp {
-                p = nodes[p].parent as usize;
+                let k = (nodes[p] >> DIR_SHIFT) as usize & 7;
+                p = (p as isize - offsets[k]) as usize;
                 path.push(unpad(p));
             }
             path.reverse();
@@ -678,5 +860,87 @@ mod tests {
             assert_eq!(heap.pop(), Some(e));
         }
         assert_eq!(heap.pop(), None);
+    }
+
+    /// The bucket queue pops exactly the order of a reference binary heap, whatever the keys:
+    /// pushes below the current bucket, into the ring and beyond it (`far`) included. Entries of
+    /// closed nodes may be dropped early; every other entry comes out in order.
+    #[test]
+    fn bucket_queue_pops_in_key_order() {
+        for closed_nodes in [false, true] {
+            let closed = |node: usize| closed_nodes && node.is_multiple_of(3);
+            let mut rng = crate::rng::SplitMix64::new(7);
+            let mut open = Open::default();
+            let mut reference = std::collections::BinaryHeap::new();
+            let mut last = 10.0;
+            open.reset(last);
+            // The next entry of an open node, from the queue and from the reference.
+            let pop = |open: &mut Open, reference: &mut std::collections::BinaryHeap<_>| {
+                let got =
+                    std::iter::from_fn(|| open.pop(true, closed)).find(|&e| !closed(entry_node(e)));
+                let want =
+                    std::iter::from_fn(|| reference.pop().map(|r: std::cmp::Reverse<_>| r.0))
+                        .find(|&e| !closed(entry_node(e)));
+                assert_eq!(got, want);
+                got
+            };
+            for step in 0..50_000u32 {
+                if rng.chance(0.55) {
+                    // Mostly a little above the last popped key (as in a search), sometimes
+                    // below it or far above it.
+                    let f = match rng.below(10) {
+                        0 => last - rng.below(8) as f64 * 0.25,
+                        1 => last + 4.0 + rng.below(400) as f64 * 0.125,
+                        _ => last + rng.below(24) as f64 * 0.125,
+                    }
+                    .max(0.0);
+                    let e = entry(f, rng.below(5) as f64, step);
+                    open.push(true, e, f);
+                    reference.push(std::cmp::Reverse(e));
+                } else if let Some(e) = pop(&mut open, &mut reference) {
+                    last = entry_f(e);
+                }
+            }
+            while pop(&mut open, &mut reference).is_some() {}
+            assert!(reference.is_empty());
+        }
+    }
+
+    /// A searcher reused for many queries (past the wrap of the 8-bit generation, which clears
+    /// the node states) answers exactly like a fresh one, in every mode.
+    #[test]
+    fn reused_searcher_matches_fresh_searcher() {
+        let mut rng = crate::rng::SplitMix64::new(3);
+        let grid = Grid::from_fn(23, 17, |_| !rng.chance(0.25)).unwrap();
+        let cells: Vec<Cell> = (0..grid.len())
+            .filter(|&i| grid.free_cells()[i] != 0)
+            .map(|i| grid.cell(i))
+            .collect();
+        let cost: Vec<f32> = (0..grid.len())
+            .map(|_| (0.05 + 0.95 * rng.next_f64()) as f32)
+            .collect();
+        let mut reused = Searcher::new(&grid);
+        for q in 0..3 * MAX_GENERATION as usize {
+            let s = cells[rng.below(cells.len() as u64) as usize];
+            let t = cells[rng.below(cells.len() as u64) as usize];
+            let mode = match q % 3 {
+                0 => Mode::AStar,
+                1 => Mode::Dijkstra,
+                _ => Mode::Guided {
+                    cost: &cost,
+                    alpha: DEFAULT_ALPHA,
+                },
+            };
+            let p = SearchParams::default();
+            let a = reused.search(s, t, mode, &p, &mut NoObserver).unwrap();
+            let b = Searcher::new(&grid)
+                .search(s, t, mode, &p, &mut NoObserver)
+                .unwrap();
+            assert_eq!(
+                (a.found, &a.path, a.cost.to_bits(), a.expansions, &a.closed),
+                (b.found, &b.path, b.cost.to_bits(), b.expansions, &b.closed),
+                "query {q}"
+            );
+        }
     }
 }
