@@ -62,13 +62,49 @@ async fn astar_plans_over_zenoh_equal_in_process_plans_on_the_five_mrpb_maps() {
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn guided_plans_over_zenoh_equal_in_process_guided_plans() {
+    guided_plans_equal_in_process_plans(false).await;
+}
+
+/// The same with the guidance hot path as a direct peer link (as `vitastar up` runs it).
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn guided_plans_over_a_direct_guidance_link_equal_in_process_guided_plans() {
+    guided_plans_equal_in_process_plans(true).await;
+}
+
+async fn guided_plans_equal_in_process_plans(guidance_link: bool) {
     let stack = Stack::start(StackOptions {
         maps: vec!["office01".into()],
         guidance: vec!["vit".into(), "cnn".into()],
+        guidance_link,
         ..Default::default()
     })
     .await
     .unwrap();
+    if let Some(e) = &stack.guidance_endpoint {
+        // guidance-inference answers on its own listener, the one astar-search links to.
+        let direct = client(e, &[]).await.unwrap();
+        let (_, pm) = load_mrpb("office01").unwrap();
+        let (start, goal) = world_pairs(&pm, 1, 5)[0];
+        let req = vitastar_proto::GuidanceRequest::new(
+            "office01",
+            1,
+            vitastar_core::GridOptions::default().into(),
+            pm.info.world_to_cell(start.x, start.y).unwrap().into(),
+            pm.info.world_to_cell(goal.x, goal.y).unwrap().into(),
+        );
+        let rep = get_one::<vitastar_proto::GuidanceReply>(
+            &direct,
+            &vitastar_proto::keys::guidance("vit").unwrap(),
+            Some(vitastar_proto::encode(&req).unwrap()),
+            Duration::from_secs(60),
+        )
+        .await
+        .unwrap()
+        .unwrap();
+        assert_eq!((rep.width, rep.height), (pm.info.width, pm.info.height));
+        assert_eq!(rep.values().unwrap().len(), pm.grid.len());
+        let _ = direct.close().await;
+    }
     let s = stack.client().await.unwrap();
     let (_, pm) = load_mrpb("office01").unwrap();
     for (kind, planner) in [("vit", Planner::Vit), ("cnn", Planner::Cnn)] {
@@ -97,7 +133,11 @@ async fn guided_plans_over_zenoh_equal_in_process_guided_plans() {
             };
             assert_same("office01", &over, &local);
             assert_eq!(over.planner, planner);
-            assert!(over.timings.guidance_ms > 0.0);
+            let t = &over.timings;
+            assert!(
+                t.inference_ms > 0.0 && t.guidance_ms >= t.inference_ms,
+                "{t:?}"
+            );
             // The same query again is answered from the guidance cache: no second transfer.
             let again = query_plan(
                 &s,
@@ -111,6 +151,7 @@ async fn guided_plans_over_zenoh_equal_in_process_guided_plans() {
             .unwrap()
             .unwrap();
             assert_eq!(again.poses, over.poses);
+            assert_eq!(again.timings.inference_ms, 0.0);
             assert!(
                 again.timings.guidance_ms < over.timings.guidance_ms,
                 "{:?} vs {:?}",

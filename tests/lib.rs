@@ -471,6 +471,10 @@ pub struct StackOptions {
     pub router_config: Option<PathBuf>,
     /// Extra `--cfg KEY:VALUE` entries for every service (e.g. credentials).
     pub service_cfg: Vec<String>,
+    /// The guidance hot path as a direct link: guidance-inference and astar-search run in peer
+    /// mode, guidance-inference listens on its own loopback port and astar-search connects to it
+    /// as well as to the router, so guidance replies skip the router hop.
+    pub guidance_link: bool,
 }
 
 impl Default for StackOptions {
@@ -482,6 +486,7 @@ impl Default for StackOptions {
             astar_args: vec![],
             router_config: None,
             service_cfg: vec![],
+            guidance_link: false,
         }
     }
 }
@@ -495,6 +500,8 @@ pub struct Stack {
     pub router: Router,
     pub opts: StackOptions,
     pub dir: TempDir,
+    /// The endpoint guidance-inference listens on when `opts.guidance_link` is set.
+    pub guidance_endpoint: Option<String>,
 }
 
 impl Stack {
@@ -510,6 +517,9 @@ impl Stack {
             guidance: None,
             astar: None,
             router,
+            guidance_endpoint: opts
+                .guidance_link
+                .then(|| format!("tcp/127.0.0.1:{}", free_port())),
             opts,
             dir,
         };
@@ -527,7 +537,19 @@ impl Stack {
     }
 
     fn service_args(&self) -> Vec<String> {
-        let mut a = client_args(&self.router.endpoint());
+        self.service_args_with(client_args(&self.router.endpoint()))
+    }
+
+    /// Peer-mode arguments: connected to the router and to `connect`, listening on `listen`.
+    fn peer_args(&self, listen: &str, connect: &[&str]) -> Vec<String> {
+        let mut z = vitastar_svc::ZenohArgs::client(&self.router.endpoint());
+        z.mode = Some(vitastar_svc::Mode::Peer);
+        z.connect.extend(connect.iter().map(|c| c.to_string()));
+        z.listen = vec![listen.to_string()];
+        self.service_args_with(z.to_cli_args())
+    }
+
+    fn service_args_with(&self, mut a: Vec<String>) -> Vec<String> {
         for c in &self.opts.service_cfg {
             a.push("--cfg".into());
             a.push(c.clone());
@@ -548,7 +570,10 @@ impl Stack {
     }
 
     fn spawn_guidance(&self) -> anyhow::Result<Proc> {
-        let mut a = self.service_args();
+        let mut a = match &self.guidance_endpoint {
+            Some(e) => self.peer_args(e, &[]),
+            None => self.service_args(),
+        };
         for kind in &self.opts.guidance {
             a.push("--model".into());
             a.push(model_path(kind)?.display().to_string());
@@ -562,7 +587,10 @@ impl Stack {
     }
 
     fn spawn_astar(&self) -> anyhow::Result<Proc> {
-        let mut a = self.service_args();
+        let mut a = match &self.guidance_endpoint {
+            Some(e) => self.peer_args("tcp/127.0.0.1:0", &[e]),
+            None => self.service_args(),
+        };
         a.extend(self.opts.astar_args.iter().cloned());
         Proc::bin("astar-search", "astar-search", &a, self.dir.path())
     }

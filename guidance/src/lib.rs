@@ -14,9 +14,11 @@
 //! - **Input.** The input tensor is built by `vitastar_core::features` (the one definition shared
 //!   with the Python training code), zero-padded at the bottom and right to the model's multiple;
 //!   the output is cropped back to H×W.
-//! - **Output.** `w·h` values in image order, each in (0, 1): values are clamped to
-//!   [[`MIN_COST`], [`MAX_COST`]] so that the guided search (which needs C in (0, 1]) accepts
-//!   them; a NaN or infinite value is an error ([`GuidanceError::NonFinite`]).
+//! - **Output.** `w·h` values in image order, each snapped to the cost grid of
+//!   `vitastar_core::cost` (multiples of 1/65535 in [[`MIN_COST`], [`MAX_COST`]]): the guided
+//!   search needs C in (0, 1], and values on that grid travel exactly as 16-bit integers, so a
+//!   plan made from guidance received over Zenoh equals the in-process plan. A NaN or infinite
+//!   value is an error ([`GuidanceError::NonFinite`]).
 //! - **Threads.** tract splits its matrix kernels over a private thread pool of
 //!   [`GuidanceOptions::threads`] threads (1: the calling thread only).
 //! - **GPU.** With the `cuda` cargo feature and [`Device::Cuda`], plans are prepared for tract's

@@ -13,10 +13,10 @@ use vitastar_core::{Cell, Grid};
 use crate::manifest::Manifest;
 use crate::{GuidanceError, chain};
 
-/// Smallest guidance value returned (the guided search needs C > 0).
-pub const MIN_COST: f32 = 1e-6;
-/// Largest guidance value returned (strictly below 1, the largest f32 under 1).
-pub const MAX_COST: f32 = 1.0 - f32::EPSILON / 2.0;
+/// Smallest guidance value returned (one step of the cost grid, `vitastar_core::cost`).
+pub const MIN_COST: f32 = vitastar_core::cost::MIN;
+/// Largest guidance value returned.
+pub const MAX_COST: f32 = vitastar_core::cost::MAX;
 
 /// Where the model runs.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
@@ -401,7 +401,7 @@ impl GuidanceModel {
                         value: v,
                     });
                 }
-                cost.push(v.clamp(MIN_COST, MAX_COST));
+                cost.push(vitastar_core::cost::snap(v));
             }
         }
         let output = t2.elapsed();

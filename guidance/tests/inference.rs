@@ -72,7 +72,13 @@ fn check_against_torch(name: &str, threads: usize) {
     let expected = read_f32(c.case["outputs"][name].as_str().unwrap());
     let got = model.infer(&c.grid, c.start, c.goal).unwrap();
     assert_eq!(got.len(), (c.grid.width * c.grid.height) as usize);
-    // The reference is raw sigmoid output; ours is clamped into (0, 1).
+    // Every value is on the cost grid, so it travels exactly as a 16-bit step.
+    assert!(
+        got.iter()
+            .all(|&v| vitastar_core::cost::snap(v).to_bits() == v.to_bits()),
+        "{name}: guidance off the cost grid"
+    );
+    // The reference is raw sigmoid output; ours is snapped to the grid in [MIN_COST, MAX_COST].
     let expected: Vec<f32> = expected
         .iter()
         .map(|v| v.clamp(MIN_COST, MAX_COST))

@@ -54,8 +54,10 @@ impl Message for GuidanceRequest {
     const NAME: &'static str = "GuidanceRequest";
 }
 
-/// The guidance cost map: `width * height` f32 values in (0, 1], image order, packed as
-/// little-endian bytes (`cost.len() == 4 * width * height`).
+/// The guidance cost map: `width * height` values in (0, 1], image order, each sent as its step
+/// on the cost grid of `vitastar_core::cost` (value = k / 65535, k in 1..=65535) in a
+/// little-endian u16 (`cost.len() == 2 * width * height`). Models return values on that grid,
+/// so the values decoded are bit for bit the values computed.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct GuidanceReply {
     pub version: u16,
@@ -72,34 +74,38 @@ pub struct GuidanceReply {
 }
 
 impl GuidanceReply {
-    /// Packs f32 values as little-endian bytes.
+    /// Packs values as little-endian u16 grid steps (values off the grid go to the nearest
+    /// step, values outside (0, 1] to the nearest end).
     pub fn pack(values: &[f32]) -> Vec<u8> {
-        let mut out = Vec::with_capacity(values.len() * 4);
-        for v in values {
-            out.extend_from_slice(&v.to_le_bytes());
+        let mut out = vec![0u8; values.len() * 2];
+        for (o, &v) in out.chunks_exact_mut(2).zip(values) {
+            o.copy_from_slice(&vitastar_core::cost::to_u16(v).to_le_bytes());
         }
         out
     }
 
-    /// Unpacks the cost bytes; fails when the length is not `4 * width * height`.
+    /// Unpacks the cost bytes; fails when the length is not `2 * width * height` or a step is 0.
     pub fn values(&self) -> Result<Vec<f32>, crate::ErrorReply> {
+        let malformed = |m: String| crate::ErrorReply::new(crate::ErrorCode::MalformedPayload, m);
         let n = self.width as usize * self.height as usize;
-        if self.cost.len() != n * 4 {
-            return Err(crate::ErrorReply::new(
-                crate::ErrorCode::MalformedPayload,
-                format!(
-                    "guidance has {} bytes, expected 4 x {} x {} = {}",
-                    self.cost.len(),
-                    self.width,
-                    self.height,
-                    n * 4
-                ),
-            ));
+        if self.cost.len() != n * 2 {
+            return Err(malformed(format!(
+                "guidance has {} bytes, expected 2 x {} x {} = {}",
+                self.cost.len(),
+                self.width,
+                self.height,
+                n * 2
+            )));
+        }
+        if let Some(i) = self.cost.chunks_exact(2).position(|b| b == [0, 0]) {
+            return Err(malformed(format!(
+                "guidance value 0 at cell {i} (steps are 1..=65535)"
+            )));
         }
         Ok(self
             .cost
-            .chunks_exact(4)
-            .map(|b| f32::from_le_bytes([b[0], b[1], b[2], b[3]]))
+            .chunks_exact(2)
+            .map(|b| vitastar_core::cost::from_u16(u16::from_le_bytes([b[0], b[1]])))
             .collect())
     }
 

@@ -43,7 +43,8 @@ pub use plan::{CellMsg, ParamError, Plan, PlanRequest, PlanTimings, Planner, Pos
 pub use robot::{PlanState, PlanStatus, RobotGoal, RobotPlan, RobotPose};
 
 /// The protocol version every message of this crate carries in its `version` field.
-pub const PROTOCOL_VERSION: u16 = 1;
+/// Version 2: guidance travels as 16-bit steps of the cost grid ([`GuidanceReply`]).
+pub const PROTOCOL_VERSION: u16 = 2;
 
 /// Nanoseconds since the Unix epoch, now (0 if the clock is before 1970).
 pub fn now_ns() -> u64 {

@@ -285,8 +285,13 @@ pub struct PlanTimings {
     pub total_ms: f64,
     /// Getting the map (0 when it was cached).
     pub map_ms: f64,
-    /// Getting the guidance (0 for plain A*).
+    /// Getting the guidance (0 for plain A*): the request to guidance-inference, the inference
+    /// and the reply, or 0 when the guidance was cached.
     pub guidance_ms: f64,
+    /// Of `guidance_ms`, the model's inference as guidance-inference measured it (0 when the
+    /// guidance was cached or the planner is plain A*). `guidance_ms - inference_ms` is the
+    /// cost of getting it over Zenoh.
+    pub inference_ms: f64,
     /// The search itself.
     pub search_ms: f64,
 }

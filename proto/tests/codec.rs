@@ -25,14 +25,14 @@ fn trailing_bytes_are_refused() {
 #[test]
 fn other_versions_are_refused_before_the_shape_is_checked() {
     let mut m = MapChanged::new("mall", 9);
-    m.version = 2;
+    m.version = 1; // the version before guidance travelled as 16-bit steps
     let err = decode::<MapChanged>(&encode(&m).unwrap()).unwrap_err();
     assert!(
         matches!(
             err,
             CodecError::UnsupportedVersion {
-                got: 2,
-                expected: 1
+                got: 1,
+                expected: 2
             }
         ),
         "{err:?}"
@@ -49,7 +49,7 @@ fn other_versions_are_refused_before_the_shape_is_checked() {
     assert_eq!(reply.code, ErrorCode::UnsupportedVersion);
     assert_eq!(
         reply.message,
-        "unsupported protocol version 99 (this peer speaks version 1)"
+        "unsupported protocol version 99 (this peer speaks version 2)"
     );
 }
 
@@ -109,11 +109,11 @@ fn wrong_message_type_is_malformed() {
 
 #[test]
 fn unknown_fields_of_the_same_version_are_ignored() {
-    // {"version":1,"id":"m","revision":1,"extra":true}: a newer writer added a field.
+    // {"version":2,"id":"m","revision":1,"extra":true}: a newer writer added a field.
     let bytes: Vec<u8> = [
         &[0x84, 0xa7][..],
         b"version",
-        &[0x01, 0xa2],
+        &[0x02, 0xa2],
         b"id",
         &[0xa1],
         b"m",

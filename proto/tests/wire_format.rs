@@ -58,6 +58,7 @@ fn plan() -> Plan {
             total_ms: 1.5,
             map_ms: 0.25,
             guidance_ms: 0.5,
+            inference_ms: 0.375,
             search_ms: 0.125,
         },
     }
@@ -107,14 +108,33 @@ fn guidance_messages() {
             CellMsg { col: 30, row: 40 },
         ),
     );
-    let reply = GuidanceReply::new("maze", 1, "vit", 2, 1, &[0.5, 1.0], 12.5);
+    let (half, one) = (vitastar_core::cost::from_u16(0x8000), 1.0);
+    let reply = GuidanceReply::new("maze", 1, "vit", 2, 1, &[half, one], 12.5);
     check("guidance_reply", &reply);
     assert_eq!(
         reply.cost,
-        vec![0, 0, 0, 0x3f, 0, 0, 0x80, 0x3f],
-        "f32 little-endian"
+        vec![0x00, 0x80, 0xff, 0xff],
+        "u16 little-endian grid steps"
     );
-    assert_eq!(reply.values().unwrap(), vec![0.5, 1.0]);
+    assert_eq!(reply.values().unwrap(), vec![half, one]);
+    // Off-grid and out-of-range values go to the nearest step.
+    assert_eq!(
+        GuidanceReply::pack(&[0.5, 0.0, 2.0, f32::NAN]),
+        vec![0x00, 0x80, 0x01, 0x00, 0xff, 0xff, 0x01, 0x00]
+    );
+    // A wrong length or a zero step is a malformed payload.
+    let mut bad = reply.clone();
+    bad.cost.pop();
+    let e = bad.values().unwrap_err();
+    assert_eq!(e.code, vitastar_proto::ErrorCode::MalformedPayload);
+    assert_eq!(e.message, "guidance has 3 bytes, expected 2 x 2 x 1 = 4");
+    bad.cost = vec![0x00, 0x80, 0x00, 0x00];
+    let e = bad.values().unwrap_err();
+    assert_eq!(e.code, vitastar_proto::ErrorCode::MalformedPayload);
+    assert_eq!(
+        e.message,
+        "guidance value 0 at cell 1 (steps are 1..=65535)"
+    );
 }
 
 #[test]
@@ -182,7 +202,7 @@ fn map_changed_bytes_are_named_field_msgpack() {
         &[0x83][..], // fixmap, 3 entries
         &[0xa7],
         b"version",
-        &[0x01], // "version": 1
+        &[0x02], // "version": 2
         &[0xa2],
         b"id",
         &[0xa1],

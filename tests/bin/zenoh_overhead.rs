@@ -26,6 +26,7 @@ fn median(v: &mut [f64]) -> f64 {
 async fn main() -> anyhow::Result<()> {
     let mut queries = 10usize;
     let mut planners = vec![Planner::Astar, Planner::Vit];
+    let mut guidance_link = false;
     let mut it = std::env::args().skip(1);
     while let Some(a) = it.next() {
         match a.as_str() {
@@ -43,6 +44,7 @@ async fn main() -> anyhow::Result<()> {
                     .map(|p| p.parse::<Planner>().map_err(|e| anyhow::anyhow!("{e}")))
                     .collect::<Result<_, _>>()?
             }
+            "--guidance-link" => guidance_link = true,
             "-h" | "--help" => {
                 println!(
                     "zenoh-overhead [--queries N (default 10)] [--planners astar,vit,cnn (default astar,vit)]"
@@ -60,6 +62,7 @@ async fn main() -> anyhow::Result<()> {
     let stack = Stack::start(StackOptions {
         maps: MRPB_MAPS.iter().map(|s| s.to_string()).collect(),
         guidance: kinds.clone(),
+        guidance_link,
         ..Default::default()
     })
     .await?;
@@ -79,8 +82,18 @@ async fn main() -> anyhow::Result<()> {
         queries
     );
     println!(
-        "{:<9} {:>9} {:<6} {:>11} {:>11} {:>9} {:>10} {:>10}",
-        "map", "cells", "plnr", "in-process", "over-zenoh", "added", "svc-search", "svc-guid"
+        "{:<9} {:>9} {:<6} {:>11} {:>11} {:>8} {:>10} {:>10} {:>9} {:>8} {:>10}",
+        "map",
+        "cells",
+        "plnr",
+        "in-process",
+        "over-zenoh",
+        "added",
+        "svc-search",
+        "svc-guid",
+        "local-inf",
+        "svc-inf",
+        "messaging"
     );
     for map in MRPB_MAPS {
         let (_, pm) = load_mrpb(map)?;
@@ -93,6 +106,7 @@ async fn main() -> anyhow::Result<()> {
             let mut searcher = vitastar_core::Searcher::new(&pm.grid);
             let (mut local_ms, mut zenoh_ms, mut search_ms, mut guid_ms) =
                 (vec![], vec![], vec![], vec![]);
+            let (mut local_inf_ms, mut svc_inf_ms, mut messaging_ms) = (vec![], vec![], vec![]);
             for (i, &(a, b)) in pairs.iter().enumerate() {
                 // In-process: guidance (when guided) + search, with a reused searcher (as the service does).
                 let t = Instant::now();
@@ -102,6 +116,7 @@ async fn main() -> anyhow::Result<()> {
                     Some(m) => Some(m.infer(&pm.grid, sc, gc)?),
                     None => None,
                 };
+                let li = t.elapsed().as_secs_f64() * 1e3;
                 let mode = match &guidance {
                     Some(c) => vitastar_core::Mode::Guided {
                         cost: c,
@@ -139,10 +154,15 @@ async fn main() -> anyhow::Result<()> {
                 zenoh_ms.push(zt);
                 search_ms.push(plan.timings.search_ms);
                 guid_ms.push(plan.timings.guidance_ms);
+                local_inf_ms.push(if model.is_some() { li } else { 0.0 });
+                svc_inf_ms.push(plan.timings.inference_ms);
+                // What the distribution costs on this query: the client's wall time less the
+                // services' own compute (model inference and search).
+                messaging_ms.push(zt - plan.timings.inference_ms - plan.timings.search_ms);
             }
             let (l, z) = (median(&mut local_ms), median(&mut zenoh_ms));
             println!(
-                "{:<9} {:>9} {:<6} {:>11.2} {:>11.2} {:>9.2} {:>10.2} {:>10.2}",
+                "{:<9} {:>9} {:<6} {:>11.2} {:>11.2} {:>8.2} {:>10.2} {:>10.2} {:>9.2} {:>8.2} {:>10.2}",
                 map,
                 format!("{}x{}", pm.info.width, pm.info.height),
                 planner.as_str(),
@@ -150,7 +170,10 @@ async fn main() -> anyhow::Result<()> {
                 z,
                 z - l,
                 median(&mut search_ms),
-                median(&mut guid_ms)
+                median(&mut guid_ms),
+                median(&mut local_inf_ms),
+                median(&mut svc_inf_ms),
+                median(&mut messaging_ms)
             );
         }
     }

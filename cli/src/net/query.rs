@@ -231,10 +231,11 @@ async fn plan(q: PlanQuery) -> anyhow::Result<ExitCode> {
                     p.expansions
                 );
                 println!(
-                    "time: total {:.2} ms (map {:.2}, guidance {:.2}, search {:.2})",
+                    "time: total {:.2} ms (map {:.2}, guidance {:.2} of which inference {:.2}, search {:.2})",
                     p.timings.total_ms,
                     p.timings.map_ms,
                     p.timings.guidance_ms,
+                    p.timings.inference_ms,
                     p.timings.search_ms
                 );
                 if q.poses {

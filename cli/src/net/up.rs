@@ -37,6 +37,13 @@ pub struct UpArgs {
     /// Do not start guidance-inference.
     #[arg(long)]
     pub no_guidance: bool,
+    /// Send guidance through the router instead of over a direct link. By default
+    /// guidance-inference and astar-search run in peer mode, each listening on a free loopback
+    /// port, and find each other through the router (gossip), so guidance maps (2 bytes a cell)
+    /// skip the router hop; queries and everything else still go through the router. Use this
+    /// when the router's access control must see the guidance traffic too.
+    #[arg(long)]
+    pub no_guidance_link: bool,
     /// Do not start the mock robot.
     #[arg(long)]
     pub no_mock_robot: bool,
@@ -163,6 +170,15 @@ pub async fn run(args: UpArgs) -> anyhow::Result<ExitCode> {
     let mut common = ZenohArgs::client(&endpoint);
     common.cfg = args.service_cfg.clone();
     let zargs = common.to_cli_args();
+    // The guidance hot path: guidance-inference and astar-search as peers (see --no-guidance-link).
+    let hot_args = if args.no_guidance_link {
+        zargs.clone()
+    } else {
+        let mut peer = common.clone();
+        peer.mode = Some(Mode::Peer);
+        peer.listen = vec!["tcp/127.0.0.1:0".into()];
+        peer.to_cli_args()
+    };
     let mut services = vec![Service {
         name: "map-ingest",
         program: bin("map-ingest")?,
@@ -181,7 +197,7 @@ pub async fn run(args: UpArgs) -> anyhow::Result<ExitCode> {
             );
         }
     } else {
-        let mut a = zargs.clone();
+        let mut a = hot_args.clone();
         for m in &models {
             a.push("--model".into());
             a.push(m.display().to_string());
@@ -197,7 +213,7 @@ pub async fn run(args: UpArgs) -> anyhow::Result<ExitCode> {
     services.push(Service {
         name: "astar-search",
         program: bin("astar-search")?,
-        args: zargs.clone(),
+        args: hot_args,
         child: None,
         restarts: 0,
     });

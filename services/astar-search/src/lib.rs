@@ -251,10 +251,11 @@ async fn plan(st: &State, req: &PlanRequest) -> Result<Plan, ErrorReply> {
     }
     let (goal_cell, _) = resolve_goal(&map.map, goal, tolerance_m).map_err(ErrorReply::from)?;
     let t1 = Instant::now();
-    let guidance = if req.planner.is_guided() {
-        Some(get_guidance(st, &map, req.planner, start, goal_cell).await?)
+    let (guidance, inference_ms) = if req.planner.is_guided() {
+        let (g, inference_ms) = get_guidance(st, &map, req.planner, start, goal_cell).await?;
+        (Some(g), inference_ms)
     } else {
-        None
+        (None, 0.0)
     };
     let guidance_ms = if guidance.is_some() {
         ms(t1.elapsed())
@@ -290,6 +291,7 @@ async fn plan(st: &State, req: &PlanRequest) -> Result<Plan, ErrorReply> {
         total_ms: ms(t0.elapsed()),
         map_ms,
         guidance_ms,
+        inference_ms,
         search_ms: ms(out.search_time),
     };
     debug!(map = %map.id, planner = %req.planner, expansions = out.expansions, ?timings, "planned");
@@ -414,7 +416,7 @@ async fn get_guidance(
     planner: Planner,
     start: Cell,
     goal: Cell,
-) -> Result<Arc<Vec<f32>>, ErrorReply> {
+) -> Result<(Arc<Vec<f32>>, f64), ErrorReply> {
     let k: GuidanceKey = (
         map.id.clone(),
         map.revision,
@@ -429,7 +431,7 @@ async fn get_guidance(
         .iter()
         .find(|(key, _)| key == &k)
     {
-        return Ok(v.clone());
+        return Ok((v.clone(), 0.0));
     }
     let key = keys::guidance(planner.as_str())
         .map_err(|e| ErrorReply::new(ErrorCode::InvalidPlanner, e.to_string()))?;
@@ -486,7 +488,7 @@ async fn get_guidance(
         cache.push_front((k, values.clone()));
         cache.truncate(st.args.guidance_cache);
     }
-    Ok(values)
+    Ok((values, rep.inference_ms))
 }
 
 async fn on_map_changed(st: &State, c: MapChanged) {

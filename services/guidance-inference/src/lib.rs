@@ -6,7 +6,7 @@
 //! id and revision only, and this service fetches the map from map-ingest once per revision and
 //! caches the thresholded grid.
 //!
-//! Replies: a [`GuidanceReply`] (f32 little-endian bytes, image order), or an [`ErrorReply`]:
+//! Replies: a [`GuidanceReply`] (16-bit cost-grid steps, image order), or an [`ErrorReply`]:
 //! unknown map, revision mismatch, start/goal off the map, inference failure, malformed request.
 //! Inference runs on the blocking thread pool, at most `--workers` at a time.
 
@@ -17,7 +17,7 @@ use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
 use anyhow::Context;
-use tracing::{info, warn};
+use tracing::{debug, info, warn};
 use vitastar_core::{Grid, GridOptions};
 use vitastar_guidance::{Device, GuidanceModel, GuidanceOptions};
 use vitastar_proto::guidance::GridOptionsMsg;
@@ -168,8 +168,21 @@ pub async fn serve(
                 let Some((model, q)) = item else { break };
                 let st = state.clone();
                 tokio::spawn(async move {
+                    let t0 = Instant::now();
                     match answer(&st, &model, &q).await {
-                        Ok(rep) => reply::ok(&q, &rep).await,
+                        Ok(rep) => {
+                            let t1 = Instant::now();
+                            reply::ok(&q, &rep).await;
+                            // Where an answer's time goes: the model, and the rest (request,
+                            // grid, queueing) before the reply; encoding and sending it.
+                            debug!(
+                                model = rep.model,
+                                inference_ms = rep.inference_ms,
+                                answer_ms = (t1 - t0).as_secs_f64() * 1e3,
+                                reply_ms = t1.elapsed().as_secs_f64() * 1e3,
+                                "guidance sent"
+                            );
+                        }
                         Err(e) => reply::err(&q, &e).await,
                     }
                 });

@@ -1,0 +1,69 @@
+//! The guidance cost grid.
+//!
+//! Guidance values are multiples of 1/65535 in [1/65535, 1]: every value a model returns is
+//! snapped to that grid ([`snap`]), so it travels exactly as one 16-bit integer per cell
+//! ([`to_u16`], [`from_u16`]) and a plan computed from guidance received over the network is the
+//! plan computed in-process. The step (1.5 × 10⁻⁵) is far below what the models resolve.
+
+/// Number of steps between 0 and 1.
+pub const STEPS: u16 = u16::MAX;
+
+/// Smallest guidance value (one step; the guided search needs C > 0).
+pub const MIN: f32 = STEP;
+
+/// Largest guidance value.
+pub const MAX: f32 = 1.0;
+
+/// The value of one step (f32 nearest to 1/65535).
+const STEP: f32 = 1.0 / STEPS as f32;
+
+/// The nearest grid step of `v` (halves round up), clamped to [1, 65535] (NaN gives 1).
+#[inline]
+pub fn to_u16(v: f32) -> u16 {
+    // `as` saturates (and maps NaN to 0), so this is a clamp without branches on the value.
+    let k = (v * STEPS as f32 + 0.5) as u32;
+    k.clamp(1, STEPS as u32) as u16
+}
+
+/// The value of grid step `k`: `k` times the f32 step (0 gives 0, which is not a valid
+/// guidance value). A multiplication, so that decoding a whole map vectorises.
+#[inline]
+pub fn from_u16(k: u16) -> f32 {
+    k as f32 * STEP
+}
+
+/// `v` snapped to the nearest grid value in [[`MIN`], [`MAX`]].
+#[inline]
+pub fn snap(v: f32) -> f32 {
+    from_u16(to_u16(v))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn every_step_round_trips() {
+        assert_eq!(from_u16(STEPS), 1.0);
+        for k in 1..=STEPS {
+            let v = from_u16(k);
+            assert_eq!(to_u16(v), k, "step {k}");
+            assert_eq!(snap(v).to_bits(), v.to_bits(), "step {k}");
+            assert!(v > 0.0 && v <= 1.0);
+        }
+    }
+
+    #[test]
+    fn snapping_clamps_and_rounds() {
+        assert_eq!(snap(0.0), MIN);
+        assert_eq!(snap(-3.0), MIN);
+        assert_eq!(snap(f32::NAN), MIN);
+        assert_eq!(snap(1e-9), MIN);
+        assert_eq!(snap(1.0), MAX);
+        assert_eq!(snap(7.0), MAX);
+        assert_eq!(to_u16(0.5), 32768);
+        for v in [2e-5f32, 0.1, 0.3333, 0.5, 0.987654, 1.0 - f32::EPSILON] {
+            assert!((snap(v) - v).abs() <= 0.5 / STEPS as f32 + 1e-7, "{v}");
+        }
+    }
+}
