@@ -55,7 +55,7 @@ async fn python_client_gets_a_plan() {
     let plan = &v["plan"];
     assert_eq!(plan["map_id"], "office01");
     assert_eq!(plan["planner"], "astar");
-    assert_eq!(plan["version"], 1);
+    assert_eq!(plan["version"], vitastar_proto::PROTOCOL_VERSION);
     assert_eq!(plan["expansions"], rust.expansions);
     assert_eq!(plan["poses"].as_array().unwrap().len(), rust.poses.len());
     // The exact bytes Python received decode (strictly) to the plan Rust got, timings aside.
