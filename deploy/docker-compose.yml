@@ -5,7 +5,9 @@
 #              (the ROS robot adapter replaces the mock on a real robot)
 #   gpu-box  - an offboard GPU machine: guidance-inference on CUDA
 # The router runs in every profile. Every service connects to its router explicitly
-# (tcp/router:7447); there is no multicast in Docker networks.
+# (tcp/router:7447); there is no multicast in Docker networks. On the robot, astar-search and
+# guidance-cpu are peers (zenoh/peer.json5) that link to each other directly for the guidance
+# maps; the other services are clients (zenoh/client.json5).
 #
 #   docker compose -f deploy/docker-compose.yml --profile onboard up          # one machine, CPU
 #   docker compose -f deploy/docker-compose.yml --profile gpu-box up          # on the GPU box
@@ -61,7 +63,7 @@ services:
   astar-search:
     <<: *service
     profiles: ["onboard"]
-    command: ["astar-search", "-c", "/etc/vitastar/zenoh/client.json5"]
+    command: ["astar-search", "-c", "/etc/vitastar/zenoh/peer.json5"]
     env_file: config/astar-search.env
     healthcheck:
       test: ["CMD", "vitastar", "query", "alive", "astar-search", "-e", "tcp/router:7447"]
@@ -72,7 +74,7 @@ services:
   guidance-cpu:
     <<: *service
     profiles: ["onboard"]
-    command: ["guidance-inference", "-c", "/etc/vitastar/zenoh/client.json5"]
+    command: ["guidance-inference", "-c", "/etc/vitastar/zenoh/peer.json5"]
     env_file: config/guidance-inference.env
     healthcheck:
       test: ["CMD", "vitastar", "query", "alive", "guidance-inference", "-e", "tcp/router:7447"]

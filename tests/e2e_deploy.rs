@@ -21,6 +21,8 @@ fn zenoh_configs_load() {
                 mode,
                 if name.starts_with("router") {
                     "\"router\""
+                } else if name.starts_with("peer") {
+                    "\"peer\""
                 } else {
                     "\"client\""
                 },
@@ -35,8 +37,8 @@ fn zenoh_configs_load() {
         }
     }
     assert!(
-        n >= 5,
-        "expected the router, client, ACL and TLS configs, found {n}"
+        n >= 6,
+        "expected the router, client, peer, ACL and TLS configs, found {n}"
     );
 }
 
@@ -83,10 +85,11 @@ fn compose_file_is_valid_and_has_the_profiles() {
             .iter()
             .map(|c| c.as_str().unwrap())
             .collect();
-        let conf = if name == "router" {
-            "/etc/vitastar/zenoh/router.json5"
-        } else {
-            "/etc/vitastar/zenoh/client.json5"
+        let conf = match name {
+            "router" => "/etc/vitastar/zenoh/router.json5",
+            // The guidance hot path on the robot: a direct peer link.
+            "astar-search" | "guidance-cpu" => "/etc/vitastar/zenoh/peer.json5",
+            _ => "/etc/vitastar/zenoh/client.json5",
         };
         assert!(
             cmd.windows(2).any(|w| w == ["-c", conf]),
@@ -100,5 +103,18 @@ fn compose_file_is_valid_and_has_the_profiles() {
     assert_eq!(
         client.get_json("connect/endpoints").unwrap(),
         r#"["tcp/router:7447"]"#
+    );
+    // So does the peer config, which also listens for the other peer of the hot path.
+    let peer =
+        vitastar_e2e::zenoh::Config::from_file(workspace_root().join("deploy/zenoh/peer.json5"))
+            .unwrap();
+    assert_eq!(peer.get_json("mode").unwrap(), r#""peer""#);
+    assert_eq!(
+        peer.get_json("connect/endpoints").unwrap(),
+        r#"["tcp/router:7447"]"#
+    );
+    assert_eq!(
+        peer.get_json("listen/endpoints").unwrap(),
+        r#"["tcp/0.0.0.0:7448"]"#
     );
 }
