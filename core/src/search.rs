@@ -555,17 +555,26 @@ impl Searcher {
                         "alpha must be in [0, 1], got {alpha}"
                     )));
                 }
-                if let Some((index, &value)) = cost
-                    .iter()
-                    .enumerate()
-                    .find(|(_, v)| !(v.is_finite() && **v > 0.0 && **v <= 1.0))
+                // Every value in (0, 1] (NaN fails both comparisons, ±inf one), checked a block
+                // at a time without early exits so that the check vectorises; the first bad
+                // value is looked for only when there is one.
+                let valid = |v: f32| v > 0.0 && v <= 1.0;
+                if !cost
+                    .chunks(4096)
+                    .all(|b| b.iter().fold(true, |ok, &v| ok & valid(v)))
+                    && let Some((index, &value)) =
+                        cost.iter().enumerate().find(|(_, v)| !valid(**v))
                 {
                     return Err(PlanError::GuidanceValue { index, value });
                 }
-                // Lay the guidance out in padded order once per query.
+                // Lay the guidance out in padded order once per query. The border (1.0) is never
+                // written after the buffer is sized, so only the rows are copied.
                 let pw = self.pw;
-                self.guidance.clear();
-                self.guidance.resize(pw * (self.height as usize + 2), 1.0);
+                let padded_len = pw * (self.height as usize + 2);
+                if self.guidance.len() != padded_len {
+                    self.guidance.clear();
+                    self.guidance.resize(padded_len, 1.0);
+                }
                 let w = self.width as usize;
                 for r in 0..self.height as usize {
                     self.guidance[(r + 1) * pw + 1..(r + 1) * pw + 1 + w]

@@ -303,6 +303,25 @@ fn errors_are_typed() {
         matches!(e, PlanError::GuidanceValue { index: 0, .. }),
         "{e}"
     );
+    // One bad value at the end of an otherwise valid map is found, with its index.
+    let mut late = vec![0.5f32; g.len()];
+    late[g.len() - 1] = f32::INFINITY;
+    let e = s
+        .search(
+            Cell::new(0, 0),
+            Cell::new(1, 1),
+            Mode::Guided {
+                cost: &late,
+                alpha: 0.5,
+            },
+            &p,
+            &mut search::NoObserver,
+        )
+        .unwrap_err();
+    assert!(
+        matches!(e, PlanError::GuidanceValue { index, value } if index == g.len() - 1 && value == f32::INFINITY),
+        "{e}"
+    );
     let nan = vec![f32::NAN; g.len()];
     assert!(
         s.search(
