@@ -54,6 +54,8 @@ fn main() -> ExitCode {
         libc::signal(libc::SIGPIPE, libc::SIG_DFL);
     }
     common::init_tracing();
+    // Inference buffers are reused instead of page-faulted in again on every query.
+    vitastar_guidance::keep_heap_memory();
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Plan(args) => plan::run(args),
