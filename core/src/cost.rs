@@ -20,9 +20,9 @@ const STEP: f32 = 1.0 / STEPS as f32;
 /// The nearest grid step of `v` (halves round up), clamped to [1, 65535] (NaN gives 1).
 #[inline]
 pub fn to_u16(v: f32) -> u16 {
-    // `as` saturates (and maps NaN to 0), so this is a clamp without branches on the value.
-    let k = (v * STEPS as f32 + 0.5) as u32;
-    k.clamp(1, STEPS as u32) as u16
+    // `max` picks 1 over NaN; the clamped value is in [1, 65535.5), so the cast truncates to
+    // a step. No branch on the value: packing a map vectorises.
+    (v * STEPS as f32 + 0.5).max(1.0).min(STEPS as f32) as u16
 }
 
 /// The value of grid step `k`: `k` times the f32 step (0 gives 0, which is not a valid

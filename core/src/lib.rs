@@ -6,6 +6,7 @@
 //! - [`mapio`]: ROS `map_server` YAML + PGM/PNG loading and saving, with its exact semantics.
 //! - [`grid`]: binary grids (thresholding, unknown cells, inflation).
 //! - [`search`]: the one search definition: Dijkstra, exact A*, guided A*.
+//! - [`alloc`]: glibc allocator settings for planning processes (keep MB-sized buffers).
 //! - [`cost`]: the grid of guidance values (1/65535 steps), exact over the wire.
 //! - [`plan`]: world-coordinate planning queries: tolerance, orientation, typed errors.
 //! - [`render`]: PNG pictures of searches (the paper's Fig. 4).
@@ -13,6 +14,7 @@
 //! - [`features`]: the input tensor layout of the guidance models (shared with the Python training code).
 //! - [`rng`]: a small deterministic random generator shared by the benchmark and the dataset generator.
 
+pub mod alloc;
 pub mod cost;
 pub mod error;
 pub mod features;

@@ -24,11 +24,11 @@
 //! - **GPU.** With the `cuda` cargo feature and [`Device::Cuda`], plans are prepared for tract's
 //!   CUDA runtime (see the crate README for what that needs at run time).
 
-mod alloc;
 mod manifest;
 mod model;
 
-pub use alloc::keep_heap_memory;
+/// Re-exported for the binaries that run models (see its docs for the effect on inference).
+pub use vitastar_core::alloc::keep_heap_memory;
 
 pub use manifest::Manifest;
 pub use model::{

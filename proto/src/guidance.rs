@@ -77,11 +77,15 @@ impl GuidanceReply {
     /// Packs values as little-endian u16 grid steps (values off the grid go to the nearest
     /// step, values outside (0, 1] to the nearest end).
     pub fn pack(values: &[f32]) -> Vec<u8> {
-        let mut out = vec![0u8; values.len() * 2];
-        for (o, &v) in out.chunks_exact_mut(2).zip(values) {
-            o.copy_from_slice(&vitastar_core::cost::to_u16(v).to_le_bytes());
-        }
-        out
+        let steps: Vec<u16> = values
+            .iter()
+            .map(|&v| vitastar_core::cost::to_u16(v).to_le())
+            .collect();
+        // SAFETY: any initialised u16 slice is a valid byte slice of twice the length (u8 has
+        // alignment 1); after `to_le` its bytes are the little-endian wire form.
+        let bytes =
+            unsafe { std::slice::from_raw_parts(steps.as_ptr().cast::<u8>(), steps.len() * 2) };
+        bytes.to_vec()
     }
 
     /// Unpacks the cost bytes; fails when the length is not `2 * width * height` or a step is 0.
@@ -97,16 +101,23 @@ impl GuidanceReply {
                 n * 2
             )));
         }
-        if let Some(i) = self.cost.chunks_exact(2).position(|b| b == [0, 0]) {
+        let values: Vec<f32> = self
+            .cost
+            .chunks_exact(2)
+            .map(|b| vitastar_core::cost::from_u16(u16::from_le_bytes([b[0], b[1]])))
+            .collect();
+        // Step 0 (value 0) is not a guidance value. Checked a block at a time without early
+        // exits, so that it vectorises; the cell is looked for only when there is one.
+        if values
+            .chunks(4096)
+            .any(|b| b.iter().fold(false, |zero, &v| zero | (v == 0.0)))
+            && let Some(i) = values.iter().position(|&v| v == 0.0)
+        {
             return Err(malformed(format!(
                 "guidance value 0 at cell {i} (steps are 1..=65535)"
             )));
         }
-        Ok(self
-            .cost
-            .chunks_exact(2)
-            .map(|b| vitastar_core::cost::from_u16(u16::from_le_bytes([b[0], b[1]])))
-            .collect())
+        Ok(values)
     }
 
     pub fn new(

@@ -34,7 +34,7 @@ use vitastar_proto::{
     keys,
 };
 use vitastar_svc::reply;
-use vitastar_svc::zenoh::{Session, qos::CongestionControl, query::Query};
+use vitastar_svc::zenoh::{Session, bytes::ZBytes, qos::CongestionControl, query::Query};
 
 /// astar-search: answers `vitastar/plan` queries and plans for robots' goals.
 #[derive(clap::Parser, Debug, Clone)]
@@ -336,7 +336,7 @@ async fn fetch_map(st: &State, id: &str) -> Result<CachedMap, ErrorReply> {
     let key = keys::map(id).map_err(|e| ErrorReply::new(ErrorCode::BadRequest, e.to_string()))?;
     let timeout = Duration::from_millis(st.args.map_timeout_ms);
     let bytes = query_once(&st.session, &key, None, timeout, "map-ingest").await?;
-    let msg: MapMsg = decode(&bytes).map_err(ErrorReply::from)?;
+    let msg: MapMsg = decode(&bytes.to_bytes()).map_err(ErrorReply::from)?;
     let grid_opts = st.grid;
     let (map, msg) = tokio::task::spawn_blocking(move || {
         let occ = msg.to_occupancy().map_err(|e| ErrorReply::from(&e))?;
@@ -363,7 +363,7 @@ async fn query_once(
     payload: Option<Vec<u8>>,
     timeout: Duration,
     service: &str,
-) -> Result<Vec<u8>, ErrorReply> {
+) -> Result<ZBytes, ErrorReply> {
     let deadline = Instant::now() + timeout;
     for attempt in 0..2 {
         let mut get = session
@@ -377,7 +377,8 @@ async fn query_once(
             .map_err(|e| ErrorReply::new(ErrorCode::Unknown, format!("query {key} failed: {e}")))?;
         if let Ok(r) = replies.recv_async().await {
             return match r.result() {
-                Ok(sample) => Ok(sample.payload().to_bytes().into_owned()),
+                // The payload itself (shared, not copied): a large reply is decoded in place.
+                Ok(sample) => Ok(sample.payload().clone()),
                 Err(err) => {
                     let bytes = err.payload().to_bytes();
                     Err(match decode::<ErrorReply>(&bytes) {
@@ -453,7 +454,7 @@ async fn get_guidance(
         &format!("guidance-inference ({planner})"),
     )
     .await?;
-    let rep: GuidanceReply = decode(&bytes).map_err(ErrorReply::from)?;
+    let rep: GuidanceReply = decode(&bytes.to_bytes()).map_err(ErrorReply::from)?;
     if rep.map_id != map.id
         || rep.map_revision != map.revision
         || rep.width != map.map.info.width

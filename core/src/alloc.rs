@@ -1,8 +1,8 @@
-//! Allocator settings for processes that run guidance models.
+//! Allocator settings for the processes that plan: they allocate buffers of several MB per query.
 
 /// Keeps freed memory in the process instead of handing it back to the kernel, so that the
-/// large buffers of each inference (the tensors of a 760 × 760 query are several MB each) are
-/// reused rather than mapped again and paid for in page faults on every query.
+/// large buffers of each query (a model's tensors, guidance maps and their wire form: several MB
+/// each at 760 × 760) are reused rather than mapped again and paid for in page faults.
 ///
 /// glibc serves allocations over its mmap threshold (128 KiB, rising up to 32 MiB as such blocks
 /// are freed) with `mmap` and returns them with `munmap`, and trims the top of the heap once
