@@ -151,7 +151,8 @@ impl Grid {
 
     /// Grows every obstacle by a disk of `radius_cells` (in cells, Euclidean between centres).
     pub fn inflate(&self, radius_cells: f64) -> Grid {
-        if !(radius_cells > 0.0) {
+        // Zero, negative and NaN radii inflate nothing.
+        if radius_cells.is_nan() || radius_cells <= 0.0 {
             return self.clone();
         }
         let r = radius_cells.min((self.width.max(self.height)) as f64);
@@ -211,7 +212,7 @@ impl Grid {
         if self.is_free(cell) {
             return Some(cell);
         }
-        if !(radius_cells >= 0.0) || !radius_cells.is_finite() {
+        if !radius_cells.is_finite() || radius_cells < 0.0 {
             return None;
         }
         let ri = radius_cells

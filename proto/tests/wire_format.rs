@@ -47,7 +47,7 @@ fn plan() -> Plan {
         planner: Planner::Vit,
         poses: vec![
             PoseMsg::new(0.025, 0.075, 0.0),
-            PoseMsg::new(0.075, 0.075, 0.7853981633974483),
+            PoseMsg::new(0.075, 0.075, std::f64::consts::FRAC_PI_4),
         ],
         cost: 1.0,
         length_m: 0.05,

@@ -528,12 +528,12 @@ fn figure(results: &[MapResult]) -> Vec<u8> {
     cv.rect(left, bottom, right, bottom + 2, [0, 0, 0]);
     for (i, r) in results.iter().enumerate() {
         let x0 = left + 30 + i as i64 * 230;
-        for k in 0..3 {
+        for (k, (series, color)) in r.series.iter().zip(COLORS).enumerate() {
             let x = x0 + k as i64 * 60;
-            let m = mean(&r.series[k].total_ms);
+            let m = mean(&series.total_ms);
             if m.is_finite() {
-                cv.rect(x, y_of(m), x + 50, bottom, COLORS[k]);
-                let md = y_of(median(&r.series[k].total_ms));
+                cv.rect(x, y_of(m), x + 50, bottom, color);
+                let md = y_of(median(&series.total_ms));
                 cv.rect(x - 4, md - 1, x + 54, md + 2, [0, 0, 0]);
                 let label = if m >= 100.0 {
                     format!("{m:.0}")

@@ -310,13 +310,14 @@ async fn alive(a: AliveArgs) -> anyhow::Result<ExitCode> {
             println!("{}", k.strip_prefix("vitastar/alive/").unwrap_or(k));
         }
     }
-    Ok(if a.service.is_some() && found.is_empty() {
-        if !a.common.json {
-            eprintln!("{} is not running", a.service.unwrap());
+    Ok(match &a.service {
+        Some(service) if found.is_empty() => {
+            if !a.common.json {
+                eprintln!("{service} is not running");
+            }
+            ExitCode::from(exit::FAILURE)
         }
-        ExitCode::from(exit::FAILURE)
-    } else {
-        ExitCode::SUCCESS
+        _ => ExitCode::SUCCESS,
     })
 }
 

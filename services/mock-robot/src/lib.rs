@@ -322,7 +322,7 @@ impl Robot {
                     1.0
                 };
                 self.pose = PoseMsg::new(a.x + t * (b.x - a.x), a.y + t * (b.y - a.y), a.yaw);
-                if i as u32 % 10 == 0 {
+                if (i as u32).is_multiple_of(10) {
                     self.status(id, PlanState::Executing, "following", (i as u32, n))
                         .await;
                 }

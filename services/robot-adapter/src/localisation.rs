@@ -42,16 +42,6 @@ impl Quat {
         Self::from_axis_angle(0.0, 0.0, 1.0, yaw)
     }
 
-    /// Hamilton product `self ⊗ o` (apply `o` first, then `self`).
-    pub fn mul(self, o: Quat) -> Quat {
-        Quat {
-            w: self.w * o.w - self.x * o.x - self.y * o.y - self.z * o.z,
-            x: self.w * o.x + self.x * o.w + self.y * o.z - self.z * o.y,
-            y: self.w * o.y - self.x * o.z + self.y * o.w + self.z * o.x,
-            z: self.w * o.z + self.x * o.y - self.y * o.x + self.z * o.w,
-        }
-    }
-
     /// The quaternion scaled to unit norm; `None` when it is not finite or (nearly) zero.
     pub fn normalized(self) -> Option<Quat> {
         let n = (self.w * self.w + self.x * self.x + self.y * self.y + self.z * self.z).sqrt();
@@ -80,7 +70,7 @@ impl Quat {
             y: -self.y,
             z: -self.z,
         };
-        let r = self.mul(p).mul(conj);
+        let r = self * p * conj;
         [r.x, r.y, r.z]
     }
 
@@ -88,6 +78,20 @@ impl Quat {
     pub fn yaw(self) -> f64 {
         (2.0 * (self.w * self.z + self.x * self.y))
             .atan2(1.0 - 2.0 * (self.y * self.y + self.z * self.z))
+    }
+}
+
+impl std::ops::Mul for Quat {
+    type Output = Quat;
+
+    /// Hamilton product `self ⊗ o` (apply `o` first, then `self`).
+    fn mul(self, o: Quat) -> Quat {
+        Quat {
+            w: self.w * o.w - self.x * o.x - self.y * o.y - self.z * o.z,
+            x: self.w * o.x + self.x * o.w + self.y * o.z - self.z * o.y,
+            y: self.w * o.y - self.x * o.z + self.y * o.w + self.z * o.x,
+            z: self.w * o.z + self.x * o.y - self.y * o.x + self.z * o.w,
+        }
     }
 }
 
@@ -144,7 +148,7 @@ impl MocapTransform {
             Axes::ZUp => (p, q),
             Axes::YUp => {
                 let c = Quat::from_axis_angle(1.0, 0.0, 0.0, std::f64::consts::FRAC_PI_2);
-                (c.rotate(p), c.mul(q))
+                (c.rotate(p), c * q)
             }
         };
         let o = Quat::from_yaw(self.offset_yaw);
@@ -155,7 +159,7 @@ impl MocapTransform {
                 p[1] + self.offset[1],
                 p[2] + self.offset[2],
             ],
-            orientation: o.mul(q),
+            orientation: o * q,
         })
     }
 
@@ -205,7 +209,7 @@ pub fn select_rigid(rigids: &[RigidSample], id: u32) -> Result<Pose3, SampleErro
         .iter()
         .find(|r| r.id == id)
         .ok_or(SampleError::RigidMissing { id })?;
-    if !(r.cond > 0.0) {
+    if r.cond.is_nan() || r.cond <= 0.0 {
         return Err(SampleError::Dropout { id, cond: r.cond });
     }
     Ok(Pose3 {
