@@ -68,9 +68,21 @@ async fn until_ok(
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn guidance_inference_killed_and_restarted_during_a_query_stream() {
+    guidance_inference_killed_and_restarted(false).await;
+}
+
+/// The same with the direct guidance link (as `vitastar up` runs it): astar-search links to the
+/// restarted guidance-inference again.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn guidance_inference_killed_and_restarted_over_a_direct_link() {
+    guidance_inference_killed_and_restarted(true).await;
+}
+
+async fn guidance_inference_killed_and_restarted(guidance_link: bool) {
     let mut stack = Stack::start(StackOptions {
         guidance: vec!["vit".into()],
         astar_args: fast_timeouts(),
+        guidance_link,
         ..Default::default()
     })
     .await
@@ -130,7 +142,7 @@ async fn guidance_inference_killed_and_restarted_during_a_query_stream() {
     let rest: Vec<_> = next.collect();
     let took = until_ok(&s, "office01", &rest, Planner::Vit, Duration::from_secs(30)).await;
     println!(
-        "guidance-inference: first plan {took:?} after the restart (includes process start and model load)"
+        "guidance-inference (direct link: {guidance_link}): first plan {took:?} after the restart (includes process start and model load)"
     );
 }
 
