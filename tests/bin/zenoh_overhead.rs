@@ -1,10 +1,15 @@
 //! Overhead benchmark: per-query time of a plan over Zenoh (client → router → astar-search,
 //! map cached, guidance from guidance-inference) against the same plan computed in-process
 //! (map loaded, searcher built, guidance inferred in this process), on the five MRPB maps.
-//! Prints medians and the added time; the target is ≤ 5 ms added at 760 × 760.
+//! Prints medians and the added time; the target is ≤ 5 ms added at 760 × 760. Columns: the
+//! services' own search, guidance (round trip) and inference times, the in-process inference,
+//! and `messaging`: per query, the client's wall time less the services' inference and search
+//! (what Zenoh and the codecs cost, whatever the spread of the inference time).
 //!
-//! Usage: `zenoh-overhead [--queries N] [--planners astar,vit]` (build the services with the
-//! same profile first; the benchmark builds them with `cargo build` if needed).
+//! Usage: `zenoh-overhead [--queries N] [--planners astar,vit] [--guidance-link]
+//! [--service-cfg KEY:VALUE]...` (build the services with the same profile first; the benchmark
+//! builds them with `cargo build` if needed). `--guidance-link`: guidance-inference and
+//! astar-search as peers with a direct link, as `vitastar up` runs them.
 //! Exit codes: 0 figures printed, 1 a failure (a query failed, a plan differed).
 
 use std::time::{Duration, Instant};
@@ -29,6 +34,7 @@ async fn main() -> anyhow::Result<()> {
     let mut queries = 10usize;
     let mut planners = vec![Planner::Astar, Planner::Vit];
     let mut guidance_link = false;
+    let mut service_cfg = Vec::new();
     let mut it = std::env::args().skip(1);
     while let Some(a) = it.next() {
         match a.as_str() {
@@ -47,9 +53,13 @@ async fn main() -> anyhow::Result<()> {
                     .collect::<Result<_, _>>()?
             }
             "--guidance-link" => guidance_link = true,
+            "--service-cfg" => service_cfg.push(
+                it.next()
+                    .ok_or_else(|| anyhow::anyhow!("--service-cfg KEY:VALUE"))?,
+            ),
             "-h" | "--help" => {
                 println!(
-                    "zenoh-overhead [--queries N (default 10)] [--planners astar,vit,cnn (default astar,vit)]"
+                    "zenoh-overhead [--queries N (default 10)] [--planners astar,vit,cnn (default astar,vit)] [--guidance-link] [--service-cfg KEY:VALUE]...\n  --guidance-link: guidance-inference and astar-search as peers with a direct link (as `vitastar up` runs them)\n  --service-cfg: a Zenoh config entry for every service and the client (repeatable)"
                 );
                 return Ok(());
             }
@@ -65,6 +75,7 @@ async fn main() -> anyhow::Result<()> {
         maps: MRPB_MAPS.iter().map(|s| s.to_string()).collect(),
         guidance: kinds.clone(),
         guidance_link,
+        service_cfg,
         ..Default::default()
     })
     .await?;
