@@ -2,7 +2,7 @@
 //!
 //! Guidance values are multiples of 1/65535 in [1/65535, 1]: every value a model returns is
 //! snapped to that grid ([`snap`]), so it travels exactly as one 16-bit integer per cell
-//! ([`to_u16`], [`from_u16`]) and a plan computed from guidance received over the network is the
+//! ([`to_u16`]; [`from_u16`]: step k is k × the f32 nearest to 1/65535, in f32) and a plan computed from guidance received over the network is the
 //! plan computed in-process. The step (1.5 × 10⁻⁵) is far below what the models resolve.
 
 /// Number of steps between 0 and 1.

@@ -55,8 +55,8 @@ impl Message for GuidanceRequest {
 }
 
 /// The guidance cost map: `width * height` values in (0, 1], image order, each sent as its step
-/// on the cost grid of `vitastar_core::cost` (value = k / 65535, k in 1..=65535) in a
-/// little-endian u16 (`cost.len() == 2 * width * height`). Models return values on that grid,
+/// on the cost grid of `vitastar_core::cost` (k in 1..=65535; value = k × the f32 nearest to
+/// 1/65535, computed in f32) in a little-endian u16 (`cost.len() == 2 * width * height`). Models return values on that grid,
 /// so the values decoded are bit for bit the values computed.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct GuidanceReply {
@@ -91,8 +91,9 @@ impl GuidanceReply {
     /// Unpacks the cost bytes; fails when the length is not `2 * width * height` or a step is 0.
     pub fn values(&self) -> Result<Vec<f32>, crate::ErrorReply> {
         let malformed = |m: String| crate::ErrorReply::new(crate::ErrorCode::MalformedPayload, m);
-        let n = self.width as usize * self.height as usize;
-        if self.cost.len() != n * 2 {
+        // u128 arithmetic: any width and height from the wire fit (no overflow).
+        let n = self.width as u128 * self.height as u128;
+        if self.cost.len() as u128 != n * 2 {
             return Err(malformed(format!(
                 "guidance has {} bytes, expected 2 x {} x {} = {}",
                 self.cost.len(),

@@ -128,6 +128,19 @@ fn guidance_messages() {
     let e = bad.values().unwrap_err();
     assert_eq!(e.code, vitastar_proto::ErrorCode::MalformedPayload);
     assert_eq!(e.message, "guidance has 3 bytes, expected 2 x 2 x 1 = 4");
+    // Absurd dimensions from the wire are a length error, not an overflow.
+    let mut huge = reply.clone();
+    (huge.width, huge.height) = (u32::MAX, u32::MAX);
+    let e = huge.values().unwrap_err();
+    assert_eq!(e.code, vitastar_proto::ErrorCode::MalformedPayload);
+    assert_eq!(
+        e.message,
+        format!(
+            "guidance has 4 bytes, expected 2 x {0} x {0} = {1}",
+            u32::MAX,
+            2 * (u32::MAX as u128).pow(2)
+        )
+    );
     bad.cost = vec![0x00, 0x80, 0x00, 0x00];
     let e = bad.values().unwrap_err();
     assert_eq!(e.code, vitastar_proto::ErrorCode::MalformedPayload);
