@@ -286,19 +286,18 @@ fn errors_are_typed() {
         .unwrap();
     assert!(!out.found);
     assert_eq!(out.expansions, 6, "the whole left component is explored");
-    let bad = vec![0.0f32; g.len()];
-    let e = s
-        .search(
+    // A guided search from (0, 0) to (1, 1) with the given guidance.
+    let mut guided = |cost: &[f32]| {
+        s.search(
             Cell::new(0, 0),
             Cell::new(1, 1),
-            Mode::Guided {
-                cost: &bad,
-                alpha: 0.5,
-            },
+            Mode::Guided { cost, alpha: 0.5 },
             &p,
             &mut search::NoObserver,
         )
-        .unwrap_err();
+    };
+    let bad = vec![0.0f32; g.len()];
+    let e = guided(&bad).unwrap_err();
     assert!(
         matches!(e, PlanError::GuidanceValue { index: 0, .. }),
         "{e}"
@@ -306,49 +305,15 @@ fn errors_are_typed() {
     // One bad value at the end of an otherwise valid map is found, with its index.
     let mut late = vec![0.5f32; g.len()];
     late[g.len() - 1] = f32::INFINITY;
-    let e = s
-        .search(
-            Cell::new(0, 0),
-            Cell::new(1, 1),
-            Mode::Guided {
-                cost: &late,
-                alpha: 0.5,
-            },
-            &p,
-            &mut search::NoObserver,
-        )
-        .unwrap_err();
+    let e = guided(&late).unwrap_err();
     assert!(
         matches!(e, PlanError::GuidanceValue { index, value } if index == g.len() - 1 && value == f32::INFINITY),
         "{e}"
     );
     let nan = vec![f32::NAN; g.len()];
-    assert!(
-        s.search(
-            Cell::new(0, 0),
-            Cell::new(1, 1),
-            Mode::Guided {
-                cost: &nan,
-                alpha: 0.5
-            },
-            &p,
-            &mut search::NoObserver
-        )
-        .is_err()
-    );
+    assert!(guided(&nan).is_err());
     let short = vec![0.5f32; 3];
-    let e = s
-        .search(
-            Cell::new(0, 0),
-            Cell::new(1, 1),
-            Mode::Guided {
-                cost: &short,
-                alpha: 0.5,
-            },
-            &p,
-            &mut search::NoObserver,
-        )
-        .unwrap_err();
+    let e = guided(&short).unwrap_err();
     assert_eq!(
         e,
         PlanError::GuidanceSize {

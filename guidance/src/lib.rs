@@ -27,9 +27,6 @@
 mod manifest;
 mod model;
 
-/// Re-exported for the binaries that run models (see its docs for the effect on inference).
-pub use vitastar_core::alloc::keep_heap_memory;
-
 pub use manifest::Manifest;
 pub use model::{
     Device, GuidanceModel, GuidanceOptions, InferStats, MAX_COST, MIN_COST, manifest_path,

@@ -30,7 +30,7 @@ fn median(v: &mut [f64]) -> f64 {
 #[tokio::main]
 async fn main() -> anyhow::Result<()> {
     // The in-process side runs the model as the CLI and guidance-inference do.
-    vitastar_guidance::keep_heap_memory();
+    vitastar_core::alloc::keep_heap_memory();
     let mut queries = 10usize;
     let mut planners = vec![Planner::Astar, Planner::Vit];
     let mut guidance_link = false;

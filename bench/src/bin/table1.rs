@@ -245,7 +245,7 @@ fn paper(name: &str) -> Option<[f64; 3]> {
 
 fn main() -> anyhow::Result<()> {
     let args = Args::parse();
-    vitastar_guidance::keep_heap_memory(); // as the CLI and guidance-inference run
+    vitastar_core::alloc::keep_heap_memory(); // as the CLI and guidance-inference run
     let opts = GuidanceOptions {
         threads: args.threads,
         ..Default::default()

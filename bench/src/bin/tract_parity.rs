@@ -115,7 +115,7 @@ struct Row {
 
 fn main() -> anyhow::Result<()> {
     let args = Args::parse();
-    vitastar_guidance::keep_heap_memory(); // as the CLI and guidance-inference run
+    vitastar_core::alloc::keep_heap_memory(); // as the CLI and guidance-inference run
     let python = args.python.clone().unwrap_or_else(default_python);
     if !python.exists() {
         bail!(
