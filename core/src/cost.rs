@@ -20,9 +20,12 @@ const STEP: f32 = 1.0 / STEPS as f32;
 /// The nearest grid step of `v` (halves round up), clamped to [1, 65535] (NaN gives 1).
 #[inline]
 pub fn to_u16(v: f32) -> u16 {
-    // `max` picks 1 over NaN; the clamped value is in [1, 65535.5), so the cast truncates to
-    // a step. No branch on the value: packing a map vectorises.
-    (v * STEPS as f32 + 0.5).max(1.0).min(STEPS as f32) as u16
+    // `max` picks 1 over NaN; the clamped value is in [1, 65535.5), so truncating it gives a
+    // step. No branch on the value, and no saturating cast (which does not vectorise on x86-64
+    // SSE2: 4.5x slower over a 760 x 760 map).
+    let x = (v * STEPS as f32 + 0.5).max(1.0).min(STEPS as f32);
+    // SAFETY: `x` is finite and in [1, 65535], which an i32 holds exactly.
+    unsafe { x.to_int_unchecked::<i32>() as u16 }
 }
 
 /// The value of grid step `k`: `k` times the f32 step (0 gives 0, which is not a valid
@@ -54,6 +57,27 @@ mod tests {
     }
 
     #[test]
+    fn to_u16_equals_the_saturating_cast_on_every_kind_of_f32() {
+        // A sweep over the f32 bit patterns (NaNs, infinities, subnormals, huge values, both
+        // signs) every 4099th, plus the values around each step's halfway point.
+        let reference = |v: f32| (v * STEPS as f32 + 0.5).max(1.0).min(STEPS as f32) as u16;
+        for bits in (0..=u32::MAX).step_by(4099) {
+            let v = f32::from_bits(bits);
+            assert_eq!(to_u16(v), reference(v), "bits {bits:#x}");
+        }
+        for k in 0..STEPS {
+            let half = (k as f32 + 0.5) / STEPS as f32;
+            for v in [
+                half,
+                f32::from_bits(half.to_bits() - 1),
+                f32::from_bits(half.to_bits() + 1),
+            ] {
+                assert_eq!(to_u16(v), reference(v), "near step {k}");
+            }
+        }
+    }
+
+    #[test]
     fn snapping_clamps_and_rounds() {
         assert_eq!(snap(0.0), MIN);
         assert_eq!(snap(-3.0), MIN);
@@ -61,6 +85,8 @@ mod tests {
         assert_eq!(snap(1e-9), MIN);
         assert_eq!(snap(1.0), MAX);
         assert_eq!(snap(7.0), MAX);
+        assert_eq!(snap(f32::INFINITY), MAX);
+        assert_eq!(snap(f32::NEG_INFINITY), MIN);
         assert_eq!(to_u16(0.5), 32768);
         for v in [2e-5f32, 0.1, 0.3333, 0.5, 0.987654, 1.0 - f32::EPSILON] {
             assert!((snap(v) - v).abs() <= 0.5 / STEPS as f32 + 1e-7, "{v}");

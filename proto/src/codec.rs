@@ -13,6 +13,12 @@ pub const ENCODING_SCHEMA: &str = "msgpack";
 pub trait Message: Serialize + DeserializeOwned {
     /// Name of the message type, for error messages.
     const NAME: &'static str;
+
+    /// About how many bytes the encoded message takes: the encoder's first allocation (a
+    /// message with a large buffer says so, and is written without regrowing).
+    fn encoded_size_hint(&self) -> usize {
+        256
+    }
 }
 
 /// Why a payload could not be encoded or decoded.
@@ -40,10 +46,12 @@ pub enum CodecError {
 
 /// Encodes a message as MessagePack with named fields.
 pub fn encode<T: Message>(msg: &T) -> Result<Vec<u8>, CodecError> {
-    rmp_serde::to_vec_named(msg).map_err(|e| CodecError::Encode {
+    let mut out = Vec::with_capacity(msg.encoded_size_hint());
+    rmp_serde::encode::write_named(&mut out, msg).map_err(|e| CodecError::Encode {
         message: T::NAME,
         detail: e.to_string(),
-    })
+    })?;
+    Ok(out)
 }
 
 /// Only the version of a message; every other field is skipped.
@@ -68,10 +76,10 @@ pub fn decode<T: Message>(bytes: &[u8]) -> Result<T, CodecError> {
             detail: format!("first byte 0x{:02x} does not start a msgpack map", bytes[0]),
         });
     }
-    // 1. The version, read on its own so a peer of another version gets a clear answer.
-    let mut rd: &[u8] = bytes;
+    // 1. The version, read on its own so a peer of another version gets a clear answer. Both
+    // passes read the payload in place (byte buffers are borrowed, or skipped, not copied).
     let probe = {
-        let mut de = rmp_serde::Deserializer::new(&mut rd);
+        let mut de = rmp_serde::Deserializer::from_read_ref(bytes);
         VersionProbe::deserialize(&mut de).map_err(|e| CodecError::NoVersion {
             detail: e.to_string(),
         })?
@@ -91,20 +99,176 @@ pub fn decode<T: Message>(bytes: &[u8]) -> Result<T, CodecError> {
         Some(_) => {}
     }
     // 2. The message itself.
-    let mut rd: &[u8] = bytes;
     let msg = {
-        let mut de = rmp_serde::Deserializer::new(&mut rd);
+        let mut de = rmp_serde::Deserializer::from_read_ref(bytes);
         T::deserialize(&mut de).map_err(|e| CodecError::Malformed {
             message: T::NAME,
             detail: e.to_string(),
         })?
     };
     // 3. Nothing after it.
-    if !rd.is_empty() {
+    let used = value_len(bytes).ok_or_else(|| CodecError::Malformed {
+        message: T::NAME,
+        detail: "truncated msgpack value".into(),
+    })?;
+    if used < bytes.len() {
         return Err(CodecError::TrailingBytes {
             message: T::NAME,
-            count: rd.len(),
+            count: bytes.len() - used,
         });
     }
     Ok(msg)
+}
+
+/// The length in bytes of the first msgpack value of `bytes` (None if it is cut short). A walk
+/// over the markers without recursion or copies: strings, binaries and extensions are skipped
+/// by their lengths, arrays and maps add their items to the count of values still to skip.
+fn value_len(bytes: &[u8]) -> Option<usize> {
+    let mut at = 0usize;
+    let mut pending = 1u64;
+    let be = |at: usize, n: usize| -> Option<u64> {
+        let b = bytes.get(at..at.checked_add(n)?)?;
+        Some(b.iter().fold(0u64, |v, &x| (v << 8) | x as u64))
+    };
+    while pending > 0 {
+        pending -= 1;
+        let m = *bytes.get(at)?;
+        at += 1;
+        // (bytes after the marker, payload length, items added)
+        let (head, body, items): (usize, u64, u64) = match m {
+            0x00..=0x7f | 0xe0..=0xff | 0xc0 | 0xc2 | 0xc3 => (0, 0, 0),
+            0x80..=0x8f => (0, 0, 2 * (m & 0x0f) as u64),
+            0x90..=0x9f => (0, 0, (m & 0x0f) as u64),
+            0xa0..=0xbf => (0, (m & 0x1f) as u64, 0),
+            0xc4 | 0xd9 => (1, be(at, 1)?, 0),
+            0xc5 | 0xda => (2, be(at, 2)?, 0),
+            0xc6 | 0xdb => (4, be(at, 4)?, 0),
+            0xc7 => (2, be(at, 1)?, 0),
+            0xc8 => (3, be(at, 2)?, 0),
+            0xc9 => (5, be(at, 4)?, 0),
+            0xca => (4, 0, 0),
+            0xcb => (8, 0, 0),
+            0xcc | 0xd0 => (1, 0, 0),
+            0xcd | 0xd1 => (2, 0, 0),
+            0xce | 0xd2 => (4, 0, 0),
+            0xcf | 0xd3 => (8, 0, 0),
+            0xd4 => (2, 0, 0),
+            0xd5 => (3, 0, 0),
+            0xd6 => (5, 0, 0),
+            0xd7 => (9, 0, 0),
+            0xd8 => (17, 0, 0),
+            0xdc => (2, 0, be(at, 2)?),
+            0xdd => (4, 0, be(at, 4)?),
+            0xde => (2, 0, 2 * be(at, 2)?),
+            0xdf => (4, 0, 2 * be(at, 4)?),
+            0xc1 => return None, // never used
+        };
+        at = at
+            .checked_add(head)?
+            .checked_add(usize::try_from(body).ok()?)?;
+        if at > bytes.len() {
+            return None;
+        }
+        pending = pending.checked_add(items)?;
+    }
+    Some(at)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::value_len;
+    use serde::Serialize;
+    use std::collections::BTreeMap;
+
+    #[derive(Serialize)]
+    struct Sample {
+        small: u8,
+        ints: Vec<i64>,
+        floats: (f32, f64),
+        flags: (bool, Option<u8>),
+        text: Vec<String>,
+        #[serde(with = "serde_bytes")]
+        bin: Vec<u8>,
+        nested: Vec<Vec<BTreeMap<String, u16>>>,
+    }
+
+    fn sample(n: usize) -> Sample {
+        let ints = [
+            0,
+            1,
+            -1,
+            -32,
+            -33,
+            127,
+            128,
+            255,
+            256,
+            65535,
+            65536,
+            -129,
+            -32769,
+            i32::MIN as i64,
+            u32::MAX as i64,
+            i64::MIN,
+            i64::MAX,
+        ];
+        Sample {
+            small: n as u8,
+            ints: ints.iter().cycle().take(n % 40).copied().collect(),
+            floats: (1.5, -2.25),
+            flags: (
+                n.is_multiple_of(2),
+                if n.is_multiple_of(3) { None } else { Some(3) },
+            ),
+            text: [0usize, 5, 31, 32, 255, 256, 70_000]
+                .iter()
+                .map(|&l| "x".repeat((l + n) % 70_001))
+                .collect(),
+            bin: vec![7; [0, 1, 255, 256, 65_535, 65_536, 100_000][n % 7]],
+            nested: (0..n % 5)
+                .map(|i| {
+                    (0..i)
+                        .map(|j| (0..j * 7).map(|k| (k.to_string(), k as u16)).collect())
+                        .collect()
+                })
+                .collect(),
+        }
+    }
+
+    #[test]
+    fn value_len_is_the_encoded_length_and_refuses_cut_values() {
+        for n in 0..30 {
+            for named in [true, false] {
+                let s = sample(n);
+                let b = if named {
+                    rmp_serde::to_vec_named(&s).unwrap()
+                } else {
+                    rmp_serde::to_vec(&s).unwrap()
+                };
+                assert_eq!(value_len(&b), Some(b.len()), "sample {n}");
+                let mut longer = b.clone();
+                longer.extend_from_slice(&[0xc0, 0x01]);
+                assert_eq!(value_len(&longer), Some(b.len()));
+                for cut in [0, 1, b.len() / 2, b.len() - 1] {
+                    assert_eq!(value_len(&b[..cut]), None, "sample {n} cut at {cut}");
+                }
+            }
+        }
+        // Extension types (fixext 1..16, ext 8/16/32) and the unused marker.
+        for (b, len) in [
+            (vec![0xd4, 1, 9], 3),
+            (
+                vec![0xd8, 1, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0],
+                18,
+            ),
+            (vec![0xc7, 2, 1, 9, 9], 5),
+            (vec![0xc8, 0, 1, 1, 9], 5),
+            (vec![0xc9, 0, 0, 0, 1, 1, 9], 7),
+        ] {
+            assert_eq!(value_len(&b), Some(len));
+        }
+        assert_eq!(value_len(&[0xc1]), None);
+        // A header claiming more items than there are bytes ends, refused.
+        assert_eq!(value_len(&[0xdd, 0xff, 0xff, 0xff, 0xff, 0x01]), None);
+    }
 }

@@ -3,8 +3,10 @@
 //! (map loaded, searcher built, guidance inferred in this process), on the five MRPB maps.
 //! Prints medians and the added time; the target is ≤ 5 ms added at 760 × 760. Columns: the
 //! services' own search, guidance (round trip) and inference times, the in-process inference,
-//! and `messaging`: per query, the client's wall time less the services' inference and search
-//! (what Zenoh and the codecs cost, whatever the spread of the inference time).
+//! `messaging`: per query, the client's wall time less the services' inference and search
+//! (what Zenoh and the codecs cost, whatever the spread of the inference time), and
+//! `client-leg`: the client's wall time less astar-search's own total (the query and the plan
+//! through the router; the rest of `messaging` is the guidance leg).
 //!
 //! Usage: `zenoh-overhead [--queries N] [--planners astar,vit] [--guidance-link]
 //! [--service-cfg KEY:VALUE]...` (build the services with the same profile first; the benchmark
@@ -95,7 +97,7 @@ async fn main() -> anyhow::Result<()> {
         queries
     );
     println!(
-        "{:<9} {:>9} {:<6} {:>11} {:>11} {:>8} {:>10} {:>10} {:>9} {:>8} {:>10}",
+        "{:<9} {:>9} {:<6} {:>11} {:>11} {:>8} {:>10} {:>10} {:>9} {:>8} {:>10} {:>10}",
         "map",
         "cells",
         "plnr",
@@ -106,7 +108,8 @@ async fn main() -> anyhow::Result<()> {
         "svc-guid",
         "local-inf",
         "svc-inf",
-        "messaging"
+        "messaging",
+        "client-leg"
     );
     for map in MRPB_MAPS {
         let (_, pm) = load_mrpb(map)?;
@@ -120,6 +123,7 @@ async fn main() -> anyhow::Result<()> {
             let (mut local_ms, mut zenoh_ms, mut search_ms, mut guid_ms) =
                 (vec![], vec![], vec![], vec![]);
             let (mut local_inf_ms, mut svc_inf_ms, mut messaging_ms) = (vec![], vec![], vec![]);
+            let mut client_leg_ms = vec![];
             for (i, &(a, b)) in pairs.iter().enumerate() {
                 // In-process: guidance (when guided) + search, with a reused searcher (as the service does).
                 let t = Instant::now();
@@ -172,10 +176,11 @@ async fn main() -> anyhow::Result<()> {
                 // What the distribution costs on this query: the client's wall time less the
                 // services' own compute (model inference and search).
                 messaging_ms.push(zt - plan.timings.inference_ms - plan.timings.search_ms);
+                client_leg_ms.push(zt - plan.timings.total_ms);
             }
             let (l, z) = (median(&mut local_ms), median(&mut zenoh_ms));
             println!(
-                "{:<9} {:>9} {:<6} {:>11.2} {:>11.2} {:>8.2} {:>10.2} {:>10.2} {:>9.2} {:>8.2} {:>10.2}",
+                "{:<9} {:>9} {:<6} {:>11.2} {:>11.2} {:>8.2} {:>10.2} {:>10.2} {:>9.2} {:>8.2} {:>10.2} {:>10.2}",
                 map,
                 format!("{}x{}", pm.info.width, pm.info.height),
                 planner.as_str(),
@@ -186,7 +191,8 @@ async fn main() -> anyhow::Result<()> {
                 median(&mut guid_ms),
                 median(&mut local_inf_ms),
                 median(&mut svc_inf_ms),
-                median(&mut messaging_ms)
+                median(&mut messaging_ms),
+                median(&mut client_leg_ms)
             );
         }
     }
