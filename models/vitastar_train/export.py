@@ -44,7 +44,30 @@ def load_checkpoint(path: Path):
     return model, ck
 
 
-def export(model: torch.nn.Module, out: Path, example_side: int | None = None) -> None:
+# Largest attention logit bound for which the export drops softmax's max subtraction: exp stays
+# within f32's normal range (e^±87) with a wide margin.
+SOFTMAX_BOUND_LIMIT = 60.0
+
+
+def export(model: torch.nn.Module, out: Path, example_side: int | None = None) -> dict:
+    """Writes the ONNX file; returns what the manifest records of the export (for the ViT: the
+    attention logit bound, and whether the graph uses the softmax without max subtraction)."""
+    info: dict = {}
+    if getattr(model, "kind", None) == "vit":
+        bound = model.attention_logit_bound()
+        info["attention_logit_bound"] = round(bound, 3)
+        info["softmax"] = "exp/matmul (no max: |logit| bounded)" if bound <= SOFTMAX_BOUND_LIMIT else "Softmax"
+        model.set_bounded_softmax(bound <= SOFTMAX_BOUND_LIMIT)
+        try:
+            _export(model, out, example_side)
+        finally:
+            model.set_bounded_softmax(False)
+        return info
+    _export(model, out, example_side)
+    return info
+
+
+def _export(model: torch.nn.Module, out: Path, example_side: int | None) -> None:
     model.eval()
     m = model.size_multiple
     side = example_side or max(m, 128 if m == 1 else m)
@@ -198,7 +221,9 @@ def main(argv=None) -> int:
         extra.update(json.loads(args.manifest_extra.read_text()))
     args.out.parent.mkdir(parents=True, exist_ok=True)
     t0 = time.time()
-    export(model, args.out)
+    extra.update(export(model, args.out))
+    # Against the training-time forward (plain softmax): the exported graph must be the same
+    # function whichever form it took.
     diff = check_onnx(model, args.out, seed=args.seed)
     extra["onnxruntime_max_abs_diff"] = diff
     gpath = write_golden(model, args.out)

@@ -22,7 +22,10 @@ ViTGuidance (ViT-A*):
      raw input (pixel-level detail); the logits normalised per sample over the map (mean 0,
      variance 1, then a learned scale and shift); sigmoid.
   size_multiple = 16 * window (64 for the default window of 4 tokens). Attention is written out (q k^T, softmax, v):
-  torch 1.13 has no scaled_dot_product_attention, and the export stays MatMul/Softmax.
+  torch 1.13 has no scaled_dot_product_attention, and the export stays MatMul/Softmax (or, when
+  the weights bound the logits, MatMul/Exp/Div: `WindowAttention.bounded_logits`). The 1x1 conv
+  of the raw input is computed as a weighted channel sum (`channel_mix`, same weights): both forms
+  are the same functions as the plain ones, chosen because tract runs them faster.
 
 CNNGuidance (Neural A*'s encoder, fully convolutional): `len(channels)` blocks of
 Conv3x3-BN-ReLU, then Conv3x3(-> 1)-BN and sigmoid. size_multiple = 1.
@@ -44,6 +47,18 @@ def guidance_from_logits(logits: torch.Tensor) -> torch.Tensor:
     return torch.clamp(torch.sigmoid(logits), min=EPS)
 
 
+def channel_mix(x: torch.Tensor, conv: nn.Conv2d) -> torch.Tensor:
+    """A 1x1 convolution to one channel (`conv`'s weights), written as a weighted sum of the
+    input channels: the same function, exported as slices and one fused multiply-add chain,
+    which tract runs at full resolution 2x faster than its 1x1 Conv (which packs the whole
+    input as a matrix first)."""
+    w = conv.weight.reshape(-1)
+    z = x[:, 0:1] * w[0] + conv.bias[0]
+    for c in range(1, x.shape[1]):
+        z = z + x[:, c : c + 1] * w[c]
+    return z
+
+
 class WindowAttention(nn.Module):
     def __init__(self, dim: int, heads: int):
         super().__init__()
@@ -52,14 +67,42 @@ class WindowAttention(nn.Module):
         self.scale = 1.0 / math.sqrt(dim // heads)
         self.qkv = nn.Linear(dim, 3 * dim)
         self.proj = nn.Linear(dim, dim)
+        # False: torch.softmax (training, and any export whose logits are not bounded). True:
+        # exp(logits) @ v / (exp(logits) @ 1), the same function without the max subtraction,
+        # safe only when |logits| is bounded well inside f32's exp range (see `logit_bound`);
+        # tract runs it 4x faster than its Softmax over 16-token rows. Set by the export.
+        self.bounded_logits = False
+
+    @torch.no_grad()
+    def logit_bound(self, norm: nn.LayerNorm) -> float:
+        """An upper bound on |logit| = |q . k| * scale for every input, when the attention's
+        input comes out of `norm`: a LayerNorm output is gamma * u + beta with |u| <= sqrt(dim),
+        so |LN(x)| <= L = sqrt(dim) max|gamma| + |beta|, and per head |q| <= |W_q|_2 L + |b_q|
+        (likewise k; |.|_2 the spectral norm)."""
+        d = self.qkv.in_features
+        lim = math.sqrt(d) * float(norm.weight.abs().max()) + float(norm.bias.norm())
+        hd = d // self.heads
+        w, b = self.qkv.weight, self.qkv.bias
+        worst = 0.0
+        for h in range(self.heads):
+            q, k = slice(h * hd, (h + 1) * hd), slice(d + h * hd, d + (h + 1) * hd)
+            nq = float(torch.linalg.matrix_norm(w[q], 2)) * lim + float(b[q].norm())
+            nk = float(torch.linalg.matrix_norm(w[k], 2)) * lim + float(b[k].norm())
+            worst = max(worst, nq * nk * self.scale)
+        return worst
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         # x: (N, T, dim) with N windows of T tokens.
         n, t, d = x.shape
         qkv = self.qkv(x).reshape(n, t, 3, self.heads, d // self.heads).permute(2, 0, 3, 1, 4)
         q, k, v = qkv[0], qkv[1], qkv[2]
-        att = torch.softmax(torch.matmul(q, k.transpose(-2, -1)) * self.scale, dim=-1)
-        y = torch.matmul(att, v).permute(0, 2, 1, 3).reshape(n, t, d)
+        logits = torch.matmul(q, k.transpose(-2, -1)) * self.scale
+        if self.bounded_logits:
+            e = torch.exp(logits)
+            y = torch.matmul(e, v) / torch.matmul(e, torch.ones(t, 1, dtype=e.dtype))
+        else:
+            y = torch.matmul(torch.softmax(logits, dim=-1), v)
+        y = y.permute(0, 2, 1, 3).reshape(n, t, d)
         return self.proj(y)
 
 
@@ -123,6 +166,14 @@ class ViTGuidance(nn.Module):
         self.out_scale = nn.Parameter(torch.ones(1))
         self.out_shift = nn.Parameter(torch.zeros(1))
 
+    def attention_logit_bound(self) -> float:
+        """The largest `WindowAttention.logit_bound` over the blocks."""
+        return max(blk.attn.logit_bound(blk.norm1) for blk in self.blocks)
+
+    def set_bounded_softmax(self, on: bool) -> None:
+        for blk in self.blocks:
+            blk.attn.bounded_logits = on
+
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         s4 = F.gelu(self.stem(x))
         t = self.embed(s4)
@@ -133,7 +184,7 @@ class ViTGuidance(nn.Module):
         t = self.norm(t).permute(0, 3, 1, 2)
         y = F.gelu(self.up1(t) + s4)
         y = F.gelu(self.fuse(y))
-        z = self.up2(y) + self.pixel(x)
+        z = self.up2(y) + channel_mix(x, self.pixel)
         mean = z.mean(dim=(2, 3), keepdim=True)
         var = ((z - mean) ** 2).mean(dim=(2, 3), keepdim=True)
         z = (z - mean) / torch.sqrt(var + 1e-5)

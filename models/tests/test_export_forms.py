@@ -1,0 +1,77 @@
+"""The ViT's export forms are the training forward's functions: the softmax without max
+subtraction (used when the weights bound the logits) and the channel-sum form of the 1x1 conv."""
+
+import math
+
+import torch
+import torch.nn as nn
+
+from vitastar_train.models import ViTGuidance, channel_mix
+
+
+def test_channel_mix_equals_the_1x1_conv():
+    torch.manual_seed(0)
+    conv = nn.Conv2d(7, 1, 1)
+    x = torch.randn(2, 7, 20, 36)
+    assert torch.allclose(channel_mix(x, conv), conv(x), atol=1e-6)
+
+
+def test_logit_bound_holds_and_bounded_softmax_is_the_same_function():
+    torch.manual_seed(1)
+    model = ViTGuidance().eval()
+    bound = model.attention_logit_bound()
+    assert 0.0 < bound < math.inf
+    # The largest logit met on random inputs stays under the bound (hooked after q k^T).
+    seen = []
+
+    def record(module, inputs, output):
+        x = inputs[0]
+        n, t, d = x.shape
+        qkv = module.qkv(x).reshape(n, t, 3, module.heads, d // module.heads).permute(2, 0, 3, 1, 4)
+        seen.append(float((torch.matmul(qkv[0], qkv[1].transpose(-2, -1)) * module.scale).abs().max()))
+
+    hooks = [blk.attn.register_forward_hook(record) for blk in model.blocks]
+    x = torch.randn(1, 7, 128, 192) * 5.0
+    with torch.no_grad():
+        plain = model(x)
+        model.set_bounded_softmax(True)
+        bounded = model(x)
+        model.set_bounded_softmax(False)
+    for h in hooks:
+        h.remove()
+    assert seen and max(seen) <= bound
+    assert torch.allclose(plain, bounded, atol=1e-6), float((plain - bounded).abs().max())
+    assert all(not blk.attn.bounded_logits for blk in model.blocks)
+
+
+def test_bound_grows_with_the_weights():
+    model = ViTGuidance()
+    b0 = model.attention_logit_bound()
+    with torch.no_grad():
+        for blk in model.blocks:
+            blk.attn.qkv.weight.mul_(10.0)
+    # q and k each scale by about 10 (the biases do not), so the bound by about 100.
+    assert model.attention_logit_bound() > 50 * b0
+
+
+def test_export_picks_the_softmax_form_from_the_bound(tmp_path):
+    import onnx
+
+    from vitastar_train.export import SOFTMAX_BOUND_LIMIT, check_onnx, export
+
+    torch.manual_seed(2)
+    model = ViTGuidance().eval()
+    small = export(model, tmp_path / "small.onnx")
+    ops = {n.op_type for n in onnx.load(str(tmp_path / "small.onnx")).graph.node}
+    assert small["attention_logit_bound"] <= SOFTMAX_BOUND_LIMIT
+    assert "Softmax" not in ops and "Exp" in ops
+    with torch.no_grad():
+        for blk in model.blocks:
+            blk.attn.qkv.weight.mul_(30.0)
+    large = export(model, tmp_path / "large.onnx")
+    ops = {n.op_type for n in onnx.load(str(tmp_path / "large.onnx")).graph.node}
+    assert large["attention_logit_bound"] > SOFTMAX_BOUND_LIMIT and large["softmax"] == "Softmax"
+    assert "Softmax" in ops
+    # Both files compute the training forward (plain softmax), and the model is left as it was.
+    assert all(not blk.attn.bounded_logits for blk in model.blocks)
+    assert check_onnx(model, tmp_path / "large.onnx", sides=((64, 64),)) < 1e-4
