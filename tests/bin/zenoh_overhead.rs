@@ -6,7 +6,10 @@
 //! `messaging`: per query, the client's wall time less the services' inference and search
 //! (what Zenoh and the codecs cost, whatever the spread of the inference time), and
 //! `client-leg`: the client's wall time less astar-search's own total (the query and the plan
-//! through the router; the rest of `messaging` is the guidance leg).
+//! through the router; the rest of `messaging` is the guidance leg), and `added-x-inf`: per
+//! query, the time over Zenoh less the service's inference against the in-process time less its
+//! inference (what distribution adds, without the spread of the inference time between the two
+//! processes; the search and the rest of the planning are in both).
 //!
 //! Usage: `zenoh-overhead [--queries N] [--planners astar,vit] [--guidance-link]
 //! [--service-cfg KEY:VALUE]...` (build the services with the same profile first; the benchmark
@@ -97,7 +100,7 @@ async fn main() -> anyhow::Result<()> {
         queries
     );
     println!(
-        "{:<9} {:>9} {:<6} {:>11} {:>11} {:>8} {:>10} {:>10} {:>9} {:>8} {:>10} {:>10}",
+        "{:<9} {:>9} {:<6} {:>11} {:>11} {:>8} {:>10} {:>10} {:>9} {:>8} {:>10} {:>10} {:>11}",
         "map",
         "cells",
         "plnr",
@@ -109,7 +112,8 @@ async fn main() -> anyhow::Result<()> {
         "local-inf",
         "svc-inf",
         "messaging",
-        "client-leg"
+        "client-leg",
+        "added-x-inf"
     );
     for map in MRPB_MAPS {
         let (_, pm) = load_mrpb(map)?;
@@ -123,7 +127,7 @@ async fn main() -> anyhow::Result<()> {
             let (mut local_ms, mut zenoh_ms, mut search_ms, mut guid_ms) =
                 (vec![], vec![], vec![], vec![]);
             let (mut local_inf_ms, mut svc_inf_ms, mut messaging_ms) = (vec![], vec![], vec![]);
-            let mut client_leg_ms = vec![];
+            let (mut client_leg_ms, mut added_x_inf_ms) = (vec![], vec![]);
             for (i, &(a, b)) in pairs.iter().enumerate() {
                 // In-process: guidance (when guided) + search, with a reused searcher (as the service does).
                 let t = Instant::now();
@@ -177,10 +181,14 @@ async fn main() -> anyhow::Result<()> {
                 // services' own compute (model inference and search).
                 messaging_ms.push(zt - plan.timings.inference_ms - plan.timings.search_ms);
                 client_leg_ms.push(zt - plan.timings.total_ms);
+                // The added time with each side's own inference taken out (the same model and
+                // code in both processes; its spread between them is not distribution cost).
+                let local_inf = if model.is_some() { li } else { 0.0 };
+                added_x_inf_ms.push((zt - plan.timings.inference_ms) - (lt - local_inf));
             }
             let (l, z) = (median(&mut local_ms), median(&mut zenoh_ms));
             println!(
-                "{:<9} {:>9} {:<6} {:>11.2} {:>11.2} {:>8.2} {:>10.2} {:>10.2} {:>9.2} {:>8.2} {:>10.2} {:>10.2}",
+                "{:<9} {:>9} {:<6} {:>11.2} {:>11.2} {:>8.2} {:>10.2} {:>10.2} {:>9.2} {:>8.2} {:>10.2} {:>10.2} {:>11.2}",
                 map,
                 format!("{}x{}", pm.info.width, pm.info.height),
                 planner.as_str(),
@@ -192,7 +200,8 @@ async fn main() -> anyhow::Result<()> {
                 median(&mut local_inf_ms),
                 median(&mut svc_inf_ms),
                 median(&mut messaging_ms),
-                median(&mut client_leg_ms)
+                median(&mut client_leg_ms),
+                median(&mut added_x_inf_ms)
             );
         }
     }
