@@ -191,7 +191,7 @@ fn guided_search_runs_on_the_output() {
     let c = case();
     let model = load("tiny_vit", 1).unwrap();
     let cost = model.infer(&c.grid, c.start, c.goal).unwrap();
-    assert!(cost.iter().all(|&v| v > 0.0 && v < 1.0));
+    assert!(cost.iter().all(|&v| on_cost_grid(v)));
     let guided = search(
         &c.grid,
         c.start,
@@ -440,4 +440,10 @@ fn input_tensor_equals_the_python_preprocessing() {
         );
         assert!(input.iter().filter(|&&v| v != 0.0).count() > 1000);
     }
+}
+
+/// The guidance contract: a step of the cost grid in [1/65535, 1] (`vitastar_core::cost`).
+fn on_cost_grid(v: f32) -> bool {
+    (vitastar_core::cost::MIN..=vitastar_core::cost::MAX).contains(&v)
+        && vitastar_core::cost::snap(v).to_bits() == v.to_bits()
 }

@@ -49,7 +49,7 @@ fn shipped_models_run_and_guide_the_search() {
         assert_eq!(model.kind(), kind);
         let cost = model.infer(&map.grid, pair.start, pair.goal).unwrap();
         assert_eq!(cost.len(), 280 * 280);
-        assert!(cost.iter().all(|&v| v > 0.0 && v < 1.0));
+        assert!(cost.iter().all(|&v| on_cost_grid(v)));
         let out = search(
             &map.grid,
             pair.start,
@@ -152,8 +152,8 @@ fn shipped_vit_runs_on_large_maps() {
         let cost = model.infer(&grid, start, goal).unwrap();
         assert_eq!(cost.len(), n * n, "{side}: output not cropped to the map");
         assert!(
-            cost.iter().all(|&v| v > 0.0 && v < 1.0),
-            "{side}: guidance out of (0, 1)"
+            cost.iter().all(|&v| on_cost_grid(v)),
+            "{side}: guidance off the cost grid [1/65535, 1]"
         );
         let out = search(
             &grid,
@@ -168,4 +168,10 @@ fn shipped_vit_runs_on_large_maps() {
         .unwrap();
         assert!(out.found, "{side}: no path through the gap");
     }
+}
+
+/// The guidance contract: a step of the cost grid in [1/65535, 1] (`vitastar_core::cost`).
+fn on_cost_grid(v: f32) -> bool {
+    (vitastar_core::cost::MIN..=vitastar_core::cost::MAX).contains(&v)
+        && vitastar_core::cost::snap(v).to_bits() == v.to_bits()
 }
