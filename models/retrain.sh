@@ -5,7 +5,8 @@
 #      each; both fit in one hour on 2 cores),
 #   3. exports both to models/{vit,cnn}.onnx with their manifests (onnxruntime checked against
 #      PyTorch), rewrites models/SHA256SUMS,
-#   4. scores plain A*, N-A* (CNN) and ViT-A* on the test split (models/eval/test_metrics.{json,txt})
+#   4. scores plain A*, N-A* (CNN), ViT-A* and the constant-guidance weighted A* (const:0.5) on
+#      the test split (models/eval/test_metrics.{json,txt})
 #      and measures training speed, fast search vs the plain-autograd reference
 #      (models/eval/speed.{json,txt}).
 #
@@ -44,7 +45,7 @@ done
 
 echo "== evaluation (test split)"
 "$PY" -m vitastar_train.evaluate --data "$DATA" --split test --model "cnn=$ROOT/models/cnn.onnx" \
-  --model "vit=$ROOT/models/vit.onnx" --max-maps-per-size 128:10,256:5 --out "$ROOT/models/eval/test_metrics.json" | tee "$ROOT/models/eval/test_metrics.txt"
+  --model "vit=$ROOT/models/vit.onnx" --model wastar=const:0.5 --max-maps-per-size 128:10,256:5 --out "$ROOT/models/eval/test_metrics.json" | tee "$ROOT/models/eval/test_metrics.txt"
 
 echo "== training speed"
 "$PY" -m vitastar_train.bench_speed --data "$DATA" --out "$ROOT/models/eval/speed.json" | tee "$ROOT/models/eval/speed.txt"

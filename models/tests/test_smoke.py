@@ -53,6 +53,10 @@ def test_train_export_check(tiny_data, tmp_path, kind):
          "--seed", "5"])
     summary = json.loads((run_dir / "summary.json").read_text())
     assert summary["steps"] == 4 and summary["samples"] == 24
+    # The untrained weights were scored once first, as the baseline, and never kept as best.pt.
+    first = json.loads((run_dir / "log.jsonl").read_text().splitlines()[0])
+    assert first["baseline"] is True and first["step"] == 0 and first["val"]["problems"] > 0
+    assert summary["initial_val_hmean"] == first["val"]["hmean"]
     assert 0.0 <= summary["best_val_hmean"] <= 100.0
     log = [json.loads(l) for l in (run_dir / "log.jsonl").read_text().splitlines()]
     assert np.isfinite(log[-1]["loss"]) and log[-1]["val"]["problems"] > 0
@@ -87,3 +91,19 @@ def test_train_export_check(tiny_data, tmp_path, kind):
     assert y.shape == (1, 1) + x.shape[2:]
     assert np.abs(y - y_pt).max() <= 1e-4
     assert (y > 0).all() and (y <= 1).all()
+
+
+def test_evaluate_scores_constant_guidance_as_weighted_astar(tiny_data, tmp_path):
+    out = tmp_path / "eval.json"
+    run(["vitastar_train.evaluate", "--data", str(tiny_data), "--split", "val", "--model", "plain=const:1",
+         "--model", "wastar=const:0.5", "--threads", "1", "--out", str(out)])
+    g = json.loads(out.read_text())["groups"]["all_032"]
+    # Guidance 1 everywhere orders nodes as plain A* does (up to ties, which the guided search's
+    # float keys and the exact A*'s step counts break apart differently): every path optimal.
+    assert g["plain"]["opt"] == 100.0 and g["plain"]["mean_cost_ratio"] == 1.0
+    # 0.5 is a weighted A* (weight 2 on the heuristic): fewer expansions, never a better path.
+    assert g["wastar"]["mean_expansions"] < min(g["astar"]["mean_expansions"], g["plain"]["mean_expansions"])
+    assert g["wastar"]["mean_cost_ratio"] >= 1.0
+    p = subprocess.run([sys.executable, "-m", "vitastar_train.evaluate", "--data", str(tiny_data), "--split", "val",
+                        "--model", "bad=const:0"], cwd=MODELS, capture_output=True, text=True, timeout=600)
+    assert p.returncode != 0 and "a constant guidance must be in (0, 1], got 0.0" in p.stderr

@@ -6,7 +6,8 @@
 For every (family, size) file, every size (all families pooled) and the 32x32 MP classes pooled
 (Neural A*'s MP table: all eight classes, 15 problems per test map), prints Opt / Exp / Hmean
 (mean over maps, ×100, bootstrap 95% interval) and the mean expansions, and writes them as JSON.
-Models may be checkpoints (.pt) or exported ONNX files (.onnx, run with onnxruntime).
+Models may be checkpoints (.pt), exported ONNX files (.onnx, run with onnxruntime) or ``const:V``
+(the same guidance V everywhere: a weighted A*, the untrained baseline).
 Exit codes: 0 done, 1 bad arguments or data.
 """
 
@@ -47,7 +48,29 @@ class OnnxModel:
         return torch.from_numpy(np.concatenate(outs))
 
 
+class ConstantGuidance:
+    """The same guidance value on every cell: with alpha 0.5 and value c the search orders nodes
+    by 0.5 c g + 0.5 h0, a weighted A* with weight 1/c on the heuristic (c = 1 is plain A*) --
+    the untrained reference a learned guidance has to beat (Neural A*'s WA* row)."""
+
+    kind = "cnn"  # any feature layout will do: the input is ignored
+    size_multiple = 1
+
+    def __init__(self, value: float):
+        if not 0.0 < value <= 1.0:
+            raise ValueError(f"a constant guidance must be in (0, 1], got {value}")
+        self.value = value
+
+    def eval(self):
+        return self
+
+    def __call__(self, x: torch.Tensor) -> torch.Tensor:
+        return torch.full((x.shape[0], 1, x.shape[2], x.shape[3]), self.value)
+
+
 def load_any(path: Path):
+    if str(path).startswith("const:"):
+        return ConstantGuidance(float(str(path)[len("const:"):]))
     if path.suffix == ".onnx":
         return OnnxModel(path)
     from .export import load_checkpoint
@@ -60,7 +83,8 @@ def main(argv=None) -> int:
     ap.add_argument("--data", type=Path, required=True, help="dataset directory written by vitastar-datagen")
     ap.add_argument("--split", default="test", choices=["train", "val", "test"], help="split to score (default test)")
     ap.add_argument("--model", action="append", default=[], metavar="NAME=PATH",
-                    help="a model to score (checkpoint .pt or .onnx with its .json manifest); repeatable")
+                    help="a model to score (checkpoint .pt, .onnx with its .json manifest, or const:V for the "
+                         "same guidance V in (0, 1] everywhere, a weighted A*); repeatable")
     ap.add_argument("--sizes", default=None, help="only these map sizes, comma-separated (default: all)")
     ap.add_argument("--max-maps", type=int, default=None, help="only the first N maps of each file (default: all)")
     ap.add_argument("--max-maps-per-size", default="", metavar="SIZE:N,...",

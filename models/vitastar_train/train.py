@@ -76,6 +76,9 @@ def main(argv=None) -> int:
     ap.add_argument("--val-stride", type=int, default=3,
                     help="keep every n-th validation problem of a map (default 3: 5 of 15, all bands)")
     ap.add_argument("--threads", type=int, default=1, help="search threads (default 1)")
+    ap.add_argument("--baseline-val", action=argparse.BooleanOptionalAction, default=True,
+                    help="score the untrained weights once before training (logged with baseline: true, never "
+                         "kept as best.pt; default on)")
     ap.add_argument("--seed", type=int, default=1993, help="seed (default 1993)")
     ap.add_argument("--config", default="{}", help="model config as JSON (default: the model's defaults)")
     args = ap.parse_args(argv)
@@ -119,10 +122,19 @@ def main(argv=None) -> int:
     losses = []
     per_size_time: dict[int, list] = {}
 
-    def do_validate(final=False):
+    def do_validate(final=False, baseline=False):
         nonlocal best, last_val
         t0 = time.time()
         s = validate(model, val, args.threads)
+        if baseline:
+            # The untrained weights, scored once as the floor a trained checkpoint should beat;
+            # never a candidate for best.pt (what is shipped is always a trained checkpoint).
+            rec = dict(step=0, samples=0, minutes=0.0, cpu_minutes=0.0, val=s, baseline=True,
+                       val_seconds=round(time.time() - t0, 1))
+            log.write(json.dumps(rec) + "\n")
+            log.flush()
+            print(json.dumps(rec), flush=True)
+            return s
         rec = dict(step=step, samples=seen, minutes=round((time.time() - t_start) / 60, 2),
                    cpu_minutes=round((time.process_time() - cpu_start) / 60, 2),
                    loss=round(float(np.mean(losses[-50:])) if losses else float("nan"), 5), val=s,
@@ -138,6 +150,8 @@ def main(argv=None) -> int:
         print(json.dumps(rec), flush=True)
         last_val = time.time()
 
+    initial_val = do_validate(baseline=True) if args.baseline_val else None
+    last_val = time.time()
     while True:
         now = time.time()
         cpu = time.process_time() - cpu_start
@@ -179,6 +193,7 @@ def main(argv=None) -> int:
         train_minutes=round(train_minutes, 2),
         cpu_minutes=round((time.process_time() - cpu_start) / 60, 2),
         best_val_hmean=best,
+        initial_val_hmean=(initial_val or {}).get("hmean"),
         mean_step_seconds={str(s): round(float(np.mean(v)), 4) for s, v in per_size_time.items()},
         steps_per_size={str(s): len(v) for s, v in per_size_time.items()},
         search_seconds_total=round(search_time, 1),
