@@ -366,8 +366,11 @@ async fn query_once(
 ) -> Result<ZBytes, ErrorReply> {
     let deadline = Instant::now() + timeout;
     for attempt in 0..2 {
+        // One answer is expected: no consolidation, so the reply is handed over as it arrives
+        // instead of being held until the query's final message.
         let mut get = session
             .get(key)
+            .consolidation(vitastar_svc::zenoh::query::ConsolidationMode::None)
             .timeout(deadline.saturating_duration_since(Instant::now()));
         if let Some(p) = &payload {
             get = get.payload(p.clone()).encoding(reply::msgpack());
