@@ -75,3 +75,19 @@ def test_export_picks_the_softmax_form_from_the_bound(tmp_path):
     # Both files compute the training forward (plain softmax), and the model is left as it was.
     assert all(not blk.attn.bounded_logits for blk in model.blocks)
     assert check_onnx(model, tmp_path / "large.onnx", sides=((64, 64),)) < 1e-4
+
+
+def test_start_at_wastar_makes_the_output_one_half_everywhere():
+    from vitastar_train.models import CNNGuidance
+    from vitastar_train.train import start_at_wastar
+
+    torch.manual_seed(3)
+    for model in (ViTGuidance(), CNNGuidance()):
+        x = torch.randn(2, model.config["in_channels"], 64, 128)
+        with torch.no_grad():
+            before = model(x)
+        start_at_wastar(model)
+        with torch.no_grad():
+            after = model(x)
+        assert not torch.all(before == 0.5)
+        assert torch.all(after == 0.5), (model.kind, float((after - 0.5).abs().max()))

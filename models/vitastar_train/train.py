@@ -40,6 +40,20 @@ def parse_map(s: str, cast=float) -> dict[int, float]:
     return out
 
 
+def start_at_wastar(model) -> None:
+    """Makes the model's output exactly 0.5 on every cell (the weighted A* of a constant guidance)
+    by zeroing its last scale: the ViT's output scale and shift, the CNN's final BatchNorm weight
+    and bias. Training then starts from that search instead of from a random guidance field."""
+    with torch.no_grad():
+        if model.kind == "vit":
+            model.out_scale.zero_()
+            model.out_shift.zero_()
+        else:
+            bn = model.net[-1]
+            bn.weight.zero_()
+            bn.bias.zero_()
+
+
 def validate(model, val, threads):
     model.eval()
     keys, opt, exp, found = [], [], [], []
@@ -76,6 +90,9 @@ def main(argv=None) -> int:
     ap.add_argument("--val-stride", type=int, default=3,
                     help="keep every n-th validation problem of a map (default 3: 5 of 15, all bands)")
     ap.add_argument("--threads", type=int, default=1, help="search threads (default 1)")
+    ap.add_argument("--start-at-wastar", action="store_true",
+                    help="start from an output of exactly 0.5 everywhere (a weighted A*) instead of the random "
+                         "initial guidance (default off)")
     ap.add_argument("--baseline-val", action=argparse.BooleanOptionalAction, default=True,
                     help="score the untrained weights once before training (logged with baseline: true, never "
                          "kept as best.pt; default on)")
@@ -102,6 +119,8 @@ def main(argv=None) -> int:
     p = p / p.sum()
 
     model = build_model(args.kind, **json.loads(args.config))
+    if args.start_at_wastar:
+        start_at_wastar(model)
     model.train()
     spec = FEATURES[args.kind]
     opt = torch.optim.RMSprop(model.parameters(), lr=args.lr)
