@@ -52,19 +52,20 @@ SOFTMAX_BOUND_LIMIT = 60.0
 def export(model: torch.nn.Module, out: Path, example_side: int | None = None) -> dict:
     """Writes the ONNX file; returns what the manifest records of the export (for the ViT: the
     attention logit bound, and whether the graph uses the softmax without max subtraction)."""
-    info: dict = {}
-    if getattr(model, "kind", None) == "vit":
-        bound = model.attention_logit_bound()
-        info["attention_logit_bound"] = round(bound, 3)
-        info["softmax"] = "exp/matmul (no max: |logit| bounded)" if bound <= SOFTMAX_BOUND_LIMIT else "Softmax"
-        model.set_bounded_softmax(bound <= SOFTMAX_BOUND_LIMIT)
-        try:
-            _export(model, out, example_side)
-        finally:
-            model.set_bounded_softmax(False)
-        return info
-    _export(model, out, example_side)
-    return info
+    if getattr(model, "kind", None) != "vit":
+        _export(model, out, example_side)
+        return {}
+    bound = model.attention_logit_bound()
+    bounded = bound <= SOFTMAX_BOUND_LIMIT
+    model.set_bounded_softmax(bounded)
+    try:
+        _export(model, out, example_side)
+    finally:
+        model.set_bounded_softmax(False)
+    return {
+        "attention_logit_bound": round(bound, 3),
+        "softmax": "exp/matmul (no max: |logit| bounded)" if bounded else "Softmax",
+    }
 
 
 def _export(model: torch.nn.Module, out: Path, example_side: int | None) -> None:

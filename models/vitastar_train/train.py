@@ -150,27 +150,24 @@ def main(argv=None) -> int:
             # never a candidate for best.pt (what is shipped is always a trained checkpoint).
             rec = dict(step=0, samples=0, minutes=0.0, cpu_minutes=0.0, val=s, baseline=True,
                        val_seconds=round(time.time() - t0, 1))
-            log.write(json.dumps(rec) + "\n")
-            log.flush()
-            print(json.dumps(rec), flush=True)
-            return s
-        rec = dict(step=step, samples=seen, minutes=round((time.time() - t_start) / 60, 2),
-                   cpu_minutes=round((time.process_time() - cpu_start) / 60, 2),
-                   loss=round(float(np.mean(losses[-50:])) if losses else float("nan"), 5), val=s,
-                   val_seconds=round(time.time() - t0, 1))
-        improved = s["hmean"] > best
-        if improved:
-            best = s["hmean"]
-            torch.save(dict(kind=args.kind, config=model.config, state_dict=model.state_dict(), step=step, val=s),
-                       args.out / "best.pt")
-        rec["best"] = improved
+        else:
+            rec = dict(step=step, samples=seen, minutes=round((time.time() - t_start) / 60, 2),
+                       cpu_minutes=round((time.process_time() - cpu_start) / 60, 2),
+                       loss=round(float(np.mean(losses[-50:])) if losses else float("nan"), 5), val=s,
+                       val_seconds=round(time.time() - t0, 1))
+            improved = s["hmean"] > best
+            if improved:
+                best = s["hmean"]
+                torch.save(dict(kind=args.kind, config=model.config, state_dict=model.state_dict(), step=step,
+                                val=s), args.out / "best.pt")
+            rec["best"] = improved
         log.write(json.dumps(rec) + "\n")
         log.flush()
         print(json.dumps(rec), flush=True)
         last_val = time.time()
+        return s
 
     initial_val = do_validate(baseline=True) if args.baseline_val else None
-    last_val = time.time()
     while True:
         now = time.time()
         cpu = time.process_time() - cpu_start

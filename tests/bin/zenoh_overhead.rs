@@ -137,7 +137,12 @@ async fn main() -> anyhow::Result<()> {
                     Some(m) => Some(m.infer(&pm.grid, sc, gc)?),
                     None => None,
                 };
-                let li = t.elapsed().as_secs_f64() * 1e3;
+                // The in-process inference (0 for plain A*).
+                let li = if model.is_some() {
+                    t.elapsed().as_secs_f64() * 1e3
+                } else {
+                    0.0
+                };
                 let mode = match &guidance {
                     Some(c) => vitastar_core::Mode::Guided {
                         cost: c,
@@ -175,7 +180,7 @@ async fn main() -> anyhow::Result<()> {
                 zenoh_ms.push(zt);
                 search_ms.push(plan.timings.search_ms);
                 guid_ms.push(plan.timings.guidance_ms);
-                local_inf_ms.push(if model.is_some() { li } else { 0.0 });
+                local_inf_ms.push(li);
                 svc_inf_ms.push(plan.timings.inference_ms);
                 // What the distribution costs on this query: the client's wall time less the
                 // services' own compute (model inference and search).
@@ -183,8 +188,7 @@ async fn main() -> anyhow::Result<()> {
                 client_leg_ms.push(zt - plan.timings.total_ms);
                 // The added time with each side's own inference taken out (the same model and
                 // code in both processes; its spread between them is not distribution cost).
-                let local_inf = if model.is_some() { li } else { 0.0 };
-                added_x_inf_ms.push((zt - plan.timings.inference_ms) - (lt - local_inf));
+                added_x_inf_ms.push((zt - plan.timings.inference_ms) - (lt - li));
             }
             let (l, z) = (median(&mut local_ms), median(&mut zenoh_ms));
             println!(
