@@ -11,6 +11,8 @@ set -euo pipefail
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$ROOT"
 export CARGO_TERM_COLOR=never
+# Incremental state is of no use to a one-off run and costs about 0.9 GB of disk.
+export CARGO_INCREMENTAL="${CARGO_INCREMENTAL:-0}"
 
 step() { echo; echo "=== $* ($(date -u +%H:%M:%S))"; }
 
@@ -24,7 +26,11 @@ scripts/install-zenoh.sh
 python3 -c 'import numpy' 2>/dev/null || python3 -m pip install --quiet --disable-pip-version-check numpy
 command -v g++ >/dev/null || { apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq g++; }
 
+# Downloaded package files are not needed once installed.
+if [ "$(id -u)" = 0 ]; then apt-get clean || true; fi
 step "build: Rust workspace (tests included)"
+# The build writes about 4 GB under target/ (see [profile.dev] in Cargo.toml).
+df -h "$ROOT" | sed 's/^/disk: /'
 cargo build --workspace --all-targets --locked
 step "test: Rust workspace"
 cargo test --workspace --locked -- --test-threads=2
