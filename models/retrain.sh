@@ -6,7 +6,8 @@
 #   3. exports both to models/{vit,cnn}.onnx with their manifests (onnxruntime checked against
 #      PyTorch), rewrites models/SHA256SUMS,
 #   4. scores plain A*, N-A* (CNN), ViT-A* and the constant-guidance weighted A* (const:0.5) on
-#      the test split (models/eval/test_metrics.{json,txt})
+#      the test split (models/eval/test_metrics.{json,txt}), and the path oracles, the training
+#      target itself as guidance (models/eval/oracle_test.{json,txt}),
 #      and measures training speed, fast search vs the plain-autograd reference
 #      (models/eval/speed.{json,txt}).
 #
@@ -46,6 +47,11 @@ done
 echo "== evaluation (test split)"
 "$PY" -m vitastar_train.evaluate --data "$DATA" --split test --model "cnn=$ROOT/models/cnn.onnx" \
   --model "vit=$ROOT/models/vit.onnx" --model wastar=const:0.5 --max-maps-per-size 128:10,256:5 --out "$ROOT/models/eval/test_metrics.json" | tee "$ROOT/models/eval/test_metrics.txt"
+
+echo "== oracles (the training target itself as guidance, exact and blurred; test split)"
+"$PY" -m vitastar_train.evaluate --data "$DATA" --split test --model wastar=const:0.5 --model oracle=oracle:0.1 \
+  --model band=oracle-band:0.1 --model ranked=oracle-band:0.1,0.55 --max-maps-per-size 128:10,256:5 \
+  --out "$ROOT/models/eval/oracle_test.json" | tee "$ROOT/models/eval/oracle_test.txt"
 
 echo "== training speed"
 "$PY" -m vitastar_train.bench_speed --data "$DATA" --out "$ROOT/models/eval/speed.json" | tee "$ROOT/models/eval/speed.txt"

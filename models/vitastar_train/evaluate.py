@@ -6,8 +6,10 @@
 For every (family, size) file, every size (all families pooled) and the 32x32 MP classes pooled
 (Neural A*'s MP table: all eight classes, 15 problems per test map), prints Opt / Exp / Hmean
 (mean over maps, ×100, bootstrap 95% interval) and the mean expansions, and writes them as JSON.
-Models may be checkpoints (.pt), exported ONNX files (.onnx, run with onnxruntime) or ``const:V``
-(the same guidance V everywhere: a weighted A*, the untrained baseline).
+Models may be checkpoints (.pt), exported ONNX files (.onnx, run with onnxruntime), ``const:V``
+(the same guidance V everywhere: a weighted A*, the untrained baseline) or ``oracle:V`` (V on the
+ground-truth optimal path, 1 elsewhere: not a planner, the ceiling of the paper's training target;
+``oracle-band:V[,W]`` puts W (default V) on the path's 8 neighbours too, a one-cell blur of it).
 Exit codes: 0 done, 1 bad arguments or data.
 """
 
@@ -68,9 +70,40 @@ class ConstantGuidance:
         return torch.full((x.shape[0], 1, x.shape[2], x.shape[3]), self.value)
 
 
+class PathOracle:
+    """The ground-truth path map itself as guidance: `low` on the cells of the stored optimal
+    path, 1 everywhere else. Not a planner (it reads the answer): the ceiling of what a model
+    trained towards the path map (the paper's loss) can reach if it learns its target exactly."""
+
+    def __init__(self, low: float, band: float | None = None):
+        for v in (low, band if band is not None else low):
+            if not 0.0 < v <= 1.0:
+                raise ValueError(f"the oracle's path value must be in (0, 1], got {v}")
+        self.low = low
+        self.band = band
+
+    def eval(self):
+        return self
+
+    def guidance_for(self, b, idx) -> np.ndarray:
+        on = b.paths[idx] > 0
+        out = np.where(on, self.low, 1.0)
+        if self.band is not None:  # the path's 8 neighbours (free cells): a one-cell blur of the target
+            from .train import dilate_path
+
+            near = dilate_path(torch.from_numpy(on.astype(np.float32)), b.free[idx]).numpy() > 0
+            out = np.where(near & ~on, self.band, out)
+        return out
+
+
 def load_any(path: Path):
     if str(path).startswith("const:"):
         return ConstantGuidance(float(str(path)[len("const:"):]))
+    if str(path).startswith("oracle:"):
+        return PathOracle(float(str(path)[len("oracle:"):]))
+    if str(path).startswith("oracle-band:"):
+        low, _, band = str(path)[len("oracle-band:"):].partition(",")
+        return PathOracle(float(low), band=float(band or low))
     if path.suffix == ".onnx":
         return OnnxModel(path)
     from .export import load_checkpoint
@@ -84,7 +117,9 @@ def main(argv=None) -> int:
     ap.add_argument("--split", default="test", choices=["train", "val", "test"], help="split to score (default test)")
     ap.add_argument("--model", action="append", default=[], metavar="NAME=PATH",
                     help="a model to score (checkpoint .pt, .onnx with its .json manifest, or const:V for the "
-                         "same guidance V in (0, 1] everywhere, a weighted A*); repeatable")
+                         "same guidance V in (0, 1] everywhere, a weighted A*, or oracle:V for V on the ground-truth path "
+                         "and 1 elsewhere, the ceiling of the training target, or oracle-band:V[,W] for V on the path and "
+                         "W (default V) on its 8 neighbours); repeatable")
     ap.add_argument("--sizes", default=None, help="only these map sizes, comma-separated (default: all)")
     ap.add_argument("--max-maps", type=int, default=None, help="only the first N maps of each file (default: all)")
     ap.add_argument("--max-maps-per-size", default="", metavar="SIZE:N,...",

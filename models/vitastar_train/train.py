@@ -54,6 +54,33 @@ def start_at_wastar(model) -> None:
             bn.bias.zero_()
 
 
+def dilate_path(path: torch.Tensor, free: np.ndarray) -> torch.Tensor:
+    """The path map (B, H, W) grown by one cell in all 8 directions, kept on free cells."""
+    grown = torch.nn.functional.max_pool2d(path[:, None], 3, stride=1, padding=1)[:, 0]
+    return grown * torch.from_numpy(np.ascontiguousarray(free, dtype=np.float32))
+
+
+def path_l1(closed: torch.Tensor, target: torch.Tensor, path_weight: float = 1.0) -> torch.Tensor:
+    """The paper's loss, mean |closed - target| over all cells, with the cells of the target
+    weighted `path_weight` times as much as the others (1: the paper's plain mean)."""
+    err = (closed - target).abs()
+    if path_weight != 1.0:
+        err = err * (1.0 + (path_weight - 1.0) * target)
+    return err.mean()
+
+
+def quantile_loss(cost: torch.Tensor, path: torch.Tensor, free: np.ndarray, q: float) -> torch.Tensor:
+    """Pinball loss of the guidance against 1 - 0.9 * path (0.1 on the path, 1 off it), mean over
+    free cells: its minimiser is the q-quantile of the target, so a cell gets a low cost only
+    where it is on the optimal path with probability above q."""
+    if not 0.0 < q < 1.0:
+        raise ValueError(f"the quantile must be in (0, 1), got {q}")
+    f = torch.from_numpy(np.ascontiguousarray(free, dtype=np.float32))
+    err = (1.0 - 0.9 * path) - cost
+    pin = torch.maximum(q * err, (q - 1.0) * err)
+    return (pin * f).sum() / f.sum().clamp(min=1.0)
+
+
 def validate(model, val, threads):
     model.eval()
     keys, opt, exp, found = [], [], [], []
@@ -83,6 +110,19 @@ def main(argv=None) -> int:
                     help="probability of drawing a batch of each size (renormalised over the sizes present)")
     ap.add_argument("--batch", default="32:48,64:24,128:8,256:3", help="batch size per map size")
     ap.add_argument("--tmax", type=float, default=0.25, help="expansion cap during training, fraction of H*W (default 0.25)")
+    ap.add_argument("--path-weight", type=float, default=1.0,
+                    help="weight of a ground-truth path cell in the L1 loss relative to any other cell "
+                         "(default 1: the paper's plain mean L1)")
+    ap.add_argument("--dilate-gt", action="store_true",
+                    help="train towards the ground-truth path dilated by its 8 neighbours (free cells only), "
+                         "Neural A*'s dilate_gt option (default off: the path itself)")
+    ap.add_argument("--loss", choices=["search", "quantile"], default="search",
+                    help="search: the paper's mean L1 between the differentiable search's closed set and the "
+                         "path map (default); quantile: no search, the pinball loss of the guidance itself "
+                         "against 1 - 0.9 * path map on free cells, so a cell gets a low cost only where it "
+                         "lies on the optimal path with probability above --quantile")
+    ap.add_argument("--quantile", type=float, default=0.5,
+                    help="the quantile of --loss quantile, in (0, 1) (default 0.5: the median)")
     ap.add_argument("--lr", type=float, default=1e-3, help="RMSprop learning rate (default 1e-3)")
     ap.add_argument("--clip", type=float, default=40.0, help="gradient norm clip (default 40)")
     ap.add_argument("--val-every", type=float, default=180.0, help="seconds between validations (default 180)")
@@ -100,6 +140,10 @@ def main(argv=None) -> int:
     ap.add_argument("--config", default="{}", help="model config as JSON (default: the model's defaults)")
     args = ap.parse_args(argv)
 
+    if not 0.0 < args.quantile < 1.0:
+        ap.error(f"--quantile must be in (0, 1), got {args.quantile}")
+    if args.path_weight <= 0.0:
+        ap.error(f"--path-weight must be positive, got {args.path_weight}")
     torch.set_num_threads(1)
     torch.manual_seed(args.seed)
     rng = np.random.default_rng(args.seed)
@@ -183,12 +227,26 @@ def main(argv=None) -> int:
         t0 = time.time()
         x = torch.from_numpy(build_batch(spec, b.free[idx], b.starts[idx], b.goals[idx], model.size_multiple))
         cost = model(x)[:, 0, :size, :size]
+        if args.loss == "quantile":
+            path = torch.from_numpy(b.paths[idx].astype(np.float32))
+            loss = quantile_loss(cost, path, b.free[idx], args.quantile)
+            opt.zero_grad()
+            loss.backward()
+            torch.nn.utils.clip_grad_norm_(model.parameters(), args.clip)
+            opt.step()
+            losses.append(float(loss))
+            per_size_time.setdefault(size, []).append(time.time() - t0)
+            step += 1
+            seen += len(idx)
+            continue
         ts = time.time()
         closed = guided_search(cost, b.free[idx], b.starts[idx], b.goals[idx], alpha=ALPHA, tau=default_tau(size),
                                max_expansions=max(1, int(args.tmax * size * size)), threads=args.threads)
         search_time += time.time() - ts
         target = torch.from_numpy(b.paths[idx].astype(np.float32))
-        loss = (closed - target).abs().mean()
+        if args.dilate_gt:
+            target = dilate_path(target, b.free[idx])
+        loss = path_l1(closed, target, args.path_weight)
         opt.zero_grad()
         loss.backward()
         torch.nn.utils.clip_grad_norm_(model.parameters(), args.clip)
