@@ -131,7 +131,8 @@ def test_train_loss_options_train(tiny_data, tmp_path, extra):
 
 def test_train_refuses_bad_loss_parameters(tiny_data, tmp_path):
     for extra, msg in ((["--loss", "quantile", "--quantile", "1.5"], "--quantile must be in (0, 1), got 1.5"),
-                       (["--path-weight", "0"], "--path-weight must be positive, got 0.0")):
+                       (["--path-weight", "0"], "--path-weight must be positive, got 0.0"),
+                       (["--loss", "quantile", "--dilate-gt"], "--loss quantile takes neither")):
         p = subprocess.run([sys.executable, "-m", "vitastar_train.train", "--kind", "cnn", "--data", str(tiny_data),
                             "--out", str(tmp_path / "r"), *extra], cwd=MODELS, capture_output=True, text=True,
                            timeout=600)

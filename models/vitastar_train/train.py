@@ -144,6 +144,8 @@ def main(argv=None) -> int:
         ap.error(f"--quantile must be in (0, 1), got {args.quantile}")
     if args.path_weight <= 0.0:
         ap.error(f"--path-weight must be positive, got {args.path_weight}")
+    if args.loss == "quantile" and (args.dilate_gt or args.path_weight != 1.0):
+        ap.error("--dilate-gt and --path-weight shape the search loss; --loss quantile takes neither")
     torch.set_num_threads(1)
     torch.manual_seed(args.seed)
     rng = np.random.default_rng(args.seed)
