@@ -232,23 +232,16 @@ def main(argv=None) -> int:
         if args.loss == "quantile":
             path = torch.from_numpy(b.paths[idx].astype(np.float32))
             loss = quantile_loss(cost, path, b.free[idx], args.quantile)
-            opt.zero_grad()
-            loss.backward()
-            torch.nn.utils.clip_grad_norm_(model.parameters(), args.clip)
-            opt.step()
-            losses.append(float(loss))
-            per_size_time.setdefault(size, []).append(time.time() - t0)
-            step += 1
-            seen += len(idx)
-            continue
-        ts = time.time()
-        closed = guided_search(cost, b.free[idx], b.starts[idx], b.goals[idx], alpha=ALPHA, tau=default_tau(size),
-                               max_expansions=max(1, int(args.tmax * size * size)), threads=args.threads)
-        search_time += time.time() - ts
-        target = torch.from_numpy(b.paths[idx].astype(np.float32))
-        if args.dilate_gt:
-            target = dilate_path(target, b.free[idx])
-        loss = path_l1(closed, target, args.path_weight)
+        else:
+            ts = time.time()
+            closed = guided_search(cost, b.free[idx], b.starts[idx], b.goals[idx], alpha=ALPHA,
+                                   tau=default_tau(size), max_expansions=max(1, int(args.tmax * size * size)),
+                                   threads=args.threads)
+            search_time += time.time() - ts
+            target = torch.from_numpy(b.paths[idx].astype(np.float32))
+            if args.dilate_gt:
+                target = dilate_path(target, b.free[idx])
+            loss = path_l1(closed, target, args.path_weight)
         opt.zero_grad()
         loss.backward()
         torch.nn.utils.clip_grad_norm_(model.parameters(), args.clip)
