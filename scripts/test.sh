@@ -29,8 +29,12 @@ command -v g++ >/dev/null || { apt-get update -qq && DEBIAN_FRONTEND=noninteract
 # Downloaded package files are not needed once installed.
 if [ "$(id -u)" = 0 ]; then apt-get clean || true; fi
 step "build: Rust workspace (tests included)"
-# The build writes about 4 GB under target/ (see [profile.dev] in Cargo.toml).
+# The build writes about 3.3 GB under target/ (see [profile.dev] in Cargo.toml).
 df -h "$ROOT" | sed 's/^/disk: /'
+AVAIL_KB="$(df -Pk "$ROOT" | awk 'NR == 2 {print $4}')"
+if [ -n "$AVAIL_KB" ] && [ "$AVAIL_KB" -lt 4000000 ]; then
+  echo "warning: only $((AVAIL_KB / 1024)) MB free under $ROOT; the Rust build needs about 3.3 GB" >&2
+fi
 cargo build --workspace --all-targets --locked
 step "test: Rust workspace"
 cargo test --workspace --locked -- --test-threads=2
