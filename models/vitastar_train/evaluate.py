@@ -55,9 +55,6 @@ class ConstantGuidance:
     by 0.5 c g + 0.5 h0, a weighted A* with weight 1/c on the heuristic (c = 1 is plain A*) --
     the untrained reference a learned guidance has to beat (Neural A*'s WA* row)."""
 
-    kind = "cnn"  # any feature layout will do: the input is ignored
-    size_multiple = 1
-
     def __init__(self, value: float):
         if not 0.0 < value <= 1.0:
             raise ValueError(f"a constant guidance must be in (0, 1], got {value}")
@@ -66,8 +63,8 @@ class ConstantGuidance:
     def eval(self):
         return self
 
-    def __call__(self, x: torch.Tensor) -> torch.Tensor:
-        return torch.full((x.shape[0], 1, x.shape[2], x.shape[3]), self.value)
+    def guidance_for(self, b, idx) -> np.ndarray:
+        return np.full(b.free[idx].shape, self.value)
 
 
 class PathOracle:
@@ -76,7 +73,7 @@ class PathOracle:
     trained towards the path map (the paper's loss) can reach if it learns its target exactly."""
 
     def __init__(self, low: float, band: float | None = None):
-        for v in (low, band if band is not None else low):
+        for v in (low,) if band is None else (low, band):
             if not 0.0 < v <= 1.0:
                 raise ValueError(f"the oracle's path value must be in (0, 1], got {v}")
         self.low = low

@@ -22,7 +22,7 @@ EPS = 1e-10
 
 def predict(model: torch.nn.Module, b: Bucket, idx: np.ndarray) -> np.ndarray:
     """Guidance maps (len(idx), H, W) float32 of a model on problems idx of a bucket."""
-    if hasattr(model, "guidance_for"):  # a reference that reads the problem itself (the path oracle)
+    if hasattr(model, "guidance_for"):  # a reference, no network: constant guidance, path oracle
         return np.ascontiguousarray(model.guidance_for(b, idx), dtype=np.float32)
     x = build_batch(FEATURES[model.kind], b.free[idx], b.starts[idx], b.goals[idx], model.size_multiple)
     with torch.no_grad():
