@@ -7,7 +7,8 @@
 # The router runs in every profile. Every service connects to its router explicitly
 # (tcp/router:7447); there is no multicast in Docker networks. On the robot, astar-search and
 # guidance-cpu are peers (zenoh/peer.json5) that link to each other directly for the guidance
-# maps; the other services are clients (zenoh/client.json5).
+# maps, which cross in shared memory (the two share one IPC namespace); the other services are
+# clients (zenoh/client.json5).
 #
 #   docker compose -f deploy/docker-compose.yml --profile onboard up          # one machine, CPU
 #   docker compose -f deploy/docker-compose.yml --profile gpu-box up          # on the GPU box
@@ -65,6 +66,9 @@ services:
     profiles: ["onboard"]
     command: ["astar-search", "-c", "/etc/vitastar/zenoh/peer.json5"]
     env_file: config/astar-search.env
+    # Its /dev/shm is shared with guidance-cpu: Zenoh hands the guidance maps over in shared
+    # memory (without it, they go over the TCP link, same results, a few ms slower).
+    ipc: shareable
     healthcheck:
       test: ["CMD", "vitastar", "query", "alive", "astar-search", "-e", "tcp/router:7447"]
       interval: 10s
@@ -76,6 +80,12 @@ services:
     profiles: ["onboard"]
     command: ["guidance-inference", "-c", "/etc/vitastar/zenoh/peer.json5"]
     env_file: config/guidance-inference.env
+    ipc: "service:astar-search"
+    depends_on:
+      router:
+        condition: service_healthy
+      astar-search:
+        condition: service_started
     healthcheck:
       test: ["CMD", "vitastar", "query", "alive", "guidance-inference", "-e", "tcp/router:7447"]
       interval: 10s

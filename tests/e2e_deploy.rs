@@ -96,6 +96,15 @@ fn compose_file_is_valid_and_has_the_profiles() {
             "{name}: {cmd:?} does not use {conf}"
         );
     }
+    // The guidance hot path shares one IPC namespace (/dev/shm) for Zenoh's shared memory.
+    assert_eq!(
+        cfg["services"]["astar-search"]["ipc"].as_str(),
+        Some("shareable")
+    );
+    assert_eq!(
+        cfg["services"]["guidance-cpu"]["ipc"].as_str(),
+        Some("service:astar-search")
+    );
     // The client config connects to the router explicitly.
     let client =
         vitastar_e2e::zenoh::Config::from_file(workspace_root().join("deploy/zenoh/client.json5"))
@@ -116,5 +125,9 @@ fn compose_file_is_valid_and_has_the_profiles() {
     assert_eq!(
         peer.get_json("listen/endpoints").unwrap(),
         r#"["tcp/0.0.0.0:7448"]"#
+    );
+    assert_eq!(
+        peer.get_json("transport/shared_memory/enabled").unwrap(),
+        "true"
     );
 }

@@ -340,3 +340,68 @@ async fn malformed_payloads_and_wrong_versions_get_errors_and_never_crash_a_serv
             .contains("map update refused")
     );
 }
+
+/// guidance-inference bounds the queries it holds (`--max-pending`): past the bound, a query is
+/// refused at once with SERVICE_UNAVAILABLE instead of queueing; once the queue drains, queries
+/// are answered again.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn guidance_inference_refuses_queries_past_its_bound() {
+    let stack = Stack::start(StackOptions {
+        maps: vec!["office01".into()],
+        guidance: vec!["vit".into()],
+        astar: false,
+        guidance_args: ["--max-pending", "1", "--workers", "1"]
+            .map(String::from)
+            .to_vec(),
+        ..Default::default()
+    })
+    .await
+    .unwrap();
+    let s = stack.client().await.unwrap();
+    let (_, pm) = load_mrpb("office01").unwrap();
+    let key = keys::guidance("vit").unwrap();
+    let request = |i: usize| {
+        let (a, b) = world_pairs(&pm, 4, 40 + i as u64)[i];
+        encode(&vitastar_proto::GuidanceRequest::new(
+            "office01",
+            1,
+            vitastar_core::GridOptions::default().into(),
+            pm.info.world_to_cell(a.x, a.y).unwrap().into(),
+            pm.info.world_to_cell(b.x, b.y).unwrap().into(),
+        ))
+        .unwrap()
+    };
+    // Four at once: the first holds the only place (it also fetches the map), the others arrive
+    // while it is being answered.
+    let mut tasks = Vec::new();
+    for i in 0..4 {
+        let (s, key, payload) = (s.clone(), key.clone(), request(i));
+        tasks.push(tokio::spawn(async move {
+            get_one::<vitastar_proto::GuidanceReply>(&s, &key, Some(payload), QUERY_TIMEOUT).await
+        }));
+    }
+    let (mut ok, mut busy) = (0, 0);
+    for t in tasks {
+        match t.await.unwrap().unwrap() {
+            Got::Ok(rep) => {
+                assert_eq!((rep.width, rep.height), (pm.info.width, pm.info.height));
+                ok += 1;
+            }
+            Got::Err(e) => {
+                assert_eq!(e.code, ErrorCode::ServiceUnavailable, "{e}");
+                assert_eq!(
+                    e.message,
+                    "guidance-inference is busy (1 queries waiting or running)"
+                );
+                busy += 1;
+            }
+            Got::NoReply => panic!("a query got no reply\n{}", stack.logs()),
+        }
+    }
+    assert!(ok >= 1 && busy >= 1, "{ok} answered, {busy} refused");
+    // The place is free again.
+    let rep = get_one::<vitastar_proto::GuidanceReply>(&s, &key, Some(request(0)), QUERY_TIMEOUT)
+        .await
+        .unwrap();
+    assert!(matches!(rep, Got::Ok(_)), "{rep:?}");
+}

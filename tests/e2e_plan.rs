@@ -60,22 +60,30 @@ async fn astar_plans_over_zenoh_equal_in_process_plans_on_the_five_mrpb_maps() {
     }
 }
 
+/// Guidance through the router, over TCP only (shared memory off in every service): how it
+/// travels from a GPU box on another host.
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn guided_plans_over_zenoh_equal_in_process_guided_plans() {
-    guided_plans_equal_in_process_plans(false).await;
+    guided_plans_equal_in_process_plans(false, false).await;
 }
 
-/// The same with the guidance hot path as a direct peer link (as `vitastar up` runs it).
+/// The same with the guidance hot path as a direct peer link and Zenoh's shared memory (as
+/// `vitastar up` runs it).
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn guided_plans_over_a_direct_guidance_link_equal_in_process_guided_plans() {
-    guided_plans_equal_in_process_plans(true).await;
+    guided_plans_equal_in_process_plans(true, true).await;
 }
 
-async fn guided_plans_equal_in_process_plans(guidance_link: bool) {
+async fn guided_plans_equal_in_process_plans(guidance_link: bool, shm: bool) {
     let stack = Stack::start(StackOptions {
         maps: vec!["office01".into()],
         guidance: vec!["vit".into(), "cnn".into()],
         guidance_link,
+        service_cfg: if shm {
+            vec![]
+        } else {
+            vec!["transport/shared_memory/enabled:false".into()]
+        },
         ..Default::default()
     })
     .await
@@ -159,6 +167,22 @@ async fn guided_plans_equal_in_process_plans(guidance_link: bool) {
                 over.timings
             );
         }
+    }
+    // Whether the guidance maps crossed in shared memory: astar-search maps guidance-inference's
+    // segment when it reads a reply from it.
+    let pid = |p: &Option<Proc>| p.as_ref().and_then(|p| p.pid()).unwrap();
+    let (g, a) = (
+        shm_segments(pid(&stack.guidance)),
+        shm_segments(pid(&stack.astar)),
+    );
+    let shared: Vec<_> = g.intersection(&a).collect();
+    if shm {
+        assert!(
+            !shared.is_empty(),
+            "no shared-memory segment in common: guidance-inference {g:?}, astar-search {a:?}"
+        );
+    } else {
+        assert!(shared.is_empty(), "shared memory is off, yet {shared:?}");
     }
 }
 

@@ -467,6 +467,8 @@ pub struct StackOptions {
     pub astar: bool,
     /// Extra arguments of astar-search.
     pub astar_args: Vec<String>,
+    /// Extra arguments of guidance-inference.
+    pub guidance_args: Vec<String>,
     /// A JSON5 config for the router (ACL, TLS).
     pub router_config: Option<PathBuf>,
     /// Extra `--cfg KEY:VALUE` entries for every service (e.g. credentials).
@@ -484,6 +486,7 @@ impl Default for StackOptions {
             guidance: vec![],
             astar: true,
             astar_args: vec![],
+            guidance_args: vec![],
             router_config: None,
             service_cfg: vec![],
             guidance_link: false,
@@ -578,6 +581,7 @@ impl Stack {
             a.push("--model".into());
             a.push(model_path(kind)?.display().to_string());
         }
+        a.extend(self.opts.guidance_args.iter().cloned());
         Proc::bin(
             "guidance-inference",
             "guidance-inference",
@@ -721,6 +725,19 @@ pub fn in_process_plan(
         mode,
         &vitastar_core::plan::PlanOptions::default(),
     )
+}
+
+/// The Zenoh shared-memory segments (`/dev/shm/*.zenoh`) process `pid` has mapped, from
+/// `/proc/PID/maps` (Linux): a receiver maps the sender's segment when a message reaches it in
+/// shared memory, so two processes that share one have exchanged data that way.
+pub fn shm_segments(pid: u32) -> std::collections::BTreeSet<String> {
+    std::fs::read_to_string(format!("/proc/{pid}/maps"))
+        .unwrap_or_default()
+        .lines()
+        .filter_map(|l| l.split_whitespace().nth(5))
+        .filter(|p| p.starts_with("/dev/shm/") && p.ends_with(".zenoh"))
+        .map(str::to_string)
+        .collect()
 }
 
 /// Queries `vitastar/plan` with selector parameters.

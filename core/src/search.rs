@@ -25,7 +25,8 @@
 //!     straight move and `g(u) + √2 · C(u)` for a diagonal one (f64, C widened from f32).
 //!     `C` must lie in (0, 1]; with `C ≡ 1` the keys are an affine function of the A* keys, so
 //!     the expansion order equals A*'s up to floating-point rounding of near-ties. It is not
-//!     guaranteed optimal.
+//!     guaranteed optimal. [`Mode::GuidedSteps`] is the same search with `C` given as steps of
+//!     the cost grid (`crate::cost`), the form guidance travels in.
 //! - **Order.** The open node with the smallest `f` is expanded next; ties go to the smaller `h`
 //!   (compared at `f32` precision; in the exact modes the node nearer the goal), then to the
 //!   **lowest flat index** (`row * width + col`, image order).
@@ -71,6 +72,11 @@ pub enum Mode<'a> {
     AStar,
     /// Guided A*: `cost` is the guidance map C, row-major in image order, values in (0, 1].
     Guided { cost: &'a [f32], alpha: f64 },
+    /// [`Mode::Guided`] with the guidance as steps of the cost grid (`crate::cost`): the very
+    /// same search as `Guided` with `cost[i] = cost::from_u16(steps[i])`, for guidance received
+    /// in its wire form (16-bit steps), which is then read once, straight into the searcher's
+    /// buffer. Steps are in 1..=65535 (step 0, the value 0, is an error).
+    GuidedSteps { steps: &'a [u16], alpha: f64 },
 }
 
 impl Mode<'_> {
@@ -78,8 +84,19 @@ impl Mode<'_> {
         match self {
             Mode::Dijkstra => "dijkstra",
             Mode::AStar => "astar",
-            Mode::Guided { .. } => "guided",
+            Mode::Guided { .. } | Mode::GuidedSteps { .. } => "guided",
         }
+    }
+}
+
+/// The guided modes' `alpha` must be in [0, 1].
+fn check_alpha(alpha: f64) -> Result<(), PlanError> {
+    if alpha.is_finite() && (0.0..=1.0).contains(&alpha) {
+        Ok(())
+    } else {
+        Err(PlanError::BadParameter(format!(
+            "alpha must be in [0, 1], got {alpha}"
+        )))
     }
 }
 
@@ -543,6 +560,32 @@ impl Searcher {
         }
         let n = self.width as usize * self.height as usize;
         let alpha = match mode {
+            Mode::GuidedSteps { steps, alpha } => {
+                if steps.len() != n {
+                    return Err(PlanError::GuidanceSize {
+                        expected: n,
+                        actual: steps.len(),
+                    });
+                }
+                check_alpha(alpha)?;
+                // Steps 1..=65535 are values in (0, 1]; only step 0 is out. Checked as the
+                // values are checked in `Guided`.
+                if !steps
+                    .chunks(4096)
+                    .all(|b| b.iter().fold(true, |ok, &k| ok & (k != 0)))
+                    && let Some(index) = steps.iter().position(|&k| k == 0)
+                {
+                    return Err(PlanError::GuidanceValue { index, value: 0.0 });
+                }
+                let w = self.width as usize;
+                for (r, dst) in self.guidance_rows().enumerate() {
+                    for (d, &k) in dst.iter_mut().zip(&steps[r * w..(r + 1) * w]) {
+                        *d = crate::cost::from_u16(k);
+                    }
+                }
+                self.guided_g.resize(self.nodes.len(), 0.0);
+                alpha
+            }
             Mode::Guided { cost, alpha } => {
                 if cost.len() != n {
                     return Err(PlanError::GuidanceSize {
@@ -550,11 +593,7 @@ impl Searcher {
                         actual: cost.len(),
                     });
                 }
-                if !(alpha.is_finite() && (0.0..=1.0).contains(&alpha)) {
-                    return Err(PlanError::BadParameter(format!(
-                        "alpha must be in [0, 1], got {alpha}"
-                    )));
-                }
+                check_alpha(alpha)?;
                 // Every value in (0, 1] (NaN fails both comparisons, ±inf one), checked a block
                 // at a time without early exits so that the check vectorises; the first bad
                 // value is looked for only when there is one.
@@ -567,18 +606,9 @@ impl Searcher {
                 {
                     return Err(PlanError::GuidanceValue { index, value });
                 }
-                // Lay the guidance out in padded order once per query. The border (1.0) is never
-                // written after the buffer is sized, so only the rows are copied.
-                let pw = self.pw;
-                let padded_len = pw * (self.height as usize + 2);
-                if self.guidance.len() != padded_len {
-                    self.guidance.clear();
-                    self.guidance.resize(padded_len, 1.0);
-                }
                 let w = self.width as usize;
-                for r in 0..self.height as usize {
-                    self.guidance[(r + 1) * pw + 1..(r + 1) * pw + 1 + w]
-                        .copy_from_slice(&cost[r * w..(r + 1) * w]);
+                for (r, dst) in self.guidance_rows().enumerate() {
+                    dst.copy_from_slice(&cost[r * w..(r + 1) * w]);
                 }
                 self.guided_g.resize(self.nodes.len(), 0.0);
                 alpha
@@ -588,8 +618,26 @@ impl Searcher {
         Ok(match mode {
             Mode::Dijkstra => self.run::<0, O>(start, goal, alpha, params, observer),
             Mode::AStar => self.run::<1, O>(start, goal, alpha, params, observer),
-            Mode::Guided { .. } => self.run::<2, O>(start, goal, alpha, params, observer),
+            Mode::Guided { .. } | Mode::GuidedSteps { .. } => {
+                self.run::<2, O>(start, goal, alpha, params, observer)
+            }
         })
+    }
+
+    /// The rows of the padded guidance buffer that hold the map's cells, in image order (one
+    /// slice of `width` values per row), for a query's guidance to be laid out in padded
+    /// order once. The border (1.0) is never written after the buffer is sized.
+    fn guidance_rows(&mut self) -> impl Iterator<Item = &mut [f32]> {
+        let pw = self.pw;
+        let padded_len = pw * (self.height as usize + 2);
+        if self.guidance.len() != padded_len {
+            self.guidance.clear();
+            self.guidance.resize(padded_len, 1.0);
+        }
+        let w = self.width as usize;
+        self.guidance[pw..pw * (self.height as usize + 1)]
+            .chunks_exact_mut(pw)
+            .map(move |row| &mut row[1..1 + w])
     }
 
     /// The search loop. `KIND`: 0 Dijkstra, 1 A*, 2 guided. Start and goal are free cells.
@@ -917,6 +965,127 @@ mod tests {
 
     /// A searcher reused for many queries (past the wrap of the 8-bit generation, which clears
     /// the node states) answers exactly like a fresh one, in every mode.
+    #[test]
+    fn guidance_as_steps_is_the_same_search() {
+        // Random maps, guidance and queries, one searcher reused across both modes: the steps
+        // give the closed set, path, cost and expansions of their values, bit for bit.
+        let mut rng = crate::rng::SplitMix64::new(11);
+        for size in [(9, 7), (31, 24), (64, 64)] {
+            let grid = Grid::from_fn(size.0, size.1, |_| !rng.chance(0.3)).unwrap();
+            let cells: Vec<Cell> = (0..grid.len())
+                .filter(|&i| grid.free_cells()[i] != 0)
+                .map(|i| grid.cell(i))
+                .collect();
+            let steps: Vec<u16> = (0..grid.len())
+                .map(|_| 1 + rng.below(u16::MAX as u64) as u16)
+                .collect();
+            let values: Vec<f32> = steps.iter().map(|&k| crate::cost::from_u16(k)).collect();
+            let mut sr = Searcher::new(&grid);
+            for q in 0..20 {
+                let s = cells[rng.below(cells.len() as u64) as usize];
+                let t = cells[rng.below(cells.len() as u64) as usize];
+                let alpha = [DEFAULT_ALPHA, 0.0, 1.0, 0.8][q % 4];
+                let p = SearchParams::default();
+                let a = sr
+                    .search(
+                        s,
+                        t,
+                        Mode::GuidedSteps {
+                            steps: &steps,
+                            alpha,
+                        },
+                        &p,
+                        &mut NoObserver,
+                    )
+                    .unwrap();
+                let b = sr
+                    .search(
+                        s,
+                        t,
+                        Mode::Guided {
+                            cost: &values,
+                            alpha,
+                        },
+                        &p,
+                        &mut NoObserver,
+                    )
+                    .unwrap();
+                assert_eq!(
+                    (a.found, &a.path, a.cost.to_bits(), a.expansions, &a.closed),
+                    (b.found, &b.path, b.cost.to_bits(), b.expansions, &b.closed),
+                    "{size:?} query {q}"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn bad_guidance_steps_are_refused() {
+        let grid = Grid::from_fn(5, 4, |_| true).unwrap();
+        let mut sr = Searcher::new(&grid);
+        let (s, t) = (Cell::new(0, 0), Cell::new(4, 3));
+        let p = SearchParams::default();
+        let mut steps = vec![7u16; 20];
+        steps[13] = 0;
+        match sr.search(
+            s,
+            t,
+            Mode::GuidedSteps {
+                steps: &steps,
+                alpha: 0.5,
+            },
+            &p,
+            &mut NoObserver,
+        ) {
+            Err(PlanError::GuidanceValue { index: 13, value }) => assert_eq!(value, 0.0),
+            other => panic!("expected a bad guidance value at 13, got {other:?}"),
+        }
+        match sr.search(
+            s,
+            t,
+            Mode::GuidedSteps {
+                steps: &steps[..19],
+                alpha: 0.5,
+            },
+            &p,
+            &mut NoObserver,
+        ) {
+            Err(PlanError::GuidanceSize {
+                expected: 20,
+                actual: 19,
+            }) => {}
+            other => panic!("expected a size error, got {other:?}"),
+        }
+        steps[13] = 1;
+        match sr.search(
+            s,
+            t,
+            Mode::GuidedSteps {
+                steps: &steps,
+                alpha: 1.5,
+            },
+            &p,
+            &mut NoObserver,
+        ) {
+            Err(PlanError::BadParameter(m)) => assert_eq!(m, "alpha must be in [0, 1], got 1.5"),
+            other => panic!("expected a bad alpha, got {other:?}"),
+        }
+        assert!(
+            sr.search(
+                s,
+                t,
+                Mode::GuidedSteps {
+                    steps: &steps,
+                    alpha: 0.5
+                },
+                &p,
+                &mut NoObserver
+            )
+            .unwrap()
+            .found
+        );
+    }
+
     #[test]
     fn reused_searcher_matches_fresh_searcher() {
         let mut rng = crate::rng::SplitMix64::new(3);

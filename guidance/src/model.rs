@@ -374,16 +374,39 @@ impl GuidanceModel {
         start: Cell,
         goal: Cell,
     ) -> Result<(Vec<f32>, InferStats), GuidanceError> {
+        self.infer_into(grid, start, goal, vitastar_core::cost::snap)
+    }
+
+    /// The guidance as cost-grid steps (`vitastar_core::cost::to_u16`: step k is the value
+    /// `from_u16(k)` that [`Self::infer`] returns for the cell), the form it travels in. It
+    /// saves a pass over the map and a buffer of `4·w·h` bytes where only the steps are needed.
+    pub fn infer_steps_with_stats(
+        &self,
+        grid: &Grid,
+        start: Cell,
+        goal: Cell,
+    ) -> Result<(Vec<u16>, InferStats), GuidanceError> {
+        self.infer_into(grid, start, goal, vitastar_core::cost::to_u16)
+    }
+
+    /// Runs the model and maps each (finite) output value of the map's cells through `out`.
+    fn infer_into<T>(
+        &self,
+        grid: &Grid,
+        start: Cell,
+        goal: Cell,
+        out: impl Fn(f32) -> T,
+    ) -> Result<(Vec<T>, InferStats), GuidanceError> {
         let t0 = Instant::now();
         let (w, h) = (grid.width, grid.height);
         let (input, (pw, ph)) = self.input_tensor(grid, start, goal)?;
         let t_feat = t0.elapsed();
         let (plan, prepare) = self.plan((pw, ph))?;
         let t1 = Instant::now();
-        let out = self.execute(&plan, input, pw, ph)?;
+        let result = self.execute(&plan, input, pw, ph)?;
         let run = t1.elapsed();
         let t2 = Instant::now();
-        let values = out
+        let values = result
             .as_slice::<f32>()
             .map_err(|e| GuidanceError::Inference {
                 stage: "reading the output",
@@ -392,17 +415,18 @@ impl GuidanceModel {
         let mut cost = Vec::with_capacity(w as usize * h as usize);
         for r in 0..h as usize {
             let row = &values[r * pw as usize..r * pw as usize + w as usize];
-            for (c, &v) in row.iter().enumerate() {
-                if !v.is_finite() {
-                    return Err(GuidanceError::NonFinite {
-                        index: r * w as usize + c,
-                        col: c as u32,
-                        row: r as u32,
-                        value: v,
-                    });
-                }
-                cost.push(vitastar_core::cost::snap(v));
+            // Checked a row at a time without early exits, so that the check and the mapping
+            // vectorise; the bad cell is looked for only when there is one.
+            if !row.iter().fold(true, |ok, v| ok & v.is_finite()) {
+                let c = row.iter().position(|v| !v.is_finite()).unwrap_or(0);
+                return Err(GuidanceError::NonFinite {
+                    index: r * w as usize + c,
+                    col: c as u32,
+                    row: r as u32,
+                    value: row[c],
+                });
             }
+            cost.extend(row.iter().map(|&v| out(v)));
         }
         let output = t2.elapsed();
         Ok((

@@ -96,6 +96,41 @@ fn check_against_torch(name: &str, threads: usize) {
 }
 
 #[test]
+fn steps_are_the_values_on_the_cost_grid() {
+    // What guidance-inference sends (steps) decodes to exactly what the CLI plans with (values),
+    // for both kinds of model; and the NaN model fails the same way through either call.
+    let c = case();
+    for name in ["tiny_vit", "tiny_cnn"] {
+        let model = load(name, 1).unwrap();
+        let values = model.infer(&c.grid, c.start, c.goal).unwrap();
+        let (steps, stats) = model
+            .infer_steps_with_stats(&c.grid, c.start, c.goal)
+            .unwrap();
+        assert_eq!(stats.padded, (64, 48));
+        assert_eq!(steps.len(), values.len());
+        for (i, (&k, &v)) in steps.iter().zip(&values).enumerate() {
+            assert!(k >= 1, "{name}: step 0 at {i}");
+            assert_eq!(
+                vitastar_core::cost::from_u16(k).to_bits(),
+                v.to_bits(),
+                "{name}: cell {i}"
+            );
+        }
+        assert!(
+            steps.iter().any(|&k| k != steps[0]),
+            "{name}: constant output"
+        );
+    }
+    let nan = load("nan", 1).unwrap();
+    match nan.infer_steps_with_stats(&c.grid, c.start, c.goal) {
+        Err(GuidanceError::NonFinite {
+            index: 0, value, ..
+        }) => assert!(value.is_nan()),
+        other => panic!("expected NonFinite at 0, got {:?}", other.err()),
+    }
+}
+
+#[test]
 fn vit_output_equals_torch() {
     check_against_torch("tiny_vit", 1);
 }

@@ -68,8 +68,22 @@ fn is_map_marker(b: u8) -> bool {
 
 /// Decodes a message strictly: version first, then the whole message, then no trailing bytes.
 pub fn decode<T: Message>(bytes: &[u8]) -> Result<T, CodecError> {
+    decode_as(bytes, T::NAME)
+}
+
+/// [`decode`] for a message type that borrows from the payload (its byte buffers are slices
+/// of `bytes`, not copies), e.g. [`crate::guidance::GuidanceReplyRef`]. `name` names it in
+/// errors.
+pub fn decode_borrowed<'a, T: Deserialize<'a>>(
+    bytes: &'a [u8],
+    name: &'static str,
+) -> Result<T, CodecError> {
+    decode_as(bytes, name)
+}
+
+fn decode_as<'a, T: Deserialize<'a>>(bytes: &'a [u8], name: &'static str) -> Result<T, CodecError> {
     if bytes.is_empty() {
-        return Err(CodecError::Empty { message: T::NAME });
+        return Err(CodecError::Empty { message: name });
     }
     if !is_map_marker(bytes[0]) {
         return Err(CodecError::NoVersion {
@@ -102,18 +116,18 @@ pub fn decode<T: Message>(bytes: &[u8]) -> Result<T, CodecError> {
     let msg = {
         let mut de = rmp_serde::Deserializer::from_read_ref(bytes);
         T::deserialize(&mut de).map_err(|e| CodecError::Malformed {
-            message: T::NAME,
+            message: name,
             detail: e.to_string(),
         })?
     };
     // 3. Nothing after it.
     let used = value_len(bytes).ok_or_else(|| CodecError::Malformed {
-        message: T::NAME,
+        message: name,
         detail: "truncated msgpack value".into(),
     })?;
     if used < bytes.len() {
         return Err(CodecError::TrailingBytes {
-            message: T::NAME,
+            message: name,
             count: bytes.len() - used,
         });
     }

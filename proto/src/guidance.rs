@@ -96,42 +96,45 @@ impl GuidanceReply {
 
     /// Unpacks the cost bytes; fails when the length is not `2 * width * height` or a step is 0.
     pub fn values(&self) -> Result<Vec<f32>, crate::ErrorReply> {
-        let malformed = |m: String| crate::ErrorReply::new(crate::ErrorCode::MalformedPayload, m);
-        // u128 arithmetic: any width and height from the wire fit (no overflow).
-        let n = self.width as u128 * self.height as u128;
-        if self.cost.len() as u128 != n * 2 {
-            return Err(malformed(format!(
-                "guidance has {} bytes, expected 2 x {} x {} = {}",
-                self.cost.len(),
-                self.width,
-                self.height,
-                n * 2
-            )));
+        unpack(&self.cost, self.width, self.height)
+    }
+
+    /// The cost-grid steps (what `vitastar_core::Mode::GuidedSteps` searches on); fails as
+    /// [`Self::values`] does.
+    pub fn steps(&self) -> Result<Vec<u16>, crate::ErrorReply> {
+        unpack_steps(&self.cost, self.width, self.height)
+    }
+
+    /// A reply carrying `steps`, the guidance as cost-grid steps (e.g. straight from
+    /// `GuidanceModel::infer_steps_with_stats`): the bytes are the steps' little-endian
+    /// form, with no conversion of values.
+    pub fn from_steps(
+        map_id: impl Into<String>,
+        map_revision: u64,
+        model: impl Into<String>,
+        width: u32,
+        height: u32,
+        steps: &[u16],
+        inference_ms: f64,
+    ) -> Self {
+        #[cfg(target_endian = "little")]
+        // SAFETY: any u16 slice is a valid byte slice of twice its length (u8 has alignment 1),
+        // and on a little-endian target its bytes are the steps' little-endian form.
+        let cost =
+            unsafe { std::slice::from_raw_parts(steps.as_ptr().cast::<u8>(), steps.len() * 2) }
+                .to_vec();
+        #[cfg(not(target_endian = "little"))]
+        let cost = steps.iter().flat_map(|k| k.to_le_bytes()).collect();
+        Self {
+            version: PROTOCOL_VERSION,
+            map_id: map_id.into(),
+            map_revision,
+            model: model.into(),
+            width,
+            height,
+            cost,
+            inference_ms,
         }
-        let mut values = vec![0f32; n as usize];
-        // SAFETY: as in `pack`: whole, aligned u16s only.
-        let (head, steps, _) = unsafe { self.cost.align_to::<u16>() };
-        if head.is_empty() {
-            for (v, &k) in values.iter_mut().zip(steps) {
-                *v = vitastar_core::cost::from_u16(u16::from_le(k));
-            }
-        } else {
-            for (v, b) in values.iter_mut().zip(self.cost.chunks_exact(2)) {
-                *v = vitastar_core::cost::from_u16(u16::from_le_bytes([b[0], b[1]]));
-            }
-        }
-        // Step 0 (value 0) is not a guidance value. Checked a block at a time without early
-        // exits, so that it vectorises; the cell is looked for only when there is one.
-        if values
-            .chunks(4096)
-            .any(|b| b.iter().fold(false, |zero, &v| zero | (v == 0.0)))
-            && let Some(i) = values.iter().position(|&v| v == 0.0)
-        {
-            return Err(malformed(format!(
-                "guidance value 0 at cell {i} (steps are 1..=65535)"
-            )));
-        }
-        Ok(values)
     }
 
     pub fn new(
@@ -162,4 +165,79 @@ impl Message for GuidanceReply {
     fn encoded_size_hint(&self) -> usize {
         self.cost.len() + self.map_id.len() + self.model.len() + 128
     }
+}
+
+/// A [`GuidanceReply`] read in place: `cost` is a slice of the received payload, so a reply of
+/// several MB is unpacked into values with no copy of its bytes first. Decode it with
+/// [`GuidanceReplyRef::decode`] (the same strict checks as [`crate::decode`]).
+#[derive(Clone, Debug, PartialEq, Deserialize)]
+pub struct GuidanceReplyRef<'a> {
+    pub version: u16,
+    pub map_id: String,
+    pub map_revision: u64,
+    pub model: String,
+    pub width: u32,
+    pub height: u32,
+    #[serde(borrow, with = "serde_bytes")]
+    pub cost: &'a [u8],
+    pub inference_ms: f64,
+}
+
+impl<'a> GuidanceReplyRef<'a> {
+    /// Decodes a [`GuidanceReply`] payload without copying its cost bytes.
+    pub fn decode(bytes: &'a [u8]) -> Result<Self, crate::CodecError> {
+        crate::codec::decode_borrowed(bytes, GuidanceReply::NAME)
+    }
+
+    /// [`GuidanceReply::values`].
+    pub fn values(&self) -> Result<Vec<f32>, crate::ErrorReply> {
+        unpack(self.cost, self.width, self.height)
+    }
+
+    /// [`GuidanceReply::steps`].
+    pub fn steps(&self) -> Result<Vec<u16>, crate::ErrorReply> {
+        unpack_steps(self.cost, self.width, self.height)
+    }
+}
+
+/// The `width * height` little-endian u16 grid steps of `cost`; fails when the length is not
+/// `2 * width * height` or a step is 0.
+fn unpack_steps(cost: &[u8], width: u32, height: u32) -> Result<Vec<u16>, crate::ErrorReply> {
+    let malformed = |m: String| crate::ErrorReply::new(crate::ErrorCode::MalformedPayload, m);
+    // u128 arithmetic: any width and height from the wire fit (no overflow).
+    let n = width as u128 * height as u128;
+    if cost.len() as u128 != n * 2 {
+        return Err(malformed(format!(
+            "guidance has {} bytes, expected 2 x {} x {} = {}",
+            cost.len(),
+            width,
+            height,
+            n * 2
+        )));
+    }
+    // Written once, by an exact-size iterator (no zeroing first); it vectorises.
+    let steps: Vec<u16> = cost
+        .chunks_exact(2)
+        .map(|b| u16::from_le_bytes([b[0], b[1]]))
+        .collect();
+    // Step 0 (value 0) is not a guidance value. Checked a block at a time without early
+    // exits, so that it vectorises; the cell is looked for only when there is one.
+    if steps
+        .chunks(4096)
+        .any(|b| b.iter().fold(false, |zero, &k| zero | (k == 0)))
+        && let Some(i) = steps.iter().position(|&k| k == 0)
+    {
+        return Err(malformed(format!(
+            "guidance value 0 at cell {i} (steps are 1..=65535)"
+        )));
+    }
+    Ok(steps)
+}
+
+/// The values of `width * height` little-endian u16 grid steps (see [`unpack_steps`]).
+fn unpack(cost: &[u8], width: u32, height: u32) -> Result<Vec<f32>, crate::ErrorReply> {
+    Ok(unpack_steps(cost, width, height)?
+        .into_iter()
+        .map(vitastar_core::cost::from_u16)
+        .collect())
 }

@@ -36,7 +36,7 @@ mod codec;
 pub use codec::{CodecError, ENCODING_SCHEMA, Message, decode, encode};
 pub use error::{ErrorCode, ErrorReply};
 pub use guidance::GridOptionsMsg;
-pub use guidance::{GuidanceReply, GuidanceRequest};
+pub use guidance::{GuidanceReply, GuidanceReplyRef, GuidanceRequest};
 pub use keys::KeyError;
 pub use map::{MapAck, MapChanged, MapInfoMsg, MapList, MapMsg, MapSummary};
 pub use plan::{CellMsg, ParamError, Plan, PlanRequest, PlanTimings, Planner, PoseMsg, PoseSpec};

@@ -117,6 +117,44 @@ fn guidance_messages() {
         "u16 little-endian grid steps"
     );
     assert_eq!(reply.values().unwrap(), vec![half, one]);
+    // The same reply built from its steps, and read in place (no copy of the cost bytes).
+    let from_steps = GuidanceReply::from_steps("maze", 1, "vit", 2, 1, &[0x8000, 0xffff], 12.5);
+    assert_eq!(from_steps, reply);
+    assert_eq!(reply.steps().unwrap(), vec![0x8000, 0xffff]);
+    let golden = std::fs::read(fixture_path("guidance_reply")).unwrap();
+    let view = GuidanceReplyRef::decode(&golden).unwrap();
+    assert_eq!(view.cost.as_ptr_range(), {
+        let at = golden.len() - 4 - 9 - "inference_ms".len() - 1;
+        golden[at..at + 4].as_ptr_range()
+    });
+    assert_eq!(
+        (view.map_id.as_str(), view.map_revision, view.model.as_str()),
+        ("maze", 1, "vit")
+    );
+    assert_eq!((view.width, view.height, view.inference_ms), (2, 1, 12.5));
+    assert_eq!(view.values().unwrap(), vec![half, one]);
+    assert_eq!(view.steps().unwrap(), vec![0x8000, 0xffff]);
+    // Read in place, it is checked as strictly as `decode` checks a message.
+    let mut trailing = golden.clone();
+    trailing.push(0xc0);
+    assert_eq!(
+        GuidanceReplyRef::decode(&trailing).unwrap_err().to_string(),
+        "1 trailing bytes after a GuidanceReply"
+    );
+    let other = encode(&GuidanceRequest::new(
+        "maze",
+        1,
+        grid,
+        CellMsg { col: 1, row: 2 },
+        CellMsg { col: 3, row: 4 },
+    ))
+    .unwrap();
+    assert!(
+        GuidanceReplyRef::decode(&other)
+            .unwrap_err()
+            .to_string()
+            .starts_with("malformed GuidanceReply: "),
+    );
     // Off-grid and out-of-range values go to the nearest step.
     assert_eq!(
         GuidanceReply::pack(&[0.5, 0.0, 2.0, f32::NAN]),
@@ -147,6 +185,15 @@ fn guidance_messages() {
     assert_eq!(
         e.message,
         "guidance value 0 at cell 1 (steps are 1..=65535)"
+    );
+    assert_eq!(bad.steps().unwrap_err(), e);
+    let bytes = encode(&bad).unwrap();
+    assert_eq!(
+        GuidanceReplyRef::decode(&bytes)
+            .unwrap()
+            .steps()
+            .unwrap_err(),
+        e
     );
 }
 

@@ -29,7 +29,7 @@ use vitastar_core::plan::{PlanOptions, locate, plan_cells, resolve_goal};
 use vitastar_core::{Cell, Endpoint, GridOptions, Mode, PlanningMap, Pose2, Searcher};
 use vitastar_proto::convert::plan_to_msg;
 use vitastar_proto::{
-    CellMsg, ErrorCode, ErrorReply, GuidanceReply, GuidanceRequest, MapChanged, MapMsg, Plan,
+    CellMsg, ErrorCode, ErrorReply, GuidanceReplyRef, GuidanceRequest, MapChanged, MapMsg, Plan,
     PlanRequest, PlanTimings, Planner, PoseSpec, RobotGoal, RobotPlan, RobotPose, decode, encode,
     keys,
 };
@@ -67,7 +67,7 @@ pub struct Args {
     /// How long to wait for guidance-inference, milliseconds.
     #[arg(long, default_value_t = 10000, env = "VITASTAR_GUIDANCE_TIMEOUT_MS")]
     pub guidance_timeout_ms: u64,
-    /// Number of guidance maps kept for repeated queries (each 4 bytes a cell).
+    /// Number of guidance maps kept for repeated queries (each 2 bytes a cell: 1.2 MB at 760²).
     #[arg(long, default_value_t = 8, env = "VITASTAR_GUIDANCE_CACHE")]
     pub guidance_cache: usize,
 }
@@ -97,7 +97,7 @@ struct State {
     maps: Mutex<HashMap<String, Arc<CachedMap>>>,
     /// One fetch at a time per map id.
     fetch_locks: Mutex<HashMap<String, Arc<tokio::sync::Mutex<()>>>>,
-    guidance: Mutex<VecDeque<(GuidanceKey, Arc<Vec<f32>>)>>,
+    guidance: Mutex<VecDeque<(GuidanceKey, Arc<Vec<u16>>)>>,
     poses: Mutex<HashMap<String, RobotPose>>,
 }
 
@@ -138,7 +138,20 @@ pub async fn serve(
         guidance: Mutex::default(),
         poses: Mutex::default(),
     });
-    let plan_q = session.declare_queryable(keys::PLAN).await.map_err(zerr)?;
+    // Each query is answered in a task of its own, spawned from the queryable's callback (on
+    // Zenoh's receiving thread): no hand-over through this loop on a query's way in.
+    let plan_q = {
+        let st = state.clone();
+        let rt = tokio::runtime::Handle::current();
+        session
+            .declare_queryable(keys::PLAN)
+            .callback(move |q| {
+                let st = st.clone();
+                rt.spawn(async move { answer(&st, q).await });
+            })
+            .await
+            .map_err(zerr)?
+    };
     let changed = session
         .declare_subscriber(keys::MAP_CHANGED_ANY)
         .await
@@ -157,11 +170,6 @@ pub async fn serve(
     loop {
         tokio::select! {
             _ = &mut shutdown => break,
-            q = plan_q.recv_async() => {
-                let Ok(q) = q else { break };
-                let st = state.clone();
-                tokio::spawn(async move { answer(&st, q).await });
-            }
             s = changed.recv_async() => {
                 let Ok(s) = s else { break };
                 match decode::<MapChanged>(&s.payload().to_bytes()) {
@@ -192,6 +200,7 @@ pub async fn serve(
             }
         }
     }
+    drop(plan_q);
     info!("astar-search stopped");
     Ok(())
 }
@@ -265,7 +274,7 @@ async fn plan(st: &State, req: &PlanRequest) -> Result<Plan, ErrorReply> {
     let alpha = st.args.alpha;
     let goal_spec = req.goal;
     let map2 = map.clone();
-    let out = tokio::task::spawn_blocking(move || {
+    let out = vitastar_svc::run_blocking(move || {
         let mut searcher = map2
             .searchers
             .lock()
@@ -273,8 +282,8 @@ async fn plan(st: &State, req: &PlanRequest) -> Result<Plan, ErrorReply> {
             .pop()
             .unwrap_or_else(|| Searcher::new(&map2.map.grid));
         let mode = match &guidance {
-            Some(c) => Mode::Guided {
-                cost: c.as_slice(),
+            Some(c) => Mode::GuidedSteps {
+                steps: c.as_slice(),
                 alpha,
             },
             None => Mode::AStar,
@@ -420,7 +429,7 @@ async fn get_guidance(
     planner: Planner,
     start: Cell,
     goal: Cell,
-) -> Result<(Arc<Vec<f32>>, f64), ErrorReply> {
+) -> Result<(Arc<Vec<u16>>, f64), ErrorReply> {
     let k: GuidanceKey = (
         map.id.clone(),
         map.revision,
@@ -457,7 +466,9 @@ async fn get_guidance(
         &format!("guidance-inference ({planner})"),
     )
     .await?;
-    let rep: GuidanceReply = decode(&bytes.to_bytes()).map_err(ErrorReply::from)?;
+    // Read in place: the cost steps are unpacked straight from the received payload.
+    let payload = bytes.to_bytes();
+    let rep = GuidanceReplyRef::decode(&payload).map_err(ErrorReply::from)?;
     if rep.map_id != map.id
         || rep.map_revision != map.revision
         || rep.width != map.map.info.width
@@ -478,7 +489,8 @@ async fn get_guidance(
             ),
         ));
     }
-    let values = Arc::new(rep.values()?);
+    // Kept as cost-grid steps: the search reads them straight into its buffer.
+    let values = Arc::new(rep.steps()?);
     // Where a guided query's time goes: the service's inference against the whole round trip
     // (request, inference, reply through the router, decoding).
     debug!(

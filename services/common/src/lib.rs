@@ -278,3 +278,36 @@ pub async fn close(session: Session) {
 pub fn zerr(e: zenoh::Error) -> anyhow::Error {
     anyhow::anyhow!("{e}")
 }
+
+/// Runs CPU-bound work (a model inference, a search) from a task and returns its result.
+///
+/// On a multi-threaded runtime the work runs on the calling thread
+/// ([`tokio::task::block_in_place`]): the runtime moves this worker's other tasks to another
+/// thread, and the query's own path waits for no thread wake-up to start the work and none to
+/// resume after it (two hand-overs of `spawn_blocking`, each a wake-up of a sleeping thread,
+/// which on a loaded 2-core machine costs tens to hundreds of microseconds). On a
+/// current-thread runtime, where that is not allowed, it goes to the blocking pool. `Err` only
+/// when the work panicked.
+pub async fn run_blocking<R: Send + 'static>(
+    work: impl FnOnce() -> R + Send + 'static,
+) -> Result<R, String> {
+    use tokio::runtime::{Handle, RuntimeFlavor};
+    if Handle::current().runtime_flavor() == RuntimeFlavor::MultiThread {
+        std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+            tokio::task::block_in_place(work)
+        }))
+        .map_err(|p| panic_text(&p))
+    } else {
+        tokio::task::spawn_blocking(work)
+            .await
+            .map_err(|e| e.to_string())
+    }
+}
+
+fn panic_text(p: &Box<dyn std::any::Any + Send>) -> String {
+    match (p.downcast_ref::<&str>(), p.downcast_ref::<String>()) {
+        (Some(s), _) => format!("panicked: {s}"),
+        (_, Some(s)) => format!("panicked: {s}"),
+        _ => "panicked".into(),
+    }
+}

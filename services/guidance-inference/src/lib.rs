@@ -8,11 +8,13 @@
 //!
 //! Replies: a [`GuidanceReply`] (16-bit cost-grid steps, image order), or an [`ErrorReply`]:
 //! unknown map, revision mismatch, start/goal off the map, inference failure, malformed request.
-//! Inference runs on the blocking thread pool, at most `--workers` at a time.
+//! At most `--workers` inferences run at a time; up to `--max-pending` queries (256) wait or
+//! run at once, and more are refused with `SERVICE_UNAVAILABLE`.
 
 use std::collections::HashMap;
 use std::future::Future;
 use std::path::PathBuf;
+use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
@@ -62,6 +64,9 @@ pub struct Args {
     /// How long to wait for map-ingest, milliseconds.
     #[arg(long, default_value_t = 3000, env = "VITASTAR_MAP_TIMEOUT_MS")]
     pub map_timeout_ms: u64,
+    /// Most queries waiting or running at once; more are answered SERVICE_UNAVAILABLE at once.
+    #[arg(long, default_value_t = 256, value_parser = clap::value_parser!(u32).range(1..), env = "VITASTAR_MAX_PENDING")]
+    pub max_pending: u32,
 }
 
 type GridKey = (String, u64, [u64; 3]);
@@ -72,6 +77,8 @@ struct State {
     grids: Mutex<HashMap<GridKey, Arc<Grid>>>,
     fetch: tokio::sync::Mutex<()>,
     slots: Arc<tokio::sync::Semaphore>,
+    /// Queries received and not yet answered.
+    pending: AtomicUsize,
 }
 
 /// Loads the models named by the arguments, keyed by kind.
@@ -128,65 +135,60 @@ pub async fn serve(
     shutdown: impl Future<Output = ()>,
 ) -> anyhow::Result<()> {
     let zerr = vitastar_svc::zerr;
-    let (tx, mut rx) = tokio::sync::mpsc::channel::<(Arc<GuidanceModel>, Query)>(256);
-    let mut queryables = Vec::new();
-    for (kind, model) in &models {
-        let key = keys::guidance(kind)?;
-        let tx = tx.clone();
-        let model = model.clone();
-        // One callback per model: it only forwards the query to the serving loop.
-        let q = session
-            .declare_queryable(key.clone())
-            .callback(move |q| {
-                if tx.try_send((model.clone(), q)).is_err() {
-                    warn!("guidance queue full or closed, query dropped");
-                }
-            })
-            .await
-            .map_err(zerr)?;
-        info!(%key, "serving guidance");
-        queryables.push(q);
-    }
-    drop(tx);
-    let changed = session
-        .declare_subscriber(keys::MAP_CHANGED_ANY)
-        .await
-        .map_err(zerr)?;
-    let _token = vitastar_svc::declare_alive(&session, keys::service::GUIDANCE_INFERENCE).await?;
     let state = Arc::new(State {
         session: session.clone(),
         slots: Arc::new(tokio::sync::Semaphore::new(args.workers.max(1))),
         args,
         grids: Mutex::default(),
         fetch: tokio::sync::Mutex::new(()),
+        pending: AtomicUsize::new(0),
     });
+    let rt = tokio::runtime::Handle::current();
+    let mut queryables = Vec::new();
+    for (kind, model) in &models {
+        let key = keys::guidance(kind)?;
+        let (st, model, rt) = (state.clone(), model.clone(), rt.clone());
+        // Each query is answered in a task of its own, spawned from the queryable's callback
+        // (on Zenoh's receiving thread): no hand-over through the serving loop on its way in.
+        let q = session
+            .declare_queryable(key.clone())
+            .callback(move |q| {
+                let (st, model) = (st.clone(), model.clone());
+                // Queries past the bound are refused at once instead of queueing without end.
+                let max = st.args.max_pending as usize;
+                if st.pending.fetch_add(1, Ordering::SeqCst) >= max {
+                    st.pending.fetch_sub(1, Ordering::SeqCst);
+                    warn!("{max} guidance queries waiting or running, one refused");
+                    rt.spawn(async move {
+                        let e = ErrorReply::new(
+                            ErrorCode::ServiceUnavailable,
+                            format!(
+                                "guidance-inference is busy ({max} queries waiting or running)"
+                            ),
+                        );
+                        reply::err(&q, &e).await;
+                    });
+                    return;
+                }
+                rt.spawn(async move {
+                    let _pending = Pending(&st.pending);
+                    respond(&st, &model, q).await;
+                });
+            })
+            .await
+            .map_err(zerr)?;
+        info!(%key, "serving guidance");
+        queryables.push(q);
+    }
+    let changed = session
+        .declare_subscriber(keys::MAP_CHANGED_ANY)
+        .await
+        .map_err(zerr)?;
+    let _token = vitastar_svc::declare_alive(&session, keys::service::GUIDANCE_INFERENCE).await?;
     tokio::pin!(shutdown);
     loop {
         tokio::select! {
             _ = &mut shutdown => break,
-            item = rx.recv() => {
-                let Some((model, q)) = item else { break };
-                let st = state.clone();
-                tokio::spawn(async move {
-                    let t0 = Instant::now();
-                    match answer(&st, &model, &q).await {
-                        Ok(rep) => {
-                            let t1 = Instant::now();
-                            reply::ok(&q, &rep).await;
-                            // Where an answer's time goes: the model, and the rest (request,
-                            // grid, queueing) before the reply; encoding and sending it.
-                            debug!(
-                                model = rep.model,
-                                inference_ms = rep.inference_ms,
-                                answer_ms = (t1 - t0).as_secs_f64() * 1e3,
-                                reply_ms = t1.elapsed().as_secs_f64() * 1e3,
-                                "guidance sent"
-                            );
-                        }
-                        Err(e) => reply::err(&q, &e).await,
-                    }
-                });
-            }
             s = changed.recv_async() => {
                 let Ok(s) = s else { break };
                 if let Ok(c) = decode::<MapChanged>(&s.payload().to_bytes()) {
@@ -198,6 +200,36 @@ pub async fn serve(
     drop(queryables);
     info!("guidance-inference stopped");
     Ok(())
+}
+
+/// Counts a query as pending until dropped (also when its task is cancelled or panics).
+struct Pending<'a>(&'a AtomicUsize);
+
+impl Drop for Pending<'_> {
+    fn drop(&mut self) {
+        self.0.fetch_sub(1, Ordering::SeqCst);
+    }
+}
+
+/// Answers one guidance query: the guidance, or an error reply.
+async fn respond(st: &State, model: &Arc<GuidanceModel>, q: Query) {
+    let t0 = Instant::now();
+    match answer(st, model, &q).await {
+        Ok(rep) => {
+            let t1 = Instant::now();
+            reply::ok(&q, &rep).await;
+            // Where an answer's time goes: the model, and the rest (request, grid, queueing)
+            // before the reply; encoding and sending it.
+            debug!(
+                model = rep.model,
+                inference_ms = rep.inference_ms,
+                answer_ms = (t1 - t0).as_secs_f64() * 1e3,
+                reply_ms = t1.elapsed().as_secs_f64() * 1e3,
+                "guidance sent"
+            );
+        }
+        Err(e) => reply::err(&q, &e).await,
+    }
 }
 
 fn grid_key(map_id: &str, revision: u64, g: &GridOptionsMsg) -> GridKey {
@@ -235,24 +267,29 @@ async fn answer(
     let (w, h) = (grid.width, grid.height);
     let (start, goal) = (req.start.into(), req.goal.into());
     let t = Instant::now();
-    let values = tokio::task::spawn_blocking(move || model2.infer(&grid, start, goal))
-        .await
-        .map_err(|e| ErrorReply::new(ErrorCode::Unknown, format!("inference task failed: {e}")))?
-        .map_err(|e| {
-            let code = match e {
-                vitastar_guidance::GuidanceError::OutsideMap { .. } => ErrorCode::BadRequest,
-                _ => ErrorCode::InferenceFailed,
-            };
-            ErrorReply::new(code, e.to_string())
-        })?;
+    // The model returns the cost-grid steps the reply carries: no pass over the map to pack them.
+    let steps = vitastar_svc::run_blocking(move || {
+        model2
+            .infer_steps_with_stats(&grid, start, goal)
+            .map(|(s, _)| s)
+    })
+    .await
+    .map_err(|e| ErrorReply::new(ErrorCode::Unknown, format!("inference task failed: {e}")))?
+    .map_err(|e| {
+        let code = match e {
+            vitastar_guidance::GuidanceError::OutsideMap { .. } => ErrorCode::BadRequest,
+            _ => ErrorCode::InferenceFailed,
+        };
+        ErrorReply::new(code, e.to_string())
+    })?;
     let inference_ms = t.elapsed().as_secs_f64() * 1e3;
-    Ok(GuidanceReply::new(
+    Ok(GuidanceReply::from_steps(
         req.map_id,
         req.map_revision,
         model.kind(),
         w,
         h,
-        &values,
+        &steps,
         inference_ms,
     ))
 }
