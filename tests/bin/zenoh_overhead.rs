@@ -9,7 +9,8 @@
 //! through the router; the rest of `messaging` is the guidance leg), and `added-x-inf`: per
 //! query, the time over Zenoh less the service's inference against the in-process time less its
 //! inference (what distribution adds, without the spread of the inference time between the two
-//! processes; the search and the rest of the planning are in both).
+//! processes; the search and the rest of the planning are in both). First it prints the floor:
+//! the round trip of a query that astar-search refuses at once.
 //!
 //! Usage: `zenoh-overhead [--queries N] [--planners astar,vit] [--guidance-link]
 //! [--service-cfg KEY:VALUE]...` (build the services with the same profile first; the benchmark
@@ -36,7 +37,7 @@ fn median(v: &mut [f64]) -> f64 {
 async fn main() -> anyhow::Result<()> {
     // The in-process side runs the model as the CLI and guidance-inference do.
     vitastar_core::alloc::keep_heap_memory();
-    let mut queries = 10usize;
+    let mut queries = 25usize;
     let mut planners = vec![Planner::Astar, Planner::Vit];
     let mut guidance_link = false;
     let mut service_cfg = Vec::new();
@@ -64,7 +65,7 @@ async fn main() -> anyhow::Result<()> {
             ),
             "-h" | "--help" => {
                 println!(
-                    "zenoh-overhead [--queries N (default 10)] [--planners astar,vit,cnn (default astar,vit)] [--guidance-link] [--service-cfg KEY:VALUE]...\n  --guidance-link: guidance-inference and astar-search as peers with a direct link (as `vitastar up` runs them)\n  --service-cfg: a Zenoh config entry for every service and the client (repeatable)"
+                    "zenoh-overhead [--queries N (default 25, the paper's pairs per map)] [--planners astar,vit,cnn (default astar,vit)] [--guidance-link] [--service-cfg KEY:VALUE]...\n  --guidance-link: guidance-inference and astar-search as peers with a direct link (as `vitastar up` runs them)\n  --service-cfg: a Zenoh config entry for every service and the client (repeatable)"
                 );
                 return Ok(());
             }
@@ -94,6 +95,28 @@ async fn main() -> anyhow::Result<()> {
             vitastar_guidance::GuidanceModel::load(&path, &Default::default())?,
         ));
     }
+    // The floor: a query astar-search refuses at once (a bad parameter), through the router and
+    // back, with no map, guidance or search; on an idle stack.
+    let mut floor = Vec::new();
+    for _ in 0..30 {
+        let t = Instant::now();
+        match get_one::<vitastar_proto::Plan>(
+            &s,
+            "vitastar/plan?start=none",
+            None,
+            Duration::from_secs(10),
+        )
+        .await?
+        {
+            Got::Err(e) if e.code == vitastar_proto::ErrorCode::BadRequest => {}
+            other => anyhow::bail!("the refused query got {other:?}"),
+        }
+        floor.push(t.elapsed().as_secs_f64() * 1e3);
+    }
+    println!(
+        "floor: a query refused at once, through the router and back: median {:.2} ms (of 30)",
+        median(&mut floor)
+    );
     println!(
         "profile: {}, {} queries per map and planner (medians, ms)",
         profile(),
