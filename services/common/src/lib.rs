@@ -311,3 +311,28 @@ fn panic_text(p: &Box<dyn std::any::Any + Send>) -> String {
         _ => "panicked".into(),
     }
 }
+
+#[cfg(test)]
+mod run_blocking_tests {
+    use super::run_blocking;
+
+    #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+    async fn runs_on_the_calling_thread_of_a_multi_threaded_runtime() {
+        let caller = std::thread::current().id();
+        let ran_on = run_blocking(|| std::thread::current().id()).await.unwrap();
+        assert_eq!(ran_on, caller);
+        let e = run_blocking(|| -> u8 { panic!("boom") }).await.unwrap_err();
+        assert_eq!(e, "panicked: boom");
+        // The runtime still serves tasks afterwards.
+        assert_eq!(tokio::spawn(async { 7 }).await.unwrap(), 7);
+    }
+
+    #[tokio::test(flavor = "current_thread")]
+    async fn goes_to_the_blocking_pool_on_a_current_thread_runtime() {
+        let caller = std::thread::current().id();
+        let ran_on = run_blocking(|| std::thread::current().id()).await.unwrap();
+        assert_ne!(ran_on, caller);
+        let e = run_blocking(|| -> u8 { panic!("boom") }).await.unwrap_err();
+        assert!(e.contains("panicked"), "{e}");
+    }
+}
