@@ -89,17 +89,6 @@ impl Mode<'_> {
     }
 }
 
-/// The guided modes' `alpha` must be in [0, 1].
-fn check_alpha(alpha: f64) -> Result<(), PlanError> {
-    if alpha.is_finite() && (0.0..=1.0).contains(&alpha) {
-        Ok(())
-    } else {
-        Err(PlanError::BadParameter(format!(
-            "alpha must be in [0, 1], got {alpha}"
-        )))
-    }
-}
-
 /// Limits of one search.
 #[derive(Clone, Copy, Debug, Default)]
 pub struct SearchParams {
@@ -558,16 +547,9 @@ impl Searcher {
                 return Err(PlanError::Occupied { which, cell });
             }
         }
-        let n = self.width as usize * self.height as usize;
         let alpha = match mode {
             Mode::GuidedSteps { steps, alpha } => {
-                if steps.len() != n {
-                    return Err(PlanError::GuidanceSize {
-                        expected: n,
-                        actual: steps.len(),
-                    });
-                }
-                check_alpha(alpha)?;
+                self.begin_guided(steps.len(), alpha)?;
                 // Steps 1..=65535 are values in (0, 1]; only step 0 is out. Checked as the
                 // values are checked in `Guided`.
                 if !steps
@@ -583,17 +565,10 @@ impl Searcher {
                         *d = crate::cost::from_u16(k);
                     }
                 }
-                self.guided_g.resize(self.nodes.len(), 0.0);
                 alpha
             }
             Mode::Guided { cost, alpha } => {
-                if cost.len() != n {
-                    return Err(PlanError::GuidanceSize {
-                        expected: n,
-                        actual: cost.len(),
-                    });
-                }
-                check_alpha(alpha)?;
+                self.begin_guided(cost.len(), alpha)?;
                 // Every value in (0, 1] (NaN fails both comparisons, ±inf one), checked a block
                 // at a time without early exits so that the check vectorises; the first bad
                 // value is looked for only when there is one.
@@ -610,7 +585,6 @@ impl Searcher {
                 for (r, dst) in self.guidance_rows().enumerate() {
                     dst.copy_from_slice(&cost[r * w..(r + 1) * w]);
                 }
-                self.guided_g.resize(self.nodes.len(), 0.0);
                 alpha
             }
             _ => 1.0,
@@ -622,6 +596,25 @@ impl Searcher {
                 self.run::<2, O>(start, goal, alpha, params, observer)
             }
         })
+    }
+
+    /// What both guided modes check and size first: `len` guidance entries (one a cell), alpha
+    /// in [0, 1], and the guided g buffer.
+    fn begin_guided(&mut self, len: usize, alpha: f64) -> Result<(), PlanError> {
+        let n = self.width as usize * self.height as usize;
+        if len != n {
+            return Err(PlanError::GuidanceSize {
+                expected: n,
+                actual: len,
+            });
+        }
+        if !(alpha.is_finite() && (0.0..=1.0).contains(&alpha)) {
+            return Err(PlanError::BadParameter(format!(
+                "alpha must be in [0, 1], got {alpha}"
+            )));
+        }
+        self.guided_g.resize(self.nodes.len(), 0.0);
+        Ok(())
     }
 
     /// The rows of the padded guidance buffer that hold the map's cells, in image order (one

@@ -229,16 +229,15 @@ def main(argv=None) -> int:
         t0 = time.time()
         x = torch.from_numpy(build_batch(spec, b.free[idx], b.starts[idx], b.goals[idx], model.size_multiple))
         cost = model(x)[:, 0, :size, :size]
+        target = torch.from_numpy(b.paths[idx].astype(np.float32))
         if args.loss == "quantile":
-            path = torch.from_numpy(b.paths[idx].astype(np.float32))
-            loss = quantile_loss(cost, path, b.free[idx], args.quantile)
+            loss = quantile_loss(cost, target, b.free[idx], args.quantile)
         else:
             ts = time.time()
             closed = guided_search(cost, b.free[idx], b.starts[idx], b.goals[idx], alpha=ALPHA,
                                    tau=default_tau(size), max_expansions=max(1, int(args.tmax * size * size)),
                                    threads=args.threads)
             search_time += time.time() - ts
-            target = torch.from_numpy(b.paths[idx].astype(np.float32))
             if args.dilate_gt:
                 target = dilate_path(target, b.free[idx])
             loss = path_l1(closed, target, args.path_weight)

@@ -68,7 +68,7 @@ fn is_map_marker(b: u8) -> bool {
 
 /// Decodes a message strictly: version first, then the whole message, then no trailing bytes.
 pub fn decode<T: Message>(bytes: &[u8]) -> Result<T, CodecError> {
-    decode_as(bytes, T::NAME)
+    decode_borrowed(bytes, T::NAME)
 }
 
 /// [`decode`] for a message type that borrows from the payload (its byte buffers are slices
@@ -78,10 +78,6 @@ pub fn decode_borrowed<'a, T: Deserialize<'a>>(
     bytes: &'a [u8],
     name: &'static str,
 ) -> Result<T, CodecError> {
-    decode_as(bytes, name)
-}
-
-fn decode_as<'a, T: Deserialize<'a>>(bytes: &'a [u8], name: &'static str) -> Result<T, CodecError> {
     if bytes.is_empty() {
         return Err(CodecError::Empty { message: name });
     }

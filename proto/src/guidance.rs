@@ -125,16 +125,15 @@ impl GuidanceReply {
                 .to_vec();
         #[cfg(not(target_endian = "little"))]
         let cost = steps.iter().flat_map(|k| k.to_le_bytes()).collect();
-        Self {
-            version: PROTOCOL_VERSION,
-            map_id: map_id.into(),
+        Self::with_cost(
+            map_id,
             map_revision,
-            model: model.into(),
+            model,
             width,
             height,
             cost,
             inference_ms,
-        }
+        )
     }
 
     pub fn new(
@@ -146,6 +145,28 @@ impl GuidanceReply {
         values: &[f32],
         inference_ms: f64,
     ) -> Self {
+        let cost = Self::pack(values);
+        Self::with_cost(
+            map_id,
+            map_revision,
+            model,
+            width,
+            height,
+            cost,
+            inference_ms,
+        )
+    }
+
+    /// The reply with the cost bytes already in wire form.
+    fn with_cost(
+        map_id: impl Into<String>,
+        map_revision: u64,
+        model: impl Into<String>,
+        width: u32,
+        height: u32,
+        cost: Vec<u8>,
+        inference_ms: f64,
+    ) -> Self {
         Self {
             version: PROTOCOL_VERSION,
             map_id: map_id.into(),
@@ -153,7 +174,7 @@ impl GuidanceReply {
             model: model.into(),
             width,
             height,
-            cost: Self::pack(values),
+            cost,
             inference_ms,
         }
     }
