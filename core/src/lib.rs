@@ -5,7 +5,8 @@
 //! - [`map`]: map metadata, occupancy maps, world ↔ cell conversion (conventions documented there).
 //! - [`mapio`]: ROS `map_server` YAML + PGM/PNG loading and saving, with its exact semantics.
 //! - [`grid`]: binary grids (thresholding, unknown cells, inflation).
-//! - [`search`]: the one search definition: Dijkstra, exact A*, guided A*.
+//! - [`search`]: the one search definition: Dijkstra, exact A*, guided A*; distance and
+//!   excess-length fields under its moves ([`search::field`], the training target).
 //! - [`alloc`]: glibc allocator settings for planning processes (keep MB-sized buffers).
 //! - [`cost`]: the grid of guidance values (1/65535 steps), exact over the wire.
 //! - [`plan`]: world-coordinate planning queries: tolerance, orientation, typed errors.

@@ -44,6 +44,8 @@ use crate::error::{Endpoint, PlanError};
 use crate::grid::Grid;
 use crate::map::{Cell, MAX_CELLS};
 
+pub mod field;
+
 /// √2, the length of a diagonal move in cells.
 pub const SQRT2: f64 = std::f64::consts::SQRT_2;
 /// Default weight α of `g` in the guided key (Neural A*'s `g_ratio`).

@@ -109,7 +109,8 @@ def test_evaluate_scores_constant_guidance_as_weighted_astar(tiny_data, tmp_path
     assert p.returncode != 0 and "a constant guidance must be in (0, 1], got 0.0" in p.stderr
 
 
-@pytest.mark.parametrize("extra", [["--loss", "quantile", "--quantile", "0.7"], ["--dilate-gt", "--path-weight", "5"]])
+@pytest.mark.parametrize("extra", [["--loss", "quantile", "--quantile", "0.7"], ["--dilate-gt", "--path-weight", "5"],
+                                   ["--loss", "excess", "--excess-scale", "1.5"]])
 def test_train_loss_options_train(tiny_data, tmp_path, extra):
     from vitastar_train.export import load_checkpoint
     from vitastar_train.models import build_model
@@ -119,7 +120,7 @@ def test_train_loss_options_train(tiny_data, tmp_path, extra):
          "--sizes", "32", "--batch", "32:6", "--val-every", "1e9", "--val-maps", "2", "--seed", "5", *extra])
     summary = json.loads((run_dir / "summary.json").read_text())
     assert summary["steps"] == 3
-    assert summary["args"]["loss"] == ("quantile" if "quantile" in extra else "search")
+    assert summary["args"]["loss"] == (extra[1] if extra[0] == "--loss" else "search")
     log = [json.loads(l) for l in (run_dir / "log.jsonl").read_text().splitlines()]
     assert np.isfinite(log[-1]["loss"]) and log[-1]["loss"] > 0
     _, ck = load_checkpoint(run_dir / "best.pt")
@@ -132,7 +133,8 @@ def test_train_loss_options_train(tiny_data, tmp_path, extra):
 def test_train_refuses_bad_loss_parameters(tiny_data, tmp_path):
     for extra, msg in ((["--loss", "quantile", "--quantile", "1.5"], "--quantile must be in (0, 1), got 1.5"),
                        (["--path-weight", "0"], "--path-weight must be positive, got 0.0"),
-                       (["--loss", "quantile", "--dilate-gt"], "--loss quantile takes neither")):
+                       (["--loss", "quantile", "--dilate-gt"], "--loss quantile takes neither"),
+                       (["--loss", "excess", "--excess-scale", "0"], "--excess-scale must be positive, got 0.0")):
         p = subprocess.run([sys.executable, "-m", "vitastar_train.train", "--kind", "cnn", "--data", str(tiny_data),
                             "--out", str(tmp_path / "r"), *extra], cwd=MODELS, capture_output=True, text=True,
                            timeout=600)
@@ -142,13 +144,20 @@ def test_train_refuses_bad_loss_parameters(tiny_data, tmp_path):
 def test_evaluate_path_oracle_is_optimal_with_fewer_expansions(tiny_data, tmp_path):
     out = tmp_path / "eval.json"
     run(["vitastar_train.evaluate", "--data", str(tiny_data), "--split", "val", "--model", "oracle=oracle:0.1",
-         "--model", "band=oracle-band:0.1", "--threads", "1", "--out", str(out)])
+         "--model", "band=oracle-band:0.1", "--model", "excess=oracle-excess:0.5", "--threads", "1", "--out", str(out)])
     g = json.loads(out.read_text())["groups"]["all_032"]
     # The blurred oracle still reaches every goal, never with a path better than optimal.
     assert g["band"]["success"] == 100.0 and g["band"]["mean_cost_ratio"] >= 1.0
     # A cost of 0.1 on the stored optimal path and 1 elsewhere leads the search along that path.
     assert g["oracle"]["opt"] == 100.0 and g["oracle"]["mean_cost_ratio"] == 1.0
     assert g["oracle"]["mean_expansions"] < 0.8 * g["astar"]["mean_expansions"]
+    # The excess-length target (low on every optimal path) keeps almost every path optimal with
+    # fewer expansions still than the single stored path.
+    assert g["excess"]["opt"] >= 95.0 and g["excess"]["mean_cost_ratio"] < 1.001
+    assert g["excess"]["mean_expansions"] < g["oracle"]["mean_expansions"]
     p = subprocess.run([sys.executable, "-m", "vitastar_train.evaluate", "--data", str(tiny_data), "--split", "val",
                         "--model", "bad=oracle:2"], cwd=MODELS, capture_output=True, text=True, timeout=600)
     assert p.returncode != 0 and "the oracle's path value must be in (0, 1], got 2.0" in p.stderr
+    p = subprocess.run([sys.executable, "-m", "vitastar_train.evaluate", "--data", str(tiny_data), "--split", "val",
+                        "--model", "bad=oracle-excess:-1"], cwd=MODELS, capture_output=True, text=True, timeout=600)
+    assert p.returncode != 0 and "the excess oracle's length scale must be positive, got -1.0" in p.stderr

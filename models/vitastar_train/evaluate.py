@@ -9,7 +9,9 @@ For every (family, size) file, every size (all families pooled) and the 32x32 MP
 Models may be checkpoints (.pt), exported ONNX files (.onnx, run with onnxruntime), ``const:V``
 (the same guidance V everywhere: a weighted A*, the untrained baseline) or ``oracle:V`` (V on the
 ground-truth optimal path, 1 elsewhere: not a planner, the ceiling of the paper's training target;
-``oracle-band:V[,W]`` puts W (default V) on the path's 8 neighbours too, a one-cell blur of it).
+``oracle-band:V[,W]`` puts W (default V) on the path's 8 neighbours too, a one-cell blur of it;
+``oracle-excess:T`` is the target of ``--loss excess``, max(1 - exp(-delta / T), 1e-3) with delta the
+excess length of the best path through a cell: low on the cells of every optimal path).
 Exit codes: 0 done, 1 bad arguments or data.
 """
 
@@ -93,11 +95,36 @@ class PathOracle:
         return out
 
 
+class ExcessOracle:
+    """The excess-length target of ``train --loss excess`` as guidance: max(1 - exp(-delta / T),
+    1e-3), delta = d(start, v) + d(v, goal) - d(start, goal) in cells (0 on every cell of every
+    optimal path; 1 on blocked and unreachable cells). Not a planner (it reads two distance
+    fields of the answer): the ceiling of that target."""
+
+    FLOOR = 1e-3
+
+    def __init__(self, scale: float):
+        if not scale > 0.0:
+            raise ValueError(f"the excess oracle's length scale must be positive, got {scale}")
+        self.scale = scale
+
+    def eval(self):
+        return self
+
+    def guidance_for(self, b, idx) -> np.ndarray:
+        from .train import excess_target
+
+        t = excess_target(b.free[idx], b.starts[idx], b.goals[idx], self.scale).numpy()
+        return np.maximum(t, self.FLOOR)
+
+
 def load_any(path: Path):
     if str(path).startswith("const:"):
         return ConstantGuidance(float(str(path)[len("const:"):]))
     if str(path).startswith("oracle:"):
         return PathOracle(float(str(path)[len("oracle:"):]))
+    if str(path).startswith("oracle-excess:"):
+        return ExcessOracle(float(str(path)[len("oracle-excess:"):]))
     if str(path).startswith("oracle-band:"):
         low, _, band = str(path)[len("oracle-band:"):].partition(",")
         return PathOracle(float(low), band=float(band or low))
@@ -116,7 +143,8 @@ def main(argv=None) -> int:
                     help="a model to score (checkpoint .pt, .onnx with its .json manifest, or const:V for the "
                          "same guidance V in (0, 1] everywhere, a weighted A*, or oracle:V for V on the ground-truth path "
                          "and 1 elsewhere, the ceiling of the training target, or oracle-band:V[,W] for V on the path and "
-                         "W (default V) on its 8 neighbours); repeatable")
+                         "W (default V) on its 8 neighbours, or oracle-excess:T for the target of train --loss excess with length "
+                         "scale T cells); repeatable")
     ap.add_argument("--sizes", default=None, help="only these map sizes, comma-separated (default: all)")
     ap.add_argument("--max-maps", type=int, default=None, help="only the first N maps of each file (default: all)")
     ap.add_argument("--max-maps-per-size", default="", metavar="SIZE:N,...",

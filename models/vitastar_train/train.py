@@ -24,6 +24,7 @@ from pathlib import Path
 
 import numpy as np
 import torch
+import vitastar_search
 
 from .data import load_split
 from .features import build_batch
@@ -81,6 +82,22 @@ def quantile_loss(cost: torch.Tensor, path: torch.Tensor, free: np.ndarray, q: f
     return (pin * f).sum() / f.sum().clamp(min=1.0)
 
 
+def excess_target(free: np.ndarray, starts: np.ndarray, goals: np.ndarray, scale: float, threads: int = 1) -> torch.Tensor:
+    """The supervised target 1 - exp(-delta / scale) of every problem (B, H, W), with delta the
+    excess length of the best path through a cell (``vitastar_search.excess``: 0 on every cell
+    of every optimal path, in cells); 1 on blocked and unreachable cells."""
+    d = vitastar_search.excess(np.ascontiguousarray(free, dtype=np.uint8), np.ascontiguousarray(starts, dtype=np.int64),
+                               np.ascontiguousarray(goals, dtype=np.int64), threads=threads)
+    return torch.from_numpy(1.0 - np.exp(-d / scale)).to(torch.float32)
+
+
+def excess_loss(cost: torch.Tensor, target: torch.Tensor, free: np.ndarray) -> torch.Tensor:
+    """Binary cross-entropy of the guidance against the excess target, mean over free cells."""
+    f = torch.from_numpy(np.ascontiguousarray(free, dtype=np.float32))
+    bce = torch.nn.functional.binary_cross_entropy(cost.clamp(1e-6, 1.0 - 1e-6), target, reduction="none")
+    return (bce * f).sum() / f.sum().clamp(min=1.0)
+
+
 def validate(model, val, threads):
     model.eval()
     keys, opt, exp, found = [], [], [], []
@@ -116,11 +133,16 @@ def main(argv=None) -> int:
     ap.add_argument("--dilate-gt", action="store_true",
                     help="train towards the ground-truth path dilated by its 8 neighbours (free cells only), "
                          "Neural A*'s dilate_gt option (default off: the path itself)")
-    ap.add_argument("--loss", choices=["search", "quantile"], default="search",
+    ap.add_argument("--loss", choices=["search", "quantile", "excess"], default="search",
                     help="search: the paper's mean L1 between the differentiable search's closed set and the "
                          "path map (default); quantile: no search, the pinball loss of the guidance itself "
                          "against 1 - 0.9 * path map on free cells, so a cell gets a low cost only where it "
-                         "lies on the optimal path with probability above --quantile")
+                         "lies on the optimal path with probability above --quantile; excess: no search, the "
+                         "cross-entropy of the guidance against 1 - exp(-delta / --excess-scale) on free "
+                         "cells, delta the excess length of the best path through the cell (0 on every "
+                         "optimal path)")
+    ap.add_argument("--excess-scale", type=float, default=0.5,
+                    help="length scale of --loss excess in cells (default 0.5)")
     ap.add_argument("--quantile", type=float, default=0.5,
                     help="the quantile of --loss quantile, in (0, 1) (default 0.5: the median)")
     ap.add_argument("--lr", type=float, default=1e-3, help="RMSprop learning rate (default 1e-3)")
@@ -144,8 +166,10 @@ def main(argv=None) -> int:
         ap.error(f"--quantile must be in (0, 1), got {args.quantile}")
     if args.path_weight <= 0.0:
         ap.error(f"--path-weight must be positive, got {args.path_weight}")
-    if args.loss == "quantile" and (args.dilate_gt or args.path_weight != 1.0):
-        ap.error("--dilate-gt and --path-weight shape the search loss; --loss quantile takes neither")
+    if args.loss != "search" and (args.dilate_gt or args.path_weight != 1.0):
+        ap.error(f"--dilate-gt and --path-weight shape the search loss; --loss {args.loss} takes neither")
+    if not args.excess_scale > 0.0:
+        ap.error(f"--excess-scale must be positive, got {args.excess_scale}")
     torch.set_num_threads(1)
     torch.manual_seed(args.seed)
     rng = np.random.default_rng(args.seed)
@@ -232,6 +256,11 @@ def main(argv=None) -> int:
         target = torch.from_numpy(b.paths[idx].astype(np.float32))
         if args.loss == "quantile":
             loss = quantile_loss(cost, target, b.free[idx], args.quantile)
+        elif args.loss == "excess":
+            ts = time.time()
+            target = excess_target(b.free[idx], b.starts[idx], b.goals[idx], args.excess_scale, args.threads)
+            search_time += time.time() - ts
+            loss = excess_loss(cost, target, b.free[idx])
         else:
             ts = time.time()
             closed = guided_search(cost, b.free[idx], b.starts[idx], b.goals[idx], alpha=ALPHA,

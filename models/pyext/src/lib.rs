@@ -6,6 +6,9 @@
 //! - `guided_grad(free, starts, goals, cost, upstream, alpha=0.5, tau=..., max_expansions=None,
 //!   threads=1)` returns `∂L/∂cost` of Neural A*'s straight-through search given
 //!   `upstream = ∂L/∂closed` (see `grad.rs` for the closed form).
+//! - `excess(free, starts, goals, threads=1)` returns the excess-length field of every problem
+//!   (`vitastar_core::search::field`): float32 (B, H, W), `d(s,v) + d(v,g) − d(s,g)` in cells,
+//!   0 exactly on the cells of optimal paths, `inf` on blocked and unreachable cells.
 //!
 //! Arrays: `free` uint8 (B, H, W), non-zero = free; `cost` float32 (B, H, W) in (0, 1];
 //! `starts`/`goals` int64 (B, 2) as (row, col); `upstream` float64 (B, H, W). Every array must be
@@ -219,6 +222,38 @@ fn guided_grad<'py>(
     Ok(arr.into_pyarray(py))
 }
 
+/// The excess-length field of every problem (`Searcher::excess_field`): float32 (B, H, W) in
+/// cells, 0 on the cells of optimal paths, `inf` on blocked cells and cells the start cannot
+/// reach. A goal the start cannot reach is an error.
+#[pyfunction]
+#[pyo3(signature = (free, starts, goals, threads=1))]
+fn excess<'py>(
+    py: Python<'py>,
+    free: PyReadonlyArray3<'py, u8>,
+    starts: PyReadonlyArray2<'py, i64>,
+    goals: PyReadonlyArray2<'py, i64>,
+    threads: usize,
+) -> PyResult<Bound<'py, numpy::PyArray3<f32>>> {
+    let bt = batch(&free, &starts, &goals, None)?;
+    let (b, h, w) = (bt.b, bt.h, bt.w);
+    let mut fields: Vec<Vec<f32>> = vec![Vec::new(); b];
+    py.allow_threads(|| {
+        parallel(b, threads, &mut fields, |i, out| {
+            let p = bt.problem(i)?;
+            let grid = vitastar_core::Grid::from_free(p.width, p.height, p.free.to_vec())
+                .map_err(|e| format!("problem {i}: {e}"))?;
+            *out = vitastar_core::Searcher::new(&grid)
+                .excess_field(p.start, p.goal)
+                .map_err(|e| format!("problem {i}: {e}"))?;
+            Ok(())
+        })
+    })
+    .map_err(value_err)?;
+    let flat: Vec<f32> = fields.into_iter().flatten().collect();
+    let arr = Array3::from_shape_vec((b, h, w), flat).map_err(value_err)?;
+    Ok(arr.into_pyarray(py))
+}
+
 /// The guidance-model input (float32, (C, H', W')) of `vitastar_core::features::build_input`
 /// for a map `free` (uint8 (H, W), non-zero = free), `start`/`goal` as (row, col), feature spec
 /// name `spec` and size multiple `multiple`. Used to test the Python mirror against the Rust
@@ -259,6 +294,7 @@ fn vitastar_search(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(search, m)?)?;
     m.add_function(wrap_pyfunction!(guided_grad, m)?)?;
     m.add_function(wrap_pyfunction!(features, m)?)?;
+    m.add_function(wrap_pyfunction!(excess, m)?)?;
     m.add(
         "__doc__",
         "ViT-A* training extension: the project's search and its straight-through gradient.",
