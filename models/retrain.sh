@@ -6,8 +6,9 @@
 #   3. exports both to models/{vit,cnn}.onnx with their manifests (onnxruntime checked against
 #      PyTorch), rewrites models/SHA256SUMS,
 #   4. scores plain A*, N-A* (CNN), ViT-A* and the constant-guidance weighted A* (const:0.5) on
-#      the test split (models/eval/test_metrics.{json,txt}), and the path oracles, the training
-#      target itself as guidance (models/eval/oracle_test.{json,txt}),
+#      the test split (models/eval/test_metrics.{json,txt}), and the oracles, the training
+#      targets themselves as guidance: the stored path (exact, blurred) and the excess length
+#      of --loss excess (models/eval/oracle_test.{json,txt}),
 #      and measures training speed, fast search vs the plain-autograd reference
 #      (models/eval/speed.{json,txt}).
 #
@@ -50,7 +51,8 @@ echo "== evaluation (test split)"
 
 echo "== oracles (the training target itself as guidance, exact and blurred; test split)"
 "$PY" -m vitastar_train.evaluate --data "$DATA" --split test --model wastar=const:0.5 --model oracle=oracle:0.1 \
-  --model band=oracle-band:0.1 --model ranked=oracle-band:0.1,0.55 --max-maps-per-size 128:10,256:5 \
+  --model band=oracle-band:0.1 --model ranked=oracle-band:0.1,0.55 --model excess=oracle-excess:0.5 \
+  --max-maps-per-size 128:10,256:5 \
   --out "$ROOT/models/eval/oracle_test.json" | tee "$ROOT/models/eval/oracle_test.txt"
 
 echo "== training speed"
