@@ -144,7 +144,8 @@ def test_train_refuses_bad_loss_parameters(tiny_data, tmp_path):
 def test_evaluate_path_oracle_is_optimal_with_fewer_expansions(tiny_data, tmp_path):
     out = tmp_path / "eval.json"
     run(["vitastar_train.evaluate", "--data", str(tiny_data), "--split", "val", "--model", "oracle=oracle:0.1",
-         "--model", "band=oracle-band:0.1", "--model", "excess=oracle-excess:0.5", "--threads", "1", "--out", str(out)])
+         "--model", "band=oracle-band:0.1", "--model", "excess=oracle-excess:0.5", "--model", "blurred=oracle-excess-blur:0.5,3",
+         "--threads", "1", "--out", str(out)])
     g = json.loads(out.read_text())["groups"]["all_032"]
     # The blurred oracle still reaches every goal, never with a path better than optimal.
     assert g["band"]["success"] == 100.0 and g["band"]["mean_cost_ratio"] >= 1.0
@@ -155,9 +156,14 @@ def test_evaluate_path_oracle_is_optimal_with_fewer_expansions(tiny_data, tmp_pa
     # fewer expansions still than the single stored path.
     assert g["excess"]["opt"] >= 95.0 and g["excess"]["mean_cost_ratio"] < 1.001
     assert g["excess"]["mean_expansions"] < g["oracle"]["mean_expansions"]
+    assert g["blurred"]["success"] == 100.0 and g["blurred"]["mean_cost_ratio"] >= 1.0
+    assert g["blurred"]["opt"] < g["excess"]["opt"] or g["blurred"]["mean_expansions"] > g["excess"]["mean_expansions"]
     p = subprocess.run([sys.executable, "-m", "vitastar_train.evaluate", "--data", str(tiny_data), "--split", "val",
                         "--model", "bad=oracle:2"], cwd=MODELS, capture_output=True, text=True, timeout=600)
     assert p.returncode != 0 and "the oracle's path value must be in (0, 1], got 2.0" in p.stderr
     p = subprocess.run([sys.executable, "-m", "vitastar_train.evaluate", "--data", str(tiny_data), "--split", "val",
                         "--model", "bad=oracle-excess:-1"], cwd=MODELS, capture_output=True, text=True, timeout=600)
     assert p.returncode != 0 and "the excess oracle's length scale must be positive, got -1.0" in p.stderr
+    p = subprocess.run([sys.executable, "-m", "vitastar_train.evaluate", "--data", str(tiny_data), "--split", "val",
+                        "--model", "bad=oracle-excess-blur:0.5,2"], cwd=MODELS, capture_output=True, text=True, timeout=600)
+    assert p.returncode != 0 and "the excess oracle's blur must be an odd number of cells, got 2" in p.stderr

@@ -11,7 +11,8 @@ Models may be checkpoints (.pt), exported ONNX files (.onnx, run with onnxruntim
 ground-truth optimal path, 1 elsewhere: not a planner, the ceiling of the paper's training target;
 ``oracle-band:V[,W]`` puts W (default V) on the path's 8 neighbours too, a one-cell blur of it;
 ``oracle-excess:T`` is the target of ``--loss excess``, max(1 - exp(-delta / T), 1e-3) with delta the
-excess length of the best path through a cell: low on the cells of every optimal path).
+excess length of the best path through a cell: low on the cells of every optimal path;
+``oracle-excess-blur:T,K`` the same blurred by a K×K box filter, how much blur that target tolerates).
 Exit codes: 0 done, 1 bad arguments or data.
 """
 
@@ -103,10 +104,13 @@ class ExcessOracle:
 
     FLOOR = 1e-3
 
-    def __init__(self, scale: float):
+    def __init__(self, scale: float, blur: int = 1):
         if not scale > 0.0:
             raise ValueError(f"the excess oracle's length scale must be positive, got {scale}")
+        if blur < 1 or blur % 2 == 0:
+            raise ValueError(f"the excess oracle's blur must be an odd number of cells, got {blur}")
         self.scale = scale
+        self.blur = blur
 
     def eval(self):
         return self
@@ -114,8 +118,11 @@ class ExcessOracle:
     def guidance_for(self, b, idx) -> np.ndarray:
         from .train import excess_target
 
-        t = excess_target(b.free[idx], b.starts[idx], b.goals[idx], self.scale).numpy()
-        return np.maximum(t, self.FLOOR)
+        t = excess_target(b.free[idx], b.starts[idx], b.goals[idx], self.scale)
+        if self.blur > 1:  # box mean over the cells of the map inside the window
+            k = self.blur
+            t = torch.nn.functional.avg_pool2d(t[:, None], k, stride=1, padding=k // 2, count_include_pad=False)[:, 0]
+        return np.maximum(t.numpy(), self.FLOOR)
 
 
 def load_any(path: Path):
@@ -123,6 +130,9 @@ def load_any(path: Path):
         return ConstantGuidance(float(str(path)[len("const:"):]))
     if str(path).startswith("oracle:"):
         return PathOracle(float(str(path)[len("oracle:"):]))
+    if str(path).startswith("oracle-excess-blur:"):
+        scale, _, k = str(path)[len("oracle-excess-blur:"):].partition(",")
+        return ExcessOracle(float(scale), blur=int(k or 3))
     if str(path).startswith("oracle-excess:"):
         return ExcessOracle(float(str(path)[len("oracle-excess:"):]))
     if str(path).startswith("oracle-band:"):
@@ -144,7 +154,7 @@ def main(argv=None) -> int:
                          "same guidance V in (0, 1] everywhere, a weighted A*, or oracle:V for V on the ground-truth path "
                          "and 1 elsewhere, the ceiling of the training target, or oracle-band:V[,W] for V on the path and "
                          "W (default V) on its 8 neighbours, or oracle-excess:T for the target of train --loss excess with length "
-                         "scale T cells); repeatable")
+                         "scale T cells, or oracle-excess-blur:T,K for it blurred by a KxK box, K odd); repeatable")
     ap.add_argument("--sizes", default=None, help="only these map sizes, comma-separated (default: all)")
     ap.add_argument("--max-maps", type=int, default=None, help="only the first N maps of each file (default: all)")
     ap.add_argument("--max-maps-per-size", default="", metavar="SIZE:N,...",

@@ -2,8 +2,11 @@
 
     python -m vitastar_train.train --kind vit --data data --out runs/vit --minutes 30
 
-Loss: Neural A*'s, the mean L1 between the 0/1 closed set of the guided search (alpha 0.5,
-softmax temperature sqrt(W), at most --tmax * H * W expansions) and the ground-truth path map.
+Loss (--loss): by default Neural A*'s, the mean L1 between the 0/1 closed set of the guided
+search (alpha 0.5, softmax temperature sqrt(W), at most --tmax * H * W expansions) and the
+ground-truth path map. ``--loss excess`` (the shipped ViT) trains without the search, towards
+1 - exp(-delta / T) with delta the excess length of the best path through each cell (0 on every
+optimal path; see the model card for why).
 RMSprop, lr 1e-3, gradient norm clipped at 40. Batches hold problems of one map size; sizes are
 drawn with --size-weights. Every --val-every seconds the model is scored on a fixed validation
 subset (Hmean of Opt and Exp, anchors.md §1.8) and the best one is kept in ``<out>/best.pt``;
