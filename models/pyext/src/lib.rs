@@ -81,13 +81,13 @@ fn batch<'a>(
             )));
         }
     }
-    if let Some(c) = cost {
-        if c.shape() != shape {
-            return Err(value_err(format!(
-                "cost must have shape {shape:?}, got {:?}",
-                c.shape()
-            )));
-        }
+    if let Some(c) = cost
+        && c.shape() != shape
+    {
+        return Err(value_err(format!(
+            "cost must have shape {shape:?}, got {:?}",
+            c.shape()
+        )));
     }
     Ok(Batch {
         b,
