@@ -260,7 +260,7 @@ def main(argv=None) -> int:
         if args.loss == "quantile":
             loss = quantile_loss(cost, target, b.free[idx], args.quantile)
         elif args.loss == "excess":
-            ts = time.time()
+            ts = time.time()  # the two distance fields are counted as the step's search time
             target = excess_target(b.free[idx], b.starts[idx], b.goals[idx], args.excess_scale, args.threads)
             search_time += time.time() - ts
             loss = excess_loss(cost, target, b.free[idx])
