@@ -62,8 +62,8 @@ fi
 "$PY" -c 'import onnx, onnxruntime, maturin, pytest, torch, numpy' || { log "a python module is missing"; exit 1; }
 
 # 3. The PyO3 extension, rebuilt when its sources or the core search changed.
-STAMP_SRC="$(cat "$ROOT"/models/pyext/Cargo.toml "$ROOT"/models/pyext/Cargo.lock "$ROOT"/models/pyext/src/*.rs \
-  "$ROOT"/core/Cargo.toml $(find "$ROOT"/core/src -name '*.rs' | sort) | sha256sum | cut -d' ' -f1)"
+STAMP_SRC="$( { cat "$ROOT"/models/pyext/Cargo.toml "$ROOT"/models/pyext/Cargo.lock "$ROOT"/models/pyext/src/*.rs \
+  "$ROOT"/core/Cargo.toml; find "$ROOT"/core/src -name '*.rs' -print0 | sort -z | xargs -0 cat; } | sha256sum | cut -d' ' -f1)"
 STAMP_FILE="$VENV/.vitastar_search.stamp"
 if [ "$(cat "$STAMP_FILE" 2>/dev/null || true)" != "$STAMP_SRC" ] || ! "$PY" -c 'import vitastar_search' >/dev/null 2>&1; then
   log "building the vitastar_search extension (release)"
