@@ -527,6 +527,22 @@ impl Searcher {
         cell.col < self.width && cell.row < self.height && self.free[self.pad(cell)] != 0
     }
 
+    /// An endpoint must be on the grid and free.
+    fn check_endpoint(&self, which: Endpoint, cell: Cell) -> Result<(), PlanError> {
+        if cell.col >= self.width || cell.row >= self.height {
+            return Err(PlanError::CellOutsideMap {
+                which,
+                cell,
+                width: self.width,
+                height: self.height,
+            });
+        }
+        if !self.is_free(cell) {
+            return Err(PlanError::Occupied { which, cell });
+        }
+        Ok(())
+    }
+
     /// Checks start and goal and runs one search. See the module docs for the definition.
     pub fn search<O: SearchObserver>(
         &mut self,
@@ -536,19 +552,8 @@ impl Searcher {
         params: &SearchParams,
         observer: &mut O,
     ) -> Result<SearchOutput, PlanError> {
-        for (which, cell) in [(Endpoint::Start, start), (Endpoint::Goal, goal)] {
-            if cell.col >= self.width || cell.row >= self.height {
-                return Err(PlanError::CellOutsideMap {
-                    which,
-                    cell,
-                    width: self.width,
-                    height: self.height,
-                });
-            }
-            if !self.is_free(cell) {
-                return Err(PlanError::Occupied { which, cell });
-            }
-        }
+        self.check_endpoint(Endpoint::Start, start)?;
+        self.check_endpoint(Endpoint::Goal, goal)?;
         let alpha = match mode {
             Mode::GuidedSteps { steps, alpha } => {
                 self.begin_guided(steps.len(), alpha)?;

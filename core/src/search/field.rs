@@ -51,25 +51,10 @@ impl PartialOrd for Item {
 }
 
 impl Searcher {
-    fn check_cell(&self, which: Endpoint, cell: Cell) -> Result<(), PlanError> {
-        if cell.col >= self.width || cell.row >= self.height {
-            return Err(PlanError::CellOutsideMap {
-                which,
-                cell,
-                width: self.width,
-                height: self.height,
-            });
-        }
-        if !self.is_free(cell) {
-            return Err(PlanError::Occupied { which, cell });
-        }
-        Ok(())
-    }
-
     /// Shortest-path lengths from `source` to every cell, row-major in image order, as step
     /// counts; `None` for blocked cells and cells not connected to `source`. O(n log n).
     pub fn distance_steps(&self, source: Cell) -> Result<Vec<Option<Steps>>, PlanError> {
-        self.check_cell(Endpoint::Start, source)?;
+        self.check_endpoint(Endpoint::Start, source)?;
         let (w, h) = (self.width as usize, self.height as usize);
         let mut dist: Vec<Option<Steps>> = vec![None; self.free.len()];
         let mut done = vec![false; self.free.len()];
@@ -133,7 +118,7 @@ impl Searcher {
     /// cells and cells outside the start's component. Errors as the search for a start or goal
     /// outside the map or blocked, and [`PlanError::Unreachable`] when the goal cannot be reached.
     pub fn excess_field(&self, start: Cell, goal: Cell) -> Result<Vec<f32>, PlanError> {
-        self.check_cell(Endpoint::Goal, goal)?;
+        self.check_endpoint(Endpoint::Goal, goal)?;
         let ds = self.distance_steps(start)?;
         let goal_index = goal.row as usize * self.width as usize + goal.col as usize;
         let Some(total) = ds[goal_index] else {

@@ -53,7 +53,7 @@ pub enum Kind {
     Guided { alpha: f64 },
 }
 
-fn grid_of(p: &Problem) -> Result<Grid, String> {
+pub(crate) fn grid_of(p: &Problem) -> Result<Grid, String> {
     Grid::from_free(p.width, p.height, p.free.to_vec()).map_err(|e| e.to_string())
 }
 

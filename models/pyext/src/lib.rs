@@ -240,8 +240,7 @@ fn excess<'py>(
     py.allow_threads(|| {
         parallel(b, threads, &mut fields, |i, out| {
             let p = bt.problem(i)?;
-            let grid = vitastar_core::Grid::from_free(p.width, p.height, p.free.to_vec())
-                .map_err(|e| format!("problem {i}: {e}"))?;
+            let grid = grad::grid_of(&p).map_err(|e| format!("problem {i}: {e}"))?;
             *out = vitastar_core::Searcher::new(&grid)
                 .excess_field(p.start, p.goal)
                 .map_err(|e| format!("problem {i}: {e}"))?;
