@@ -2,8 +2,9 @@
 # Retrains both shipped guidance models from scratch and refreshes everything derived from them:
 #   1. generates the datasets (vitastar-datagen, default parameters, seed 1993),
 #   2. trains the ViT and the CNN at the same time (one torch thread each, MINUTES of wall clock
-#      each; both fit in one hour on 2 cores): the ViT towards the excess-length target
-#      (--loss excess), the CNN with Neural A*'s loss through the search (the N-A* baseline),
+#      each; both fit in one hour on 2 cores): the ViT on the vitastar-v2 features (with the
+#      coarse geodesic channels) towards the excess-length target (--loss excess, learning rate
+#      5e-4 on a cosine schedule over the budget), the CNN with Neural A*'s loss through the search (the N-A* baseline),
 #   3. exports both to models/{vit,cnn}.onnx with their manifests (onnxruntime checked against
 #      PyTorch), rewrites models/SHA256SUMS,
 #   4. scores plain A*, N-A* (CNN), ViT-A* and the constant-guidance weighted A* (const:0.5) on
@@ -31,7 +32,7 @@ echo "== datasets -> $DATA"
 
 echo "== training ($MINUTES min each, in parallel) -> $RUNS"
 cd "$ROOT/models"
-"$PY" -m vitastar_train.train --kind vit --data "$DATA" --out "$RUNS/vit" --minutes "$MINUTES" --val-every 180 --lr 2e-4 \
+"$PY" -m vitastar_train.train --kind vit --data "$DATA" --out "$RUNS/vit" --minutes "$MINUTES" --val-every 180 --lr 5e-4 --schedule cosine \
   --loss excess \
   >"$RUNS/vit.log" 2>&1 &
 VIT=$!

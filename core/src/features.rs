@@ -33,6 +33,21 @@
 //!
 //! The geometric channels 3–6 are scale-free (ratios of distances), so a model trained on small
 //! maps sees the same value ranges on large ones; in the padding they continue the same formula.
+//!
+//! # Spec `vitastar-v2` (9 channels; the ViT)
+//! Channels 0–6 exactly as `vitastar-v1`, then two channels from the coarse geodesic distances of
+//! [`coarse`] (blocks of `B = 4` cells): with `b` the block of the cell `v`, `Ds`, `Dg` the
+//! coarse lengths from the start's and the goal's blocks, `L = Ds(goal's block)` and
+//! `N = L + B` (`oct(s, g) + B` when `L` does not exist: start and goal disconnected):
+//! | channel | value on the map | padding |
+//! |---|---|---|
+//! | 7 | coarse corridor: `max(0, 1 − (Ds(b) + Dg(b) − L) / N)`; 0 when any of the three does not exist | 0 |
+//! | 8 | coarse relative distance to the goal: `min(Dg(b) / N, 2) / 2`; 1 when `Dg(b)` does not exist | 1 |
+//!
+//! Both are constant over each block and scale-free like channels 3–6. They cost two Dijkstras
+//! over `⌈H/4⌉·⌈W/4⌉` blocks (part of the inference time the planners report).
+
+pub mod coarse;
 
 use thiserror::Error;
 
@@ -47,12 +62,15 @@ pub enum FeatureSpec {
     /// `vitastar-v1`: map, start, goal, ellipse, direction to goal, relative goal distance
     /// (7 channels).
     VitAStar,
+    /// `vitastar-v2`: `vitastar-v1` and the coarse geodesic corridor and goal distance
+    /// (9 channels).
+    VitAStarCoarse,
 }
 
 /// Errors building an input tensor.
 #[derive(Debug, Error, PartialEq)]
 pub enum FeatureError {
-    #[error("unknown feature spec {0:?} (known: nastar-v1, vitastar-v1)")]
+    #[error("unknown feature spec {0:?} (known: nastar-v1, vitastar-v1, vitastar-v2)")]
     UnknownSpec(String),
     #[error("the size multiple must be at least 1, got {0}")]
     BadMultiple(u32),
@@ -74,13 +92,18 @@ pub enum FeatureError {
 
 impl FeatureSpec {
     /// All specs, for listings and tests.
-    pub const ALL: [FeatureSpec; 2] = [FeatureSpec::NeuralAStar, FeatureSpec::VitAStar];
+    pub const ALL: [FeatureSpec; 3] = [
+        FeatureSpec::NeuralAStar,
+        FeatureSpec::VitAStar,
+        FeatureSpec::VitAStarCoarse,
+    ];
 
     /// The name used in model manifests.
     pub fn name(self) -> &'static str {
         match self {
             FeatureSpec::NeuralAStar => "nastar-v1",
             FeatureSpec::VitAStar => "vitastar-v1",
+            FeatureSpec::VitAStarCoarse => "vitastar-v2",
         }
     }
 
@@ -97,6 +120,7 @@ impl FeatureSpec {
         match self {
             FeatureSpec::NeuralAStar => 2,
             FeatureSpec::VitAStar => 7,
+            FeatureSpec::VitAStarCoarse => 9,
         }
     }
 }
@@ -180,29 +204,42 @@ pub fn build_input(
             data[plane + si] = 1.0;
             data[plane + gi] = 1.0;
         }
-        FeatureSpec::VitAStar => {
+        FeatureSpec::VitAStar | FeatureSpec::VitAStarCoarse => {
             data[plane + si] = 1.0;
             data[2 * plane + gi] = 1.0;
             let (sc, sr) = (start.col as f64, start.row as f64);
             let (gc, gr) = (goal.col as f64, goal.row as f64);
             let dsg = octile((sc - gc).abs(), (sr - gr).abs());
             let d = dsg + 1.0;
+            // Per-column terms once; the per-cell expressions are exactly those of the docs (and
+            // of the Python mirror), laid out as row slices so that the loop vectorises.
+            let cols: Vec<f64> = (0..pw).map(|c| c as f64).collect();
+            let (ellipse, rest) = data[3 * plane..7 * plane].split_at_mut(plane);
+            let (dir_x, rest) = rest.split_at_mut(plane);
+            let (dir_y, rel) = rest.split_at_mut(plane);
             for r in 0..ph {
                 let vr = r as f64;
-                for col in 0..pw {
-                    let vc = col as f64;
-                    let dvs = octile((vc - sc).abs(), (vr - sr).abs());
-                    let dvg = octile((vc - gc).abs(), (vr - gr).abs());
-                    let ellipse = (1.0 - (dvs + dvg - dsg) / d).max(0.0);
-                    let (ex, ey) = (gc - vc, gr - vr);
+                let (dys, dyg, ey) = ((vr - sr).abs(), (vr - gr).abs(), gr - vr);
+                let row = r * pw..(r + 1) * pw;
+                for ((((&vc, e), x), y), q) in cols
+                    .iter()
+                    .zip(&mut ellipse[row.clone()])
+                    .zip(&mut dir_x[row.clone()])
+                    .zip(&mut dir_y[row.clone()])
+                    .zip(&mut rel[row])
+                {
+                    let dvs = octile((vc - sc).abs(), dys);
+                    let dvg = octile((vc - gc).abs(), dyg);
+                    *e = (1.0 - (dvs + dvg - dsg) / d).max(0.0) as f32;
+                    let ex = gc - vc;
                     let norm = (ex * ex + ey * ey).sqrt().max(1.0);
-                    let rel = (dvg / d).min(2.0) / 2.0;
-                    let i = r * pw + col;
-                    data[3 * plane + i] = ellipse as f32;
-                    data[4 * plane + i] = (ex / norm) as f32;
-                    data[5 * plane + i] = (ey / norm) as f32;
-                    data[6 * plane + i] = rel as f32;
+                    *x = (ex / norm) as f32;
+                    *y = (ey / norm) as f32;
+                    *q = ((dvg / d).min(2.0) / 2.0) as f32;
                 }
+            }
+            if spec == FeatureSpec::VitAStarCoarse {
+                coarse_channels(&mut data[7 * plane..], (pw, ph), grid, start, goal, dsg);
             }
         }
     }
@@ -214,6 +251,52 @@ pub fn build_input(
         map_width: w,
         data,
     })
+}
+
+/// Channels 7 and 8 of `vitastar-v2` into `out` (two planes of `pw × ph`); `dsg` = oct(s, g).
+fn coarse_channels(
+    out: &mut [f32],
+    (pw, ph): (usize, usize),
+    grid: &Grid,
+    start: Cell,
+    goal: Cell,
+    dsg: f64,
+) {
+    let b = coarse::BLOCK;
+    let f = coarse::coarse_fields(grid, start, goal, b);
+    let l = f.start_to_goal();
+    let n = l.unwrap_or(dsg) + b as f64;
+    let nb = f.from_start.len();
+    let mut corridor = vec![0f32; nb];
+    let mut rel = vec![1f32; nb];
+    for k in 0..nb {
+        if let (Some(ds), Some(dg), Some(l)) = (f.from_start[k], f.from_goal[k], l) {
+            corridor[k] = (1.0 - (ds + dg - l) / n).max(0.0) as f32;
+        }
+        if let Some(dg) = f.from_goal[k] {
+            rel[k] = ((dg / n).min(2.0) / 2.0) as f32;
+        }
+    }
+    let plane = pw * ph;
+    let (w, h) = (grid.width as usize, grid.height as usize);
+    let (b, bw) = (b as usize, f.blocks_wide as usize);
+    let (out_corridor, out_rel) = out[..2 * plane].split_at_mut(plane);
+    for r in 0..ph {
+        let row = r * pw..(r + 1) * pw;
+        let (oc, or) = (&mut out_corridor[row.clone()], &mut out_rel[row]);
+        if r >= h {
+            oc.fill(0.0);
+            or.fill(1.0);
+            continue;
+        }
+        let k0 = (r / b) * bw;
+        for (j, (c, q)) in oc[..w].chunks_mut(b).zip(or[..w].chunks_mut(b)).enumerate() {
+            c.fill(corridor[k0 + j]);
+            q.fill(rel[k0 + j]);
+        }
+        oc[w..].fill(0.0);
+        or[w..].fill(1.0);
+    }
 }
 
 /// Crops a model output of the padded size (`padded_width × padded_height`, one channel) back to
@@ -308,6 +391,51 @@ mod tests {
         let dsg = (4.0 - 2.0) + std::f64::consts::SQRT_2 * 2.0;
         assert_eq!(at(6, 4, 2), 0.0);
         assert_eq!(at(6, 0, 0), ((dsg / (dsg + 1.0)) / 2.0) as f32);
+    }
+
+    #[test]
+    fn vitastar_v2_coarse_channels() {
+        // 12 × 8 with blocks of 4 (3 × 2 blocks); columns 3 and 4 walled except in row 6, so
+        // the coarse path from the top-left block to the top-right one goes down and through
+        // the gap: L = 4 + 4 + 4·√2.
+        let g = Grid::from_fn(12, 8, |c| (c.col != 3 && c.col != 4) || c.row == 6).unwrap();
+        let (s, goal) = (Cell::new(0, 0), Cell::new(11, 0));
+        let x = build_input(FeatureSpec::VitAStarCoarse, &g, s, goal, 16).unwrap();
+        assert_eq!(x.shape(), [1, 9, 16, 16]);
+        let v1 = build_input(FeatureSpec::VitAStar, &g, s, goal, 16).unwrap();
+        assert_eq!(
+            &x.data[..7 * 256],
+            &v1.data[..],
+            "channels 0-6 are vitastar-v1"
+        );
+        let at = |c: usize, col: usize, row: usize| x.data[c * 256 + row * 16 + col];
+        let l = 8.0 + 4.0 * std::f64::consts::SQRT_2;
+        let n = l + 4.0;
+        // On the coarse path (start block, the two lower-left blocks, goal block) the corridor
+        // is 1; the block above the gap, (0, 1), is off the path by Ds 12 + Dg 4 − L.
+        for (col, row) in [(0, 0), (1, 5), (6, 6), (11, 3)] {
+            assert_eq!(at(7, col, row), 1.0, "cell ({col}, {row})");
+        }
+        let off = (12.0 + 4.0 - l) / n;
+        assert_eq!(at(7, 5, 1), (1.0 - off) as f32);
+        // Constant over a block; the goal distance is 0 in the goal's block, Ds/N/2 at the start.
+        assert_eq!(at(7, 4, 0), at(7, 7, 3));
+        assert_eq!(at(8, 8, 0), 0.0);
+        assert_eq!(at(8, 0, 0), ((l / n) / 2.0) as f32);
+        // Padding: corridor 0, goal distance 1.
+        assert_eq!((at(7, 12, 0), at(8, 12, 0)), (0.0, 1.0));
+        assert_eq!((at(7, 0, 8), at(8, 0, 8)), (0.0, 1.0));
+        // Disconnected: no corridor anywhere, unreachable blocks at goal distance 1.
+        let wall = Grid::from_fn(12, 8, |c| c.col != 3 && c.col != 4).unwrap();
+        let x = build_input(FeatureSpec::VitAStarCoarse, &wall, s, goal, 1).unwrap();
+        let plane = 96;
+        assert!(x.data[7 * plane..8 * plane].iter().all(|&v| v == 0.0));
+        assert_eq!(
+            x.data[8 * plane],
+            1.0,
+            "the start's block cannot reach the goal"
+        );
+        assert_eq!(x.data[8 * plane + 11], 0.0);
     }
 
     #[test]

@@ -31,7 +31,7 @@ def test_logit_bound_holds_and_bounded_softmax_is_the_same_function():
         seen.append(float((torch.matmul(qkv[0], qkv[1].transpose(-2, -1)) * module.scale).abs().max()))
 
     hooks = [blk.attn.register_forward_hook(record) for blk in model.blocks]
-    x = torch.randn(1, 7, 128, 192) * 5.0
+    x = torch.randn(1, model.config["in_channels"], 128, 192) * 5.0
     with torch.no_grad():
         plain = model(x)
         model.set_bounded_softmax(True)

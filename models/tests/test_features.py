@@ -34,3 +34,52 @@ def test_errors():
         vitastar_search.features(free, (4, 0), (1, 1), "vitastar-v1", 1)
     with pytest.raises(ValueError, match="multiple"):
         vitastar_search.features(free, (0, 0), (1, 1), "vitastar-v1", 0)
+
+
+def _walled(rng, h, w):
+    """Rooms-like maps: walls 2-4 cells thick with one door each, so that the coarse graph of
+    vitastar-v2 has detours and disconnected parts."""
+    free = np.ones((h, w), np.uint8)
+    for _ in range(4):
+        t = int(rng.integers(2, 5))
+        if rng.random() < 0.5:
+            c = int(rng.integers(0, w - t))
+            free[:, c:c + t] = 0
+            if rng.random() < 0.9:
+                d = int(rng.integers(0, h - 2))
+                free[d:d + 2, c:c + t] = 1
+        else:
+            r = int(rng.integers(0, h - t))
+            free[r:r + t, :] = 0
+            if rng.random() < 0.9:
+                d = int(rng.integers(0, w - 2))
+                free[r:r + t, d:d + 2] = 1
+    return free
+
+
+def test_coarse_channels_on_walled_maps_equal_rust():
+    from vitastar_train.features import build_batch, coarse_fields
+
+    rng = np.random.default_rng(7)
+    detours = disconnected = 0
+    for _ in range(40):
+        h, w = (int(v) for v in rng.integers(20, 90, 2))
+        free = _walled(rng, h, w)
+        s = (int(rng.integers(h)), int(rng.integers(w)))
+        g = (int(rng.integers(h)), int(rng.integers(w)))
+        py = build_input("vitastar-v2", free, s, g, 16)
+        rs = vitastar_search.features(free, s, g, "vitastar-v2", 16)
+        assert np.array_equal(py, rs), np.abs(py - rs).max()
+        assert np.array_equal(build_batch("vitastar-v2", free[None], np.array([s]), np.array([g]), 16)[0], rs)
+        ds, _, lsg = coarse_fields(free, s, g, 4)
+        if lsg is None:
+            disconnected += 1
+        else:
+            # The coarse length is never shorter than the octile distance between the blocks.
+            (sr, sc), (gr, gc) = (s[0] // 4, s[1] // 4), (g[0] // 4, g[1] // 4)
+            dy, dx = abs(sr - gr), abs(sc - gc)
+            octile = 4 * ((max(dx, dy) - min(dx, dy)) + np.sqrt(2) * min(dx, dy))
+            assert lsg >= octile - 1e-9
+            detours += lsg > octile + 1e-9
+    # The maps exercise both cases the channels distinguish.
+    assert detours >= 5 and disconnected >= 2, (detours, disconnected)

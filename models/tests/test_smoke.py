@@ -130,6 +130,31 @@ def test_train_loss_options_train(tiny_data, tmp_path, extra):
                if v.dtype.is_floating_point), "no parameter moved"
 
 
+def test_cosine_schedule_decays_over_the_budget(tiny_data, tmp_path):
+    lrs = {}
+    for schedule in ("constant", "cosine"):
+        run_dir = tmp_path / schedule
+        run(["vitastar_train.train", "--kind", "cnn", "--data", str(tiny_data), "--out", str(run_dir), "--minutes", "0.08",
+             "--sizes", "32", "--batch", "32:6", "--val-every", "1e9", "--val-maps", "2", "--lr", "1e-3",
+             "--schedule", schedule])
+        log = [json.loads(l) for l in (run_dir / "log.jsonl").read_text().splitlines()]
+        lrs[schedule] = log[-1]["lr"]
+    # The last record is written after the budget ran out: the cosine has reached (nearly) 0.
+    assert lrs["constant"] == 1e-3
+    assert 0.0 <= lrs["cosine"] < 1e-4, lrs
+
+
+def test_vit_features_follow_the_checkpoint_config():
+    from vitastar_train.models import build_model
+
+    assert build_model("vit").features == "vitastar-v2" and build_model("vit").config["in_channels"] == 9
+    assert build_model("vit", in_channels=7).features == "vitastar-v1"  # a checkpoint of the 7-channel layout
+    with pytest.raises(ValueError, match="vitastar-v2 has 9 channels, the config says in_channels=7"):
+        build_model("vit", in_channels=7, features="vitastar-v2")
+    with pytest.raises(ValueError, match="the ViT takes vitastar-v1 or vitastar-v2 features, not 'nastar-v1'"):
+        build_model("vit", features="nastar-v1")
+
+
 def test_train_refuses_bad_loss_parameters(tiny_data, tmp_path):
     for extra, msg in ((["--loss", "quantile", "--quantile", "1.5"], "--quantile must be in (0, 1), got 1.5"),
                        (["--path-weight", "0"], "--path-weight must be positive, got 0.0"),

@@ -29,7 +29,7 @@ import torch
 def child(args) -> dict:
     from .data import load_split
     from .features import build_batch
-    from .models import FEATURES, build_model
+    from .models import build_model
     from .reference import neural_astar
     from .search import default_tau, guided_search
 
@@ -45,7 +45,7 @@ def child(args) -> dict:
     for it in range(args.iters + warm):
         idx = rng.choice(len(b), size=args.batch, replace=False)
         t0 = time.perf_counter()
-        x = torch.from_numpy(build_batch(FEATURES["vit"], b.free[idx], b.starts[idx], b.goals[idx], model.size_multiple))
+        x = torch.from_numpy(build_batch(model.features, b.free[idx], b.starts[idx], b.goals[idx], model.size_multiple))
         cost = model(x)[:, 0, : args.size, : args.size]
         t1 = time.perf_counter()
         if args.method == "fast":

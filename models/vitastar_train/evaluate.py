@@ -42,6 +42,7 @@ class OnnxModel:
         so.intra_op_num_threads = 1
         self.sess = ort.InferenceSession(str(path), so, providers=["CPUExecutionProvider"])
         self.kind = manifest["kind"]
+        self.features = manifest["features"]
         self.size_multiple = manifest["size_multiple"]
         self.input_name = manifest["input_name"]
 

@@ -24,7 +24,7 @@ import numpy as np
 import torch
 
 from .features import SPECS, build_input
-from .models import FEATURES, build_model, count_parameters
+from .models import build_model, count_parameters
 
 OPSET = 17
 INPUT_NAME = "input"
@@ -119,7 +119,7 @@ def check_onnx(model: torch.nn.Module, path: Path, sides=((32, 32), (100, 132), 
     so = ort.SessionOptions()
     so.intra_op_num_threads = 1
     sess = ort.InferenceSession(str(path), so, providers=["CPUExecutionProvider"])
-    spec = FEATURES[model.kind]
+    spec = model.features
     rng = np.random.default_rng(seed)
     worst = 0.0
     model.eval()
@@ -145,12 +145,12 @@ def write_golden(model: torch.nn.Module, onnx_path: Path, seed: int = 7) -> Path
     rng = np.random.default_rng(seed)
     h, w = GOLDEN_SHAPE
     free, s, g = random_problem(rng, h, w)
-    x = build_input(FEATURES[model.kind], free, s, g, model.size_multiple)[None]
+    x = build_input(model.features, free, s, g, model.size_multiple)[None]
     with torch.no_grad():
         y = model(torch.from_numpy(x))[0, 0, :h, :w].numpy()
     golden = {
         "model": onnx_path.name,
-        "features": FEATURES[model.kind],
+        "features": model.features,
         "size_multiple": model.size_multiple,
         "height": h,
         "width": w,
@@ -166,7 +166,7 @@ def write_golden(model: torch.nn.Module, onnx_path: Path, seed: int = 7) -> Path
 
 
 def write_manifest(model: torch.nn.Module, onnx_path: Path, extra: dict | None = None) -> Path:
-    spec = FEATURES[model.kind]
+    spec = model.features
     manifest = {
         "name": onnx_path.stem,
         "kind": model.kind,

@@ -14,7 +14,6 @@ import torch
 
 from .data import Bucket
 from .features import build_batch
-from .models import FEATURES
 from .search import ALPHA, run_search
 
 EPS = 1e-10
@@ -24,7 +23,7 @@ def predict(model: torch.nn.Module, b: Bucket, idx: np.ndarray) -> np.ndarray:
     """Guidance maps (len(idx), H, W) float32 of a model on problems idx of a bucket."""
     if hasattr(model, "guidance_for"):  # a reference, no network: constant guidance, path oracle
         return np.ascontiguousarray(model.guidance_for(b, idx), dtype=np.float32)
-    x = build_batch(FEATURES[model.kind], b.free[idx], b.starts[idx], b.goals[idx], model.size_multiple)
+    x = build_batch(model.features, b.free[idx], b.starts[idx], b.goals[idx], model.size_multiple)
     with torch.no_grad():
         y = model(torch.from_numpy(x))[:, 0, : b.size, : b.size]
     return np.ascontiguousarray(y.numpy())

@@ -39,6 +39,8 @@ import torch
 import torch.nn as nn
 import torch.nn.functional as F
 
+from .features import SPECS
+
 EPS = 1e-6
 
 
@@ -137,7 +139,8 @@ class ViTGuidance(nn.Module):
 
     def __init__(
         self,
-        in_channels: int = 7,
+        in_channels: int | None = None,
+        features: str | None = None,
         stem: int = 16,
         dim: int = 64,
         depth: int = 3,
@@ -146,8 +149,18 @@ class ViTGuidance(nn.Module):
         mlp_ratio: int = 2,
     ):
         super().__init__()
+        # The input layout: vitastar-v2 unless a checkpoint of the 7-channel vitastar-v1 says so.
+        if features is None:
+            features = "vitastar-v1" if in_channels == 7 else "vitastar-v2"
+        if features not in ("vitastar-v1", "vitastar-v2"):
+            raise ValueError(f"the ViT takes vitastar-v1 or vitastar-v2 features, not {features!r}")
+        if in_channels is None:
+            in_channels = SPECS[features]
+        if in_channels != SPECS[features]:
+            raise ValueError(f"{features} has {SPECS[features]} channels, the config says in_channels={in_channels}")
+        self.features = features
         self.config = dict(
-            in_channels=in_channels, stem=stem, dim=dim, depth=depth, heads=heads, window=window, mlp_ratio=mlp_ratio
+            in_channels=in_channels, features=features, stem=stem, dim=dim, depth=depth, heads=heads, window=window, mlp_ratio=mlp_ratio
         )
         self.patch = 16
         self.size_multiple = self.patch * window
@@ -196,6 +209,7 @@ class CNNGuidance(nn.Module):
 
     def __init__(self, in_channels: int = 2, channels: tuple[int, ...] = (16, 32, 32, 32)):
         super().__init__()
+        self.features = "nastar-v1"
         self.config = dict(in_channels=in_channels, channels=list(channels))
         self.size_multiple = 1
         layers: list[nn.Module] = []
@@ -210,7 +224,7 @@ class CNNGuidance(nn.Module):
         return guidance_from_logits(self.net(x))
 
 
-FEATURES = {"vit": "vitastar-v1", "cnn": "nastar-v1"}
+FEATURES = {"vit": "vitastar-v2", "cnn": "nastar-v1"}  # the default input layout of each kind
 
 
 def build_model(kind: str, **config) -> nn.Module:

@@ -32,7 +32,7 @@ import vitastar_search
 from .data import load_split
 from .features import build_batch
 from .metrics import per_problem, run_planner, summary
-from .models import FEATURES, build_model, count_parameters
+from .models import build_model, count_parameters
 from .search import ALPHA, default_tau, guided_search
 
 
@@ -149,6 +149,9 @@ def main(argv=None) -> int:
     ap.add_argument("--quantile", type=float, default=0.5,
                     help="the quantile of --loss quantile, in (0, 1) (default 0.5: the median)")
     ap.add_argument("--lr", type=float, default=1e-3, help="RMSprop learning rate (default 1e-3)")
+    ap.add_argument("--schedule", choices=["constant", "cosine"], default="constant",
+                    help="learning-rate schedule over the wall-clock budget: constant, or cosine from --lr "
+                         "down to 0 at the end of --minutes (default constant)")
     ap.add_argument("--clip", type=float, default=40.0, help="gradient norm clip (default 40)")
     ap.add_argument("--val-every", type=float, default=180.0, help="seconds between validations (default 180)")
     ap.add_argument("--val-maps", type=int, default=4, help="validation maps per file (default 4)")
@@ -195,7 +198,7 @@ def main(argv=None) -> int:
     if args.start_at_wastar:
         start_at_wastar(model)
     model.train()
-    spec = FEATURES[args.kind]
+    spec = model.features
     opt = torch.optim.RMSprop(model.parameters(), lr=args.lr)
     args.out.mkdir(parents=True, exist_ok=True)
     log = open(args.out / "log.jsonl", "a")
@@ -226,8 +229,8 @@ def main(argv=None) -> int:
         else:
             rec = dict(step=step, samples=seen, minutes=round((time.time() - t_start) / 60, 2),
                        cpu_minutes=round((time.process_time() - cpu_start) / 60, 2),
-                       loss=round(float(np.mean(losses[-50:])) if losses else float("nan"), 5), val=s,
-                       val_seconds=round(time.time() - t0, 1))
+                       loss=round(float(np.mean(losses[-50:])) if losses else float("nan"), 5),
+                       lr=opt.param_groups[0]["lr"], val=s, val_seconds=round(time.time() - t0, 1))
             improved = s["hmean"] > best
             if improved:
                 best = s["hmean"]
@@ -273,6 +276,10 @@ def main(argv=None) -> int:
             if args.dilate_gt:
                 target = dilate_path(target, b.free[idx])
             loss = path_l1(closed, target, args.path_weight)
+        if args.schedule == "cosine":
+            frac = min((time.time() - t_start) / budget, 1.0) if budget > 0 else 0.0
+            for group in opt.param_groups:
+                group["lr"] = args.lr * 0.5 * (1.0 + math.cos(math.pi * frac))
         opt.zero_grad()
         loss.backward()
         torch.nn.utils.clip_grad_norm_(model.parameters(), args.clip)
