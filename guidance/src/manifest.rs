@@ -12,8 +12,8 @@ use vitastar_core::features::FeatureSpec;
 pub struct Manifest {
     /// Short model kind: `"vit"` or `"cnn"`.
     pub kind: String,
-    /// Input feature layout, a `vitastar_core::features::FeatureSpec` name (`"vitastar-v1"`,
-    /// `"nastar-v1"`); it fixes the number of input channels.
+    /// Input feature layout, a `vitastar_core::features::FeatureSpec` name (`"vitastar-v2"`,
+    /// `"vitastar-v1"`, `"nastar-v1"`); it fixes the number of input channels.
     pub features: String,
     /// H and W given to the model must be multiples of this (patch × window for the ViT, 1 for a
     /// fully convolutional CNN). The caller pads up to it and crops the output back.

@@ -78,19 +78,25 @@ class WindowAttention(nn.Module):
     @torch.no_grad()
     def logit_bound(self, norm: nn.LayerNorm) -> float:
         """An upper bound on |logit| = |q . k| * scale for every input, when the attention's
-        input comes out of `norm`: a LayerNorm output is gamma * u + beta with |u| <= sqrt(dim),
-        so |LN(x)| <= L = sqrt(dim) max|gamma| + |beta|, and per head |q| <= |W_q|_2 L + |b_q|
-        (likewise k; |.|_2 the spectral norm)."""
+        input comes out of `norm`. A LayerNorm output is gamma * u + beta with u of zero mean and
+        |u| <= sqrt(dim), so per head q = A_q u + c_q with A_q = W_q diag(gamma) P (P the
+        projection onto zero-mean vectors, P u = u) and c_q = W_q beta + b_q, likewise k; then
+        |q . k| <= |A_q^T A_k|_2 dim + (|A_k^T c_q| + |A_q^T c_k|) sqrt(dim) + |c_q . c_k|
+        (|.|_2 the spectral norm)."""
         d = self.qkv.in_features
-        lim = math.sqrt(d) * float(norm.weight.abs().max()) + float(norm.bias.norm())
         hd = d // self.heads
-        w, b = self.qkv.weight, self.qkv.bias
+        w, b = self.qkv.weight.double(), self.qkv.bias.double()
+        gamma, beta = norm.weight.double(), norm.bias.double()
+        p = torch.eye(d, dtype=torch.float64) - torch.full((d, d), 1.0 / d, dtype=torch.float64)
+        r = math.sqrt(d)
         worst = 0.0
         for h in range(self.heads):
             q, k = slice(h * hd, (h + 1) * hd), slice(d + h * hd, d + (h + 1) * hd)
-            nq = float(torch.linalg.matrix_norm(w[q], 2)) * lim + float(b[q].norm())
-            nk = float(torch.linalg.matrix_norm(w[k], 2)) * lim + float(b[k].norm())
-            worst = max(worst, nq * nk * self.scale)
+            aq, ak = w[q] * gamma @ p, w[k] * gamma @ p
+            cq, ck = w[q] @ beta + b[q], w[k] @ beta + b[k]
+            bound = (float(torch.linalg.matrix_norm(aq.T @ ak, 2)) * d
+                     + (float((ak.T @ cq).norm()) + float((aq.T @ ck).norm())) * r + abs(float(cq @ ck)))
+            worst = max(worst, bound * self.scale)
         return worst
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
