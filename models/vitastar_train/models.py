@@ -41,6 +41,8 @@ import torch.nn.functional as F
 
 from .features import SPECS
 
+FEATURES = {"vit": "vitastar-v2", "cnn": "nastar-v1"}  # the default input layout of each kind
+
 EPS = 1e-6
 
 
@@ -155,9 +157,9 @@ class ViTGuidance(nn.Module):
         mlp_ratio: int = 2,
     ):
         super().__init__()
-        # The input layout: vitastar-v2 unless a checkpoint of the 7-channel vitastar-v1 says so.
+        # The input layout: the default unless a checkpoint of the 7-channel vitastar-v1 says so.
         if features is None:
-            features = "vitastar-v1" if in_channels == 7 else "vitastar-v2"
+            features = "vitastar-v1" if in_channels == 7 else FEATURES["vit"]
         if features not in ("vitastar-v1", "vitastar-v2"):
             raise ValueError(f"the ViT takes vitastar-v1 or vitastar-v2 features, not {features!r}")
         if in_channels is None:
@@ -215,7 +217,7 @@ class CNNGuidance(nn.Module):
 
     def __init__(self, in_channels: int = 2, channels: tuple[int, ...] = (16, 32, 32, 32)):
         super().__init__()
-        self.features = "nastar-v1"
+        self.features = FEATURES["cnn"]
         self.config = dict(in_channels=in_channels, channels=list(channels))
         self.size_multiple = 1
         layers: list[nn.Module] = []
@@ -230,7 +232,6 @@ class CNNGuidance(nn.Module):
         return guidance_from_logits(self.net(x))
 
 
-FEATURES = {"vit": "vitastar-v2", "cnn": "nastar-v1"}  # the default input layout of each kind
 
 
 def build_model(kind: str, **config) -> nn.Module:

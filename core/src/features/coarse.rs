@@ -22,7 +22,7 @@
 //!   ties broken by the lower block index). Unreachable blocks have no length. A source block
 //!   without a free cell has no edges.
 
-use std::cmp::Ordering;
+use std::cmp::Reverse;
 use std::collections::BinaryHeap;
 
 use crate::grid::Grid;
@@ -59,14 +59,19 @@ impl CoarseFields {
     /// The block index of a map cell.
     #[inline]
     pub fn block_of(&self, cell: Cell) -> usize {
-        (cell.row / self.block) as usize * self.blocks_wide as usize
-            + (cell.col / self.block) as usize
+        block_index(cell, self.block, self.blocks_wide as usize)
     }
 
     /// `Ds` of the goal's block: the coarse start → goal length, `None` if disconnected.
     pub fn start_to_goal(&self) -> Option<f64> {
         self.from_start[self.goal_block]
     }
+}
+
+/// The row-major index of the block of `cell`, with `blocks_wide` blocks of `block` cells a row.
+#[inline]
+fn block_index(cell: Cell, block: u32, blocks_wide: usize) -> usize {
+    (cell.row / block) as usize * blocks_wide + (cell.col / block) as usize
 }
 
 /// The coarse graph: for every block, its free flag and its 8 edges (`true` = present), in the
@@ -150,40 +155,19 @@ fn graph(grid: &Grid, block: u32) -> Graph {
     Graph { bw, bh, edges }
 }
 
-/// A heap entry: the length's bit pattern (non-negative lengths order like their bits) and the
-/// block; a max-heap on the reversed order pops the smallest length, then the lowest block.
-#[derive(PartialEq, Eq)]
-struct Item {
-    key: u64,
-    node: u32,
-}
-
-impl Ord for Item {
-    fn cmp(&self, o: &Self) -> Ordering {
-        o.key.cmp(&self.key).then(o.node.cmp(&self.node))
-    }
-}
-
-impl PartialOrd for Item {
-    fn partial_cmp(&self, o: &Self) -> Option<Ordering> {
-        Some(self.cmp(o))
-    }
-}
-
-/// Dijkstra over the blocks; lengths in edges as (side-by-side, corner-to-corner) counts.
-fn dijkstra(g: &Graph, source: usize) -> Vec<Option<(u32, u32)>> {
-    let len = |(a, b): (u32, u32)| a as f64 + b as f64 * SQRT2;
+/// Dijkstra over the blocks: the length of every block from `source` in edges of length 1 and
+/// √2 (`None` when unreachable), evaluated once as `a + b·√2` from exact edge counts (a, b).
+/// Heap entries are (length bits, block), reversed: non-negative lengths order like their bit
+/// patterns, so the smallest length pops first, then the lowest block.
+fn dijkstra(g: &Graph, source: usize) -> Vec<Option<f64>> {
     let n = g.edges.len();
     let mut steps = vec![(0u32, 0u32); n];
     let mut key = vec![f64::INFINITY; n];
     let mut done = vec![false; n];
     let mut heap = BinaryHeap::new();
     key[source] = 0.0;
-    heap.push(Item {
-        key: 0f64.to_bits(),
-        node: source as u32,
-    });
-    while let Some(Item { node, .. }) = heap.pop() {
+    heap.push(Reverse((0f64.to_bits(), source as u32)));
+    while let Some(Reverse((_, node))) = heap.pop() {
         let node = node as usize;
         if done[node] {
             continue;
@@ -204,20 +188,17 @@ fn dijkstra(g: &Graph, source: usize) -> Vec<Option<(u32, u32)>> {
             } else {
                 (here.0, here.1 + 1)
             };
-            let l = len(next);
+            let l = next.0 as f64 + next.1 as f64 * SQRT2;
             if l < key[m] {
                 key[m] = l;
                 steps[m] = next;
-                heap.push(Item {
-                    key: l.to_bits(),
-                    node: m as u32,
-                });
+                heap.push(Reverse((l.to_bits(), m as u32)));
             }
         }
     }
     debug_assert_eq!(n, g.bw * g.bh);
-    (0..n)
-        .map(|i| key[i].is_finite().then_some(steps[i]))
+    key.into_iter()
+        .map(|l| l.is_finite().then_some(l))
         .collect()
 }
 
@@ -227,13 +208,11 @@ pub fn coarse_fields(grid: &Grid, start: Cell, goal: Cell, block: u32) -> Coarse
     let block = block.max(1);
     let g = graph(grid, block);
     let bw = g.bw as u32;
-    let index = |c: Cell| (c.row / block) as usize * g.bw + (c.col / block) as usize;
+    let index = |c: Cell| block_index(c, block, g.bw);
     let (start_block, goal_block) = (index(start), index(goal));
     let scale = block as f64;
-    let to_cells = |d: Vec<Option<(u32, u32)>>| -> Vec<Option<f64>> {
-        d.into_iter()
-            .map(|s| s.map(|(a, b)| (a as f64 + b as f64 * SQRT2) * scale))
-            .collect()
+    let to_cells = |d: Vec<Option<f64>>| -> Vec<Option<f64>> {
+        d.into_iter().map(|l| l.map(|l| l * scale)).collect()
     };
     // The two searches are independent: on large maps the one from the start runs on a second
     // thread (the result is the same either way).
@@ -322,7 +301,7 @@ mod tests {
         let serial = |src| {
             dijkstra(&g, src)
                 .into_iter()
-                .map(|d| d.map(|(a, b)| (a as f64 + b as f64 * SQRT2) * 4.0))
+                .map(|d| d.map(|l| l * 4.0))
                 .collect::<Vec<_>>()
         };
         assert_eq!(f.from_start, serial(f.start_block));
