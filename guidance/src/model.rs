@@ -458,6 +458,20 @@ impl GuidanceModel {
             })
     }
 
+    /// Runs `f` with this model's executor. With a thread pool, `f` runs on one of the pool's
+    /// own threads: the caller waits, idle, instead of competing for a core with the pool's
+    /// workers (which spin for a while between matrix products, while the single-threaded
+    /// operators of the graph run).
+    fn in_pool<R: Send>(&self, f: impl FnOnce() -> R + Send) -> R {
+        match &self.executor {
+            Executor::MultiThread(pool) => {
+                let exec = self.executor.clone();
+                pool.install(move || multithread_tract_scope(exec, f))
+            }
+            _ => multithread_tract_scope(self.executor.clone(), f),
+        }
+    }
+
     fn execute(
         &self,
         plan: &Runnable,
@@ -482,11 +496,12 @@ impl GuidanceModel {
             reason: chain(e),
         })?;
         drop(input);
-        let mut outputs = multithread_tract_scope(self.executor.clone(), || plan.run([tensor]))
-            .map_err(|e| GuidanceError::Inference {
-                stage: "running the network",
-                reason: chain(e),
-            })?;
+        let mut outputs =
+            self.in_pool(|| plan.run([tensor]))
+                .map_err(|e| GuidanceError::Inference {
+                    stage: "running the network",
+                    reason: chain(e),
+                })?;
         if outputs.len() != 1 {
             return Err(GuidanceError::Inference {
                 stage: "reading the output",
