@@ -16,6 +16,45 @@ def test_channel_mix_equals_the_1x1_conv():
     assert torch.allclose(channel_mix(x, conv), conv(x), atol=1e-6)
 
 
+def test_channel_mix_of_chosen_channels_equals_the_1x1_conv_of_those():
+    torch.manual_seed(0)
+    conv = nn.Conv2d(2, 1, 1)
+    x = torch.randn(2, 9, 20, 36)
+    assert torch.allclose(channel_mix(x, conv, [0, 3]), conv(x[:, [0, 3]]), atol=1e-6)
+
+
+def test_light_decoder_options_are_kept_in_the_config_and_checked(tmp_path):
+    from vitastar_train.export import load_checkpoint
+
+    cfg = dict(stem=8, dim=48, heads=3, fuse="depthwise", pixel_channels=[0, 3])
+    torch.manual_seed(2)
+    model = ViTGuidance(**cfg).eval()
+    assert model.fuse.groups == 8 and model.pixel.in_channels == 2
+    assert {k: model.config[k] for k in cfg} == cfg
+    # A default ViT's config has neither key (checkpoints written before the options load as before).
+    assert "fuse" not in ViTGuidance().config and "pixel_channels" not in ViTGuidance().config
+    assert ViTGuidance(fuse="none").fuse is None
+    x = torch.randn(1, 9, 64, 128)
+    with torch.no_grad():
+        y = model(x)
+    assert y.shape == (1, 1, 64, 128) and bool(((y > 0) & (y < 1)).all())
+    # The checkpoint round trip rebuilds the same function.
+    ck = tmp_path / "light.pt"
+    torch.save(dict(kind="vit", config=model.config, state_dict=model.state_dict()), ck)
+    again, _ = load_checkpoint(ck)
+    with torch.no_grad():
+        assert torch.equal(again(x), y)
+    for bad, msg in ((dict(fuse="3x3"), "fuse must be conv, depthwise or none, not '3x3'"),
+                     (dict(pixel_channels=[]), "pixel_channels must list input channels in 0..8"),
+                     (dict(pixel_channels=[9]), "pixel_channels must list input channels in 0..8")):
+        try:
+            ViTGuidance(**bad)
+        except ValueError as e:
+            assert msg in str(e)
+        else:
+            raise AssertionError(f"{bad} accepted")
+
+
 def test_logit_bound_holds_and_bounded_softmax_is_the_same_function():
     torch.manual_seed(1)
     model = ViTGuidance().eval()

@@ -201,6 +201,8 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--kind", choices=["vit", "cnn"], help="model kind (untrained weights when no --checkpoint)")
     ap.add_argument("--checkpoint", type=Path, help="a training checkpoint (.pt) to export")
+    ap.add_argument("--config", default="{}",
+                    help="model config as JSON, for untrained weights (--kind; default: the model's defaults)")
     ap.add_argument("--out", type=Path, required=True, help="output .onnx path; the manifest goes beside it (.json)")
     ap.add_argument("--seed", type=int, default=0, help="seed of untrained weights and of the check inputs (default 0)")
     ap.add_argument("--tolerance", type=float, default=1e-4, help="largest allowed |onnxruntime − torch| (default 1e-4)")
@@ -214,7 +216,7 @@ def main(argv=None) -> int:
         extra["trained"] = True
         extra["training"] = ck.get("summary", {})
     elif args.kind:
-        model = build_model(args.kind)
+        model = build_model(args.kind, **json.loads(args.config))
         model.eval()
     else:
         ap.error("give --kind or --checkpoint")

@@ -51,15 +51,17 @@ def guidance_from_logits(logits: torch.Tensor) -> torch.Tensor:
     return torch.clamp(torch.sigmoid(logits), min=EPS)
 
 
-def channel_mix(x: torch.Tensor, conv: nn.Conv2d) -> torch.Tensor:
-    """A 1x1 convolution to one channel (`conv`'s weights), written as a weighted sum of the
-    input channels: the same function, exported as slices and one fused multiply-add chain,
-    which tract runs at full resolution 2x faster than its 1x1 Conv (which packs the whole
-    input as a matrix first)."""
+def channel_mix(x: torch.Tensor, conv: nn.Conv2d, channels: list[int] | None = None) -> torch.Tensor:
+    """A 1x1 convolution to one channel (`conv`'s weights) of the input channels `channels` (all
+    when None), written as a weighted sum of those channels: the same function, exported as
+    slices and one fused multiply-add chain, which tract runs at full resolution 2x faster than
+    its 1x1 Conv (which packs the whole input as a matrix first)."""
+    if channels is None:
+        channels = list(range(x.shape[1]))
     w = conv.weight.reshape(-1)
-    z = x[:, 0:1] * w[0] + conv.bias[0]
-    for c in range(1, x.shape[1]):
-        z = z + x[:, c : c + 1] * w[c]
+    z = x[:, channels[0] : channels[0] + 1] * w[0] + conv.bias[0]
+    for i, c in enumerate(channels[1:], start=1):
+        z = z + x[:, c : c + 1] * w[i]
     return z
 
 
@@ -155,6 +157,8 @@ class ViTGuidance(nn.Module):
         heads: int = 4,
         window: int = 4,
         mlp_ratio: int = 2,
+        fuse: str = "conv",
+        pixel_channels: list[int] | None = None,
     ):
         super().__init__()
         # The input layout: the default unless a checkpoint of the 7-channel vitastar-v1 says so.
@@ -167,9 +171,22 @@ class ViTGuidance(nn.Module):
         if in_channels != SPECS[features]:
             raise ValueError(f"{features} has {SPECS[features]} channels, the config says in_channels={in_channels}")
         self.features = features
+        if fuse not in ("conv", "depthwise", "none"):
+            raise ValueError(f"fuse must be conv, depthwise or none, not {fuse!r}")
+        if pixel_channels is not None:
+            pixel_channels = [int(c) for c in pixel_channels]
+            if not pixel_channels or any(not 0 <= c < in_channels for c in pixel_channels):
+                raise ValueError(f"pixel_channels must list input channels in 0..{in_channels - 1}, got {pixel_channels}")
         self.config = dict(
             in_channels=in_channels, features=features, stem=stem, dim=dim, depth=depth, heads=heads, window=window, mlp_ratio=mlp_ratio
         )
+        # Options added after the first shipped models: recorded only when they differ from the
+        # defaults, so that older checkpoints keep their configs.
+        if fuse != "conv":
+            self.config["fuse"] = fuse
+        if pixel_channels is not None:
+            self.config["pixel_channels"] = pixel_channels
+        self.pixel_channels = pixel_channels
         self.patch = 16
         self.size_multiple = self.patch * window
         self.stem = nn.Conv2d(in_channels, stem, 4, stride=4)
@@ -178,9 +195,16 @@ class ViTGuidance(nn.Module):
         self.blocks = nn.ModuleList(Block(dim, heads, window, shift=(i % 2 == 1), mlp_ratio=mlp_ratio) for i in range(depth))
         self.norm = nn.LayerNorm(dim)
         self.up1 = nn.ConvTranspose2d(dim, stem, 4, stride=4)
-        self.fuse = nn.Conv2d(stem, stem, 3, padding=1)
+        # The decoder's 3x3 mixing at quarter resolution: a full convolution (`conv`), a
+        # depthwise one (`depthwise`: each channel on its own) or none (`none`).
+        if fuse == "conv":
+            self.fuse = nn.Conv2d(stem, stem, 3, padding=1)
+        elif fuse == "depthwise":
+            self.fuse = nn.Conv2d(stem, stem, 3, padding=1, groups=stem)
+        else:
+            self.fuse = None
         self.up2 = nn.ConvTranspose2d(stem, 1, 4, stride=4)
-        self.pixel = nn.Conv2d(in_channels, 1, 1)
+        self.pixel = nn.Conv2d(in_channels if pixel_channels is None else len(pixel_channels), 1, 1)
         # Per-sample normalisation of the logits over the (padded) map, then a learned scale and
         # shift: keeps the sigmoid out of saturation during training (the role of the final
         # BatchNorm in Neural A*'s CNN) with no running statistics (the same at train and run time).
@@ -204,8 +228,9 @@ class ViTGuidance(nn.Module):
             t = blk(t)
         t = self.norm(t).permute(0, 3, 1, 2)
         y = F.gelu(self.up1(t) + s4)
-        y = F.gelu(self.fuse(y))
-        z = self.up2(y) + channel_mix(x, self.pixel)
+        if self.fuse is not None:
+            y = F.gelu(self.fuse(y))
+        z = self.up2(y) + channel_mix(x, self.pixel, self.pixel_channels)
         mean = z.mean(dim=(2, 3), keepdim=True)
         var = ((z - mean) ** 2).mean(dim=(2, 3), keepdim=True)
         z = (z - mean) / torch.sqrt(var + 1e-5)
