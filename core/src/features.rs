@@ -439,6 +439,46 @@ mod tests {
     }
 
     #[test]
+    fn vitastar_v2_on_a_large_map_matches_its_coarse_fields() {
+        // 300 × 270 (75 × 68 blocks, past the size at which the two coarse searches run on two
+        // threads); a wall of one block column with a gap, and a blocked block.
+        let g = Grid::from_fn(300, 270, |c| {
+            !((128..132).contains(&c.col) && !(200..204).contains(&c.row))
+                && !((40..44).contains(&c.col) && (40..44).contains(&c.row))
+        })
+        .unwrap();
+        let (s, goal) = (Cell::new(3, 5), Cell::new(290, 11));
+        let x = build_input(FeatureSpec::VitAStarCoarse, &g, s, goal, 64).unwrap();
+        let v1 = build_input(FeatureSpec::VitAStar, &g, s, goal, 64).unwrap();
+        let plane = 320 * 320;
+        assert_eq!(&x.data[..7 * plane], &v1.data[..]);
+        let f = coarse::coarse_fields(&g, s, goal, coarse::BLOCK);
+        let l = f.start_to_goal().expect("connected through the gap");
+        let n = l + 4.0;
+        for row in 0..270u32 {
+            for col in 0..300u32 {
+                let k = f.block_of(Cell::new(col, row));
+                let i = row as usize * 320 + col as usize;
+                let corridor = match (f.from_start[k], f.from_goal[k]) {
+                    (Some(ds), Some(dg)) => (1.0 - (ds + dg - l) / n).max(0.0) as f32,
+                    _ => 0.0,
+                };
+                let rel = f.from_goal[k].map_or(1.0, |dg| ((dg / n).min(2.0) / 2.0) as f32);
+                assert_eq!(x.data[7 * plane + i], corridor, "({col}, {row})");
+                assert_eq!(x.data[8 * plane + i], rel, "({col}, {row})");
+            }
+        }
+        // The blocked block is unreachable: no corridor, goal distance 1.
+        let i = 41 * 320 + 41;
+        assert_eq!((x.data[7 * plane + i], x.data[8 * plane + i]), (0.0, 1.0));
+        assert_eq!(
+            x.data[7 * plane + 5 * 320 + 3],
+            1.0,
+            "the start's block is on the path"
+        );
+    }
+
+    #[test]
     fn errors() {
         let g = grid();
         assert_eq!(
