@@ -443,8 +443,9 @@ mod tests {
         // 300 × 270 (75 × 68 blocks, past the size at which the two coarse searches run on two
         // threads); a wall of one block column with a gap, and a blocked block.
         let g = Grid::from_fn(300, 270, |c| {
-            !((128..132).contains(&c.col) && !(200..204).contains(&c.row))
-                && !((40..44).contains(&c.col) && (40..44).contains(&c.row))
+            let wall = (128..132).contains(&c.col) && !(200..204).contains(&c.row);
+            let blocked = (40..44).contains(&c.col) && (40..44).contains(&c.row);
+            !wall && !blocked
         })
         .unwrap();
         let (s, goal) = (Cell::new(3, 5), Cell::new(290, 11));
