@@ -30,10 +30,13 @@ mkdir -p "$DATA" "$RUNS" "$ROOT/models/eval"
 echo "== datasets -> $DATA"
 (cd "$ROOT" && cargo run --release -q -p vitastar-datagen -- --out "$DATA")
 
+# The shipped ViT's architecture: the light decoder (8 stem channels, depthwise 3x3 fuse, pixel
+# term over the map and ellipse channels) and 48-dimensional tokens with 3 heads.
+VIT_CONFIG='{"stem": 8, "dim": 48, "heads": 3, "fuse": "depthwise", "pixel_channels": [0, 3]}'
 echo "== training ($MINUTES min each, in parallel) -> $RUNS"
 cd "$ROOT/models"
 "$PY" -m vitastar_train.train --kind vit --data "$DATA" --out "$RUNS/vit" --minutes "$MINUTES" --val-every 180 --lr 5e-4 --schedule cosine \
-  --loss excess \
+  --loss excess --config "$VIT_CONFIG" \
   >"$RUNS/vit.log" 2>&1 &
 VIT=$!
 "$PY" -m vitastar_train.train --kind cnn --data "$DATA" --out "$RUNS/cnn" --minutes "$MINUTES" --val-every 300 \

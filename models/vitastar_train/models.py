@@ -18,8 +18,9 @@ ViTGuidance (ViT-A*):
      windows of `window` x `window` tokens, the windows shifted by half a window on odd blocks
      (torch.roll), MLP with GELU;
   5. decoder: a transposed 4x4 stride-4 conv back to the 1/4 grid, added to the stem features,
-     a 3x3 conv, a transposed 4x4 stride-4 conv to one logit per pixel, plus a 1x1 conv of the
-     raw input (pixel-level detail); the logits normalised per sample over the map (mean 0,
+     a 3x3 conv (`fuse`: full, depthwise or none), a transposed 4x4 stride-4 conv to one logit
+     per pixel, plus a 1x1 conv of the raw input (pixel-level detail; of the input channels
+     `pixel_channels`, all by default); the logits normalised per sample over the map (mean 0,
      variance 1, then a learned scale and shift); sigmoid.
   size_multiple = 16 * window (64 for the default window of 4 tokens). Attention is written out (q k^T, softmax, v):
   torch 1.13 has no scaled_dot_product_attention, and the export stays MatMul/Softmax (or, when

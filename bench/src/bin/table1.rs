@@ -98,6 +98,9 @@ impl P {
 struct Series {
     total_ms: Vec<f64>,
     infer_ms: Vec<f64>,
+    /// Parts of `infer_ms`: building the input features, running the network.
+    features_ms: Vec<f64>,
+    network_ms: Vec<f64>,
     search_ms: Vec<f64>,
     expansions: Vec<f64>,
     cost_ratio: Vec<f64>,
@@ -111,6 +114,15 @@ fn mean(v: &[f64]) -> f64 {
         f64::NAN
     } else {
         v.iter().sum::<f64>() / v.len() as f64
+    }
+}
+
+/// The mean of a part of the inference time, or "-" for a planner without inference.
+fn part(v: &[f64]) -> String {
+    if v.is_empty() {
+        "-".into()
+    } else {
+        format!("{:.2}", mean(v))
     }
 }
 
@@ -196,8 +208,10 @@ fn run_map(
                 P::Cnn | P::Vit => {
                     let model = if p == P::Cnn { cnn } else { vit };
                     let t = Instant::now();
-                    let cost = model.infer(grid, pair.start, pair.goal)?;
+                    let (cost, stats) = model.infer_with_stats(grid, pair.start, pair.goal)?;
                     let infer_ms = t.elapsed().as_secs_f64() * 1e3;
+                    s.features_ms.push(stats.features.as_secs_f64() * 1e3);
+                    s.network_ms.push(stats.run.as_secs_f64() * 1e3);
                     let (out, search_ms) = timed_search(
                         &mut searcher,
                         grid,
@@ -292,17 +306,17 @@ fn markdown(args: &Args, results: &[MapResult]) -> String {
         s,
         "Protocol: {} random start/goal pairs per map (free cells in one component, Euclidean separation >= {} x diagonal, seed {} + map index); \
          unknown cells are obstacles; inference threads {}; alpha {}. Planning time = guidance inference + guided search \
-         (A*: search only). Plans for each map size are built once before timing (column `prep`). Cost ratio: path cost / optimal (A*) cost; \
+         (A*: search only); the inference is split into building the input features and running the network          (the rest: reading and checking the output). Plans for each map size are built once before timing (column `prep`). Cost ratio: path cost / optimal (A*) cost; \
          `opt`: share of queries whose path is optimal.\n",
         args.pairs, args.min_separation, args.seed, args.threads, args.alpha
     );
     let _ = writeln!(
         s,
-        "| map | size | planner | ok | time mean ms | time median ms | inference ms | search ms | expansions | exp. vs A* | cost ratio | opt | paper s | paper / ours |"
+        "| map | size | planner | ok | time mean ms | time median ms | inference ms | (features ms | network ms) | search ms | expansions | exp. vs A* | cost ratio | opt | paper s | paper / ours |"
     );
     let _ = writeln!(
         s,
-        "|---|---|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"
+        "|---|---|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"
     );
     for r in results {
         let paper = paper(&r.name);
@@ -313,7 +327,7 @@ fn markdown(args: &Args, results: &[MapResult]) -> String {
             let ps = paper.map(|v| v[k]);
             let _ = writeln!(
                 s,
-                "| {} | {}² | {} | {}/{} | {:.2} | {:.2} | {:.2} | {:.2} | {:.0} | {:.3} | {:.4} | {}/{} | {} | {} |",
+                "| {} | {}² | {} | {}/{} | {:.2} | {:.2} | {:.2} | {} | {} | {:.2} | {:.0} | {:.3} | {:.4} | {}/{} | {} | {} |",
                 r.name,
                 r.width,
                 p.label(),
@@ -322,6 +336,8 @@ fn markdown(args: &Args, results: &[MapResult]) -> String {
                 t,
                 median(&x.total_ms),
                 mean(&x.infer_ms),
+                part(&x.features_ms),
+                part(&x.network_ms),
                 mean(&x.search_ms),
                 mean(&x.expansions),
                 mean(&x.expansions) / a_exp,
@@ -413,6 +429,8 @@ fn to_json(args: &Args, results: &[MapResult]) -> serde_json::Value {
                     "mean_total_ms": mean(&x.total_ms),
                     "median_total_ms": median(&x.total_ms),
                     "mean_inference_ms": mean(&x.infer_ms),
+                    "mean_features_ms": mean(&x.features_ms),
+                    "mean_network_ms": mean(&x.network_ms),
                     "mean_search_ms": mean(&x.search_ms),
                     "mean_expansions": mean(&x.expansions),
                     "mean_cost_ratio": mean(&x.cost_ratio),
