@@ -306,7 +306,8 @@ fn markdown(args: &Args, results: &[MapResult]) -> String {
         s,
         "Protocol: {} random start/goal pairs per map (free cells in one component, Euclidean separation >= {} x diagonal, seed {} + map index); \
          unknown cells are obstacles; inference threads {}; alpha {}. Planning time = guidance inference + guided search \
-         (A*: search only); the inference is split into building the input features and running the network          (the rest: reading and checking the output). Plans for each map size are built once before timing (column `prep`). Cost ratio: path cost / optimal (A*) cost; \
+         (A*: search only); the inference is split into building the input features and running the network \
+         (the rest: reading and checking the output). Plans for each map size are built once before timing (listed below the table). Cost ratio: path cost / optimal (A*) cost; \
          `opt`: share of queries whose path is optimal.\n",
         args.pairs, args.min_separation, args.seed, args.threads, args.alpha
     );
