@@ -2,7 +2,9 @@
 subtraction (used when the weights bound the logits) and the channel-sum form of the 1x1 conv."""
 
 import math
+import re
 
+import pytest
 import torch
 import torch.nn as nn
 
@@ -47,12 +49,8 @@ def test_light_decoder_options_are_kept_in_the_config_and_checked(tmp_path):
     for bad, msg in ((dict(fuse="3x3"), "fuse must be conv, depthwise or none, not '3x3'"),
                      (dict(pixel_channels=[]), "pixel_channels must list input channels in 0..8"),
                      (dict(pixel_channels=[9]), "pixel_channels must list input channels in 0..8")):
-        try:
+        with pytest.raises(ValueError, match=re.escape(msg)):
             ViTGuidance(**bad)
-        except ValueError as e:
-            assert msg in str(e)
-        else:
-            raise AssertionError(f"{bad} accepted")
 
 
 def test_logit_bound_holds_and_bounded_softmax_is_the_same_function():

@@ -187,7 +187,7 @@ class ViTGuidance(nn.Module):
             self.config["fuse"] = fuse
         if pixel_channels is not None:
             self.config["pixel_channels"] = pixel_channels
-        self.pixel_channels = pixel_channels
+        self.pixel_channels = list(range(in_channels)) if pixel_channels is None else pixel_channels
         self.patch = 16
         self.size_multiple = self.patch * window
         self.stem = nn.Conv2d(in_channels, stem, 4, stride=4)
@@ -205,7 +205,7 @@ class ViTGuidance(nn.Module):
         else:
             self.fuse = None
         self.up2 = nn.ConvTranspose2d(stem, 1, 4, stride=4)
-        self.pixel = nn.Conv2d(in_channels if pixel_channels is None else len(pixel_channels), 1, 1)
+        self.pixel = nn.Conv2d(len(self.pixel_channels), 1, 1)
         # Per-sample normalisation of the logits over the (padded) map, then a learned scale and
         # shift: keeps the sigmoid out of saturation during training (the role of the final
         # BatchNorm in Neural A*'s CNN) with no running statistics (the same at train and run time).
