@@ -48,6 +48,12 @@ pub struct PlanArgs {
     /// Stop a search after this many expansions (default: no limit).
     #[arg(long, value_name = "N")]
     pub max_expansions: Option<usize>,
+    /// Lookahead of the path shortening after the search, in path cells (0 = off): stretches of
+    /// the found path are replaced by octile-shortest ones through free cells; optimal paths
+    /// (astar, dijkstra) are left as they are. The JSON keeps the search's own length as
+    /// `search_cost`.
+    #[arg(long, default_value_t = vitastar_core::search::shorten::DEFAULT_WINDOW, value_name = "CELLS")]
+    pub shorten_window: usize,
     /// Write a PNG of the map with the explored cells (green), the path (red), start (blue) and
     /// goal (magenta); one panel per planner, side by side.
     #[arg(long, value_name = "FILE")]
@@ -68,9 +74,11 @@ pub fn outcome_json(kind: PlannerKind, start: Cell, goal: Cell, o: &Outcome) -> 
         "goal_cell": [p.goal_cell.col, p.goal_cell.row],
         "goal_snapped": p.goal_snapped,
         "cost": p.cost,
+        "search_cost": p.search_cost,
         "length_m": p.length_m,
         "expansions": p.expansions,
         "time_ms": p.search_time.as_secs_f64() * 1e3,
+        "shorten_ms": p.shorten_time.as_secs_f64() * 1e3,
         "inference_ms": o.inference_ms,
         "total_ms": o.total_ms,
         "path_cells": p.cells.iter().map(|c| [c.col, c.row]).collect::<Vec<_>>(),
@@ -146,6 +154,7 @@ pub fn run(args: PlanArgs) -> anyhow::Result<ExitCode> {
     let opts = PlanOptions {
         tolerance_m: args.tolerance,
         max_expansions: args.max_expansions,
+        shorten_window: args.shorten_window,
     };
     let mut searcher = Searcher::new(&map.planning.grid);
     let mut outcomes = Vec::new();

@@ -247,7 +247,7 @@ impl Planner {
         let total_ms = if self.guidance.is_some() {
             t0.elapsed().as_secs_f64() * 1e3
         } else {
-            plan.search_time.as_secs_f64() * 1e3
+            (plan.search_time + plan.shorten_time).as_secs_f64() * 1e3
         };
         Ok(Outcome {
             plan,

@@ -9,6 +9,10 @@
 //!   position when the goal was not moved by the tolerance. Each pose faces along the path: its
 //!   yaw is the direction of the segment to the next pose. The last pose keeps the requested goal
 //!   yaw. A one-cell path (start and goal in the same cell) is the goal pose alone.
+//! - The search's path is shortened ([`crate::search::shorten`], lookahead
+//!   [`PlanOptions::shorten_window`] path cells; 0 turns it off) before the poses are made: the
+//!   guided searches' paths lose the excess length that is local; an optimal path (A*,
+//!   Dijkstra) is left as it is. [`Plan::search_cost`] keeps the search's own length.
 
 use std::time::Duration;
 
@@ -17,15 +21,34 @@ use serde::{Deserialize, Serialize};
 use crate::error::{Endpoint, PlanError};
 use crate::grid::PlanningMap;
 use crate::map::{Cell, MapInfo, Pose2};
+use crate::search::shorten::{DEFAULT_PASSES, DEFAULT_WINDOW, shorten};
 use crate::search::{Mode, NoObserver, SearchParams, Searcher};
 
 /// Options of a planning query.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct PlanOptions {
     /// Goal tolerance in metres (see the module docs). Default 0.
     pub tolerance_m: f64,
     /// Expansion limit of the search; `None` for none.
     pub max_expansions: Option<usize>,
+    /// Lookahead of the path shortening, in path cells; 0 (or 1) turns it off. Default
+    /// [`DEFAULT_WINDOW`] (32).
+    #[serde(default = "default_shorten_window")]
+    pub shorten_window: usize,
+}
+
+fn default_shorten_window() -> usize {
+    DEFAULT_WINDOW
+}
+
+impl Default for PlanOptions {
+    fn default() -> Self {
+        PlanOptions {
+            tolerance_m: 0.0,
+            max_expansions: None,
+            shorten_window: DEFAULT_WINDOW,
+        }
+    }
 }
 
 /// A planned path.
@@ -35,8 +58,11 @@ pub struct Plan {
     pub cells: Vec<Cell>,
     /// Poses in the map frame (see the module docs for positions and headings).
     pub poses: Vec<Pose2>,
-    /// Octile length of the cell path, in cells.
+    /// Octile length of the cell path, in cells (after the shortening).
     pub cost: f64,
+    /// Octile length of the search's own path, in cells (before the shortening).
+    #[serde(default)]
+    pub search_cost: f64,
     /// Length of the pose sequence in metres.
     pub length_m: f64,
     /// Number of expanded cells.
@@ -45,6 +71,9 @@ pub struct Plan {
     pub closed: Vec<u32>,
     /// Time spent in the search itself.
     pub search_time: Duration,
+    /// Time spent shortening the path.
+    #[serde(default)]
+    pub shorten_time: Duration,
     /// The goal cell actually planned to (differs from the requested one after snapping).
     pub goal_cell: Cell,
     /// True when the goal was moved to a free cell by the tolerance.
@@ -133,7 +162,15 @@ pub fn plan_cells(
             },
         });
     }
-    let cells: Vec<Cell> = out.path.iter().map(|&i| info.cell(i as usize)).collect();
+    let t0 = std::time::Instant::now();
+    let (path, cost) = if opts.shorten_window >= 2 {
+        let s = shorten(&map.grid, &out.path, opts.shorten_window, DEFAULT_PASSES);
+        (s.path, s.cost)
+    } else {
+        (out.path, out.cost)
+    };
+    let shorten_time = t0.elapsed();
+    let cells: Vec<Cell> = path.iter().map(|&i| info.cell(i as usize)).collect();
     let mut positions: Vec<(f64, f64)> = cells.iter().map(|&c| info.cell_to_world(c)).collect();
     let goal_yaw = match goal_pose {
         Some(p) => {
@@ -152,11 +189,13 @@ pub fn plan_cells(
     Ok(Plan {
         cells,
         poses,
-        cost: out.cost,
+        cost,
+        search_cost: out.cost,
         length_m,
         expansions: out.expansions,
         closed: out.closed,
         search_time: out.time,
+        shorten_time,
         goal_cell,
         goal_snapped: snapped,
     })

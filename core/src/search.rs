@@ -45,6 +45,7 @@ use crate::grid::Grid;
 use crate::map::{Cell, MAX_CELLS};
 
 pub mod field;
+pub mod shorten;
 
 /// √2, the length of a diagonal move in cells.
 pub const SQRT2: f64 = std::f64::consts::SQRT_2;

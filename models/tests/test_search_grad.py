@@ -99,3 +99,26 @@ def test_errors_are_value_errors():
         run_search(free, np.array([[1, 1]], np.int64), g, "guided", cost=bad)
     with pytest.raises(ValueError, match="shape"):
         run_search(free, np.zeros((2, 2), np.int64), g, "astar")
+
+
+def test_shortening_keeps_the_search_and_never_lengthens_a_path():
+    # The run-time path shortening through the binding: expansions, closed sets and found flags
+    # are the search's; shortened costs lie between the optimum and the search's own cost, and
+    # the sixth array is exactly the unshortened cost.
+    rng = np.random.default_rng(11)
+    free, starts, goals = problems(rng, 24, 24, 24)
+    cost = rng.uniform(0.05, 1.0, size=free.shape).astype(np.float32)
+    plain = run_search(free, starts, goals, "guided", cost=cost)
+    short = run_search(free, starts, goals, "guided", cost=cost, shorten=32)
+    assert len(plain) == 5 and len(short) == 6
+    for k in (0, 2, 3):
+        assert np.array_equal(plain[k], short[k])
+    found = short[3]
+    assert np.array_equal(short[5], plain[4])
+    _, _, _, _, opt = run_search(free, starts, goals, "astar")
+    assert (short[4][found] <= plain[4][found] + 1e-9).all()
+    assert (short[4][found] >= opt[found] - 1e-9).all()
+    assert (short[4][found] < plain[4][found] - 1e-9).any()
+    # A* paths are optimal: shortening leaves their cost as it is.
+    a = run_search(free, starts, goals, "astar", shorten=32)
+    assert np.array_equal(a[4], opt) and np.array_equal(a[5], opt)

@@ -13,6 +13,9 @@ ground-truth optimal path, 1 elsewhere: not a planner, the ceiling of the paper'
 ``oracle-excess:T`` is the target of ``--loss excess``, max(1 - exp(-delta / T), 1e-3) with delta the
 excess length of the best path through a cell: low on the cells of every optimal path;
 ``oracle-excess-blur:T,K`` the same blurred by a K×K box filter, how much blur that target tolerates).
+Paths are shortened as the planners do at run time (``--shorten``, ``core/src/search/shorten.rs``):
+Opt counts the shortened paths, and the search's own paths are scored beside them; Exp and the
+expansions are the search's whatever the shortening (it expands nothing).
 Exit codes: 0 done, 1 bad arguments or data.
 """
 
@@ -161,6 +164,10 @@ def main(argv=None) -> int:
     ap.add_argument("--max-maps-per-size", default="", metavar="SIZE:N,...",
                     help="only the first N maps of each file of these sizes (e.g. 128:10,256:5; default none)")
     ap.add_argument("--threads", type=int, default=2, help="search threads (default 2)")
+    ap.add_argument("--shorten", type=int, default=32, metavar="K",
+                    help="shorten every found path as the planners do at run time (lookahead K path cells, "
+                         "core/src/search/shorten.rs; 0 = off); Opt, Hmean and the cost ratio are then those of the "
+                         "shortened paths, and the search's own paths are scored beside them (default 32)")
     ap.add_argument("--out", type=Path, help="write the results as JSON here")
     args = ap.parse_args(argv)
     torch.set_num_threads(1)
@@ -179,15 +186,23 @@ def main(argv=None) -> int:
             b = buckets[size]
             buckets[size] = b.take(np.flatnonzero((b.map_key % 1_000_000) < n))
     results["max_maps_per_size"] = args.max_maps_per_size
+    results["shorten"] = args.shorten
 
     per = {}  # (model, size) -> arrays over the bucket
     for name, model in models.items():
         for size, b in buckets.items():
             t0 = time.time()
-            e, c, f = run_planner(model, b, batch=16, threads=args.threads)
+            if args.shorten > 0:
+                e, c, f, c_raw = run_planner(model, b, batch=16, threads=args.threads, shorten=args.shorten)
+            else:
+                e, c, f = run_planner(model, b, batch=16, threads=args.threads)
+                c_raw = c
             o, x, f = per_problem(b, np.arange(len(b)), e, c, f)
+            o_raw, _, _ = per_problem(b, np.arange(len(b)), e, c_raw, f)
             ratio = np.where(f, c / np.maximum(b.opt_dist, 1e-12), np.nan)
-            per[(name, size)] = dict(exp_count=e, opt=o, exp=x, found=f, ratio=ratio, seconds=time.time() - t0)
+            ratio_raw = np.where(f, c_raw / np.maximum(b.opt_dist, 1e-12), np.nan)
+            per[(name, size)] = dict(exp_count=e, opt=o, exp=x, found=f, ratio=ratio, seconds=time.time() - t0,
+                                     opt_raw=o_raw, ratio_raw=ratio_raw)
             print(f"{name} {size}: {len(b)} problems in {time.time() - t0:.1f} s", file=sys.stderr, flush=True)
 
     def group(label, size, mask_fn):
@@ -203,6 +218,11 @@ def main(argv=None) -> int:
             s["expansions_vs_astar"] = round(float(r["exp_count"][m].sum() / b.astar_exp[m].sum()), 4)
             s["mean_cost_ratio"] = round(float(np.nanmean(r["ratio"][m])), 5)
             s["seconds"] = round(r["seconds"], 1)
+            if args.shorten > 0:
+                raw = summary(b.map_key[m], r["opt_raw"][m], r["exp"][m], r["found"][m])
+                s["search_path"] = {"opt": raw["opt"], "opt_ci": raw["opt_ci"], "hmean": raw["hmean"],
+                                    "hmean_ci": raw["hmean_ci"],
+                                    "mean_cost_ratio": round(float(np.nanmean(r["ratio_raw"][m])), 5)}
             g[name] = s
 
     for size, b in buckets.items():
@@ -217,7 +237,17 @@ def main(argv=None) -> int:
         cells = [f"{g[n]['opt']:6.1f} {g[n]['exp']:6.1f} {g[n]['hmean']:6.1f} {g[n]['mean_expansions']:6.0f} "
                  f"{g[n]['mean_cost_ratio']:6.3f}" for n in models]
         print(f"{label:28s} " + " ".join(f"{c:>33s}" for c in cells))
-    print("(each cell: Opt Exp Hmean mean-expansions mean-cost/optimal)")
+    print("(each cell: Opt Exp Hmean mean-expansions mean-cost/optimal"
+          + (f"; paths shortened, lookahead {args.shorten} path cells)" if args.shorten > 0 else ")"))
+    if args.shorten > 0:
+        print()
+        print("the search's own paths, before shortening (Exp and expansions as above):")
+        print(f"{'group':28s} " + " ".join(f"{n:>20s}" for n in models))
+        for label, g in results["groups"].items():
+            cells = [f"{g[n]['search_path']['opt']:6.1f} {g[n]['search_path']['hmean']:6.1f} "
+                     f"{g[n]['search_path']['mean_cost_ratio']:6.3f}" for n in models]
+            print(f"{label:28s} " + " ".join(f"{c:>20s}" for c in cells))
+        print("(each cell: Opt Hmean mean-cost/optimal)")
     if args.out:
         args.out.write_text(json.dumps(results, indent=1) + "\n")
     return 0

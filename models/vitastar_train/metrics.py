@@ -29,23 +29,28 @@ def predict(model: torch.nn.Module, b: Bucket, idx: np.ndarray) -> np.ndarray:
     return np.ascontiguousarray(y.numpy())
 
 
-def run_planner(model, b: Bucket, batch: int = 64, threads: int = 1, idx=None):
+def run_planner(model, b: Bucket, batch: int = 64, threads: int = 1, idx=None, shorten: int = 0):
     """(expansions, path costs, found) of the guided search with `model` (plain A* when None) on
-    every problem (or problems idx) of a bucket, without an expansion cap."""
+    every problem (or problems idx) of a bucket, without an expansion cap. With ``shorten=K > 0``
+    the costs are those of the shortened paths (the planners' run-time pass, lookahead K path
+    cells) and a fourth array holds the costs of the search's own paths."""
     if idx is None:
         idx = np.arange(len(b))
-    exps, costs, found = [], [], []
+    exps, costs, found, raw = [], [], [], []
     for i in range(0, len(idx), batch):
         j = idx[i : i + batch]
         if model is None:
-            _, _, e, f, c = run_search(b.free[j], b.starts[j], b.goals[j], "astar", threads=threads)
+            out = run_search(b.free[j], b.starts[j], b.goals[j], "astar", threads=threads, shorten=shorten)
         else:
             cost = predict(model, b, j)
-            _, _, e, f, c = run_search(b.free[j], b.starts[j], b.goals[j], "guided", cost=cost, alpha=ALPHA, threads=threads)
-        exps.append(e)
-        costs.append(c)
-        found.append(f)
-    return np.concatenate(exps), np.concatenate(costs), np.concatenate(found)
+            out = run_search(b.free[j], b.starts[j], b.goals[j], "guided", cost=cost, alpha=ALPHA, threads=threads,
+                             shorten=shorten)
+        exps.append(out[2])
+        found.append(out[3])
+        costs.append(out[4])
+        raw.append(out[5] if shorten > 0 else out[4])
+    result = np.concatenate(exps), np.concatenate(costs), np.concatenate(found)
+    return result + (np.concatenate(raw),) if shorten > 0 else result
 
 
 def per_problem(b: Bucket, idx, exps, costs, found):

@@ -70,8 +70,11 @@ def guided_search(
     return DifferentiableSearch.apply(cost, free, starts, goals, float(alpha), float(tau), max_expansions, int(threads))
 
 
-def run_search(free, starts, goals, mode: str, cost=None, alpha: float = ALPHA, max_expansions=None, threads: int = 1):
-    """Non-differentiable batched search: (closed, paths, expansions, found, costs) as numpy."""
+def run_search(free, starts, goals, mode: str, cost=None, alpha: float = ALPHA, max_expansions=None, threads: int = 1,
+               shorten: int = 0):
+    """Non-differentiable batched search: (closed, paths, expansions, found, costs) as numpy; with
+    ``shorten=K > 0`` the paths are shortened (the run-time pass, lookahead K path cells), paths and
+    costs are the shortened ones and a sixth array holds the costs before."""
     return vitastar_search.search(
         np.ascontiguousarray(free, dtype=np.uint8),
         np.ascontiguousarray(starts, dtype=np.int64),
@@ -81,4 +84,5 @@ def run_search(free, starts, goals, mode: str, cost=None, alpha: float = ALPHA, 
         alpha=alpha,
         max_expansions=max_expansions,
         threads=threads,
+        shorten=shorten,
     )

@@ -19,6 +19,7 @@ use clap::Parser;
 use serde_json::json;
 use vitastar_core::mapio::load_map_yaml;
 use vitastar_core::protocol::random_pairs;
+use vitastar_core::search::shorten::{DEFAULT_PASSES, shorten};
 use vitastar_core::search::{
     DEFAULT_ALPHA, Mode, NoObserver, SearchOutput, SearchParams, validate_path,
 };
@@ -69,6 +70,10 @@ struct Args {
     /// Weight α of g in the guided key.
     #[arg(long, default_value_t = DEFAULT_ALPHA)]
     alpha: f64,
+    /// Lookahead of the path shortening after each search, in path cells (0 = off), as the
+    /// planners run it (`vitastar plan --shorten-window`).
+    #[arg(long, default_value_t = vitastar_core::search::shorten::DEFAULT_WINDOW, value_name = "CELLS")]
+    shorten_window: usize,
     /// Output folder for table1.md, table1.json and table1.png.
     #[arg(long, default_value = "bench/out/table1", value_name = "DIR")]
     out: PathBuf,
@@ -102,9 +107,14 @@ struct Series {
     features_ms: Vec<f64>,
     network_ms: Vec<f64>,
     search_ms: Vec<f64>,
+    shorten_ms: Vec<f64>,
     expansions: Vec<f64>,
     cost_ratio: Vec<f64>,
+    /// Cost ratio of the search's own path (before the shortening).
+    search_cost_ratio: Vec<f64>,
     optimal: usize,
+    /// Queries whose search path (before the shortening) is optimal.
+    search_optimal: usize,
     ok: usize,
     n: usize,
 }
@@ -224,16 +234,33 @@ fn run_map(
                     (out, infer_ms, search_ms)
                 }
             };
+            // The planners' path shortening (A*'s optimal path comes back unchanged).
+            let t = Instant::now();
+            let cost = if out.found && args.shorten_window >= 2 {
+                let sh = shorten(grid, &out.path, args.shorten_window, DEFAULT_PASSES);
+                validate_path(grid, &sh.path, pair.start, pair.goal)
+                    .map_err(|e| anyhow::anyhow!("invalid shortened path: {e}"))?;
+                sh.cost
+            } else {
+                out.cost
+            };
+            let shorten_ms = t.elapsed().as_secs_f64() * 1e3;
             s.infer_ms.push(infer_ms);
             s.search_ms.push(search_ms);
-            s.total_ms.push(infer_ms + search_ms);
+            s.shorten_ms.push(shorten_ms);
+            s.total_ms.push(infer_ms + search_ms + shorten_ms);
             s.expansions.push(out.expansions as f64);
             if out.found {
                 s.ok += 1;
-                let r = out.cost / exact.cost;
+                let r = cost / exact.cost;
                 s.cost_ratio.push(r);
                 if r <= 1.0 + 1e-9 {
                     s.optimal += 1;
+                }
+                let r = out.cost / exact.cost;
+                s.search_cost_ratio.push(r);
+                if r <= 1.0 + 1e-9 {
+                    s.search_optimal += 1;
                 }
             }
         }
@@ -305,19 +332,19 @@ fn markdown(args: &Args, results: &[MapResult]) -> String {
     let _ = writeln!(
         s,
         "Protocol: {} random start/goal pairs per map (free cells in one component, Euclidean separation >= {} x diagonal, seed {} + map index); \
-         unknown cells are obstacles; inference threads {}; alpha {}. Planning time = guidance inference + guided search \
-         (A*: search only); the inference is split into building the input features and running the network \
-         (the rest: reading and checking the output). Plans for each map size are built once before timing (listed below the table). Cost ratio: path cost / optimal (A*) cost; \
-         `opt`: share of queries whose path is optimal.\n",
-        args.pairs, args.min_separation, args.seed, args.threads, args.alpha
+         unknown cells are obstacles; inference threads {}; alpha {}; path shortening lookahead {} path cells. Planning time = guidance inference + guided search \
+         + path shortening (A*: search + shortening, which leaves its optimal path as it is); the inference is split into building the input features and running the network \
+         (the rest: reading and checking the output). Plans for each map size are built once before timing (listed below the table). Cost ratio: path cost / optimal (A*) cost, after the shortening; \
+         `opt`: share of queries whose path is optimal; `search path`: the cost ratio and `opt` of the search's own path, before the shortening.\n",
+        args.pairs, args.min_separation, args.seed, args.threads, args.alpha, args.shorten_window
     );
     let _ = writeln!(
         s,
-        "| map | size | planner | ok | time mean ms | time median ms | inference ms | (features ms | network ms) | search ms | expansions | exp. vs A* | cost ratio | opt | paper s | paper / ours |"
+        "| map | size | planner | ok | time mean ms | time median ms | inference ms | (features ms | network ms) | search ms | shorten ms | expansions | exp. vs A* | cost ratio | opt | search path: cost ratio, opt | paper s | paper / ours |"
     );
     let _ = writeln!(
         s,
-        "|---|---|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"
+        "|---|---|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"
     );
     for r in results {
         let paper = paper(&r.name);
@@ -328,7 +355,7 @@ fn markdown(args: &Args, results: &[MapResult]) -> String {
             let ps = paper.map(|v| v[k]);
             let _ = writeln!(
                 s,
-                "| {} | {}² | {} | {}/{} | {:.2} | {:.2} | {:.2} | {} | {} | {:.2} | {:.0} | {:.3} | {:.4} | {}/{} | {} | {} |",
+                "| {} | {}² | {} | {}/{} | {:.2} | {:.2} | {:.2} | {} | {} | {:.2} | {:.3} | {:.0} | {:.3} | {:.4} | {}/{} | {:.4}, {}/{} | {} | {} |",
                 r.name,
                 r.width,
                 p.label(),
@@ -340,10 +367,14 @@ fn markdown(args: &Args, results: &[MapResult]) -> String {
                 part(&x.features_ms),
                 part(&x.network_ms),
                 mean(&x.search_ms),
+                mean(&x.shorten_ms),
                 mean(&x.expansions),
                 mean(&x.expansions) / a_exp,
                 mean(&x.cost_ratio),
                 x.optimal,
+                x.n,
+                mean(&x.search_cost_ratio),
+                x.search_optimal,
                 x.n,
                 ps.map(|v| format!("{v:.2}")).unwrap_or_else(|| "-".into()),
                 ps.map(|v| format!("{:.0}x", v * 1e3 / t))
@@ -413,6 +444,7 @@ fn to_json(args: &Args, results: &[MapResult]) -> serde_json::Value {
         "min_separation": args.min_separation,
         "threads": args.threads,
         "alpha": args.alpha,
+        "shorten_window": args.shorten_window,
         "maps": results.iter().map(|r| json!({
             "name": r.name,
             "width": r.width,
@@ -427,14 +459,17 @@ fn to_json(args: &Args, results: &[MapResult]) -> serde_json::Value {
                     "queries": x.n,
                     "succeeded": x.ok,
                     "optimal": x.optimal,
+                    "search_optimal": x.search_optimal,
                     "mean_total_ms": mean(&x.total_ms),
                     "median_total_ms": median(&x.total_ms),
                     "mean_inference_ms": mean(&x.infer_ms),
                     "mean_features_ms": mean(&x.features_ms),
                     "mean_network_ms": mean(&x.network_ms),
                     "mean_search_ms": mean(&x.search_ms),
+                    "mean_shorten_ms": mean(&x.shorten_ms),
                     "mean_expansions": mean(&x.expansions),
                     "mean_cost_ratio": mean(&x.cost_ratio),
+                    "mean_search_cost_ratio": mean(&x.search_cost_ratio),
                     "total_ms": x.total_ms,
                     "expansions": x.expansions,
                 })

@@ -39,6 +39,8 @@ pub struct Forward {
     pub found: bool,
     pub expansions: usize,
     pub path_cost: f64,
+    /// `path_cost` before any shortening (the search's own path).
+    pub raw_cost: f64,
     /// Closed nodes (flat indices) in expansion order.
     pub closed: Vec<u32>,
     /// Path from start to goal (flat indices), empty when not found.
@@ -86,6 +88,7 @@ pub fn forward(p: &Problem, kind: Kind, max_expansions: Option<usize>) -> Result
         found: out.found,
         expansions: out.expansions,
         path_cost: out.cost,
+        raw_cost: out.cost,
         closed: out.closed,
         path: out.path,
     })

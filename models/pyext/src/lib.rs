@@ -1,8 +1,11 @@
 //! `vitastar_search`: the project's search (`vitastar_core::search`, the one definition used at
 //! run time) for Python training code, batched, with the GIL released.
 //!
-//! - `search(free, starts, goals, mode, cost=None, alpha=0.5, max_expansions=None, threads=1)`
-//!   runs one search per batch element and returns `(closed, paths, expansions, found, costs)`.
+//! - `search(free, starts, goals, mode, cost=None, alpha=0.5, max_expansions=None, threads=1,
+//!   shorten=0)` runs one search per batch element and returns `(closed, paths, expansions,
+//!   found, costs)`; with `shorten=K > 0` the paths are shortened afterwards
+//!   (`vitastar_core::search::shorten`, lookahead K path cells, the run-time pass), `paths` and
+//!   `costs` are the shortened ones and a sixth array holds the costs before shortening.
 //! - `guided_grad(free, starts, goals, cost, upstream, alpha=0.5, tau=..., max_expansions=None,
 //!   threads=1)` returns `∂L/∂cost` of Neural A*'s straight-through search given
 //!   `upstream = ∂L/∂closed` (see `grad.rs` for the closed form).
@@ -106,9 +109,10 @@ fn batch<'a>(
 /// Runs one search per batch element. `mode`: "dijkstra", "astar" or "guided" (needs `cost`).
 /// Returns `(closed, paths, expansions, found, costs)`: float32 (B,H,W) 0/1 maps of the closed
 /// set and of the path, int64 (B,) expansions, bool (B,) goal reached, float64 (B,) octile path
-/// length in cells (0 when not found).
+/// length in cells (0 when not found). `shorten` > 0: the found paths are shortened with that
+/// lookahead (in path cells) and a sixth array, float64 (B,), holds the costs before.
 #[pyfunction]
-#[pyo3(signature = (free, starts, goals, mode, cost=None, alpha=0.5, max_expansions=None, threads=1))]
+#[pyo3(signature = (free, starts, goals, mode, cost=None, alpha=0.5, max_expansions=None, threads=1, shorten=0))]
 #[allow(clippy::too_many_arguments)]
 fn search<'py>(
     py: Python<'py>,
@@ -120,6 +124,7 @@ fn search<'py>(
     alpha: f64,
     max_expansions: Option<usize>,
     threads: usize,
+    shorten: usize,
 ) -> PyResult<Bound<'py, PyTuple>> {
     let kind = match mode {
         "dijkstra" => Kind::Dijkstra,
@@ -142,6 +147,18 @@ fn search<'py>(
             let p = bt.problem(i)?;
             *o =
                 grad::forward(&p, kind, max_expansions).map_err(|e| format!("problem {i}: {e}"))?;
+            o.raw_cost = o.path_cost;
+            if shorten > 0 && o.found {
+                let grid = grad::grid_of(&p)?;
+                let s = vitastar_core::search::shorten::shorten(
+                    &grid,
+                    &o.path,
+                    shorten,
+                    vitastar_core::search::shorten::DEFAULT_PASSES,
+                );
+                o.path = s.path;
+                o.path_cost = s.cost;
+            }
             Ok(())
         })
     })
@@ -162,16 +179,18 @@ fn search<'py>(
     let costs: Array1<f64> = outs.iter().map(|o| o.path_cost).collect();
     let closed = Array3::from_shape_vec((b, h, w), closed).map_err(value_err)?;
     let paths = Array3::from_shape_vec((b, h, w), paths).map_err(value_err)?;
-    PyTuple::new(
-        py,
-        [
-            closed.into_pyarray(py).into_any(),
-            paths.into_pyarray(py).into_any(),
-            exps.into_pyarray(py).into_any(),
-            found.into_pyarray(py).into_any(),
-            costs.into_pyarray(py).into_any(),
-        ],
-    )
+    let mut items = vec![
+        closed.into_pyarray(py).into_any(),
+        paths.into_pyarray(py).into_any(),
+        exps.into_pyarray(py).into_any(),
+        found.into_pyarray(py).into_any(),
+        costs.into_pyarray(py).into_any(),
+    ];
+    if shorten > 0 {
+        let raw: Array1<f64> = outs.iter().map(|o| o.raw_cost).collect();
+        items.push(raw.into_pyarray(py).into_any());
+    }
+    PyTuple::new(py, items)
 }
 
 /// `∂L/∂cost` (float64, (B,H,W)) of the straight-through guided search given

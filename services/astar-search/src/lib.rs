@@ -61,6 +61,11 @@ pub struct Args {
     /// Stop a search after this many expansions (answered with TIMEOUT). Default: no limit.
     #[arg(long, env = "VITASTAR_MAX_EXPANSIONS")]
     pub max_expansions: Option<usize>,
+    /// Lookahead of the path shortening after the search, in path cells (0 = off): stretches of
+    /// the found path are replaced by octile-shortest ones through free cells; optimal A* paths
+    /// are left as they are.
+    #[arg(long, default_value_t = vitastar_core::search::shorten::DEFAULT_WINDOW, env = "VITASTAR_SHORTEN_WINDOW")]
+    pub shorten_window: usize,
     /// How long to wait for map-ingest, milliseconds.
     #[arg(long, default_value_t = 3000, env = "VITASTAR_MAP_TIMEOUT_MS")]
     pub map_timeout_ms: u64,
@@ -250,6 +255,7 @@ async fn plan(st: &State, req: &PlanRequest) -> Result<Plan, ErrorReply> {
     let opts = PlanOptions {
         tolerance_m,
         max_expansions: st.args.max_expansions,
+        shorten_window: st.args.shorten_window,
     };
     // Check the ends before asking for guidance: a blocked start or goal costs no inference.
     if !map.map.grid.is_free(start) {

@@ -1,0 +1,629 @@
+//! Path shortening: replaces stretches of a found path by octile-shortest ones through free cells.
+//!
+//! The guided search is not optimal: its paths often run one cell beside an optimal one, or take
+//! a diagonal step too early, and end up 1–4 % longer. Most of that excess is local. This pass
+//! removes it without a second search: it never opens a heap, never expands a node, and reads
+//! only the grid cells between points of the path.
+//!
+//! # Definition
+//! Between two cells `a` and `b` an *octile-shortest* path is one of octile length
+//! `oct(a, b) = (max(dx, dy) − min(dx, dy)) + √2·min(dx, dy)`: it uses only the diagonal move
+//! towards `b` and the straight move along the longer axis towards `b`. Such a path is *free*
+//! when all its cells are free and its diagonal steps cut no blocked corner (the search's moves).
+//!
+//! One pass over a path `p0 … pn`:
+//! 1. A *shortcut* `(i, j)`, `i + 2 ≤ j ≤ i + window`, is a pair of path points whose own
+//!    stretch of path is longer than `oct(pi, pj)` (by more than 1e-9 cells) and between which a
+//!    free octile-shortest path exists. Every step `(i, i + 1)` of the path is kept available
+//!    too, with its own length, even when it is not a move of the search.
+//! 2. The pass picks the chain of points `0 = v0 < v1 < … < vt = n` that minimises the summed
+//!    octile lengths of its shortcuts (dynamic programming over the points in path order, lengths
+//!    kept as exact counts of straight and diagonal steps; ties go to the earliest previous point).
+//! 3. Each link `(vk, vk+1)` whose own stretch of path is longer than its octile length (by more
+//!    than 1e-9 cells) is replaced by the free octile-shortest path that stays closest to the
+//!    straight segment between its ends (traced back from `vk+1`: at each step the predecessor
+//!    nearer the segment, a tie to the diagonal move). The other links keep their own stretch.
+//!    A link that returns to the cell it left (a loop) is cut out.
+//!
+//! [`shorten`] repeats passes while a pass makes the path shorter, at most `max_passes` times.
+//! The result starts and ends where the input does, is a valid path under the search's moves, and
+//! is never longer; an already optimal path (A*'s, Dijkstra's) comes back unchanged. The work is
+//! at most `passes · n · 8 · window · (window + 1) / 2` cell reads (a reachability sweep over a
+//! cone of `window · (window + 1) / 2` cells per path point and per direction octant it needs).
+//! In practice far less: only points with candidate shortcuts sweep, a sweep covers only the
+//! cells that can lie on a path to a candidate, and it stops where nothing is reachable.
+//!
+//! The search's closed set and expansion count are those of the search: shortening changes only
+//! the path.
+
+use crate::grid::Grid;
+use crate::map::Cell;
+use crate::search::{SQRT2, path_cost};
+
+/// Default lookahead of the shortening, in path cells.
+pub const DEFAULT_WINDOW: usize = 32;
+/// Largest accepted lookahead: bounds the cone of one anchor (`window²/2` cells).
+pub const MAX_WINDOW: usize = 1024;
+/// Default most passes.
+pub const DEFAULT_PASSES: usize = 4;
+
+/// What [`shorten`] did.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Shortened {
+    /// The shortened path, flat image-order indices from start to goal.
+    pub path: Vec<u32>,
+    /// Octile length of the input path, in cells.
+    pub cost_before: f64,
+    /// Octile length of the output path, in cells.
+    pub cost: f64,
+    /// Passes run (the last one may have changed nothing).
+    pub passes: usize,
+    /// Grid cells read by the reachability sweeps (the pass's work).
+    pub cells_read: usize,
+}
+
+/// A direction octant as seen from an anchor: the major axis moves by `major` each step, the
+/// minor axis by 0 (straight move) or `minor` (diagonal move).
+#[derive(Clone, Copy, PartialEq, Eq)]
+struct Octant {
+    rows_major: bool,
+    sr: i32,
+    sc: i32,
+}
+
+impl Octant {
+    /// The octant of the offset (dr, dc) (not both 0): rows are the major axis when
+    /// |dr| ≥ |dc|. A zero minor offset takes the positive sign (the cone's edge m = 0 is
+    /// reached by straight moves only, whatever the sign).
+    fn of(dr: i32, dc: i32) -> Self {
+        let sign = |v: i32| if v < 0 { -1 } else { 1 };
+        Octant {
+            rows_major: dr.abs() >= dc.abs(),
+            sr: sign(dr),
+            sc: sign(dc),
+        }
+    }
+
+    /// The cone coordinates (k along the major axis, m along the minor) of an offset in this
+    /// octant.
+    fn coords(&self, dr: i32, dc: i32) -> (usize, usize) {
+        if self.rows_major {
+            (dr.unsigned_abs() as usize, dc.unsigned_abs() as usize)
+        } else {
+            (dc.unsigned_abs() as usize, dr.unsigned_abs() as usize)
+        }
+    }
+
+    /// The (row, col) offset of cone coordinates (k, m).
+    fn offset(&self, k: usize, m: usize) -> (i64, i64) {
+        let (k, m) = (k as i64, m as i64);
+        if self.rows_major {
+            (k * self.sr as i64, m * self.sc as i64)
+        } else {
+            (m * self.sr as i64, k * self.sc as i64)
+        }
+    }
+}
+
+/// Reachability over the cone of one anchor in one octant: cell (k, m), 0 ≤ m ≤ k ≤ depth, is
+/// reachable when a free octile-shortest path from the anchor ends there.
+struct Cone {
+    octant: Octant,
+    depth: usize,
+    /// Row k holds m = 0..=k at offset k(k+1)/2.
+    reach: Vec<bool>,
+}
+
+impl Cone {
+    fn at(&self, k: usize, m: usize) -> bool {
+        k <= self.depth && m <= k && self.reach[k * (k + 1) / 2 + m]
+    }
+}
+
+/// The grid as seen by the sweep: free test with bounds.
+struct View<'a> {
+    grid: &'a Grid,
+    w: i64,
+    h: i64,
+}
+
+impl View<'_> {
+    #[inline]
+    fn free(&self, row: i64, col: i64) -> bool {
+        row >= 0
+            && col >= 0
+            && row < self.h
+            && col < self.w
+            && self.grid.free_cells()[(row * self.w + col) as usize] != 0
+    }
+}
+
+/// Sweeps the cone of `anchor` in `octant` up to `depth`, over the cells that can lie on a free
+/// octile-shortest path to a target (k, m) with m ≤ `m_hi` and m − k ≥ `c_min`: at row k the
+/// columns `max(0, k + c_min) ..= min(k, m_hi)` (the union of the targets' backward cones).
+fn sweep(
+    view: &View,
+    anchor: Cell,
+    octant: Octant,
+    depth: usize,
+    c_min: i64,
+    m_hi: usize,
+    reads: &mut usize,
+) -> Cone {
+    let (ar, ac) = (anchor.row as i64, anchor.col as i64);
+    let mut reach = vec![false; (depth + 1) * (depth + 2) / 2];
+    reach[0] = true;
+    for k in 1..=depth {
+        let base = k * (k + 1) / 2;
+        let prev = (k - 1) * k / 2;
+        let mut any = false;
+        let lo = (k as i64 + c_min).max(0) as usize;
+        for m in lo..=k.min(m_hi) {
+            let straight = m < k && reach[prev + m];
+            let diag = m > 0 && reach[prev + m - 1];
+            if !straight && !diag {
+                continue;
+            }
+            let (dr, dc) = octant.offset(k, m);
+            *reads += 1;
+            if !view.free(ar + dr, ac + dc) {
+                continue;
+            }
+            let mut ok = straight;
+            if !ok {
+                // Diagonal from (k-1, m-1): both cells it passes between must be free.
+                let (pr, pc) = octant.offset(k - 1, m - 1);
+                *reads += 2;
+                ok = view.free(ar + dr, ac + pc) && view.free(ar + pr, ac + dc);
+            }
+            if ok {
+                reach[base + m] = true;
+                any = true;
+            }
+        }
+        if !any {
+            // Nothing further out can be reached: the rest of the cone stays false.
+            break;
+        }
+    }
+    Cone {
+        octant,
+        depth,
+        reach,
+    }
+}
+
+/// The free octile-shortest path from the anchor to cone cell (k, m) (reachable), closest to the
+/// straight segment, as flat indices from the anchor.
+fn trace(view: &View, anchor: Cell, cone: &Cone, k: usize, m: usize) -> Vec<u32> {
+    let (ar, ac) = (anchor.row as i64, anchor.col as i64);
+    let o = cone.octant;
+    // Distance of (k', m') from the segment (0, 0) → (k, m), up to a common factor.
+    let off = |kk: usize, mm: usize| ((kk * m) as i64 - (mm * k) as i64).abs();
+    let diag_ok = |kk: usize, mm: usize| {
+        // Diagonal step (kk-1, mm-1) → (kk, mm): the corner cells.
+        let (dr, dc) = o.offset(kk, mm);
+        let (pr, pc) = o.offset(kk - 1, mm - 1);
+        view.free(ar + dr, ac + pc) && view.free(ar + pr, ac + dc)
+    };
+    let mut cells = vec![(k, m)];
+    let (mut kk, mut mm) = (k, m);
+    while kk > 0 {
+        let straight = mm < kk && cone.at(kk - 1, mm);
+        let diag = mm > 0 && cone.at(kk - 1, mm - 1) && diag_ok(kk, mm);
+        let take_diag = match (straight, diag) {
+            (true, true) => off(kk - 1, mm - 1) <= off(kk - 1, mm),
+            (false, true) => true,
+            (true, false) => false,
+            (false, false) => unreachable!("a reachable cone cell has a reachable predecessor"),
+        };
+        kk -= 1;
+        if take_diag {
+            mm -= 1;
+        }
+        cells.push((kk, mm));
+    }
+    cells.reverse();
+    let w = view.w;
+    cells
+        .into_iter()
+        .map(|(kk, mm)| {
+            let (dr, dc) = o.offset(kk, mm);
+            ((ar + dr) * w + (ac + dc)) as u32
+        })
+        .collect()
+}
+
+/// The octile length of the offset (dr, dc) as exact step counts (straight, diagonal).
+fn oct_steps(dr: i32, dc: i32) -> (u64, u64) {
+    let (a, b) = (dr.unsigned_abs() as u64, dc.unsigned_abs() as u64);
+    (a.max(b) - a.min(b), a.min(b))
+}
+
+/// The step counts (straight, diagonal) of a stretch of path; a step that is not a diagonal
+/// counts its Manhattan length as straight steps, as in [`path_cost`].
+fn stretch_steps(width: u32, path: &[u32]) -> (u64, u64) {
+    let w = width as i64;
+    let mut s = (0, 0);
+    for p in path.windows(2) {
+        let (a, b) = (p[0] as i64, p[1] as i64);
+        let (dc, dr) = ((a % w - b % w).abs(), (a / w - b / w).abs());
+        if dc == 1 && dr == 1 {
+            s.1 += 1;
+        } else {
+            s.0 += (dc + dr) as u64;
+        }
+    }
+    s
+}
+
+fn len_of(s: (u64, u64)) -> f64 {
+    s.0 as f64 + s.1 as f64 * SQRT2
+}
+
+type Best = Option<((u64, u64), usize)>;
+
+/// Keeps `best[j]` the shorter of itself and `total` reached from point `i`.
+fn relax(best: &mut [Best], j: usize, total: (u64, u64), i: usize) {
+    if best[j].is_none_or(|(t, _)| len_of(total) < len_of(t)) {
+        best[j] = Some((total, i));
+    }
+}
+
+/// One pass (see the module docs). Returns the new path and whether it got shorter.
+fn pass(view: &View, path: &[u32], window: usize, reads: &mut usize) -> (Vec<u32>, bool) {
+    let w = view.w as u32;
+    let cell = |i: u32| Cell::new(i % w, i / w);
+    let n = path.len() - 1;
+    // best[j]: the shortest chain from p0 to pj (exact step counts) and its point before j.
+    let mut best: Vec<Best> = vec![None; n + 1];
+    best[0] = Some(((0, 0), 0));
+    // Prefix step counts of the path: the own stretch (i, j) is pre[j] − pre[i].
+    let mut pre = vec![(0u64, 0u64); n + 1];
+    for i in 0..n {
+        let s = stretch_steps(w, &path[i..=i + 1]);
+        pre[i + 1] = (pre[i].0 + s.0, pre[i].1 + s.1);
+    }
+    let mut targets: Vec<(usize, Octant, usize, usize)> = Vec::new();
+    for i in 0..n {
+        let Some((here, _)) = best[i] else {
+            continue;
+        };
+        let add = |s: (u64, u64)| (here.0 + s.0, here.1 + s.1);
+        let a = cell(path[i]);
+        relax(&mut best, i + 1, add(stretch_steps(w, &path[i..=i + 1])), i);
+        // Shortcut candidates: the points whose own stretch from i is longer than octile (the
+        // others are reached as cheaply along the path itself).
+        targets.clear();
+        for j in i + 2..=n.min(i + window) {
+            let b = cell(path[j]);
+            let (dr, dc) = (b.row as i32 - a.row as i32, b.col as i32 - a.col as i32);
+            let own = (pre[j].0 - pre[i].0, pre[j].1 - pre[i].1);
+            if dr == 0 && dc == 0 {
+                relax(&mut best, j, here, i);
+                continue;
+            }
+            if len_of(own) <= len_of(oct_steps(dr, dc)) + 1e-9 {
+                continue;
+            }
+            let oct = Octant::of(dr, dc);
+            let (k, m) = oct.coords(dr, dc);
+            if k <= window {
+                targets.push((j, oct, k, m));
+            }
+        }
+        while let Some(&(_, oct, _, _)) = targets.first() {
+            let group = targets.iter().filter(|t| t.1 == oct);
+            let depth = group.clone().map(|t| t.2).max().unwrap_or(0);
+            let m_hi = group.clone().map(|t| t.3).max().unwrap_or(0);
+            let c_min = group.map(|t| t.3 as i64 - t.2 as i64).min().unwrap_or(0);
+            let cone = sweep(view, a, oct, depth, c_min, m_hi, reads);
+            for &(j, _, k, m) in targets.iter().filter(|t| t.1 == oct) {
+                if cone.at(k, m) {
+                    let b = cell(path[j]);
+                    let (dr, dc) = (b.row as i32 - a.row as i32, b.col as i32 - a.col as i32);
+                    relax(&mut best, j, add(oct_steps(dr, dc)), i);
+                }
+            }
+            targets.retain(|t| t.1 != oct);
+        }
+    }
+    // The chosen chain, from the goal back to the start.
+    let mut cuts = vec![n];
+    while let Some(&j) = cuts.last().filter(|&&j| j > 0) {
+        // Every point is reached at least through the path's own steps.
+        cuts.push(best[j].map_or(j - 1, |(_, i)| i));
+    }
+    cuts.reverse();
+    let mut out = vec![path[0]];
+    let mut changed = false;
+    for pair in cuts.windows(2) {
+        let (i, j) = (pair[0], pair[1]);
+        let (a, b) = (cell(path[i]), cell(path[j]));
+        let (dr, dc) = (b.row as i32 - a.row as i32, b.col as i32 - a.col as i32);
+        if j == i + 1 {
+            out.push(path[j]);
+        } else if (dr, dc) == (0, 0) {
+            // The path came back to the cell it had left: the loop is cut out.
+            changed = true;
+        } else if len_of(stretch_steps(w, &path[i..=j])) > len_of(oct_steps(dr, dc)) + 1e-9 {
+            let oct = Octant::of(dr, dc);
+            let (k, m) = oct.coords(dr, dc);
+            let cone = sweep(view, a, oct, k, m as i64 - k as i64, m, reads);
+            out.extend_from_slice(&trace(view, a, &cone, k, m)[1..]);
+            changed = true;
+        } else {
+            out.extend_from_slice(&path[i + 1..=j]);
+        }
+    }
+    (out, changed)
+}
+
+/// Shortens a path on `grid` (see the module docs): `window` is the lookahead in path cells
+/// (below 2 returns the path unchanged; above [`MAX_WINDOW`] counts as [`MAX_WINDOW`]),
+/// `max_passes` the most passes (0 returns the path unchanged). `path` should be a valid path of
+/// the search's moves (a [`crate::SearchOutput`] path); a step that is not one is kept as it is
+/// (never a panic). Paths of fewer than 3 cells come back as they are.
+pub fn shorten(grid: &Grid, path: &[u32], window: usize, max_passes: usize) -> Shortened {
+    let w = grid.width;
+    let cost_before = path_cost(w, path);
+    let mut out = Shortened {
+        path: path.to_vec(),
+        cost_before,
+        cost: cost_before,
+        passes: 0,
+        cells_read: 0,
+    };
+    if path.len() < 3 || window < 2 {
+        return out;
+    }
+    let window = window.min(MAX_WINDOW);
+    let view = View {
+        grid,
+        w: w as i64,
+        h: grid.height as i64,
+    };
+    while out.passes < max_passes {
+        out.passes += 1;
+        let (next, changed) = pass(&view, &out.path, window, &mut out.cells_read);
+        if !changed {
+            break;
+        }
+        out.path = next;
+    }
+    out.cost = path_cost(w, &out.path);
+    debug_assert!(out.cost <= cost_before + 1e-9);
+    out
+}
+
+/// The octile length of a stretch in straight and diagonal steps, for the tests.
+#[cfg(test)]
+fn steps(width: u32, path: &[u32]) -> (usize, usize) {
+    let w = width as i64;
+    let mut s = (0, 0);
+    for p in path.windows(2) {
+        let (a, b) = (p[0] as i64, p[1] as i64);
+        if (a % w - b % w).abs() + (a / w - b / w).abs() == 2 {
+            s.1 += 1;
+        } else {
+            s.0 += 1;
+        }
+    }
+    s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::search::{Mode, SearchParams, search, validate_path};
+
+    fn grid(rows: &[&str]) -> Grid {
+        let h = rows.len() as u32;
+        let w = rows[0].len() as u32;
+        let free = rows
+            .iter()
+            .flat_map(|r| r.bytes().map(|b| u8::from(b != b'#')))
+            .collect();
+        Grid::from_free(w, h, free).unwrap()
+    }
+
+    fn idx(g: &Grid, col: u32, row: u32) -> u32 {
+        g.index(Cell::new(col, row)) as u32
+    }
+
+    #[test]
+    fn a_detour_on_an_open_map_becomes_straight() {
+        let g = grid(&["........", "........", "........"]);
+        // (0,1) → (1,0) → … → (6,0) → (7,1): two needless diagonals, 2√2 + 5 against 7.
+        let mut p = vec![idx(&g, 0, 1)];
+        p.extend((1..7).map(|c| idx(&g, c, 0)));
+        p.push(idx(&g, 7, 1));
+        let s = shorten(&g, &p, DEFAULT_WINDOW, DEFAULT_PASSES);
+        assert!((s.cost_before - (5.0 + 2.0 * SQRT2)).abs() < 1e-12);
+        assert!((s.cost - 7.0).abs() < 1e-12, "cost {}", s.cost);
+        assert_eq!(s.path, (0..8).map(|c| idx(&g, c, 1)).collect::<Vec<_>>());
+        validate_path(&g, &s.path, Cell::new(0, 1), Cell::new(7, 1)).unwrap();
+    }
+
+    #[test]
+    fn walls_keep_the_detour_that_is_needed() {
+        // The wall forces the path over row 0: nothing shorter is free.
+        let g = grid(&["....", ".##.", "...."]);
+        let p = vec![
+            idx(&g, 0, 1),
+            idx(&g, 0, 0),
+            idx(&g, 1, 0),
+            idx(&g, 2, 0),
+            idx(&g, 3, 0),
+            idx(&g, 3, 1),
+        ];
+        let s = shorten(&g, &p, DEFAULT_WINDOW, DEFAULT_PASSES);
+        // (0,1) → (1,0) would cut the corner of (1,1): only the straight start is allowed.
+        let opt = search(
+            &g,
+            Cell::new(0, 1),
+            Cell::new(3, 1),
+            Mode::AStar,
+            &SearchParams::default(),
+        )
+        .unwrap();
+        assert!(
+            (s.cost - opt.cost).abs() < 1e-9,
+            "{} vs {}",
+            s.cost,
+            opt.cost
+        );
+        assert!((s.cost - s.cost_before).abs() < 1e-12);
+        assert_eq!(s.path, p);
+    }
+
+    #[test]
+    fn no_corner_cutting_in_the_replacement() {
+        // (2,0) is blocked: the row is cut, and so are the diagonals (1,0)-(2,1) and (2,1)-(3,0).
+        // The path below dips through row 1 with a diagonal at each end and is already optimal.
+        let mut g = grid(&[".....", "....."]);
+        g.set_free(Cell::new(2, 0), false);
+        let p = vec![
+            idx(&g, 0, 0),
+            idx(&g, 1, 1),
+            idx(&g, 2, 1),
+            idx(&g, 3, 1),
+            idx(&g, 4, 0),
+        ];
+        validate_path(&g, &p, Cell::new(0, 0), Cell::new(4, 0)).unwrap();
+        let s = shorten(&g, &p, DEFAULT_WINDOW, DEFAULT_PASSES);
+        validate_path(&g, &s.path, Cell::new(0, 0), Cell::new(4, 0)).unwrap();
+        assert_eq!(s.path, p);
+        // The same detour with its diagonals replaced by straight steps gets them back.
+        let long = vec![
+            idx(&g, 0, 0),
+            idx(&g, 0, 1),
+            idx(&g, 1, 1),
+            idx(&g, 2, 1),
+            idx(&g, 3, 1),
+            idx(&g, 4, 1),
+            idx(&g, 4, 0),
+        ];
+        let s = shorten(&g, &long, DEFAULT_WINDOW, DEFAULT_PASSES);
+        validate_path(&g, &s.path, Cell::new(0, 0), Cell::new(4, 0)).unwrap();
+        assert!((s.cost_before - 6.0).abs() < 1e-12);
+        assert!(
+            (s.cost - (2.0 + 2.0 * SQRT2)).abs() < 1e-12,
+            "cost {}",
+            s.cost
+        );
+        // On the open grid the same path becomes the straight row.
+        let open = grid(&[".....", "....."]);
+        let s = shorten(&open, &long, DEFAULT_WINDOW, DEFAULT_PASSES);
+        assert_eq!(s.path, (0..5).map(|c| idx(&open, c, 0)).collect::<Vec<_>>());
+    }
+
+    #[test]
+    fn an_invalid_step_is_kept_not_a_panic() {
+        // A jump of two cells is no move of the search: the pass keeps it and goes on.
+        let g = grid(&["......", "......"]);
+        let p = vec![
+            idx(&g, 0, 0),
+            idx(&g, 2, 0),
+            idx(&g, 3, 1),
+            idx(&g, 4, 1),
+            idx(&g, 5, 0),
+        ];
+        let s = shorten(&g, &p, DEFAULT_WINDOW, DEFAULT_PASSES);
+        assert_eq!(s.path.first(), p.first());
+        assert_eq!(s.path.last(), p.last());
+        assert!(s.cost <= s.cost_before + 1e-12);
+    }
+
+    #[test]
+    fn optimal_paths_are_left_alone_and_bad_input_is_returned_as_is() {
+        let g = grid(&["..........", "...####...", "..........", ".........."]);
+        let opt = search(
+            &g,
+            Cell::new(0, 0),
+            Cell::new(9, 3),
+            Mode::AStar,
+            &SearchParams::default(),
+        )
+        .unwrap();
+        let s = shorten(&g, &opt.path, DEFAULT_WINDOW, DEFAULT_PASSES);
+        assert_eq!(s.path, opt.path);
+        assert_eq!(s.passes, 1);
+        for short in [
+            vec![],
+            vec![idx(&g, 0, 0)],
+            vec![idx(&g, 0, 0), idx(&g, 1, 0)],
+        ] {
+            let s = shorten(&g, &short, DEFAULT_WINDOW, DEFAULT_PASSES);
+            assert_eq!(s.path, short);
+            assert_eq!(s.passes, 0);
+        }
+        let s = shorten(&g, &opt.path, DEFAULT_WINDOW, 0);
+        assert_eq!((s.passes, s.cells_read), (0, 0));
+    }
+
+    #[test]
+    fn the_replacement_follows_the_straight_segment() {
+        // From (0,0) to (6,2) on an open map: 4 straight and 2 diagonal steps; the traced path
+        // spreads the diagonals along the segment instead of bunching them at one end.
+        let g = grid(&[".......", ".......", "......."]);
+        let mut p = vec![idx(&g, 0, 0), idx(&g, 0, 1), idx(&g, 0, 2)];
+        p.extend((1..7).map(|c| idx(&g, c, 2)));
+        let s = shorten(&g, &p, DEFAULT_WINDOW, DEFAULT_PASSES);
+        assert_eq!(steps(g.width, &s.path), (4, 2));
+        let rows: Vec<u32> = s.path.iter().map(|&i| i / g.width).collect();
+        assert_eq!(rows, vec![0, 0, 1, 1, 1, 2, 2], "path {:?}", s.path);
+    }
+
+    #[test]
+    fn guided_paths_get_shorter_never_longer_and_stay_valid() {
+        // Random maps with a poor guidance map (low along a wrong band): the guided paths are
+        // suboptimal; the pass must keep them valid, never longer, and reach the optimum on
+        // some of them.
+        let mut rng = crate::rng::SplitMix64::new(7);
+        let (w, h) = (48u32, 40u32);
+        let (mut improved, mut optimal, mut total) = (0, 0, 0);
+        for _ in 0..60 {
+            let free: Vec<u8> = (0..w * h).map(|_| u8::from(rng.next_f64() > 0.2)).collect();
+            let g = Grid::from_free(w, h, free).unwrap();
+            let cost: Vec<f32> = (0..w * h)
+                .map(|i| if (i / w) % 7 == 3 { 0.05 } else { 0.9 })
+                .collect();
+            let (s, t) = (Cell::new(1, 1), Cell::new(w - 2, h - 2));
+            if !g.is_free(s) || !g.is_free(t) {
+                continue;
+            }
+            let Ok(out) = search(
+                &g,
+                s,
+                t,
+                Mode::Guided {
+                    cost: &cost,
+                    alpha: 0.5,
+                },
+                &SearchParams::default(),
+            ) else {
+                continue;
+            };
+            if !out.found {
+                continue;
+            }
+            let best = search(&g, s, t, Mode::AStar, &SearchParams::default())
+                .unwrap()
+                .cost;
+            total += 1;
+            let r = shorten(&g, &out.path, DEFAULT_WINDOW, DEFAULT_PASSES);
+            validate_path(&g, &r.path, s, t).unwrap();
+            assert!(r.cost <= out.cost + 1e-9);
+            assert!(r.cost >= best - 1e-9);
+            assert!((r.cost - path_cost(w, &r.path)).abs() < 1e-12);
+            improved += usize::from(r.cost < out.cost - 1e-9);
+            optimal += usize::from((r.cost - best).abs() < 1e-9);
+            // Deterministic.
+            assert_eq!(shorten(&g, &out.path, DEFAULT_WINDOW, DEFAULT_PASSES), r);
+        }
+        assert!(total >= 30, "only {total} solvable maps");
+        assert!(improved * 2 > total, "improved {improved} of {total}");
+        assert!(optimal > 0);
+    }
+}
