@@ -281,3 +281,83 @@ pub fn normalize_angle(a: f64) -> f64 {
     }
     a
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::grid::Grid;
+
+    /// An open 30 × 12 map and a guidance map that is low on diagonal bands (row + col / 4 a
+    /// multiple of 4): the guided search zigzags along them and its path is longer than the
+    /// straight one along row 3.
+    fn setup() -> (PlanningMap, Vec<f32>) {
+        let (w, h) = (30u32, 12u32);
+        let info = MapInfo::new(w, h, 0.05, Pose2::new(0.0, 0.0, 0.0)).unwrap();
+        let grid = Grid::from_fn(w, h, |_| true).unwrap();
+        let cost = (0..w * h)
+            .map(|i| {
+                if (i / w + (i % w) / 4) % 4 == 0 {
+                    0.02
+                } else {
+                    1.0
+                }
+            })
+            .collect();
+        (PlanningMap { info, grid }, cost)
+    }
+
+    #[test]
+    fn plans_are_shortened_by_default_and_not_when_turned_off() {
+        let (map, cost) = setup();
+        let mut searcher = Searcher::new(&map.grid);
+        let (s, g) = (Cell::new(0, 3), Cell::new(29, 3));
+        let mode = Mode::Guided {
+            cost: &cost,
+            alpha: 0.5,
+        };
+        let on = plan_cells(
+            &map,
+            &mut searcher,
+            s,
+            g,
+            None,
+            mode,
+            &PlanOptions::default(),
+        )
+        .unwrap();
+        let off_opts = PlanOptions {
+            shorten_window: 0,
+            ..PlanOptions::default()
+        };
+        let off = plan_cells(&map, &mut searcher, s, g, None, mode, &off_opts).unwrap();
+        // The same search either way; only the path differs.
+        assert_eq!(on.expansions, off.expansions);
+        assert_eq!(on.search_cost, off.search_cost);
+        assert_eq!(off.cost, off.search_cost);
+        assert!(
+            off.cost > 29.0 + 1e-9,
+            "the guided path should detour, cost {}",
+            off.cost
+        );
+        assert!(on.cost < off.cost - 1e-9, "{} vs {}", on.cost, off.cost);
+        assert!(on.cost >= 29.0 - 1e-9);
+        assert_eq!(on.cells.first(), Some(&s));
+        assert_eq!(on.cells.last(), Some(&g));
+        assert_eq!(on.poses.len(), on.cells.len());
+        let idx: Vec<u32> = on.cells.iter().map(|&c| map.grid.index(c) as u32).collect();
+        crate::search::validate_path(&map.grid, &idx, s, g).unwrap();
+        // A* paths are optimal and come back as they are.
+        let a = plan_cells(
+            &map,
+            &mut searcher,
+            s,
+            g,
+            None,
+            Mode::AStar,
+            &PlanOptions::default(),
+        )
+        .unwrap();
+        assert_eq!(a.cost, a.search_cost);
+        assert!((a.cost - 29.0).abs() < 1e-9);
+    }
+}
