@@ -701,7 +701,7 @@ pub fn world_pairs(
 
 /// The in-process plan for the same query the services answer (`guidance`: the guidance map
 /// for guided planners, computed in-process by the caller), with the services' defaults
-/// (tolerance 0, alpha 0.5). Goals must carry a yaw.
+/// (tolerance 0, alpha 0.5, path shortening on). Goals must carry a yaw.
 pub fn in_process_plan(
     pm: &vitastar_core::PlanningMap,
     start: vitastar_proto::PoseSpec,

@@ -69,11 +69,28 @@ pub struct GuidanceArgs {
         env = "VITASTAR_INFERENCE_THREADS"
     )]
     pub inference_threads: usize,
+    /// Weight α of g in the guided search key (Neural A*'s g_ratio), in [0, 1]: lower is greedier
+    /// (fewer expansions on small maps, longer search paths). The models were trained with the
+    /// default; models/MODEL_CARD.md measures 0.2-0.5.
+    #[arg(long, default_value_t = DEFAULT_ALPHA, value_name = "A", env = "VITASTAR_ALPHA", value_parser = parse_alpha)]
+    pub alpha: f64,
     /// When the guidance model cannot be loaded or run (missing or mismatched file, map over the
     /// model's size bound, NaN output), plan with plain A* instead of failing; the JSON output
     /// then carries `"fallback"` with the reason. Off by default: such errors exit with code 1.
     #[arg(long)]
     pub fallback_astar: bool,
+}
+
+/// `--alpha`: a number in [0, 1] (anything else is a usage error, exit code 2).
+fn parse_alpha(s: &str) -> Result<f64, String> {
+    let a: f64 = s
+        .parse()
+        .map_err(|e| format!("{s:?} is not a number: {e}"))?;
+    if (0.0..=1.0).contains(&a) {
+        Ok(a)
+    } else {
+        Err(format!("alpha must be in [0, 1], got {a}"))
+    }
 }
 
 impl GuidanceSource for vitastar_guidance::GuidanceModel {
@@ -144,6 +161,8 @@ pub struct Planner {
     fallback: bool,
     /// Why the model could not be loaded, when the planner fell back at load time.
     load_error: Option<String>,
+    /// Weight of g in the guided key (`--alpha`).
+    alpha: f64,
 }
 
 /// The result of one query.
@@ -198,6 +217,7 @@ impl Planner {
             guidance,
             fallback: args.fallback_astar,
             load_error,
+            alpha: args.alpha,
         })
     }
 
@@ -238,7 +258,7 @@ impl Planner {
             (PlannerKind::Dijkstra, _) => Mode::Dijkstra,
             (_, Some(g)) => Mode::Guided {
                 cost: g,
-                alpha: DEFAULT_ALPHA,
+                alpha: self.alpha,
             },
             _ => Mode::AStar,
         };

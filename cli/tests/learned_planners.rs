@@ -144,3 +144,36 @@ fn a_map_over_the_model_bound_falls_back_only_when_asked() {
     let lines = json_lines(&out);
     assert!(lines[0]["fallback"].as_str().unwrap().contains("bound"));
 }
+
+#[test]
+fn alpha_and_the_path_shortening_are_parameters() {
+    let model = fixture("tiny_cnn.onnx");
+    let m = model.to_str().unwrap();
+    let plan = |extra: &[&str]| {
+        let mut args = vec!["plan", "--planner", "cnn", "--model", m, "--json"];
+        args.extend_from_slice(extra);
+        let out = vitastar(&args);
+        assert!(
+            out.status.success(),
+            "stderr: {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        json_lines(&out).remove(0)
+    };
+    let short = plan(&[]);
+    let raw = plan(&["--shorten-window", "0"]);
+    // The same search; without the shortening the path is the search's own.
+    assert_eq!(short["expansions"], raw["expansions"]);
+    assert_eq!(short["search_cost"], raw["search_cost"]);
+    assert_eq!(raw["cost"], raw["search_cost"]);
+    assert!(short["cost"].as_f64().unwrap() <= short["search_cost"].as_f64().unwrap() + 1e-9);
+    assert!(short["shorten_ms"].as_f64().unwrap() >= 0.0);
+    // A greedier key is another search.
+    let greedy = plan(&["--alpha", "0.1"]);
+    assert_ne!(greedy["expansions"], short["expansions"]);
+    for bad in ["--alpha=1.5", "--alpha=-0.1", "--alpha=x"] {
+        let out = vitastar(&["plan", "--planner", "cnn", "--model", m, bad]);
+        assert_eq!(out.status.code(), Some(2), "{bad}");
+        assert!(String::from_utf8_lossy(&out.stderr).contains("alpha"));
+    }
+}

@@ -49,7 +49,8 @@ pub mod shorten;
 
 /// √2, the length of a diagonal move in cells.
 pub const SQRT2: f64 = std::f64::consts::SQRT_2;
-/// Default weight α of `g` in the guided key (Neural A*'s `g_ratio`).
+/// Default weight α of `g` in the guided key (Neural A*'s `g_ratio`), in training and at run
+/// time (`--alpha` of the planners changes it).
 pub const DEFAULT_ALPHA: f64 = 0.5;
 
 /// Octile distance between two cells, in cells (the heuristic `h0`).

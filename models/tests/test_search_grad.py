@@ -122,3 +122,15 @@ def test_shortening_keeps_the_search_and_never_lengthens_a_path():
     # A* paths are optimal: shortening leaves their cost as it is.
     a = run_search(free, starts, goals, "astar", shorten=32)
     assert np.array_equal(a[4], opt) and np.array_equal(a[5], opt)
+
+
+def test_the_alpha_is_the_core_constant():
+    # The Python side searches with the Rust default alpha.
+    import re
+    from pathlib import Path
+
+    from vitastar_train.search import ALPHA
+
+    src = (Path(__file__).resolve().parents[2] / "core" / "src" / "search.rs").read_text()
+    found = re.findall(r"pub const DEFAULT_ALPHA: f64 = ([0-9.]+);", src)
+    assert found and float(found[0]) == ALPHA

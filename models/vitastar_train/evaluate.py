@@ -13,7 +13,8 @@ ground-truth optimal path, 1 elsewhere: not a planner, the ceiling of the paper'
 ``oracle-excess:T`` is the target of ``--loss excess``, max(1 - exp(-delta / T), 1e-3) with delta the
 excess length of the best path through a cell: low on the cells of every optimal path;
 ``oracle-excess-blur:T,K`` the same blurred by a K×K box filter, how much blur that target tolerates).
-Paths are shortened as the planners do at run time (``--shorten``, ``core/src/search/shorten.rs``):
+The guided searches run with alpha 0.5 unless ``--alpha`` says otherwise. Paths are
+shortened as the planners do at run time (``--shorten``, ``core/src/search/shorten.rs``):
 Opt counts the shortened paths, and the search's own paths are scored beside them; Exp and the
 expansions are the search's whatever the shortening (it expands nothing).
 Exit codes: 0 done, 1 bad arguments or data.
@@ -32,6 +33,7 @@ import torch
 
 from .data import FAMILIES, MP_FAMILIES, load_split
 from .metrics import per_problem, run_planner, summary
+from .search import ALPHA
 
 
 class OnnxModel:
@@ -164,12 +166,17 @@ def main(argv=None) -> int:
     ap.add_argument("--max-maps-per-size", default="", metavar="SIZE:N,...",
                     help="only the first N maps of each file of these sizes (e.g. 128:10,256:5; default none)")
     ap.add_argument("--threads", type=int, default=2, help="search threads (default 2)")
+    ap.add_argument("--alpha", type=float, default=ALPHA,
+                    help=f"weight of g in the guided key, in [0, 1] (default {ALPHA}, the planners' default and the "
+                         "training searches')")
     ap.add_argument("--shorten", type=int, default=32, metavar="K",
                     help="shorten every found path as the planners do at run time (lookahead K path cells, "
                          "core/src/search/shorten.rs; 0 = off); Opt, Hmean and the cost ratio are then those of the "
                          "shortened paths, and the search's own paths are scored beside them (default 32)")
     ap.add_argument("--out", type=Path, help="write the results as JSON here")
     args = ap.parse_args(argv)
+    if not 0.0 <= args.alpha <= 1.0:
+        ap.error(f"--alpha must be in [0, 1], got {args.alpha}")
     torch.set_num_threads(1)
     models = {"astar": None}
     for spec in args.model:
@@ -187,15 +194,17 @@ def main(argv=None) -> int:
             buckets[size] = b.take(np.flatnonzero((b.map_key % 1_000_000) < n))
     results["max_maps_per_size"] = args.max_maps_per_size
     results["shorten"] = args.shorten
+    results["alpha"] = args.alpha
 
     per = {}  # (model, size) -> arrays over the bucket
     for name, model in models.items():
         for size, b in buckets.items():
             t0 = time.time()
+            alpha = args.alpha
             if args.shorten > 0:
-                e, c, f, c_raw = run_planner(model, b, batch=16, threads=args.threads, shorten=args.shorten)
+                e, c, f, c_raw = run_planner(model, b, batch=16, threads=args.threads, shorten=args.shorten, alpha=alpha)
             else:
-                e, c, f = run_planner(model, b, batch=16, threads=args.threads)
+                e, c, f = run_planner(model, b, batch=16, threads=args.threads, alpha=alpha)
                 c_raw = c
             o, x, f = per_problem(b, np.arange(len(b)), e, c, f)
             o_raw, _, _ = per_problem(b, np.arange(len(b)), e, c_raw, f)

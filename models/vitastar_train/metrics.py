@@ -29,11 +29,13 @@ def predict(model: torch.nn.Module, b: Bucket, idx: np.ndarray) -> np.ndarray:
     return np.ascontiguousarray(y.numpy())
 
 
-def run_planner(model, b: Bucket, batch: int = 64, threads: int = 1, idx=None, shorten: int = 0):
+def run_planner(model, b: Bucket, batch: int = 64, threads: int = 1, idx=None, shorten: int = 0,
+                alpha: float = ALPHA):
     """(expansions, path costs, found) of the guided search with `model` (plain A* when None) on
     every problem (or problems idx) of a bucket, without an expansion cap. With ``shorten=K > 0``
     the costs are those of the shortened paths (the planners' run-time pass, lookahead K path
-    cells) and a fourth array holds the costs of the search's own paths."""
+    cells) and a fourth array holds the costs of the search's own paths. `alpha`: the guided key's
+    weight of g."""
     if idx is None:
         idx = np.arange(len(b))
     exps, costs, found, raw = [], [], [], []
@@ -43,7 +45,7 @@ def run_planner(model, b: Bucket, batch: int = 64, threads: int = 1, idx=None, s
             out = run_search(b.free[j], b.starts[j], b.goals[j], "astar", threads=threads, shorten=shorten)
         else:
             cost = predict(model, b, j)
-            out = run_search(b.free[j], b.starts[j], b.goals[j], "guided", cost=cost, alpha=ALPHA, threads=threads,
+            out = run_search(b.free[j], b.starts[j], b.goals[j], "guided", cost=cost, alpha=alpha, threads=threads,
                              shorten=shorten)
         exps.append(out[2])
         found.append(out[3])

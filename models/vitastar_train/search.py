@@ -15,7 +15,7 @@ import torch
 
 import vitastar_search
 
-ALPHA = 0.5
+ALPHA = 0.5  # the guided key's weight of g, in training and by default at run time (core::search::DEFAULT_ALPHA)
 
 
 def default_tau(width: int) -> float:
