@@ -7,6 +7,12 @@
 //! 600², mall 760²; a free synthetic map for other sizes), built with the model's own features
 //! and padding. The Python side needs numpy and onnxruntime: `scripts/install-train.sh` prints a
 //! python that has them.
+//!
+//! Timing on a shared machine drifts by tens of percent over seconds, so the two engines are
+//! measured in alternating rounds (`--rounds`): onnxruntime's process times every size, then
+//! tract times every size, and again. The report gives each engine's median over all its runs
+//! and the median and range of the per-round ratios (tract median / onnxruntime median of the
+//! same round), which see the same conditions.
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -33,9 +39,12 @@ struct Args {
     /// Thread counts to measure, comma-separated (both engines get the same count).
     #[arg(long, value_delimiter = ',', default_value = "1,2")]
     threads: Vec<usize>,
-    /// Timed runs per size and engine (after 2 untimed ones).
+    /// Timed runs per size, engine and round (after 2 untimed ones).
     #[arg(long, default_value_t = 10, value_name = "N")]
     repeats: usize,
+    /// Alternating rounds (onnxruntime, then tract) per thread count.
+    #[arg(long, default_value_t = 3, value_name = "N", value_parser = clap::value_parser!(u32).range(1..=100))]
+    rounds: u32,
     /// Largest allowed |tract - onnxruntime| on any output value.
     #[arg(long, default_value_t = 1e-4)]
     tolerance: f32,
@@ -109,6 +118,8 @@ struct Row {
     threads: usize,
     tract_ms: Vec<f64>,
     ort_ms: Vec<f64>,
+    /// Per round: tract's median / onnxruntime's median of that round.
+    round_ratios: Vec<f64>,
     prepare_ms: f64,
     max_diff: f32,
 }
@@ -151,35 +162,6 @@ fn main() -> anyhow::Result<()> {
     let mut rows = Vec::new();
     let mut ort_version = String::new();
     for &threads in &args.threads {
-        // onnxruntime first, in its own process.
-        let t = Instant::now();
-        let res = Command::new(&python)
-            .arg(&script)
-            .arg("--model")
-            .arg(&args.model)
-            .arg("--dir")
-            .arg(&args.out)
-            .arg("--threads")
-            .arg(threads.to_string())
-            .arg("--repeats")
-            .arg(args.repeats.to_string())
-            .output()
-            .with_context(|| format!("running {} {}", python.display(), script.display()))?;
-        if !res.status.success() {
-            bail!(
-                "onnxruntime side failed ({}): {}",
-                res.status,
-                String::from_utf8_lossy(&res.stderr)
-            );
-        }
-        let ort: Value =
-            serde_json::from_slice(&res.stdout).context("parsing the onnxruntime side's JSON")?;
-        ort_version = ort["onnxruntime"].as_str().unwrap_or("?").to_string();
-        eprintln!(
-            "onnxruntime {ort_version}, {threads} thread(s): {:.1} s",
-            t.elapsed().as_secs_f64()
-        );
-
         let model = GuidanceModel::load(
             &args.model,
             &GuidanceOptions {
@@ -187,53 +169,94 @@ fn main() -> anyhow::Result<()> {
                 ..Default::default()
             },
         )?;
-        for (size, map, x, (pw, ph)) in &inputs {
+        let first = rows.len();
+        for (size, map, _, (pw, ph)) in &inputs {
             let prepare_ms = model.prepare(*pw, *ph)?.as_secs_f64() * 1e3;
-            let mut out = Vec::new();
-            for _ in 0..2 {
-                out = model.run_padded(x.clone(), *pw, *ph)?;
-            }
-            let mut times = Vec::new();
-            for _ in 0..args.repeats {
-                let x = x.clone();
-                let t = Instant::now();
-                out = model.run_padded(x, *pw, *ph)?;
-                times.push(t.elapsed().as_secs_f64() * 1e3);
-            }
-            let theirs = read_f32(&args.out.join(format!("ort_{size}.f32")))?;
-            if theirs.len() != out.len() {
-                bail!(
-                    "size {size}: tract gave {} values, onnxruntime {}",
-                    out.len(),
-                    theirs.len()
-                );
-            }
-            let max_diff = out
-                .iter()
-                .zip(&theirs)
-                .map(|(a, b)| (a - b).abs())
-                .fold(0f32, f32::max);
-            let ort_ms: Vec<f64> = ort["results"][size.to_string()]["ms"]
-                .as_array()
-                .context("onnxruntime timings missing")?
-                .iter()
-                .filter_map(Value::as_f64)
-                .collect();
-            eprintln!(
-                "{size}² ({map}, padded {pw}x{ph}), {threads} thread(s): tract {:.2} ms, onnxruntime {:.2} ms, max diff {max_diff:.2e}",
-                median(&times),
-                median(&ort_ms)
-            );
             rows.push(Row {
                 size: *size,
                 map: map.clone(),
                 padded: (*pw, *ph),
                 threads,
-                tract_ms: times,
-                ort_ms,
+                tract_ms: Vec::new(),
+                ort_ms: Vec::new(),
+                round_ratios: Vec::new(),
                 prepare_ms,
-                max_diff,
+                max_diff: 0.0,
             });
+        }
+        for round in 0..args.rounds {
+            // onnxruntime, in its own process, then tract, on every size.
+            let t = Instant::now();
+            let res = Command::new(&python)
+                .arg(&script)
+                .arg("--model")
+                .arg(&args.model)
+                .arg("--dir")
+                .arg(&args.out)
+                .arg("--threads")
+                .arg(threads.to_string())
+                .arg("--repeats")
+                .arg(args.repeats.to_string())
+                .output()
+                .with_context(|| format!("running {} {}", python.display(), script.display()))?;
+            if !res.status.success() {
+                bail!(
+                    "onnxruntime side failed ({}): {}",
+                    res.status,
+                    String::from_utf8_lossy(&res.stderr)
+                );
+            }
+            let ort: Value = serde_json::from_slice(&res.stdout)
+                .context("parsing the onnxruntime side's JSON")?;
+            ort_version = ort["onnxruntime"].as_str().unwrap_or("?").to_string();
+            eprintln!(
+                "round {}/{}: onnxruntime {ort_version}, {threads} thread(s): {:.1} s",
+                round + 1,
+                args.rounds,
+                t.elapsed().as_secs_f64()
+            );
+            for (k, (size, map, x, (pw, ph))) in inputs.iter().enumerate() {
+                let row = &mut rows[first + k];
+                let mut out = Vec::new();
+                for _ in 0..2 {
+                    out = model.run_padded(x.clone(), *pw, *ph)?;
+                }
+                let mut times = Vec::new();
+                for _ in 0..args.repeats {
+                    let x = x.clone();
+                    let t = Instant::now();
+                    out = model.run_padded(x, *pw, *ph)?;
+                    times.push(t.elapsed().as_secs_f64() * 1e3);
+                }
+                let theirs = read_f32(&args.out.join(format!("ort_{size}.f32")))?;
+                if theirs.len() != out.len() {
+                    bail!(
+                        "size {size}: tract gave {} values, onnxruntime {}",
+                        out.len(),
+                        theirs.len()
+                    );
+                }
+                let max_diff = out
+                    .iter()
+                    .zip(&theirs)
+                    .map(|(a, b)| (a - b).abs())
+                    .fold(0f32, f32::max);
+                let ort_ms: Vec<f64> = ort["results"][size.to_string()]["ms"]
+                    .as_array()
+                    .context("onnxruntime timings missing")?
+                    .iter()
+                    .filter_map(Value::as_f64)
+                    .collect();
+                eprintln!(
+                    "  {size}² ({map}, padded {pw}x{ph}): tract {:.2} ms, onnxruntime {:.2} ms, max diff {max_diff:.2e}",
+                    median(&times),
+                    median(&ort_ms)
+                );
+                row.round_ratios.push(median(&times) / median(&ort_ms));
+                row.tract_ms.extend(times);
+                row.ort_ms.extend(ort_ms);
+                row.max_diff = row.max_diff.max(max_diff);
+            }
         }
     }
 
@@ -247,6 +270,7 @@ fn main() -> anyhow::Result<()> {
         "rows": rows.iter().map(|r| json!({
             "size": r.size, "map": r.map, "padded": [r.padded.0, r.padded.1], "threads": r.threads,
             "tract_median_ms": median(&r.tract_ms), "ort_median_ms": median(&r.ort_ms),
+            "median_round_ratio": median(&r.round_ratios), "round_ratios": r.round_ratios,
             "tract_ms": r.tract_ms, "ort_ms": r.ort_ms, "prepare_ms": r.prepare_ms, "max_abs_diff": r.max_diff,
         })).collect::<Vec<_>>(),
     });
@@ -271,21 +295,23 @@ fn report(args: &Args, rows: &[Row], ort: &str) -> String {
     let _ = writeln!(
         s,
         "tract {} (vitastar-guidance, one optimised plan per size), onnxruntime {ort} (CPU provider, all graph optimisations); \
-         same input tensors; {} timed runs after 2 warm-up runs. Command: `{}`\n",
+         same input tensors; {} alternating rounds (onnxruntime, then tract) of {} timed runs after 2 warm-up runs per size and engine; \
+         medians over all runs; `tract / ort`: the ratio of those medians; `round ratios`: the median and range of the ratios of each round's medians. Command: `{}`\n",
         vitastar_guidance::tract_version(),
+        args.rounds,
         args.repeats,
         std::env::args().collect::<Vec<_>>().join(" ")
     );
     let _ = writeln!(
         s,
-        "| size | map | padded | threads | tract median ms | tract min ms | onnxruntime median ms | tract / ort | plan build ms | max abs diff |"
+        "| size | map | padded | threads | tract median ms | tract min ms | onnxruntime median ms | tract / ort | round ratios: median (min–max) | plan build ms | max abs diff |"
     );
-    let _ = writeln!(s, "|---|---|---|---:|---:|---:|---:|---:|---:|---:|");
+    let _ = writeln!(s, "|---|---|---|---:|---:|---:|---:|---:|---:|---:|---:|");
     for r in rows {
         let (t, o) = (median(&r.tract_ms), median(&r.ort_ms));
         let _ = writeln!(
             s,
-            "| {}² | {} | {}x{} | {} | {:.2} | {:.2} | {:.2} | {:.2} | {:.1} | {:.2e} |",
+            "| {}² | {} | {}x{} | {} | {:.2} | {:.2} | {:.2} | {:.2} | {:.2} ({:.2}–{:.2}) | {:.1} | {:.2e} |",
             r.size,
             r.map,
             r.padded.0,
@@ -295,6 +321,9 @@ fn report(args: &Args, rows: &[Row], ort: &str) -> String {
             r.tract_ms.iter().cloned().fold(f64::INFINITY, f64::min),
             o,
             t / o,
+            median(&r.round_ratios),
+            r.round_ratios.iter().cloned().fold(f64::INFINITY, f64::min),
+            r.round_ratios.iter().cloned().fold(0.0, f64::max),
             r.prepare_ms,
             r.max_diff
         );
