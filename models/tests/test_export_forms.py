@@ -58,24 +58,31 @@ def test_logit_bound_holds_and_bounded_softmax_is_the_same_function():
     model = ViTGuidance().eval()
     bound = model.attention_logit_bound()
     assert 0.0 < bound < math.inf
-    # The largest logit met on random inputs stays under the bound (hooked after q k^T).
+    # The largest logit met on random inputs stays under the bound (recorded from the projected
+    # tokens each block's attention receives).
     seen = []
 
-    def record(module, inputs, output):
-        x = inputs[0]
-        n, t, d = x.shape
-        qkv = module.qkv(x).reshape(n, t, 3, module.heads, d // module.heads).permute(2, 0, 3, 1, 4)
-        seen.append(float((torch.matmul(qkv[0], qkv[1].transpose(-2, -1)) * module.scale).abs().max()))
+    def recording(attn):
+        attend = attn.attend
 
-    hooks = [blk.attn.register_forward_hook(record) for blk in model.blocks]
+        def wrapped(qkv):
+            n, t, d3 = qkv.shape
+            q = qkv.reshape(n, t, 3, attn.heads, d3 // 3 // attn.heads).permute(2, 0, 3, 1, 4)
+            seen.append(float((torch.matmul(q[0], q[1].transpose(-2, -1)) * attn.scale).abs().max()))
+            return attend(qkv)
+
+        return wrapped
+
+    for blk in model.blocks:
+        blk.attn.attend = recording(blk.attn)
     x = torch.randn(1, model.config["in_channels"], 128, 192) * 5.0
     with torch.no_grad():
         plain = model(x)
         model.set_bounded_softmax(True)
         bounded = model(x)
         model.set_bounded_softmax(False)
-    for h in hooks:
-        h.remove()
+    for blk in model.blocks:
+        del blk.attn.attend
     assert seen and max(seen) <= bound
     assert torch.allclose(plain, bounded, atol=1e-6), float((plain - bounded).abs().max())
     assert all(not blk.attn.bounded_logits for blk in model.blocks)
@@ -128,3 +135,48 @@ def test_start_at_wastar_makes_the_output_one_half_everywhere():
             after = model(x)
         assert not torch.all(before == 0.5)
         assert torch.all(after == 0.5), (model.kind, float((after - 0.5).abs().max()))
+
+
+def test_folded_layer_norms_are_the_same_function_and_keep_the_logit_bound():
+    import copy
+
+    torch.manual_seed(3)
+    model = ViTGuidance(stem=8, dim=48, heads=3, fuse="depthwise", pixel_channels=[0, 3]).eval()
+    # Norms with non-trivial affine parts, as trained ones have.
+    with torch.no_grad():
+        for blk in model.blocks:
+            for norm in (blk.norm1, blk.norm2):
+                norm.weight.uniform_(0.5, 1.5)
+                norm.bias.uniform_(-0.3, 0.3)
+    folded = copy.deepcopy(model)
+    folded.fold_layer_norms()
+    for blk in folded.blocks:
+        for norm in (blk.norm1, blk.norm2):
+            assert torch.equal(norm.weight, torch.ones_like(norm.weight))
+            assert torch.equal(norm.bias, torch.zeros_like(norm.bias))
+    x = torch.randn(2, 9, 64, 128)
+    with torch.no_grad():
+        assert torch.allclose(folded(x), model(x), atol=1e-5)
+    assert math.isclose(folded.attention_logit_bound(), model.attention_logit_bound(), rel_tol=1e-6)
+
+
+def test_the_block_projects_tokens_before_the_window_partition():
+    # q/k/v per token before the shift and partition: the same function as projecting inside
+    # the windows (the original layout).
+    torch.manual_seed(4)
+    model = ViTGuidance(dim=48, heads=3).eval()
+    x = torch.randn(1, 8, 8, 48)
+    for blk in model.blocks:
+        s, d = blk.window, 48
+        with torch.no_grad():
+            y = blk.norm1(x)
+            if blk.shift:
+                y = torch.roll(y, shifts=(-(s // 2), -(s // 2)), dims=(1, 2))
+            y = y.reshape(1, 8 // s, s, 8 // s, s, d).permute(0, 1, 3, 2, 4, 5).reshape(-1, s * s, d)
+            y = blk.attn(y)
+            y = y.reshape(1, 8 // s, 8 // s, s, s, d).permute(0, 1, 3, 2, 4, 5).reshape(1, 8, 8, d)
+            if blk.shift:
+                y = torch.roll(y, shifts=(s // 2, s // 2), dims=(1, 2))
+            y = x + y
+            ref = y + blk.mlp(blk.norm2(y))
+            assert torch.allclose(blk(x), ref, atol=1e-5)

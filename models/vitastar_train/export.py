@@ -14,6 +14,7 @@ Export: TorchScript exporter, opset 17, input ``input`` (1, C, H, W) float32 wit
 from __future__ import annotations
 
 import argparse
+import copy
 import hashlib
 import json
 import sys
@@ -57,14 +58,16 @@ def export(model: torch.nn.Module, out: Path, example_side: int | None = None) -
         return {}
     bound = model.attention_logit_bound()
     bounded = bound <= SOFTMAX_BOUND_LIMIT
-    model.set_bounded_softmax(bounded)
-    try:
-        _export(model, out, example_side)
-    finally:
-        model.set_bounded_softmax(False)
+    # The graph is exported from a copy with the LayerNorms' affine parts folded into the
+    # following linear layers (the same function; fewer operations in tract).
+    graph = copy.deepcopy(model)
+    graph.fold_layer_norms()
+    graph.set_bounded_softmax(bounded)
+    _export(graph, out, example_side)
     return {
         "attention_logit_bound": round(bound, 3),
         "softmax": "exp/matmul (no max: |logit| bounded)" if bounded else "Softmax",
+        "export_form": "block LayerNorm affine folded into the following linear layers",
     }
 
 

@@ -106,8 +106,14 @@ class WindowAttention(nn.Module):
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         # x: (N, T, dim) with N windows of T tokens.
-        n, t, d = x.shape
-        qkv = self.qkv(x).reshape(n, t, 3, self.heads, d // self.heads).permute(2, 0, 3, 1, 4)
+        return self.attend(self.qkv(x))
+
+    def attend(self, qkv: torch.Tensor) -> torch.Tensor:
+        """The attention from the projected tokens `qkv` (N, T, 3·dim) of N windows, projected
+        back: (N, T, dim)."""
+        n, t, d3 = qkv.shape
+        d = d3 // 3
+        qkv = qkv.reshape(n, t, 3, self.heads, d // self.heads).permute(2, 0, 3, 1, 4)
         q, k, v = qkv[0], qkv[1], qkv[2]
         logits = torch.matmul(q, k.transpose(-2, -1)) * self.scale
         if self.bounded_logits:
@@ -133,11 +139,13 @@ class Block(nn.Module):
         # x: (B, h, w, dim), h and w multiples of the window.
         b, h, w, d = x.shape
         s = self.window
-        y = self.norm1(x)
+        # The q/k/v projection acts on each token alone, so it runs before the shift and the
+        # window partition (the same function; tract fuses its bias only in this layout).
+        y = self.attn.qkv(self.norm1(x))
         if self.shift:
             y = torch.roll(y, shifts=(-(s // 2), -(s // 2)), dims=(1, 2))
-        y = y.reshape(b, h // s, s, w // s, s, d).permute(0, 1, 3, 2, 4, 5).reshape(-1, s * s, d)
-        y = self.attn(y)
+        y = y.reshape(b, h // s, s, w // s, s, 3 * d).permute(0, 1, 3, 2, 4, 5).reshape(-1, s * s, 3 * d)
+        y = self.attn.attend(y)
         y = y.reshape(b, h // s, w // s, s, s, d).permute(0, 1, 3, 2, 4, 5).reshape(b, h, w, d)
         if self.shift:
             y = torch.roll(y, shifts=(s // 2, s // 2), dims=(1, 2))
@@ -219,6 +227,20 @@ class ViTGuidance(nn.Module):
     def set_bounded_softmax(self, on: bool) -> None:
         for blk in self.blocks:
             blk.attn.bounded_logits = on
+
+    @torch.no_grad()
+    def fold_layer_norms(self) -> None:
+        """Folds the affine part of each block's two LayerNorms into the linear layer after it:
+        `lin(gamma * u + beta) = (W diag(gamma)) u + (W beta + b)`, the norms left with gamma 1 and
+        beta 0. The same function (up to float rounding); the export does this on a copy, which
+        saves tract a multiply and an add over every token per norm."""
+        for blk in self.blocks:
+            for norm, lin in ((blk.norm1, blk.attn.qkv), (blk.norm2, blk.mlp[0])):
+                w, b = lin.weight.clone(), lin.bias.clone()
+                lin.weight.copy_(w * norm.weight[None, :])
+                lin.bias.copy_(b + w @ norm.bias)
+                norm.weight.fill_(1.0)
+                norm.bias.fill_(0.0)
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         s4 = F.gelu(self.stem(x))
