@@ -125,6 +125,10 @@ impl FeatureSpec {
     }
 }
 
+/// From this many cells a plane (a 256² padded map), the geometric channels are filled on two
+/// threads.
+const PARALLEL_CELLS: usize = 256 * 256;
+
 /// `n` rounded up to a multiple of `m` (m ≥ 1).
 pub fn round_up(n: u32, m: u32) -> u32 {
     n.div_ceil(m) * m
@@ -217,26 +221,45 @@ pub fn build_input(
             let (ellipse, rest) = data[3 * plane..7 * plane].split_at_mut(plane);
             let (dir_x, rest) = rest.split_at_mut(plane);
             let (dir_y, rel) = rest.split_at_mut(plane);
-            for r in 0..ph {
-                let vr = r as f64;
-                let (dys, dyg, ey) = ((vr - sr).abs(), (vr - gr).abs(), gr - vr);
-                let row = r * pw..(r + 1) * pw;
-                for ((((&vc, e), x), y), q) in cols
-                    .iter()
-                    .zip(&mut ellipse[row.clone()])
-                    .zip(&mut dir_x[row.clone()])
-                    .zip(&mut dir_y[row.clone()])
-                    .zip(&mut rel[row])
+            // Rows `r0..` of the four planes (each slice starts at row r0).
+            let fill = |r0: usize, e: &mut [f32], x: &mut [f32], y: &mut [f32], q: &mut [f32]| {
+                for (k, (((e, x), y), q)) in e
+                    .chunks_exact_mut(pw)
+                    .zip(x.chunks_exact_mut(pw))
+                    .zip(y.chunks_exact_mut(pw))
+                    .zip(q.chunks_exact_mut(pw))
+                    .enumerate()
                 {
-                    let dvs = octile((vc - sc).abs(), dys);
-                    let dvg = octile((vc - gc).abs(), dyg);
-                    *e = (1.0 - (dvs + dvg - dsg) / d).max(0.0) as f32;
-                    let ex = gc - vc;
-                    let norm = (ex * ex + ey * ey).sqrt().max(1.0);
-                    *x = (ex / norm) as f32;
-                    *y = (ey / norm) as f32;
-                    *q = ((dvg / d).min(2.0) / 2.0) as f32;
+                    let vr = (r0 + k) as f64;
+                    let (dys, dyg, ey) = ((vr - sr).abs(), (vr - gr).abs(), gr - vr);
+                    for ((((&vc, e), x), y), q) in
+                        cols.iter().zip(e).zip(x).zip(y).zip(q.iter_mut())
+                    {
+                        let dvs = octile((vc - sc).abs(), dys);
+                        let dvg = octile((vc - gc).abs(), dyg);
+                        *e = (1.0 - (dvs + dvg - dsg) / d).max(0.0) as f32;
+                        let ex = gc - vc;
+                        let norm = (ex * ex + ey * ey).sqrt().max(1.0);
+                        *x = (ex / norm) as f32;
+                        *y = (ey / norm) as f32;
+                        *q = ((dvg / d).min(2.0) / 2.0) as f32;
+                    }
                 }
+            };
+            if plane >= PARALLEL_CELLS {
+                // Two halves of the rows on two threads: every value is computed by the same
+                // expression either way.
+                let half = ph / 2 * pw;
+                let (e0, e1) = ellipse.split_at_mut(half);
+                let (x0, x1) = dir_x.split_at_mut(half);
+                let (y0, y1) = dir_y.split_at_mut(half);
+                let (q0, q1) = rel.split_at_mut(half);
+                std::thread::scope(|scope| {
+                    scope.spawn(|| fill(ph / 2, e1, x1, y1, q1));
+                    fill(0, e0, x0, y0, q0);
+                });
+            } else {
+                fill(0, ellipse, dir_x, dir_y, rel);
             }
             if spec == FeatureSpec::VitAStarCoarse {
                 coarse_channels(&mut data[7 * plane..], (pw, ph), grid, start, goal, dsg);
