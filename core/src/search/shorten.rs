@@ -431,6 +431,11 @@ mod tests {
         g.index(Cell::new(col, row)) as u32
     }
 
+    /// The flat indices of (col, row) cells.
+    fn at(g: &Grid, cells: &[(u32, u32)]) -> Vec<u32> {
+        cells.iter().map(|&(c, r)| idx(g, c, r)).collect()
+    }
+
     #[test]
     fn a_detour_on_an_open_map_becomes_straight() {
         let g = grid(&["........", "........", "........"]);
@@ -449,14 +454,7 @@ mod tests {
     fn walls_keep_the_detour_that_is_needed() {
         // The wall forces the path over row 0: nothing shorter is free.
         let g = grid(&["....", ".##.", "...."]);
-        let p = vec![
-            idx(&g, 0, 1),
-            idx(&g, 0, 0),
-            idx(&g, 1, 0),
-            idx(&g, 2, 0),
-            idx(&g, 3, 0),
-            idx(&g, 3, 1),
-        ];
+        let p = at(&g, &[(0, 1), (0, 0), (1, 0), (2, 0), (3, 0), (3, 1)]);
         let s = shorten(&g, &p, DEFAULT_WINDOW, DEFAULT_PASSES);
         // (0,1) → (1,0) would cut the corner of (1,1): only the straight start is allowed.
         let opt = search(
@@ -483,27 +481,16 @@ mod tests {
         // The path below dips through row 1 with a diagonal at each end and is already optimal.
         let mut g = grid(&[".....", "....."]);
         g.set_free(Cell::new(2, 0), false);
-        let p = vec![
-            idx(&g, 0, 0),
-            idx(&g, 1, 1),
-            idx(&g, 2, 1),
-            idx(&g, 3, 1),
-            idx(&g, 4, 0),
-        ];
+        let p = at(&g, &[(0, 0), (1, 1), (2, 1), (3, 1), (4, 0)]);
         validate_path(&g, &p, Cell::new(0, 0), Cell::new(4, 0)).unwrap();
         let s = shorten(&g, &p, DEFAULT_WINDOW, DEFAULT_PASSES);
         validate_path(&g, &s.path, Cell::new(0, 0), Cell::new(4, 0)).unwrap();
         assert_eq!(s.path, p);
         // The same detour with its diagonals replaced by straight steps gets them back.
-        let long = vec![
-            idx(&g, 0, 0),
-            idx(&g, 0, 1),
-            idx(&g, 1, 1),
-            idx(&g, 2, 1),
-            idx(&g, 3, 1),
-            idx(&g, 4, 1),
-            idx(&g, 4, 0),
-        ];
+        let long = at(
+            &g,
+            &[(0, 0), (0, 1), (1, 1), (2, 1), (3, 1), (4, 1), (4, 0)],
+        );
         let s = shorten(&g, &long, DEFAULT_WINDOW, DEFAULT_PASSES);
         validate_path(&g, &s.path, Cell::new(0, 0), Cell::new(4, 0)).unwrap();
         assert!((s.cost_before - 6.0).abs() < 1e-12);
@@ -522,13 +509,7 @@ mod tests {
     fn an_invalid_step_is_kept_not_a_panic() {
         // A jump of two cells is no move of the search: the pass keeps it and goes on.
         let g = grid(&["......", "......"]);
-        let p = vec![
-            idx(&g, 0, 0),
-            idx(&g, 2, 0),
-            idx(&g, 3, 1),
-            idx(&g, 4, 1),
-            idx(&g, 5, 0),
-        ];
+        let p = at(&g, &[(0, 0), (2, 0), (3, 1), (4, 1), (5, 0)]);
         let s = shorten(&g, &p, DEFAULT_WINDOW, DEFAULT_PASSES);
         assert_eq!(s.path.first(), p.first());
         assert_eq!(s.path.last(), p.last());
