@@ -32,7 +32,7 @@ pub struct PlanOptions {
     /// Expansion limit of the search; `None` for none.
     pub max_expansions: Option<usize>,
     /// Lookahead of the path shortening, in path cells; 0 (or 1) turns it off. Default
-    /// [`DEFAULT_WINDOW`] (32).
+    /// [`DEFAULT_WINDOW`] (64).
     #[serde(default = "default_shorten_window")]
     pub shorten_window: usize,
 }

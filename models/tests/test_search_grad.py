@@ -124,13 +124,15 @@ def test_shortening_keeps_the_search_and_never_lengthens_a_path():
     assert np.array_equal(a[4], opt) and np.array_equal(a[5], opt)
 
 
-def test_the_alpha_is_the_core_constant():
-    # The Python side searches with the Rust default alpha.
+def test_the_alpha_and_the_shortening_window_are_the_core_constants():
+    # The Python side searches and shortens with the Rust defaults.
     import re
     from pathlib import Path
 
-    from vitastar_train.search import ALPHA
+    from vitastar_train.search import ALPHA, SHORTEN_WINDOW
 
-    src = (Path(__file__).resolve().parents[2] / "core" / "src" / "search.rs").read_text()
-    found = re.findall(r"pub const DEFAULT_ALPHA: f64 = ([0-9.]+);", src)
+    core = Path(__file__).resolve().parents[2] / "core" / "src"
+    found = re.findall(r"pub const DEFAULT_ALPHA: f64 = ([0-9.]+);", (core / "search.rs").read_text())
     assert found and float(found[0]) == ALPHA
+    found = re.findall(r"pub const DEFAULT_WINDOW: usize = ([0-9]+);", (core / "search" / "shorten.rs").read_text())
+    assert found and int(found[0]) == SHORTEN_WINDOW

@@ -33,7 +33,7 @@ import torch
 
 from .data import FAMILIES, MP_FAMILIES, load_split
 from .metrics import per_problem, run_planner, summary
-from .search import ALPHA
+from .search import ALPHA, SHORTEN_WINDOW
 
 
 class OnnxModel:
@@ -169,10 +169,10 @@ def main(argv=None) -> int:
     ap.add_argument("--alpha", type=float, default=ALPHA,
                     help=f"weight of g in the guided key, in [0, 1] (default {ALPHA}, the planners' default and the "
                          "training searches')")
-    ap.add_argument("--shorten", type=int, default=32, metavar="K",
+    ap.add_argument("--shorten", type=int, default=SHORTEN_WINDOW, metavar="K",
                     help="shorten every found path as the planners do at run time (lookahead K path cells, "
                          "core/src/search/shorten.rs; 0 = off); Opt, Hmean and the cost ratio are then those of the "
-                         "shortened paths, and the search's own paths are scored beside them (default 32)")
+                         f"shortened paths, and the search's own paths are scored beside them (default {SHORTEN_WINDOW})")
     ap.add_argument("--out", type=Path, help="write the results as JSON here")
     args = ap.parse_args(argv)
     if not 0.0 <= args.alpha <= 1.0:

@@ -40,8 +40,11 @@ use crate::grid::Grid;
 use crate::map::Cell;
 use crate::search::{SQRT2, path_cost};
 
-/// Default lookahead of the shortening, in path cells.
-pub const DEFAULT_WINDOW: usize = 32;
+/// Default lookahead of the shortening, in path cells. On the validation split (ViT-A*, 256²
+/// maps) 32 / 64 / 128 path cells make 66 / 87 / 97 % of the paths optimal at about 0.2–0.3 /
+/// 1.0–1.3 / 1.8–2.7 ms a query; 64 takes most of the gain for under half the time of 128
+/// (`models/MODEL_CARD.md`, *Path shortening*).
+pub const DEFAULT_WINDOW: usize = 64;
 /// Largest accepted lookahead: bounds the cone of one anchor (`window²/2` cells).
 pub const MAX_WINDOW: usize = 1024;
 /// Default most passes.
