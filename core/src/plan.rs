@@ -163,14 +163,10 @@ pub fn plan_cells(
         });
     }
     let t0 = std::time::Instant::now();
-    let (path, cost) = if opts.shorten_window >= 2 {
-        let s = shorten(&map.grid, &out.path, opts.shorten_window, DEFAULT_PASSES);
-        (s.path, s.cost)
-    } else {
-        (out.path, out.cost)
-    };
+    // A window below 2 returns the search's path as it is.
+    let short = shorten(&map.grid, &out.path, opts.shorten_window, DEFAULT_PASSES);
     let shorten_time = t0.elapsed();
-    let cells: Vec<Cell> = path.iter().map(|&i| info.cell(i as usize)).collect();
+    let cells: Vec<Cell> = short.path.iter().map(|&i| info.cell(i as usize)).collect();
     let mut positions: Vec<(f64, f64)> = cells.iter().map(|&c| info.cell_to_world(c)).collect();
     let goal_yaw = match goal_pose {
         Some(p) => {
@@ -189,7 +185,7 @@ pub fn plan_cells(
     Ok(Plan {
         cells,
         poses,
-        cost,
+        cost: short.cost,
         search_cost: out.cost,
         length_m,
         expansions: out.expansions,

@@ -200,12 +200,7 @@ def main(argv=None) -> int:
     for name, model in models.items():
         for size, b in buckets.items():
             t0 = time.time()
-            alpha = args.alpha
-            if args.shorten > 0:
-                e, c, f, c_raw = run_planner(model, b, batch=16, threads=args.threads, shorten=args.shorten, alpha=alpha)
-            else:
-                e, c, f = run_planner(model, b, batch=16, threads=args.threads, alpha=alpha)
-                c_raw = c
+            e, c, f, c_raw = run_planner(model, b, batch=16, threads=args.threads, shorten=args.shorten, alpha=args.alpha)
             o, x, f = per_problem(b, np.arange(len(b)), e, c, f)
             o_raw, _, _ = per_problem(b, np.arange(len(b)), e, c_raw, f)
             ratio = np.where(f, c / np.maximum(b.opt_dist, 1e-12), np.nan)

@@ -31,11 +31,11 @@ def predict(model: torch.nn.Module, b: Bucket, idx: np.ndarray) -> np.ndarray:
 
 def run_planner(model, b: Bucket, batch: int = 64, threads: int = 1, idx=None, shorten: int = 0,
                 alpha: float = ALPHA):
-    """(expansions, path costs, found) of the guided search with `model` (plain A* when None) on
-    every problem (or problems idx) of a bucket, without an expansion cap. With ``shorten=K > 0``
-    the costs are those of the shortened paths (the planners' run-time pass, lookahead K path
-    cells) and a fourth array holds the costs of the search's own paths. `alpha`: the guided key's
-    weight of g."""
+    """(expansions, path costs, found, search path costs) of the guided search with `model` (plain
+    A* when None) on every problem (or problems idx) of a bucket, without an expansion cap. With
+    ``shorten=K > 0`` the path costs are those of the shortened paths (the planners' run-time pass,
+    lookahead K path cells); the last array always holds the costs of the search's own paths.
+    `alpha`: the guided key's weight of g."""
     if idx is None:
         idx = np.arange(len(b))
     exps, costs, found, raw = [], [], [], []
@@ -51,8 +51,7 @@ def run_planner(model, b: Bucket, batch: int = 64, threads: int = 1, idx=None, s
         found.append(out[3])
         costs.append(out[4])
         raw.append(out[5] if shorten > 0 else out[4])
-    result = np.concatenate(exps), np.concatenate(costs), np.concatenate(found)
-    return result + (np.concatenate(raw),) if shorten > 0 else result
+    return np.concatenate(exps), np.concatenate(costs), np.concatenate(found), np.concatenate(raw)
 
 
 def per_problem(b: Bucket, idx, exps, costs, found):

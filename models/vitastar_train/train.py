@@ -105,7 +105,7 @@ def validate(model, val, threads):
     model.eval()
     keys, opt, exp, found = [], [], [], []
     for size, b in val.items():
-        e, c, f = run_planner(model, b, batch=32, threads=threads)
+        e, c, f, _ = run_planner(model, b, batch=32, threads=threads)
         o, x, f = per_problem(b, np.arange(len(b)), e, c, f)
         keys.append(b.map_key + size * 10_000_000)
         opt.append(o)

@@ -236,15 +236,13 @@ fn run_map(
             };
             // The planners' path shortening (A*'s optimal path comes back unchanged).
             let t = Instant::now();
-            let cost = if out.found && args.shorten_window >= 2 {
-                let sh = shorten(grid, &out.path, args.shorten_window, DEFAULT_PASSES);
+            let sh = shorten(grid, &out.path, args.shorten_window, DEFAULT_PASSES);
+            let shorten_ms = t.elapsed().as_secs_f64() * 1e3;
+            if out.found {
                 validate_path(grid, &sh.path, pair.start, pair.goal)
                     .map_err(|e| anyhow::anyhow!("invalid shortened path: {e}"))?;
-                sh.cost
-            } else {
-                out.cost
-            };
-            let shorten_ms = t.elapsed().as_secs_f64() * 1e3;
+            }
+            let cost = sh.cost;
             s.infer_ms.push(infer_ms);
             s.search_ms.push(search_ms);
             s.shorten_ms.push(shorten_ms);

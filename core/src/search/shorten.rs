@@ -287,6 +287,7 @@ fn pass(view: &View, path: &[u32], window: usize, reads: &mut usize) -> (Vec<u32
         let s = stretch_steps(w, &path[i..=i + 1]);
         pre[i + 1] = (pre[i].0 + s.0, pre[i].1 + s.1);
     }
+    let own = |i: usize, j: usize| (pre[j].0 - pre[i].0, pre[j].1 - pre[i].1);
     let mut targets: Vec<(usize, Octant, usize, usize)> = Vec::new();
     for i in 0..n {
         let Some((here, _)) = best[i] else {
@@ -294,19 +295,19 @@ fn pass(view: &View, path: &[u32], window: usize, reads: &mut usize) -> (Vec<u32
         };
         let add = |s: (u64, u64)| (here.0 + s.0, here.1 + s.1);
         let a = cell(path[i]);
-        relax(&mut best, i + 1, add(stretch_steps(w, &path[i..=i + 1])), i);
+        relax(&mut best, i + 1, add(own(i, i + 1)), i);
         // Shortcut candidates: the points whose own stretch from i is longer than octile (the
         // others are reached as cheaply along the path itself).
         targets.clear();
-        for j in i + 2..=n.min(i + window) {
-            let b = cell(path[j]);
+        let last = n.min(i + window);
+        for (j, &pj) in path.iter().enumerate().take(last + 1).skip(i + 2) {
+            let b = cell(pj);
             let (dr, dc) = (b.row as i32 - a.row as i32, b.col as i32 - a.col as i32);
-            let own = (pre[j].0 - pre[i].0, pre[j].1 - pre[i].1);
             if dr == 0 && dc == 0 {
                 relax(&mut best, j, here, i);
                 continue;
             }
-            if len_of(own) <= len_of(oct_steps(dr, dc)) + 1e-9 {
+            if len_of(own(i, j)) <= len_of(oct_steps(dr, dc)) + 1e-9 {
                 continue;
             }
             let oct = Octant::of(dr, dc);
@@ -349,7 +350,7 @@ fn pass(view: &View, path: &[u32], window: usize, reads: &mut usize) -> (Vec<u32
         } else if (dr, dc) == (0, 0) {
             // The path came back to the cell it had left: the loop is cut out.
             changed = true;
-        } else if len_of(stretch_steps(w, &path[i..=j])) > len_of(oct_steps(dr, dc)) + 1e-9 {
+        } else if len_of(own(i, j)) > len_of(oct_steps(dr, dc)) + 1e-9 {
             let oct = Octant::of(dr, dc);
             let (k, m) = oct.coords(dr, dc);
             let cone = sweep(view, a, oct, k, m as i64 - k as i64, m, reads);
@@ -397,22 +398,6 @@ pub fn shorten(grid: &Grid, path: &[u32], window: usize, max_passes: usize) -> S
     out.cost = path_cost(w, &out.path);
     debug_assert!(out.cost <= cost_before + 1e-9);
     out
-}
-
-/// The octile length of a stretch in straight and diagonal steps, for the tests.
-#[cfg(test)]
-fn steps(width: u32, path: &[u32]) -> (usize, usize) {
-    let w = width as i64;
-    let mut s = (0, 0);
-    for p in path.windows(2) {
-        let (a, b) = (p[0] as i64, p[1] as i64);
-        if (a % w - b % w).abs() + (a / w - b / w).abs() == 2 {
-            s.1 += 1;
-        } else {
-            s.0 += 1;
-        }
-    }
-    s
 }
 
 #[cfg(test)]
@@ -554,7 +539,7 @@ mod tests {
         let mut p = vec![idx(&g, 0, 0), idx(&g, 0, 1), idx(&g, 0, 2)];
         p.extend((1..7).map(|c| idx(&g, c, 2)));
         let s = shorten(&g, &p, DEFAULT_WINDOW, DEFAULT_PASSES);
-        assert_eq!(steps(g.width, &s.path), (4, 2));
+        assert_eq!(stretch_steps(g.width, &s.path), (4, 2));
         let rows: Vec<u32> = s.path.iter().map(|&i| i / g.width).collect();
         assert_eq!(rows, vec![0, 0, 1, 1, 1, 2, 2], "path {:?}", s.path);
     }

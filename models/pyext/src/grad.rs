@@ -70,8 +70,14 @@ fn mode_of<'a>(kind: Kind, cost: Option<&'a [f32]>) -> Result<Mode<'a>, String> 
     })
 }
 
-/// Runs one search.
-pub fn forward(p: &Problem, kind: Kind, max_expansions: Option<usize>) -> Result<Forward, String> {
+/// Runs one search, then shortens its path with lookahead `shorten` path cells (below 2: the
+/// search's path as it is; `vitastar_core::search::shorten`, as the planners run it).
+pub fn forward(
+    p: &Problem,
+    kind: Kind,
+    max_expansions: Option<usize>,
+    shorten: usize,
+) -> Result<Forward, String> {
     let grid = grid_of(p)?;
     let mut s = Searcher::new(&grid);
     let params = SearchParams { max_expansions };
@@ -84,13 +90,19 @@ pub fn forward(p: &Problem, kind: Kind, max_expansions: Option<usize>) -> Result
             &mut vitastar_core::search::NoObserver,
         )
         .map_err(|e| e.to_string())?;
+    let short = vitastar_core::search::shorten::shorten(
+        &grid,
+        &out.path,
+        shorten,
+        vitastar_core::search::shorten::DEFAULT_PASSES,
+    );
     Ok(Forward {
         found: out.found,
         expansions: out.expansions,
-        path_cost: out.cost,
+        path_cost: short.cost,
         raw_cost: out.cost,
         closed: out.closed,
-        path: out.path,
+        path: short.path,
     })
 }
 

@@ -145,20 +145,8 @@ fn search<'py>(
     py.allow_threads(|| {
         parallel(b, threads, &mut outs, |i, o| {
             let p = bt.problem(i)?;
-            *o =
-                grad::forward(&p, kind, max_expansions).map_err(|e| format!("problem {i}: {e}"))?;
-            o.raw_cost = o.path_cost;
-            if shorten > 0 && o.found {
-                let grid = grad::grid_of(&p)?;
-                let s = vitastar_core::search::shorten::shorten(
-                    &grid,
-                    &o.path,
-                    shorten,
-                    vitastar_core::search::shorten::DEFAULT_PASSES,
-                );
-                o.path = s.path;
-                o.path_cost = s.cost;
-            }
+            *o = grad::forward(&p, kind, max_expansions, shorten)
+                .map_err(|e| format!("problem {i}: {e}"))?;
             Ok(())
         })
     })
