@@ -304,21 +304,38 @@ fn coarse_channels(
     let (w, h) = (grid.width as usize, grid.height as usize);
     let (b, bw) = (b as usize, f.blocks_wide as usize);
     let (out_corridor, out_rel) = out[..2 * plane].split_at_mut(plane);
-    for r in 0..ph {
-        let row = r * pw..(r + 1) * pw;
-        let (oc, or) = (&mut out_corridor[row.clone()], &mut out_rel[row]);
-        if r >= h {
-            oc.fill(0.0);
-            or.fill(1.0);
-            continue;
+    // One row of each channel per row of blocks, copied to the rows of that block row.
+    let (mut row_c, mut row_q) = (vec![0f32; pw], vec![1f32; pw]);
+    for (r0, (oc, or)) in out_corridor
+        .chunks_mut(b * pw)
+        .zip(out_rel.chunks_mut(b * pw))
+        .enumerate()
+        .map(|(k, rows)| (k * b, rows))
+    {
+        if r0 < h {
+            let k0 = (r0 / b) * bw;
+            for (j, (c, q)) in row_c[..w]
+                .chunks_mut(b)
+                .zip(row_q[..w].chunks_mut(b))
+                .enumerate()
+            {
+                c.fill(corridor[k0 + j]);
+                q.fill(rel[k0 + j]);
+            }
         }
-        let k0 = (r / b) * bw;
-        for (j, (c, q)) in oc[..w].chunks_mut(b).zip(or[..w].chunks_mut(b)).enumerate() {
-            c.fill(corridor[k0 + j]);
-            q.fill(rel[k0 + j]);
+        for (r, (dc, dq)) in oc
+            .chunks_exact_mut(pw)
+            .zip(or.chunks_exact_mut(pw))
+            .enumerate()
+        {
+            if r0 + r < h {
+                dc.copy_from_slice(&row_c);
+                dq.copy_from_slice(&row_q);
+            } else {
+                dc.fill(0.0);
+                dq.fill(1.0);
+            }
         }
-        oc[w..].fill(0.0);
-        or[w..].fill(1.0);
     }
 }
 

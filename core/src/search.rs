@@ -278,15 +278,17 @@ impl Heap {
     }
 }
 
-/// Buckets per unit of `f` in [`Open`]'s bucketed form.
+/// Buckets per unit of `f` in [`Open`].
 const BUCKETS_PER_UNIT: f64 = 16.0;
 /// Number of buckets in [`Open`]'s ring: one bit each in a `u64` mask. The ring spans 4 units of
-/// `f`, more than the 2√2 by which a consistent heuristic lets the keys of the open set spread.
+/// `f`, more than the 2√2 by which a consistent heuristic lets the keys of the open set spread,
+/// and more than the α·√2 + (1 − α)·(√2 + 1) ≤ 2.5 by which a guided push can exceed the key of
+/// the node being expanded.
 const RING: u64 = 64;
 
-/// The open set. Guided mode: the [`Heap`] alone. Exact modes, where the heuristic is consistent
-/// so a pushed key exceeds the last popped one by at most 2·len(u, v) ≤ 2√2: a bucket queue in
-/// front of the heap. `f` is cut into buckets of width 1/[`BUCKETS_PER_UNIT`]; the heap holds the
+/// The open set, in every mode: a bucket queue in front of the [`Heap`]. Pushed keys exceed the
+/// last popped one by a few units at most (2·len(u, v) ≤ 2√2 for the consistent heuristic of the
+/// exact modes, less than 2.5 in guided mode, whose keys may also fall below it). `f` is cut into buckets of width 1/[`BUCKETS_PER_UNIT`]; the heap holds the
 /// entries of buckets up to the current one `cur`, a ring of unsorted buckets those of the next
 /// [`RING`] − 1 buckets, and `far` anything beyond (never used by a consistent heuristic, kept
 /// so the order stays exact whatever the keys). A push to a later bucket is an append; a bucket
@@ -307,8 +309,9 @@ struct Open {
 /// The bucket of key `f`: monotone in `f`.
 #[inline(always)]
 fn bucket(f: f64) -> u64 {
-    // SAFETY: exact-mode keys are finite, non-negative and below 2^28 (g and h are lengths of
-    // at most 2^26 steps, see `STEP_BITS`), so the product fits an i64.
+    // SAFETY: keys are finite, non-negative and below 2^28, so the product fits an i64: g and h
+    // are lengths of at most 2^26 steps (see `STEP_BITS`), weighted in guided mode by α, 1 − α
+    // and guidance values in (0, 1] (checked before every guided search).
     unsafe { (f * BUCKETS_PER_UNIT).to_int_unchecked::<i64>() as u64 }
 }
 
@@ -328,10 +331,7 @@ impl Open {
     }
 
     #[inline(always)]
-    fn push(&mut self, bucketed: bool, e: Entry, f: f64) {
-        if !bucketed {
-            return self.heap.push(e);
-        }
+    fn push(&mut self, e: Entry, f: f64) {
         let b = bucket(f);
         if b <= self.cur {
             self.heap.push(e);
@@ -348,13 +348,10 @@ impl Open {
     /// Pops the smallest entry. `closed(node)`: the node is closed, so its entries are stale
     /// (they may or may not be dropped before they would be popped).
     #[inline(always)]
-    fn pop(&mut self, bucketed: bool, closed: impl Fn(usize) -> bool) -> Option<Entry> {
+    fn pop(&mut self, closed: impl Fn(usize) -> bool) -> Option<Entry> {
         loop {
             if let Some(e) = self.heap.pop() {
                 return Some(e);
-            }
-            if !bucketed {
-                return None;
             }
             self.advance(&closed)?;
         }
@@ -386,7 +383,7 @@ impl Open {
                 break;
             }
             self.far.pop();
-            self.push(true, e, entry_f(e));
+            self.push(e, entry_f(e));
         }
         Some(())
     }
@@ -710,9 +707,9 @@ impl Searcher {
         let (f0, h0) = keys(sp, start.col as i64 + 1, start.row as i64 + 1, 0);
         obs.opened(unpad(sp), f0);
         open.reset(f0);
-        open.push(KIND != 2, entry(f0, h0, sp as u32), f0);
+        open.push(entry(f0, h0, sp as u32), f0);
 
-        while let Some(e) = open.pop(KIND != 2, |v| {
+        while let Some(e) = open.pop(|v| {
             // SAFETY: every index pushed is a valid padded index.
             unsafe { *nodes.get_unchecked(v) >> TAG_SHIFT == closed_tag }
         }) {
@@ -806,7 +803,7 @@ impl Searcher {
                     let (old_f, _) = keys(v, vc, vr, old_g);
                     obs.updated(unpad(v), old_f, f);
                 }
-                open.push(KIND != 2, entry(f, h, v as u32), f);
+                open.push(entry(f, h, v as u32), f);
             }
         }
 
@@ -935,8 +932,7 @@ mod tests {
             open.reset(last);
             // The next entry of an open node, from the queue and from the reference.
             let pop = |open: &mut Open, reference: &mut std::collections::BinaryHeap<_>| {
-                let got =
-                    std::iter::from_fn(|| open.pop(true, closed)).find(|&e| !closed(entry_node(e)));
+                let got = std::iter::from_fn(|| open.pop(closed)).find(|&e| !closed(entry_node(e)));
                 let want =
                     std::iter::from_fn(|| reference.pop().map(|r: std::cmp::Reverse<_>| r.0))
                         .find(|&e| !closed(entry_node(e)));
@@ -954,7 +950,7 @@ mod tests {
                     }
                     .max(0.0);
                     let e = entry(f, rng.below(5) as f64, step);
-                    open.push(true, e, f);
+                    open.push(e, f);
                     reference.push(std::cmp::Reverse(e));
                 } else if let Some(e) = pop(&mut open, &mut reference) {
                     last = entry_f(e);

@@ -22,9 +22,6 @@
 //!   ties broken by the lower block index). Unreachable blocks have no length. A source block
 //!   without a free cell has no edges.
 
-use std::cmp::Reverse;
-use std::collections::BinaryHeap;
-
 use crate::grid::Grid;
 use crate::map::Cell;
 
@@ -35,6 +32,9 @@ const SQRT2: f64 = std::f64::consts::SQRT_2;
 
 /// From this many blocks on (a 256² map at `B = 4`), the two searches run on two threads.
 const PARALLEL_BLOCKS: usize = 4096;
+
+/// Buckets in the ring of [`dijkstra`]'s queue: more than the 3 that can hold blocks at once.
+const DIAL_RING: usize = 4;
 
 /// The coarse distance fields of one problem (see the module docs).
 #[derive(Clone, Debug, PartialEq)]
@@ -157,17 +157,29 @@ fn graph(grid: &Grid, block: u32) -> Graph {
 
 /// Dijkstra over the blocks: the length of every block from `source` in edges of length 1 and
 /// √2 (`None` when unreachable), evaluated once as `a + b·√2` from exact edge counts (a, b).
-/// Heap entries are (length bits, block), reversed: non-negative lengths order like their bit
-/// patterns, so the smallest length pops first, then the lowest block.
+///
+/// The open set is a bucket queue (Dial's): bucket `k` holds the blocks whose tentative length
+/// lies in `[k, k + 1)`. Every edge is at least 1 long, so expanding a block of bucket `k` only
+/// reaches buckets after `k`, and the blocks of the current bucket are final in whatever order
+/// they are taken: the lengths are those of any exact Dijkstra (distinct edge counts never give
+/// the same length, √2 being irrational and the counts small). No edge is longer than √2 < 2, so
+/// three buckets are ever live: a ring of [`DIAL_RING`].
 fn dijkstra(g: &Graph, source: usize) -> Vec<Option<f64>> {
     let n = g.edges.len();
     let mut steps = vec![(0u32, 0u32); n];
     let mut key = vec![f64::INFINITY; n];
     let mut done = vec![false; n];
-    let mut heap = BinaryHeap::new();
+    let mut ring: [Vec<u32>; DIAL_RING] = Default::default();
+    let mut live = 1usize; // blocks in the ring, stale entries included
     key[source] = 0.0;
-    heap.push(Reverse((0f64.to_bits(), source as u32)));
-    while let Some(Reverse((_, node))) = heap.pop() {
+    ring[0].push(source as u32);
+    let mut cur = 0usize;
+    while live > 0 {
+        let Some(node) = ring[cur % DIAL_RING].pop() else {
+            cur += 1;
+            continue;
+        };
+        live -= 1;
         let node = node as usize;
         if done[node] {
             continue;
@@ -192,7 +204,9 @@ fn dijkstra(g: &Graph, source: usize) -> Vec<Option<f64>> {
             if l < key[m] {
                 key[m] = l;
                 steps[m] = next;
-                heap.push(Reverse((l.to_bits(), m as u32)));
+                // floor(l) is cur + 1 or cur + 2: a later bucket of the ring.
+                ring[(l as usize) % DIAL_RING].push(m as u32);
+                live += 1;
             }
         }
     }
@@ -324,5 +338,53 @@ mod tests {
         let f = coarse_fields(&g, Cell::new(0, 0), Cell::new(7, 0), 4);
         assert_eq!(f.from_start, vec![Some(0.0), None]);
         assert_eq!(f.from_goal, vec![None, Some(0.0)]);
+    }
+
+    /// The bucketed Dijkstra gives exactly the lengths of a textbook binary-heap Dijkstra over
+    /// the same block graph (random maps of several densities and shapes, every source kind).
+    #[test]
+    fn bucketed_dijkstra_equals_a_heap_dijkstra() {
+        use std::cmp::Reverse;
+        use std::collections::BinaryHeap;
+        let reference = |g: &Graph, source: usize| -> Vec<Option<f64>> {
+            let mut key = vec![f64::INFINITY; g.edges.len()];
+            let mut steps = vec![(0u32, 0u32); g.edges.len()];
+            let mut heap = BinaryHeap::new();
+            key[source] = 0.0;
+            heap.push(Reverse((0u64, source)));
+            while let Some(Reverse((bits, u))) = heap.pop() {
+                if f64::from_bits(bits) > key[u] {
+                    continue;
+                }
+                let (col, row) = ((u % g.bw) as i32, (u / g.bw) as i32);
+                for (k, &(dc, dr)) in MOVES.iter().enumerate() {
+                    if g.edges[u][k] {
+                        let m = ((row + dr) as usize) * g.bw + (col + dc) as usize;
+                        let (a, b) = steps[u];
+                        let next = if k < 4 { (a + 1, b) } else { (a, b + 1) };
+                        let l = next.0 as f64 + next.1 as f64 * SQRT2;
+                        if l < key[m] {
+                            key[m] = l;
+                            steps[m] = next;
+                            heap.push(Reverse((l.to_bits(), m)));
+                        }
+                    }
+                }
+            }
+            key.into_iter()
+                .map(|l| l.is_finite().then_some(l))
+                .collect()
+        };
+        let mut rng = crate::rng::SplitMix64::new(11);
+        for case in 0..40 {
+            let (w, h) = (8 + rng.below(120) as u32, 8 + rng.below(90) as u32);
+            let density = [0.1, 0.3, 0.45, 0.6][case % 4];
+            let grid = Grid::from_fn(w, h, |_| !rng.chance(density)).unwrap();
+            let g = graph(&grid, 4);
+            for _ in 0..3 {
+                let source = rng.below(g.edges.len() as u64) as usize;
+                assert_eq!(dijkstra(&g, source), reference(&g, source), "case {case}");
+            }
+        }
     }
 }
