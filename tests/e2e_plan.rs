@@ -10,6 +10,16 @@ fn assert_same(map: &str, over: &vitastar_proto::Plan, local: &vitastar_core::pl
     let poses: Vec<vitastar_proto::PoseMsg> = local.poses.iter().map(|&p| p.into()).collect();
     assert_eq!(over.poses, poses, "{map}: poses differ");
     assert_eq!(over.cost, local.cost, "{map}: cost differs");
+    assert_eq!(
+        over.search_cost, local.search_cost,
+        "{map}: search path cost differs"
+    );
+    assert!(
+        over.timings.shorten_ms >= 0.0 && over.timings.shorten_ms <= over.timings.total_ms,
+        "{map}: shortening time {} of {} ms",
+        over.timings.shorten_ms,
+        over.timings.total_ms
+    );
     assert_eq!(over.length_m, local.length_m, "{map}: length differs");
     assert_eq!(
         over.expansions, local.expansions as u64,

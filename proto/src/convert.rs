@@ -176,5 +176,6 @@ pub fn plan_to_msg(
         start_cell: start_cell.into(),
         goal_cell: plan.goal_cell.into(),
         timings,
+        search_cost: plan.search_cost,
     }
 }

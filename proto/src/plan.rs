@@ -294,6 +294,10 @@ pub struct PlanTimings {
     pub inference_ms: f64,
     /// The search itself.
     pub search_ms: f64,
+    /// Shortening the search's path after it (`astar-search --shorten-window`; 0 when off).
+    /// Absent (0) in plans from versions before it was reported.
+    #[serde(default)]
+    pub shorten_ms: f64,
 }
 
 /// A plan: the reply of `vitastar/plan`.
@@ -318,6 +322,11 @@ pub struct Plan {
     /// The goal cell the path ends in (differs from the requested one when the tolerance moved it).
     pub goal_cell: CellMsg,
     pub timings: PlanTimings,
+    /// Octile length in cells of the search's own path, before the shortening; equal to `cost`
+    /// when the shortening is off or found nothing shorter. Absent (0) in plans from versions
+    /// before it was reported.
+    #[serde(default)]
+    pub search_cost: f64,
 }
 
 impl Message for Plan {

@@ -60,7 +60,9 @@ fn plan() -> Plan {
             guidance_ms: 0.5,
             inference_ms: 0.375,
             search_ms: 0.125,
+            shorten_ms: 0.0625,
         },
+        search_cost: 1.25,
     }
 }
 
@@ -208,6 +210,14 @@ fn plan_messages() {
     req.tolerance_m = Some(0.5);
     check("plan_request", &req);
     check("plan", &plan());
+    // A plan as encoded before `search_cost` and `timings.shorten_ms` existed (the golden file
+    // of that version) still decodes, with both at 0.
+    let old = std::fs::read(fixture_path("plan_without_search_cost")).unwrap();
+    let back: Plan = decode(&old).unwrap();
+    let mut want = plan();
+    want.search_cost = 0.0;
+    want.timings.shorten_ms = 0.0;
+    assert_eq!(back, want);
     check(
         "error_reply",
         &ErrorReply::new(ErrorCode::NoValidPath, "no path from (1, 2) to (3, 4)"),

@@ -221,22 +221,24 @@ async fn plan(q: PlanQuery) -> anyhow::Result<ExitCode> {
                 println!("{}", serde_json::to_string(&p)?);
             } else {
                 println!(
-                    "plan on {} (revision {}) by {}: {} poses, {:.3} m, cost {:.3} cells, {} expansions",
+                    "plan on {} (revision {}) by {}: {} poses, {:.3} m, cost {:.3} cells (search's path {:.3}), {} expansions",
                     p.map_id,
                     p.map_revision,
                     p.planner,
                     p.poses.len(),
                     p.length_m,
                     p.cost,
+                    p.search_cost,
                     p.expansions
                 );
                 println!(
-                    "time: total {:.2} ms (map {:.2}, guidance {:.2} of which inference {:.2}, search {:.2})",
+                    "time: total {:.2} ms (map {:.2}, guidance {:.2} of which inference {:.2}, search {:.2}, shortening {:.2})",
                     p.timings.total_ms,
                     p.timings.map_ms,
                     p.timings.guidance_ms,
                     p.timings.inference_ms,
-                    p.timings.search_ms
+                    p.timings.search_ms,
+                    p.timings.shorten_ms
                 );
                 if q.poses {
                     for pose in &p.poses {

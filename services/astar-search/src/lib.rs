@@ -308,6 +308,7 @@ async fn plan(st: &State, req: &PlanRequest) -> Result<Plan, ErrorReply> {
         guidance_ms,
         inference_ms,
         search_ms: ms(out.search_time),
+        shorten_ms: ms(out.shorten_time),
     };
     debug!(map = %map.id, planner = %req.planner, expansions = out.expansions, ?timings, "planned");
     Ok(plan_to_msg(

@@ -449,6 +449,7 @@ mod tests {
                 start_cell: CellMsg::default(),
                 goal_cell: CellMsg::default(),
                 timings: PlanTimings::default(),
+                search_cost: 4.0,
             },
         )
     }

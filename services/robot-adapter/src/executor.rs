@@ -714,6 +714,7 @@ mod tests {
                 start_cell: CellMsg::default(),
                 goal_cell: CellMsg::default(),
                 timings: PlanTimings::default(),
+                search_cost: 0.0,
             },
         )
     }
