@@ -288,7 +288,8 @@ const RING: u64 = 64;
 
 /// The open set, in every mode: a bucket queue in front of the [`Heap`]. Pushed keys exceed the
 /// last popped one by a few units at most (2·len(u, v) ≤ 2√2 for the consistent heuristic of the
-/// exact modes, less than 2.5 in guided mode, whose keys may also fall below it). `f` is cut into buckets of width 1/[`BUCKETS_PER_UNIT`]; the heap holds the
+/// exact modes, less than 2.5 in guided mode, whose keys may also fall below it). `f` is cut
+/// into buckets of width 1/[`BUCKETS_PER_UNIT`]; the heap holds the
 /// entries of buckets up to the current one `cur`, a ring of unsorted buckets those of the next
 /// [`RING`] − 1 buckets, and `far` anything beyond (never used by a consistent heuristic, kept
 /// so the order stays exact whatever the keys). A push to a later bucket is an append; a bucket
