@@ -19,8 +19,8 @@
 //!   both cells it passes between free (the no-corner-cutting rule of the search).
 //! - `Ds(b)`, `Dg(b)`: shortest-path lengths over this graph from the block of the start and from
 //!   the block of the goal (Dijkstra; lengths kept as exact counts of straight and diagonal edges,
-//!   ties broken by the lower block index). Unreachable blocks have no length. A source block
-//!   without a free cell has no edges.
+//!   so they do not depend on the order in which blocks of equal length are taken). Unreachable
+//!   blocks have no length. A source block without a free cell has no edges.
 
 use crate::grid::Grid;
 use crate::map::Cell;
