@@ -21,7 +21,7 @@ use serde::{Deserialize, Serialize};
 use crate::error::{Endpoint, PlanError};
 use crate::grid::PlanningMap;
 use crate::map::{Cell, MapInfo, Pose2};
-use crate::search::shorten::{DEFAULT_PASSES, DEFAULT_WINDOW, shorten};
+use crate::search::shorten::{DEFAULT_WINDOW, shorten_after};
 use crate::search::{Mode, NoObserver, SearchParams, Searcher};
 
 /// Options of a planning query.
@@ -163,8 +163,8 @@ pub fn plan_cells(
         });
     }
     let t0 = std::time::Instant::now();
-    // A window below 2 returns the search's path as it is.
-    let short = shorten(&map.grid, &out.path, opts.shorten_window, DEFAULT_PASSES);
+    // A window below 2, or an exact search, leaves the search's path as it is.
+    let short = shorten_after(&map.grid, &mode, &out.path, opts.shorten_window);
     let shorten_time = t0.elapsed();
     let cells: Vec<Cell> = short.path.iter().map(|&i| info.cell(i as usize)).collect();
     let mut positions: Vec<(f64, f64)> = cells.iter().map(|&c| info.cell_to_world(c)).collect();

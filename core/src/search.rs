@@ -91,6 +91,11 @@ impl Mode<'_> {
             Mode::Guided { .. } | Mode::GuidedSteps { .. } => "guided",
         }
     }
+
+    /// True for the exactly optimal modes (Dijkstra, A*): their paths are shortest paths.
+    pub fn is_exact(&self) -> bool {
+        matches!(self, Mode::Dijkstra | Mode::AStar)
+    }
 }
 
 /// Limits of one search.

@@ -19,7 +19,7 @@ use clap::Parser;
 use serde_json::json;
 use vitastar_core::mapio::load_map_yaml;
 use vitastar_core::protocol::random_pairs;
-use vitastar_core::search::shorten::{DEFAULT_PASSES, shorten};
+use vitastar_core::search::shorten::shorten_after;
 use vitastar_core::search::{
     DEFAULT_ALPHA, Mode, NoObserver, SearchOutput, SearchParams, validate_path,
 };
@@ -213,8 +213,8 @@ fn run_map(
         for (k, &p) in PLANNERS.iter().enumerate() {
             let s = &mut series[k];
             s.n += 1;
-            let (out, infer_ms, search_ms) = match p {
-                P::AStar => (exact.clone(), 0.0, astar_ms),
+            let (guidance, infer_ms) = match p {
+                P::AStar => (None, 0.0),
                 P::Cnn | P::Vit => {
                     let model = if p == P::Cnn { cnn } else { vit };
                     let t = Instant::now();
@@ -222,21 +222,24 @@ fn run_map(
                     let infer_ms = t.elapsed().as_secs_f64() * 1e3;
                     s.features_ms.push(stats.features.as_secs_f64() * 1e3);
                     s.network_ms.push(stats.run.as_secs_f64() * 1e3);
-                    let (out, search_ms) = timed_search(
-                        &mut searcher,
-                        grid,
-                        pair,
-                        Mode::Guided {
-                            cost: &cost,
-                            alpha: args.alpha,
-                        },
-                    )?;
-                    (out, infer_ms, search_ms)
+                    (Some(cost), infer_ms)
                 }
             };
-            // The planners' path shortening (A*'s optimal path comes back unchanged).
+            let mode = match &guidance {
+                Some(cost) => Mode::Guided {
+                    cost,
+                    alpha: args.alpha,
+                },
+                None => Mode::AStar,
+            };
+            let (out, search_ms) = if mode.is_exact() {
+                (exact.clone(), astar_ms)
+            } else {
+                timed_search(&mut searcher, grid, pair, mode)?
+            };
+            // The planners' path shortening (none after A*, whose path is optimal).
             let t = Instant::now();
-            let sh = shorten(grid, &out.path, args.shorten_window, DEFAULT_PASSES);
+            let sh = shorten_after(grid, &mode, &out.path, args.shorten_window);
             let shorten_ms = t.elapsed().as_secs_f64() * 1e3;
             if out.found {
                 validate_path(grid, &sh.path, pair.start, pair.goal)
@@ -331,7 +334,7 @@ fn markdown(args: &Args, results: &[MapResult]) -> String {
         s,
         "Protocol: {} random start/goal pairs per map (free cells in one component, Euclidean separation >= {} x diagonal, seed {} + map index); \
          unknown cells are obstacles; inference threads {}; alpha {}; path shortening lookahead {} path cells. Planning time = guidance inference + guided search \
-         + path shortening (A*: search + shortening, which leaves its optimal path as it is); the inference is split into building the input features and running the network \
+         + path shortening (A*: search only, its path being optimal); the inference is split into building the input features and running the network \
          (the rest: reading and checking the output). Plans for each map size are built once before timing (listed below the table). Cost ratio: path cost / optimal (A*) cost, after the shortening; \
          `opt`: share of queries whose path is optimal; `search path`: the cost ratio and `opt` of the search's own path, before the shortening.\n",
         args.pairs, args.min_separation, args.seed, args.threads, args.alpha, args.shorten_window

@@ -38,7 +38,7 @@
 
 use crate::grid::Grid;
 use crate::map::Cell;
-use crate::search::{SQRT2, path_cost};
+use crate::search::{Mode, SQRT2, path_cost};
 
 /// Default lookahead of the shortening, in path cells. On the validation split (ViT-A*, 256²
 /// maps) 32 / 64 / 128 path cells make 66 / 87 / 97 % of the paths optimal at about 0.2–0.3 /
@@ -243,21 +243,17 @@ fn oct_steps(dr: i32, dc: i32) -> (u64, u64) {
     (a.max(b) - a.min(b), a.min(b))
 }
 
-/// The step counts (straight, diagonal) of a stretch of path; a step that is not a diagonal
-/// counts its Manhattan length as straight steps, as in [`path_cost`].
-fn stretch_steps(width: u32, path: &[u32]) -> (u64, u64) {
+/// The step counts (straight, diagonal) of the step between flat indices `a` and `b`; a step
+/// that is not a diagonal counts its Manhattan length as straight steps, as in [`path_cost`].
+fn step_counts(width: u32, a: u32, b: u32) -> (u64, u64) {
     let w = width as i64;
-    let mut s = (0, 0);
-    for p in path.windows(2) {
-        let (a, b) = (p[0] as i64, p[1] as i64);
-        let (dc, dr) = ((a % w - b % w).abs(), (a / w - b / w).abs());
-        if dc == 1 && dr == 1 {
-            s.1 += 1;
-        } else {
-            s.0 += (dc + dr) as u64;
-        }
+    let (a, b) = (a as i64, b as i64);
+    let (dc, dr) = ((a % w - b % w).abs(), (a / w - b / w).abs());
+    if dc == 1 && dr == 1 {
+        (0, 1)
+    } else {
+        ((dc + dr) as u64, 0)
     }
-    s
 }
 
 fn len_of(s: (u64, u64)) -> f64 {
@@ -273,6 +269,17 @@ fn relax(best: &mut [Best], j: usize, total: (u64, u64), i: usize) {
     }
 }
 
+/// A shortcut candidate of one pass: path point `j`, its octant and cone coordinates `(k, m)` as
+/// seen from the point being expanded, and the octile length between the two as step counts.
+#[derive(Clone, Copy)]
+struct Target {
+    j: usize,
+    oct: Octant,
+    k: usize,
+    m: usize,
+    steps: (u64, u64),
+}
+
 /// One pass (see the module docs). Returns the new path and whether it got shorter.
 fn pass(view: &View, path: &[u32], window: usize, reads: &mut usize) -> (Vec<u32>, bool) {
     let w = view.w as u32;
@@ -284,11 +291,11 @@ fn pass(view: &View, path: &[u32], window: usize, reads: &mut usize) -> (Vec<u32
     // Prefix step counts of the path: the own stretch (i, j) is pre[j] − pre[i].
     let mut pre = vec![(0u64, 0u64); n + 1];
     for i in 0..n {
-        let s = stretch_steps(w, &path[i..=i + 1]);
+        let s = step_counts(w, path[i], path[i + 1]);
         pre[i + 1] = (pre[i].0 + s.0, pre[i].1 + s.1);
     }
     let own = |i: usize, j: usize| (pre[j].0 - pre[i].0, pre[j].1 - pre[i].1);
-    let mut targets: Vec<(usize, Octant, usize, usize)> = Vec::new();
+    let mut targets: Vec<Target> = Vec::new();
     for i in 0..n {
         let Some((here, _)) = best[i] else {
             continue;
@@ -307,29 +314,34 @@ fn pass(view: &View, path: &[u32], window: usize, reads: &mut usize) -> (Vec<u32
                 relax(&mut best, j, here, i);
                 continue;
             }
-            if len_of(own(i, j)) <= len_of(oct_steps(dr, dc)) + 1e-9 {
+            let steps = oct_steps(dr, dc);
+            if len_of(own(i, j)) <= len_of(steps) + 1e-9 {
                 continue;
             }
             let oct = Octant::of(dr, dc);
             let (k, m) = oct.coords(dr, dc);
             if k <= window {
-                targets.push((j, oct, k, m));
+                targets.push(Target {
+                    j,
+                    oct,
+                    k,
+                    m,
+                    steps,
+                });
             }
         }
-        while let Some(&(_, oct, _, _)) = targets.first() {
-            let group = targets.iter().filter(|t| t.1 == oct);
-            let depth = group.clone().map(|t| t.2).max().unwrap_or(0);
-            let m_hi = group.clone().map(|t| t.3).max().unwrap_or(0);
-            let c_min = group.map(|t| t.3 as i64 - t.2 as i64).min().unwrap_or(0);
+        while let Some(&Target { oct, .. }) = targets.first() {
+            let group = targets.iter().filter(|t| t.oct == oct);
+            let depth = group.clone().map(|t| t.k).max().unwrap_or(0);
+            let m_hi = group.clone().map(|t| t.m).max().unwrap_or(0);
+            let c_min = group.map(|t| t.m as i64 - t.k as i64).min().unwrap_or(0);
             let cone = sweep(view, a, oct, depth, c_min, m_hi, reads);
-            for &(j, _, k, m) in targets.iter().filter(|t| t.1 == oct) {
-                if cone.at(k, m) {
-                    let b = cell(path[j]);
-                    let (dr, dc) = (b.row as i32 - a.row as i32, b.col as i32 - a.col as i32);
-                    relax(&mut best, j, add(oct_steps(dr, dc)), i);
+            for t in targets.iter().filter(|t| t.oct == oct) {
+                if cone.at(t.k, t.m) {
+                    relax(&mut best, t.j, add(t.steps), i);
                 }
             }
-            targets.retain(|t| t.1 != oct);
+            targets.retain(|t| t.oct != oct);
         }
     }
     // The chosen chain, from the goal back to the start.
@@ -400,10 +412,18 @@ pub fn shorten(grid: &Grid, path: &[u32], window: usize, max_passes: usize) -> S
     out
 }
 
+/// The planners' shortening of the path of a search in `mode`: [`shorten`] with lookahead
+/// `window` and [`DEFAULT_PASSES`] passes. The path of an exact search ([`Mode::is_exact`]) is
+/// already shortest, so a pass would return it unchanged: it comes back as it is, without one.
+pub fn shorten_after(grid: &Grid, mode: &Mode, path: &[u32], window: usize) -> Shortened {
+    let window = if mode.is_exact() { 0 } else { window };
+    shorten(grid, path, window, DEFAULT_PASSES)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::search::{Mode, SearchParams, search, validate_path};
+    use crate::search::{SearchParams, search, validate_path};
 
     fn grid(rows: &[&str]) -> Grid {
         let h = rows.len() as u32;
@@ -505,6 +525,29 @@ mod tests {
     }
 
     #[test]
+    fn the_planners_pass_shortens_guided_paths_only() {
+        let g = grid(&["....", "....", "...."]);
+        // A detour over row 0 between (0, 1) and (3, 1).
+        let p = at(&g, &[(0, 1), (1, 0), (2, 0), (3, 1)]);
+        let cost = vec![1.0f32; g.len()];
+        let guided = Mode::Guided {
+            cost: &cost,
+            alpha: 0.5,
+        };
+        let s = shorten_after(&g, &guided, &p, DEFAULT_WINDOW);
+        assert!(
+            s.cost < s.cost_before - 1e-9,
+            "{} vs {}",
+            s.cost,
+            s.cost_before
+        );
+        for exact in [Mode::AStar, Mode::Dijkstra] {
+            let s = shorten_after(&g, &exact, &p, DEFAULT_WINDOW);
+            assert_eq!((s.path.as_slice(), s.passes), (p.as_slice(), 0));
+        }
+    }
+
+    #[test]
     fn optimal_paths_are_left_alone_and_bad_input_is_returned_as_is() {
         let g = grid(&["..........", "...####...", "..........", ".........."]);
         let opt = search(
@@ -539,7 +582,8 @@ mod tests {
         let mut p = vec![idx(&g, 0, 0), idx(&g, 0, 1), idx(&g, 0, 2)];
         p.extend((1..7).map(|c| idx(&g, c, 2)));
         let s = shorten(&g, &p, DEFAULT_WINDOW, DEFAULT_PASSES);
-        assert_eq!(stretch_steps(g.width, &s.path), (4, 2));
+        let steps = s.path.windows(2).map(|p| step_counts(g.width, p[0], p[1]));
+        assert_eq!(steps.fold((0, 0), |t, s| (t.0 + s.0, t.1 + s.1)), (4, 2));
         let rows: Vec<u32> = s.path.iter().map(|&i| i / g.width).collect();
         assert_eq!(rows, vec![0, 0, 1, 1, 1, 2, 2], "path {:?}", s.path);
     }

@@ -81,21 +81,17 @@ pub fn forward(
     let grid = grid_of(p)?;
     let mut s = Searcher::new(&grid);
     let params = SearchParams { max_expansions };
+    let mode = mode_of(kind, p.cost)?;
     let out = s
         .search(
             p.start,
             p.goal,
-            mode_of(kind, p.cost)?,
+            mode,
             &params,
             &mut vitastar_core::search::NoObserver,
         )
         .map_err(|e| e.to_string())?;
-    let short = vitastar_core::search::shorten::shorten(
-        &grid,
-        &out.path,
-        shorten,
-        vitastar_core::search::shorten::DEFAULT_PASSES,
-    );
+    let short = vitastar_core::search::shorten::shorten_after(&grid, &mode, &out.path, shorten);
     Ok(Forward {
         found: out.found,
         expansions: out.expansions,
