@@ -8,7 +8,8 @@
 #   3. exports both to models/{vit,cnn}.onnx with their manifests (onnxruntime checked against
 #      PyTorch), rewrites models/SHA256SUMS,
 #   4. scores plain A*, N-A* (CNN), ViT-A* and the constant-guidance weighted A* (const:0.5) on
-#      the test split (models/eval/test_metrics.{json,txt}), and the oracles, the training
+#      the test split with the planners' alpha (models/eval/test_metrics.{json,txt}) and with
+#      alpha 0.5 on every size (test_metrics_alpha0.5.*), and the oracles (alpha 0.5), the training
 #      targets themselves as guidance: the stored path (exact, blurred) and the excess length
 #      of --loss excess (models/eval/oracle_test.{json,txt}),
 #      and measures training speed, fast search vs the plain-autograd reference
@@ -54,11 +55,16 @@ done
 echo "== evaluation (test split)"
 "$PY" -m vitastar_train.evaluate --data "$DATA" --split test --model "cnn=$ROOT/models/cnn.onnx" \
   --model "vit=$ROOT/models/vit.onnx" --model wastar=const:0.5 --max-maps-per-size 128:10,256:5 --out "$ROOT/models/eval/test_metrics.json" | tee "$ROOT/models/eval/test_metrics.txt"
+# ... and with the training searches' alpha 0.5 on every size (the planners' auto takes 0.2 on
+# maps up to 64 cells a side).
+"$PY" -m vitastar_train.evaluate --data "$DATA" --split test --model "cnn=$ROOT/models/cnn.onnx" \
+  --model "vit=$ROOT/models/vit.onnx" --model wastar=const:0.5 --max-maps-per-size 128:10,256:5 --alpha 0.5 \
+  --out "$ROOT/models/eval/test_metrics_alpha0.5.json" | tee "$ROOT/models/eval/test_metrics_alpha0.5.txt"
 
 echo "== oracles (the training target itself as guidance, exact and blurred; test split)"
 "$PY" -m vitastar_train.evaluate --data "$DATA" --split test --model wastar=const:0.5 --model oracle=oracle:0.1 \
   --model band=oracle-band:0.1 --model ranked=oracle-band:0.1,0.55 --model excess=oracle-excess:0.5 \
-  --max-maps-per-size 128:10,256:5 \
+  --max-maps-per-size 128:10,256:5 --alpha 0.5 \
   --out "$ROOT/models/eval/oracle_test.json" | tee "$ROOT/models/eval/oracle_test.txt"
 
 echo "== training speed"

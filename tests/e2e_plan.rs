@@ -64,6 +64,7 @@ async fn astar_plans_over_zenoh_equal_in_process_plans_on_the_five_mrpb_maps() {
             };
             assert_same(map, &over, &local);
             assert_eq!(over.planner, Planner::Astar);
+            assert_eq!(over.alpha, None, "{map}: A* runs no guided search");
             assert!(over.poses.len() > 10, "{map}: trivial path");
             assert_eq!(over.timings.guidance_ms, 0.0);
         }
@@ -151,6 +152,8 @@ async fn guided_plans_equal_in_process_plans(guidance_link: bool, shm: bool) {
             };
             assert_same("office01", &over, &local);
             assert_eq!(over.planner, planner);
+            // 280 x 280 cells: `auto` takes the large maps' alpha.
+            assert_eq!(over.alpha, Some(0.5));
             let t = &over.timings;
             assert!(
                 t.inference_ms > 0.0 && t.guidance_ms >= t.inference_ms,
@@ -200,6 +203,94 @@ async fn guided_plans_equal_in_process_plans(guidance_link: bool, shm: bool) {
     } else {
         assert!(shared.is_empty(), "shared memory is off, yet {shared:?}");
     }
+}
+
+/// Writes a 60 x 60 map_server map (0.05 m cells): rooms split by walls two cells thick, each
+/// with a door, and a few pillars. Returns the YAML file.
+fn small_map(dir: &std::path::Path) -> std::path::PathBuf {
+    let side = 60;
+    let mut pgm = format!("P5\n{side} {side}\n255\n").into_bytes();
+    for r in 0..side {
+        for c in 0..side {
+            let wall_v = (29..31).contains(&c) && !(8..13).contains(&r) && !(44..48).contains(&r);
+            let wall_h = (20..22).contains(&r) && c < 29 && !(5..9).contains(&c);
+            let pillar = (r % 12 == 6 && c % 12 == 9) && c > 31;
+            pgm.push(if wall_v || wall_h || pillar { 0 } else { 254 });
+        }
+    }
+    std::fs::create_dir_all(dir).unwrap();
+    std::fs::write(dir.join("small.pgm"), pgm).unwrap();
+    std::fs::write(
+        dir.join("small.yaml"),
+        "image: small.pgm\nresolution: 0.05\norigin: [0.0, 0.0, 0.0]\nnegate: 0\n\
+         occupied_thresh: 0.65\nfree_thresh: 0.196\n",
+    )
+    .unwrap();
+    dir.join("small.yaml")
+}
+
+/// On a small map astar-search's default `--alpha auto` takes the small maps' greedier key,
+/// and the plans still equal the in-process plans with that key.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn guided_plans_on_a_small_map_use_the_small_maps_alpha() {
+    let dir = std::env::temp_dir().join(format!("vitastar-e2e-small-{}", std::process::id()));
+    let yaml = small_map(&dir);
+    let stack = Stack::start(StackOptions {
+        maps: vec![format!("small={}", yaml.display())],
+        guidance: vec!["vit".into()],
+        ..Default::default()
+    })
+    .await
+    .unwrap();
+    let s = stack.client().await.unwrap();
+    let occ = vitastar_core::mapio::load_map_yaml(&yaml).unwrap();
+    let pm =
+        vitastar_core::PlanningMap::from_occupancy(&occ, &vitastar_core::GridOptions::default())
+            .unwrap();
+    let model =
+        vitastar_guidance::GuidanceModel::load(&model_path("vit").unwrap(), &Default::default())
+            .unwrap();
+    let mut greedier = 0;
+    for (start, goal) in world_pairs(&pm, 4, 3) {
+        let sc = pm.info.world_to_cell(start.x, start.y).unwrap();
+        let gc = pm.info.world_to_cell(goal.x, goal.y).unwrap();
+        let guidance = model.infer(&pm.grid, sc, gc).unwrap();
+        let local = in_process_plan(&pm, start, goal, Some(&guidance)).unwrap();
+        let over = match query_plan(
+            &s,
+            "small",
+            start,
+            goal,
+            Planner::Vit,
+            Duration::from_secs(60),
+        )
+        .await
+        .unwrap()
+        {
+            Got::Ok(p) => p,
+            other => panic!("{other:?}\n{}", stack.logs()),
+        };
+        assert_same("small", &over, &local);
+        assert_eq!(over.alpha, Some(0.2));
+        // The large maps' key would have searched differently at least once.
+        let at_half = vitastar_core::search::search(
+            &pm.grid,
+            sc,
+            gc,
+            vitastar_core::Mode::Guided {
+                cost: &guidance,
+                alpha: 0.5,
+            },
+            &Default::default(),
+        )
+        .unwrap();
+        greedier += usize::from(at_half.expansions != local.expansions);
+    }
+    assert!(
+        greedier > 0,
+        "alpha 0.2 and 0.5 searched alike on every pair"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]

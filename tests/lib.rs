@@ -459,7 +459,7 @@ pub async fn get_one<T: Message>(
 /// What [`Stack::start`] starts.
 #[derive(Clone, Debug)]
 pub struct StackOptions {
-    /// MRPB map ids map-ingest serves (from [`maps_dir`]).
+    /// Maps map-ingest serves: MRPB map ids (from [`maps_dir`]) or `ID=FILE.yaml`.
     pub maps: Vec<String>,
     /// Guidance model kinds guidance-inference serves (none: it is not started).
     pub guidance: Vec<String>,
@@ -564,10 +564,14 @@ impl Stack {
         let mut a = self.service_args();
         for id in &self.opts.maps {
             a.push("--map".into());
-            a.push(format!(
-                "{id}={}",
-                maps_dir().join(id).join("map.yaml").display()
-            ));
+            if id.contains('=') {
+                a.push(id.clone());
+            } else {
+                a.push(format!(
+                    "{id}={}",
+                    maps_dir().join(id).join("map.yaml").display()
+                ));
+            }
         }
         Proc::bin("map-ingest", "map-ingest", &a, self.dir.path())
     }
@@ -701,7 +705,7 @@ pub fn world_pairs(
 
 /// The in-process plan for the same query the services answer (`guidance`: the guidance map
 /// for guided planners, computed in-process by the caller), with the services' defaults
-/// (tolerance 0, alpha 0.5, path shortening on). Goals must carry a yaw.
+/// (tolerance 0, alpha `auto` for the map's size, path shortening on). Goals must carry a yaw.
 pub fn in_process_plan(
     pm: &vitastar_core::PlanningMap,
     start: vitastar_proto::PoseSpec,
@@ -713,7 +717,7 @@ pub fn in_process_plan(
     let mode = match guidance {
         Some(cost) => vitastar_core::Mode::Guided {
             cost,
-            alpha: vitastar_core::search::DEFAULT_ALPHA,
+            alpha: vitastar_core::search::alpha::alpha_for_size(pm.grid.width, pm.grid.height),
         },
         None => vitastar_core::Mode::AStar,
     };

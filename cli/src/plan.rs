@@ -87,6 +87,9 @@ pub fn outcome_json(kind: PlannerKind, start: Cell, goal: Cell, o: &Outcome) -> 
     if let Some(reason) = &o.fallback {
         v["fallback"] = json!(reason);
     }
+    if let Some(alpha) = o.alpha {
+        v["alpha"] = json!(alpha);
+    }
     v
 }
 
@@ -175,7 +178,7 @@ pub fn run(args: PlanArgs) -> anyhow::Result<ExitCode> {
                 } else {
                     let p = &o.plan;
                     println!(
-                        "{:<9} map {}: start {} goal {}{}: cost {:.3} cells, {:.3} m, {} poses, {} expansions, search {:.3} ms, inference {:.3} ms, total {:.3} ms",
+                        "{:<9} map {}: start {} goal {}{}: cost {:.3} cells, {:.3} m, {} poses, {} expansions{}, search {:.3} ms, inference {:.3} ms, total {:.3} ms",
                         kind.name(),
                         map.name,
                         start,
@@ -185,6 +188,7 @@ pub fn run(args: PlanArgs) -> anyhow::Result<ExitCode> {
                         p.length_m,
                         p.poses.len(),
                         p.expansions,
+                        o.alpha.map(|a| format!(" (alpha {a})")).unwrap_or_default(),
                         p.search_time.as_secs_f64() * 1e3,
                         o.inference_ms,
                         o.total_ms

@@ -7,7 +7,7 @@ use std::time::Instant;
 use anyhow::Context;
 
 use vitastar_core::plan::{self, Plan, PlanOptions};
-use vitastar_core::search::{DEFAULT_ALPHA, Mode};
+use vitastar_core::search::{Alpha, Mode};
 use vitastar_core::{Cell, Grid, PlanError, PlanningMap, Pose2, Searcher};
 
 /// Planner names accepted by `--planner`.
@@ -69,11 +69,13 @@ pub struct GuidanceArgs {
         env = "VITASTAR_INFERENCE_THREADS"
     )]
     pub inference_threads: usize,
-    /// Weight α of g in the guided search key (Neural A*'s g_ratio), in [0, 1]: lower is greedier
-    /// (fewer expansions on small maps, longer search paths). The models were trained with the
-    /// default; models/MODEL_CARD.md measures 0.2-0.5.
-    #[arg(long, default_value_t = DEFAULT_ALPHA, value_name = "A", env = "VITASTAR_ALPHA", value_parser = parse_alpha)]
-    pub alpha: f64,
+    /// Weight α of g in the guided search key (Neural A*'s g_ratio): `auto` or a number in [0, 1].
+    /// Lower is greedier (fewer expansions, longer search paths, which the path shortening
+    /// mends best on short paths). `auto` takes 0.2 on maps whose larger side is at most 64
+    /// cells, 0.5 (the training searches' α) from 128 cells on, log-linear in between
+    /// (vitastar_core::search::alpha; chosen on the validation split, models/MODEL_CARD.md).
+    #[arg(long, default_value = "auto", value_name = "auto|A", env = "VITASTAR_ALPHA", value_parser = parse_alpha)]
+    pub alpha: Alpha,
     /// When the guidance model cannot be loaded or run (missing or mismatched file, map over the
     /// model's size bound, NaN output), plan with plain A* instead of failing; the JSON output
     /// then carries `"fallback"` with the reason. Off by default: such errors exit with code 1.
@@ -81,16 +83,9 @@ pub struct GuidanceArgs {
     pub fallback_astar: bool,
 }
 
-/// `--alpha`: a number in [0, 1] (anything else is a usage error, exit code 2).
-fn parse_alpha(s: &str) -> Result<f64, String> {
-    let a: f64 = s
-        .parse()
-        .map_err(|e| format!("{s:?} is not a number: {e}"))?;
-    if (0.0..=1.0).contains(&a) {
-        Ok(a)
-    } else {
-        Err(format!("alpha must be in [0, 1], got {a}"))
-    }
+/// `--alpha`: `auto` or a number in [0, 1] (anything else is a usage error, exit code 2).
+fn parse_alpha(s: &str) -> Result<Alpha, String> {
+    s.parse::<Alpha>().map_err(|e| e.to_string())
 }
 
 impl GuidanceSource for vitastar_guidance::GuidanceModel {
@@ -162,7 +157,7 @@ pub struct Planner {
     /// Why the model could not be loaded, when the planner fell back at load time.
     load_error: Option<String>,
     /// Weight of g in the guided key (`--alpha`).
-    alpha: f64,
+    alpha: Alpha,
 }
 
 /// The result of one query.
@@ -176,6 +171,9 @@ pub struct Outcome {
     pub guidance: Option<Vec<f32>>,
     /// Why a learned planner fell back to plain A* (`--fallback-astar`), if it did.
     pub fallback: Option<String>,
+    /// The α of the guided search (`--alpha` resolved for the map); `None` when no guided
+    /// search ran.
+    pub alpha: Option<f64>,
 }
 
 /// Why a query failed: a planning failure (exit code 3) or anything else (exit code 1).
@@ -254,12 +252,12 @@ impl Planner {
             }
             None => (None, 0.0),
         };
-        let mode = match (self.kind, &guidance) {
-            (PlannerKind::Dijkstra, _) => Mode::Dijkstra,
-            (_, Some(g)) => Mode::Guided {
-                cost: g,
-                alpha: self.alpha,
-            },
+        let alpha = guidance
+            .as_ref()
+            .map(|_| self.alpha.resolve(map.grid.width, map.grid.height));
+        let mode = match (self.kind, &guidance, alpha) {
+            (PlannerKind::Dijkstra, _, _) => Mode::Dijkstra,
+            (_, Some(g), Some(alpha)) => Mode::Guided { cost: g, alpha },
             _ => Mode::AStar,
         };
         let plan = plan::plan_cells(map, searcher, start, goal, goal_pose, mode, opts)
@@ -275,6 +273,7 @@ impl Planner {
             total_ms,
             guidance,
             fallback,
+            alpha,
         })
     }
 }

@@ -168,12 +168,88 @@ fn alpha_and_the_path_shortening_are_parameters() {
     assert_eq!(raw["cost"], raw["search_cost"]);
     assert!(short["cost"].as_f64().unwrap() <= short["search_cost"].as_f64().unwrap() + 1e-9);
     assert!(short["shorten_ms"].as_f64().unwrap() >= 0.0);
+    // The embedded map (280 x 280 cells) is large: `auto` takes 0.5 there.
+    assert_eq!(short["alpha"], 0.5);
+    assert_eq!(plan(&["--alpha", "0.5"])["expansions"], short["expansions"]);
     // A greedier key is another search.
     let greedy = plan(&["--alpha", "0.1"]);
+    assert_eq!(greedy["alpha"], 0.1);
     assert_ne!(greedy["expansions"], short["expansions"]);
     for bad in ["--alpha=1.5", "--alpha=-0.1", "--alpha=x"] {
         let out = vitastar(&["plan", "--planner", "cnn", "--model", m, bad]);
         assert_eq!(out.status.code(), Some(2), "{bad}");
-        assert!(String::from_utf8_lossy(&out.stderr).contains("alpha"));
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(err.contains("alpha must be"), "{bad}: {err}");
+    }
+    // Classic planners run no guided search and report no alpha.
+    let out = vitastar(&["plan", "--planner", "astar", "--json"]);
+    assert!(json_lines(&out)[0].get("alpha").is_none());
+}
+
+/// Writes a `side` x `side` map_server map with a wall across its middle, open at the right.
+fn small_map(side: usize) -> PathBuf {
+    let mut pgm = format!("P5\n{side} {side}\n255\n").into_bytes();
+    for r in 0..side {
+        for c in 0..side {
+            let wall = r == side / 2 && c < side - 6;
+            pgm.push(if wall { 0 } else { 254 });
+        }
+    }
+    let dir = tmp(&format!("small-{side}"));
+    std::fs::create_dir_all(&dir).unwrap();
+    std::fs::write(dir.join("map.pgm"), pgm).unwrap();
+    std::fs::write(
+        dir.join("map.yaml"),
+        "image: map.pgm\nresolution: 0.05\norigin: [0.0, 0.0, 0.0]\nnegate: 0\n\
+         occupied_thresh: 0.65\nfree_thresh: 0.196\n",
+    )
+    .unwrap();
+    dir.join("map.yaml")
+}
+
+#[test]
+fn auto_alpha_follows_the_map_size() {
+    let model = fixture("tiny_cnn.onnx");
+    let m = model.to_str().unwrap();
+    let plan = |map: &PathBuf, side: usize, extra: &[&str]| {
+        let (s, g) = (format!("2,{}", side - 3), "3,2".to_string());
+        let mut args = vec![
+            "plan",
+            "--planner",
+            "cnn",
+            "--model",
+            m,
+            "--map",
+            map.to_str().unwrap(),
+            "--cells",
+            "--start",
+            &s,
+            "--goal",
+            &g,
+            "--json",
+        ];
+        args.extend_from_slice(extra);
+        let out = vitastar(&args);
+        assert!(
+            out.status.success(),
+            "stderr: {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        json_lines(&out).remove(0)
+    };
+    for (side, want) in [(40, 0.2), (96, 0.2 + 0.3 * 1.5f64.log2()), (140, 0.5)] {
+        let map = small_map(side);
+        let auto = plan(&map, side, &[]);
+        let a = auto["alpha"].as_f64().unwrap();
+        assert!((a - want).abs() < 1e-12, "{side}: alpha {a}, want {want}");
+        // The same search as that alpha given by hand.
+        let fixed = plan(&map, side, &["--alpha", &a.to_string()]);
+        assert_eq!(fixed["expansions"], auto["expansions"], "{side}");
+        assert_eq!(fixed["path_cells"], auto["path_cells"], "{side}");
+        if side == 40 {
+            // ... and not the large maps' one.
+            let large = plan(&map, side, &["--alpha", "0.5"]);
+            assert_ne!(large["expansions"], auto["expansions"]);
+        }
     }
 }

@@ -18,8 +18,9 @@
 //!   - In these two exact modes g and h are kept as integer counts of straight and diagonal
 //!     steps, and a key `a + b·√2` is evaluated once as `a + b * SQRT2` in `f64`: equal lengths
 //!     give bit-identical keys, so ties are real ties and the tie-breaking below applies.
-//!   - [`Mode::Guided`] (Neural A* semantics in the octile metric, `α` = `alpha`, default 0.5):
-//!     `g(v) = g(u) + len(u, v) · C(u)`, `h = (1 − α) · (h0(v) + C(v))`, `f = α · g(v) + h`.
+//!   - [`Mode::Guided`] (Neural A* semantics in the octile metric, `α` = `alpha`; the planners'
+//!     choice of it: [`alpha`]): `g(v) = g(u) + len(u, v) · C(u)`,
+//!     `h = (1 − α) · (h0(v) + C(v))`, `f = α · g(v) + h`.
 //!     The guidance lowers the cost of moving out of cells it believes are on the path and is
 //!     added to the heuristic, as in Neural A*. The step is evaluated as `g(u) + C(u)` for a
 //!     straight move and `g(u) + √2 · C(u)` for a diagonal one (f64, C widened from f32).
@@ -44,13 +45,17 @@ use crate::error::{Endpoint, PlanError};
 use crate::grid::Grid;
 use crate::map::{Cell, MAX_CELLS};
 
+pub mod alpha;
 pub mod field;
 pub mod shorten;
 
+pub use alpha::Alpha;
+
 /// √2, the length of a diagonal move in cells.
 pub const SQRT2: f64 = std::f64::consts::SQRT_2;
-/// Default weight α of `g` in the guided key (Neural A*'s `g_ratio`), in training and at run
-/// time (`--alpha` of the planners changes it).
+/// Weight α of `g` in the guided key (Neural A*'s `g_ratio`) of the training searches, and the
+/// planners' α on maps of 128 cells a side or more; smaller maps take a greedier one by default
+/// ([`Alpha::BySize`]; `--alpha` of the planners fixes one).
 pub const DEFAULT_ALPHA: f64 = 0.5;
 
 /// Octile distance between two cells, in cells (the heuristic `h0`).

@@ -95,8 +95,9 @@ def test_train_export_check(tiny_data, tmp_path, kind):
 
 def test_evaluate_scores_constant_guidance_as_weighted_astar(tiny_data, tmp_path):
     out = tmp_path / "eval.json"
+    # alpha 0.5: with it a constant guidance is an A* (1) or a weighted A* (0.5).
     run(["vitastar_train.evaluate", "--data", str(tiny_data), "--split", "val", "--model", "plain=const:1",
-         "--model", "wastar=const:0.5", "--threads", "1", "--out", str(out)])
+         "--model", "wastar=const:0.5", "--threads", "1", "--alpha", "0.5", "--out", str(out)])
     g = json.loads(out.read_text())["groups"]["all_032"]
     # Guidance 1 everywhere orders nodes as plain A* does (up to ties, which the guided search's
     # float keys and the exact A*'s step counts break apart differently): every path optimal.
@@ -166,11 +167,37 @@ def test_train_refuses_bad_loss_parameters(tiny_data, tmp_path):
         assert p.returncode == 2 and msg in p.stderr, p.stderr
 
 
+def test_evaluate_takes_the_planners_alpha_by_map_size(tiny_data, tmp_path):
+    import vitastar_search
+
+    # The core's rule, through the extension: 0.2 up to 64 cells a side, 0.5 from 128.
+    assert vitastar_search.alpha_for_size(32, 32) == 0.2
+    assert vitastar_search.alpha_for_size(64, 40) == 0.2
+    assert vitastar_search.alpha_for_size(128, 128) == 0.5
+    assert abs(vitastar_search.alpha_for_size(96, 96) - (0.2 + 0.3 * np.log2(1.5))) < 1e-12
+    res = {}
+    for name, extra in (("auto", []), ("fixed", ["--alpha", "0.2"]), ("half", ["--alpha", "0.5"])):
+        out = tmp_path / f"{name}.json"
+        run(["vitastar_train.evaluate", "--data", str(tiny_data), "--split", "val", "--model", "w=const:0.5",
+             "--threads", "1", "--out", str(out), *extra])
+        res[name] = json.loads(out.read_text())
+    assert res["auto"]["alpha"] == "auto" and res["auto"]["alpha_by_size"] == {"32": 0.2}
+    assert res["fixed"]["alpha"] == 0.2 and res["half"]["alpha_by_size"] == {"32": 0.5}
+    auto, fixed, half = ({m: v for m, v in res[k]["groups"]["all_032"]["w"].items() if m != "seconds"}
+                         for k in ("auto", "fixed", "half"))
+    assert auto == fixed
+    assert auto["mean_expansions"] != half["mean_expansions"]
+    for bad, msg in (("1.5", "alpha must be in [0, 1], got 1.5"), ("x", "alpha must be \"auto\" or a number")):
+        p = subprocess.run([sys.executable, "-m", "vitastar_train.evaluate", "--data", str(tiny_data), "--split", "val",
+                            "--alpha", bad], cwd=MODELS, capture_output=True, text=True, timeout=600)
+        assert p.returncode == 2 and msg in p.stderr, p.stderr
+
+
 def test_evaluate_path_oracle_is_optimal_with_fewer_expansions(tiny_data, tmp_path):
     out = tmp_path / "eval.json"
     run(["vitastar_train.evaluate", "--data", str(tiny_data), "--split", "val", "--model", "oracle=oracle:0.1",
          "--model", "band=oracle-band:0.1", "--model", "excess=oracle-excess:0.5", "--model", "blurred=oracle-excess-blur:0.5,3",
-         "--threads", "1", "--out", str(out)])
+         "--threads", "1", "--alpha", "0.5", "--out", str(out)])
     g = json.loads(out.read_text())["groups"]["all_032"]
     # The blurred oracle still reaches every goal, never with a path better than optimal.
     assert g["band"]["success"] == 100.0 and g["band"]["mean_cost_ratio"] >= 1.0

@@ -13,7 +13,9 @@ ground-truth optimal path, 1 elsewhere: not a planner, the ceiling of the paper'
 ``oracle-excess:T`` is the target of ``--loss excess``, max(1 - exp(-delta / T), 1e-3) with delta the
 excess length of the best path through a cell: low on the cells of every optimal path;
 ``oracle-excess-blur:T,K`` the same blurred by a K×K box filter, how much blur that target tolerates).
-The guided searches run with alpha 0.5 unless ``--alpha`` says otherwise. Paths are
+The guided searches take the planners' default alpha, ``auto`` (0.2 on maps of at most 64 cells
+a side, 0.5 from 128 on, log-linear in between: ``core/src/search/alpha.rs``), unless ``--alpha``
+fixes one. Paths are
 shortened as the planners do at run time (``--shorten``, ``core/src/search/shorten.rs``):
 Opt counts the shortened paths, and the search's own paths are scored beside them; Exp and the
 expansions are the search's whatever the shortening (it expands nothing).
@@ -30,6 +32,7 @@ from pathlib import Path
 
 import numpy as np
 import torch
+import vitastar_search
 
 from .data import FAMILIES, MP_FAMILIES, load_split
 from .metrics import per_problem, run_planner, summary
@@ -151,6 +154,24 @@ def load_any(path: Path):
     return load_checkpoint(path)[0]
 
 
+def parse_alpha(s: str):
+    """``--alpha``: None for ``auto``, else a number in [0, 1]."""
+    if s.strip().lower() == "auto":
+        return None
+    try:
+        a = float(s)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"alpha must be \"auto\" or a number in [0, 1], got {s!r}") from None
+    if not 0.0 <= a <= 1.0:
+        raise argparse.ArgumentTypeError(f"alpha must be in [0, 1], got {a}")
+    return a
+
+
+def alpha_for(alpha, size: int) -> float:
+    """The alpha of the guided searches on size x size maps (``alpha`` None: the planners' auto)."""
+    return vitastar_search.alpha_for_size(size, size) if alpha is None else alpha
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--data", type=Path, required=True, help="dataset directory written by vitastar-datagen")
@@ -166,8 +187,9 @@ def main(argv=None) -> int:
     ap.add_argument("--max-maps-per-size", default="", metavar="SIZE:N,...",
                     help="only the first N maps of each file of these sizes (e.g. 128:10,256:5; default none)")
     ap.add_argument("--threads", type=int, default=2, help="search threads (default 2)")
-    ap.add_argument("--alpha", type=float, default=ALPHA,
-                    help=f"weight of g in the guided key, in [0, 1] (default {ALPHA}, the planners' default and the "
+    ap.add_argument("--alpha", type=parse_alpha, default="auto", metavar="auto|A",
+                    help="weight of g in the guided key: auto (the planners' default: by map size, 0.2 up to 64 "
+                         f"cells a side, 0.5 from 128, log-linear in between) or a number in [0, 1] ({ALPHA}: the "
                          "training searches')")
     ap.add_argument("--shorten", type=int, default=SHORTEN_WINDOW, metavar="K",
                     help="shorten every found path as the planners do at run time (lookahead K path cells, "
@@ -175,8 +197,6 @@ def main(argv=None) -> int:
                          f"shortened paths, and the search's own paths are scored beside them (default {SHORTEN_WINDOW})")
     ap.add_argument("--out", type=Path, help="write the results as JSON here")
     args = ap.parse_args(argv)
-    if not 0.0 <= args.alpha <= 1.0:
-        ap.error(f"--alpha must be in [0, 1], got {args.alpha}")
     torch.set_num_threads(1)
     models = {"astar": None}
     for spec in args.model:
@@ -194,13 +214,16 @@ def main(argv=None) -> int:
             buckets[size] = b.take(np.flatnonzero((b.map_key % 1_000_000) < n))
     results["max_maps_per_size"] = args.max_maps_per_size
     results["shorten"] = args.shorten
-    results["alpha"] = args.alpha
+    results["alpha"] = "auto" if args.alpha is None else args.alpha
+    alphas = {size: alpha_for(args.alpha, size) for size in buckets}
+    results["alpha_by_size"] = {str(size): a for size, a in alphas.items()}
 
     per = {}  # (model, size) -> arrays over the bucket
     for name, model in models.items():
         for size, b in buckets.items():
             t0 = time.time()
-            e, c, f, c_raw = run_planner(model, b, batch=16, threads=args.threads, shorten=args.shorten, alpha=args.alpha)
+            e, c, f, c_raw = run_planner(model, b, batch=16, threads=args.threads, shorten=args.shorten,
+                                     alpha=alphas[size])
             o, x, f = per_problem(b, np.arange(len(b)), e, c, f)
             o_raw, _, _ = per_problem(b, np.arange(len(b)), e, c_raw, f)
             ratio = np.where(f, c / np.maximum(b.opt_dist, 1e-12), np.nan)

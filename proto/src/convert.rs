@@ -162,6 +162,7 @@ pub fn plan_to_msg(
     planner: crate::plan::Planner,
     start_cell: Cell,
     timings: crate::plan::PlanTimings,
+    alpha: Option<f64>,
 ) -> crate::plan::Plan {
     crate::plan::Plan {
         version: PROTOCOL_VERSION,
@@ -177,5 +178,6 @@ pub fn plan_to_msg(
         goal_cell: plan.goal_cell.into(),
         timings,
         search_cost: plan.search_cost,
+        alpha,
     }
 }

@@ -327,6 +327,10 @@ pub struct Plan {
     /// before it was reported.
     #[serde(default)]
     pub search_cost: f64,
+    /// The weight α of g the guided search used (`--alpha` of astar-search resolved for the
+    /// map's size); absent for A*, and in plans from versions before it was reported.
+    #[serde(default)]
+    pub alpha: Option<f64>,
 }
 
 impl Message for Plan {

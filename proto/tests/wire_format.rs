@@ -63,6 +63,7 @@ fn plan() -> Plan {
             shorten_ms: 0.0625,
         },
         search_cost: 1.25,
+        alpha: Some(0.5),
     }
 }
 
@@ -217,6 +218,13 @@ fn plan_messages() {
     let mut want = plan();
     want.search_cost = 0.0;
     want.timings.shorten_ms = 0.0;
+    want.alpha = None;
+    assert_eq!(back, want);
+    // ... and one encoded before `alpha` existed, with alpha absent.
+    let old = std::fs::read(fixture_path("plan_without_alpha")).unwrap();
+    let back: Plan = decode(&old).unwrap();
+    let mut want = plan();
+    want.alpha = None;
     assert_eq!(back, want);
     check(
         "error_reply",

@@ -20,9 +20,7 @@ use serde_json::json;
 use vitastar_core::mapio::load_map_yaml;
 use vitastar_core::protocol::random_pairs;
 use vitastar_core::search::shorten::shorten_after;
-use vitastar_core::search::{
-    DEFAULT_ALPHA, Mode, NoObserver, SearchOutput, SearchParams, validate_path,
-};
+use vitastar_core::search::{Alpha, Mode, NoObserver, SearchOutput, SearchParams, validate_path};
 use vitastar_core::{Grid, GridOptions, PlanningMap, Searcher};
 use vitastar_guidance::{GuidanceModel, GuidanceOptions};
 
@@ -67,9 +65,10 @@ struct Args {
     /// Threads for inference (tract's matrix kernels).
     #[arg(long, default_value_t = 2, value_name = "N")]
     threads: usize,
-    /// Weight α of g in the guided key.
-    #[arg(long, default_value_t = DEFAULT_ALPHA)]
-    alpha: f64,
+    /// Weight α of g in the guided key: `auto` (the planners' default: by map size, 0.5 on maps
+    /// of 128 cells a side or more, as all five MRPB maps are) or a number in [0, 1].
+    #[arg(long, default_value = "auto", value_name = "auto|A", value_parser = parse_alpha)]
+    alpha: Alpha,
     /// Lookahead of the path shortening after each search, in path cells (0 = off), as the
     /// planners run it (`vitastar plan --shorten-window`).
     #[arg(long, default_value_t = vitastar_core::search::shorten::DEFAULT_WINDOW, value_name = "CELLS")]
@@ -150,10 +149,17 @@ fn median(v: &[f64]) -> f64 {
     }
 }
 
+/// `--alpha`: `auto` or a number in [0, 1].
+fn parse_alpha(s: &str) -> Result<Alpha, String> {
+    s.parse::<Alpha>().map_err(|e| e.to_string())
+}
+
 struct MapResult {
     name: String,
     width: u32,
     height: u32,
+    /// The α of the guided searches on this map (`--alpha` resolved for its size).
+    alpha: f64,
     free: usize,
     prepare_ms: [f64; 2],
     series: [Series; 3],
@@ -199,6 +205,7 @@ fn run_map(
         args.min_separation,
     )?;
     let mut searcher = Searcher::new(grid);
+    let alpha = args.alpha.resolve(grid.width, grid.height);
     // Build each model's plan for this size before timing.
     let prepare_ms = [
         cnn.prepare(grid.width, grid.height)?.as_secs_f64() * 1e3,
@@ -226,10 +233,7 @@ fn run_map(
                 }
             };
             let mode = match &guidance {
-                Some(cost) => Mode::Guided {
-                    cost,
-                    alpha: args.alpha,
-                },
+                Some(cost) => Mode::Guided { cost, alpha },
                 None => Mode::AStar,
             };
             let (out, search_ms) = if mode.is_exact() {
@@ -272,6 +276,7 @@ fn run_map(
         name: name.to_string(),
         width: grid.width,
         height: grid.height,
+        alpha,
         free: grid.count_free(),
         prepare_ms,
         series,
@@ -322,6 +327,20 @@ fn command_line() -> String {
     std::env::args().collect::<Vec<_>>().join(" ")
 }
 
+/// `--alpha` as the protocol text states it: the setting, and with `auto` the α it took.
+fn alpha_text(args: &Args, results: &[MapResult]) -> String {
+    let mut taken: Vec<f64> = results.iter().map(|r| r.alpha).collect();
+    taken.sort_by(f64::total_cmp);
+    taken.dedup();
+    match args.alpha {
+        Alpha::BySize => {
+            let list: Vec<String> = taken.iter().map(|a| a.to_string()).collect();
+            format!("auto (by map size; here {})", list.join(", "))
+        }
+        Alpha::Fixed(a) => a.to_string(),
+    }
+}
+
 fn markdown(args: &Args, results: &[MapResult]) -> String {
     use std::fmt::Write;
     let mut s = String::new();
@@ -337,7 +356,12 @@ fn markdown(args: &Args, results: &[MapResult]) -> String {
          + path shortening (A*: search only, its path being optimal); the inference is split into building the input features and running the network \
          (the rest: reading and checking the output). Plans for each map size are built once before timing (listed below the table). Cost ratio: path cost / optimal (A*) cost, after the shortening; \
          `opt`: share of queries whose path is optimal; `search path`: the cost ratio and `opt` of the search's own path, before the shortening.\n",
-        args.pairs, args.min_separation, args.seed, args.threads, args.alpha, args.shorten_window
+        args.pairs,
+        args.min_separation,
+        args.seed,
+        args.threads,
+        alpha_text(args, results),
+        args.shorten_window
     );
     let _ = writeln!(
         s,
@@ -444,12 +468,13 @@ fn to_json(args: &Args, results: &[MapResult]) -> serde_json::Value {
         "seed": args.seed,
         "min_separation": args.min_separation,
         "threads": args.threads,
-        "alpha": args.alpha,
+        "alpha": args.alpha.to_string(),
         "shorten_window": args.shorten_window,
         "maps": results.iter().map(|r| json!({
             "name": r.name,
             "width": r.width,
             "height": r.height,
+            "alpha": r.alpha,
             "free_cells": r.free,
             "prepare_ms": {"cnn": r.prepare_ms[0], "vit": r.prepare_ms[1]},
             "paper_s": paper(&r.name).map(|v| json!({"astar": v[0], "cnn": v[1], "vit": v[2]})),

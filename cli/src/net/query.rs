@@ -221,7 +221,7 @@ async fn plan(q: PlanQuery) -> anyhow::Result<ExitCode> {
                 println!("{}", serde_json::to_string(&p)?);
             } else {
                 println!(
-                    "plan on {} (revision {}) by {}: {} poses, {:.3} m, cost {:.3} cells (search's path {:.3}), {} expansions",
+                    "plan on {} (revision {}) by {}: {} poses, {:.3} m, cost {:.3} cells (search's path {:.3}), {} expansions{}",
                     p.map_id,
                     p.map_revision,
                     p.planner,
@@ -229,7 +229,8 @@ async fn plan(q: PlanQuery) -> anyhow::Result<ExitCode> {
                     p.length_m,
                     p.cost,
                     p.search_cost,
-                    p.expansions
+                    p.expansions,
+                    p.alpha.map(|a| format!(" (alpha {a})")).unwrap_or_default()
                 );
                 println!(
                     "time: total {:.2} ms (map {:.2}, guidance {:.2} of which inference {:.2}, search {:.2}, shortening {:.2})",

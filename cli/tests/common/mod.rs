@@ -9,11 +9,12 @@ pub fn root() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..")
 }
 
-/// Runs `vitastar ARGS` (inference threads at their default) and returns what it did.
+/// Runs `vitastar ARGS` (inference threads and alpha at their defaults) and returns what it did.
 pub fn vitastar(args: &[&str]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_vitastar"))
         .args(args)
         .env_remove("VITASTAR_INFERENCE_THREADS")
+        .env_remove("VITASTAR_ALPHA")
         .output()
         .expect("running vitastar")
 }

@@ -295,9 +295,17 @@ fn features<'py>(
     Ok(arr.into_pyarray(py))
 }
 
+/// The planners' default α for a `width` x `height` map, cells (`--alpha auto`:
+/// `vitastar_core::search::alpha::alpha_for_size`).
+#[pyfunction]
+fn alpha_for_size(width: u32, height: u32) -> f64 {
+    vitastar_core::search::alpha::alpha_for_size(width, height)
+}
+
 #[pymodule]
 fn vitastar_search(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(search, m)?)?;
+    m.add_function(wrap_pyfunction!(alpha_for_size, m)?)?;
     m.add_function(wrap_pyfunction!(guided_grad, m)?)?;
     m.add_function(wrap_pyfunction!(features, m)?)?;
     m.add_function(wrap_pyfunction!(excess, m)?)?;

@@ -26,6 +26,7 @@ use std::time::{Duration, Instant};
 
 use tracing::{debug, info, warn};
 use vitastar_core::plan::{PlanOptions, locate, plan_cells, resolve_goal};
+use vitastar_core::search::Alpha;
 use vitastar_core::{Cell, Endpoint, GridOptions, Mode, PlanningMap, Pose2, Searcher};
 use vitastar_proto::convert::plan_to_msg;
 use vitastar_proto::{
@@ -55,9 +56,11 @@ pub struct Args {
     /// Grow obstacles by this radius, metres (the robot's footprint radius).
     #[arg(long, default_value_t = 0.0, env = "VITASTAR_INFLATION_RADIUS")]
     pub inflation_radius: f64,
-    /// Weight α of g in the guided search key (Neural A*'s g_ratio), in [0, 1].
-    #[arg(long, default_value_t = vitastar_core::search::DEFAULT_ALPHA, env = "VITASTAR_ALPHA")]
-    pub alpha: f64,
+    /// Weight α of g in the guided search key (Neural A*'s g_ratio): `auto` or a number in
+    /// [0, 1]. `auto` takes 0.2 on maps whose larger side is at most 64 cells, 0.5 from 128
+    /// cells on, log-linear in between (vitastar_core::search::alpha).
+    #[arg(long, default_value = "auto", value_name = "auto|A", env = "VITASTAR_ALPHA", value_parser = parse_alpha)]
+    pub alpha: Alpha,
     /// Stop a search after this many expansions (answered with TIMEOUT). Default: no limit.
     #[arg(long, env = "VITASTAR_MAX_EXPANSIONS")]
     pub max_expansions: Option<usize>,
@@ -128,9 +131,6 @@ pub async fn serve(
         allow_unknown: args.allow_unknown,
         inflation_radius_m: args.inflation_radius,
     };
-    if !(0.0..=1.0).contains(&args.alpha) {
-        anyhow::bail!("--alpha must be in [0, 1], got {}", args.alpha);
-    }
     if !(args.tolerance.is_finite() && args.tolerance >= 0.0) {
         anyhow::bail!("--tolerance must be metres >= 0, got {}", args.tolerance);
     }
@@ -277,7 +277,11 @@ async fn plan(st: &State, req: &PlanRequest) -> Result<Plan, ErrorReply> {
     } else {
         0.0
     };
-    let alpha = st.args.alpha;
+    let alpha = st
+        .args
+        .alpha
+        .resolve(map.map.grid.width, map.map.grid.height);
+    let guided_alpha = guidance.as_ref().map(|_| alpha);
     let goal_spec = req.goal;
     let map2 = map.clone();
     let out = vitastar_svc::run_blocking(move || {
@@ -310,7 +314,7 @@ async fn plan(st: &State, req: &PlanRequest) -> Result<Plan, ErrorReply> {
         search_ms: ms(out.search_time),
         shorten_ms: ms(out.shorten_time),
     };
-    debug!(map = %map.id, planner = %req.planner, expansions = out.expansions, ?timings, "planned");
+    debug!(map = %map.id, planner = %req.planner, alpha = guided_alpha, expansions = out.expansions, ?timings, "planned");
     Ok(plan_to_msg(
         &out,
         &map.id,
@@ -319,7 +323,13 @@ async fn plan(st: &State, req: &PlanRequest) -> Result<Plan, ErrorReply> {
         req.planner,
         start,
         timings,
+        guided_alpha,
     ))
+}
+
+/// `--alpha`: `auto` or a number in [0, 1].
+fn parse_alpha(s: &str) -> Result<Alpha, String> {
+    s.parse::<Alpha>().map_err(|e| e.to_string())
 }
 
 fn ms(d: Duration) -> f64 {

@@ -189,7 +189,7 @@ impl Adapter {
                     warn!(robot = %p.robot_id, "plan for another robot on our key, ignored");
                     None
                 } else {
-                    Some(Input::Plan(p))
+                    Some(Input::Plan(Box::new(p)))
                 }
             }
             Event::MapChanged(c) => (c.id == self.map_id).then(|| {
@@ -450,6 +450,7 @@ mod tests {
                 goal_cell: CellMsg::default(),
                 timings: PlanTimings::default(),
                 search_cost: 4.0,
+                alpha: None,
             },
         )
     }

@@ -88,7 +88,7 @@ pub enum Input {
         origin: GoalOrigin,
     },
     /// The planner's answer on `vitastar/robot/<id>/plan`.
-    Plan(RobotPlan),
+    Plan(Box<RobotPlan>),
     /// A move_base action result.
     MoveBaseResult {
         id: String,
@@ -198,7 +198,7 @@ impl Executor {
         let mut out = Vec::new();
         match input {
             Input::Goal { goal, origin } => self.on_goal(goal, origin, &pose, now, &mut out),
-            Input::Plan(plan) => self.on_plan(plan, &pose, now, &mut out),
+            Input::Plan(plan) => self.on_plan(*plan, &pose, now, &mut out),
             Input::MoveBaseResult { id, status, text } => {
                 self.on_result(&id, status, &text, &pose, now, &mut out)
             }
@@ -715,6 +715,7 @@ mod tests {
                 goal_cell: CellMsg::default(),
                 timings: PlanTimings::default(),
                 search_cost: 0.0,
+                alpha: None,
             },
         )
     }
@@ -783,7 +784,7 @@ mod tests {
         assert_eq!(g.start, Some(PoseSpec::new(0.0, 0.0, Some(0.0))));
         assert_eq!(g.tolerance_m, Some(0.2));
 
-        let out = ex.handle(Input::Plan(plan(7, &line())), fresh(), t);
+        let out = ex.handle(Input::Plan(Box::new(plan(7, &line()))), fresh(), t);
         let Output::PublishPath(path) = &out[0] else {
             panic!("{out:?}")
         };
@@ -838,7 +839,7 @@ mod tests {
         let t = Instant::now();
         let mut ex = Executor::new(cfg(), 1);
         ex.handle(goal(3.0, 0.0), fresh(), t);
-        ex.handle(Input::Plan(plan(1, &line())), fresh(), t);
+        ex.handle(Input::Plan(Box::new(plan(1, &line()))), fresh(), t);
         let out = ex.handle(goal(0.0, 3.0), fresh(), t);
         assert_eq!(
             out[0],
@@ -854,7 +855,7 @@ mod tests {
         );
         // A late plan for the old goal is ignored.
         assert!(
-            ex.handle(Input::Plan(plan(1, &line())), fresh(), t)
+            ex.handle(Input::Plan(Box::new(plan(1, &line()))), fresh(), t)
                 .is_empty()
         );
         assert_eq!(ex.active_goal(), Some(2));
@@ -881,11 +882,11 @@ mod tests {
         let out = ex.handle(Input::Tick, fresh(), t);
         assert!(matches!(out[0], Output::RequestPlan(_)));
         // The plan arrives but the pose went stale meanwhile: no waypoint.
-        let out = ex.handle(Input::Plan(plan(1, &line())), stale(), t);
+        let out = ex.handle(Input::Plan(Box::new(plan(1, &line()))), stale(), t);
         assert!(sent(&out).is_empty(), "{out:?}");
         assert_eq!(ex.phase_name(), "waiting-for-pose");
         ex.handle(Input::Tick, fresh(), t);
-        let out = ex.handle(Input::Plan(plan(1, &line())), fresh(), t);
+        let out = ex.handle(Input::Plan(Box::new(plan(1, &line()))), fresh(), t);
         assert_eq!(sent(&out).len(), 1);
         // Stale while executing: the move_base goal is cancelled; after a waypoint succeeds
         // while stale the next one is held back.
@@ -899,7 +900,7 @@ mod tests {
         assert!(ex.handle(Input::Tick, stale(), t).is_empty());
         let out = ex.handle(Input::Tick, fresh(), t);
         assert!(matches!(out[0], Output::RequestPlan(_)));
-        ex.handle(Input::Plan(plan(1, &line())), fresh(), t);
+        ex.handle(Input::Plan(Box::new(plan(1, &line()))), fresh(), t);
         let out = ex.handle(
             result("vitastar-r1-1-1-0", goal_status::SUCCEEDED),
             stale(),
@@ -950,7 +951,7 @@ mod tests {
         for (p, want) in cases {
             let mut ex = Executor::new(cfg(), 1);
             ex.handle(goal(3.0, 0.0), fresh(), t);
-            let out = ex.handle(Input::Plan(p), fresh(), t);
+            let out = ex.handle(Input::Plan(Box::new(p)), fresh(), t);
             assert!(sent(&out).is_empty(), "{out:?}");
             let Output::Status(s) = &out[0] else {
                 panic!("{out:?}")
@@ -963,7 +964,7 @@ mod tests {
         ex.handle(goal(3.0, 0.0), fresh(), t);
         let mut p = plan(1, &line());
         p.plan.as_mut().unwrap().frame_id = "odom".into();
-        let out = ex.handle(Input::Plan(p), fresh(), t);
+        let out = ex.handle(Input::Plan(Box::new(p)), fresh(), t);
         assert!(
             matches!(&out[0], Output::Status(s) if s.message == "invalid plan: the plan is in frame `odom`, not `map`")
         );
@@ -1010,7 +1011,7 @@ mod tests {
         let t = Instant::now();
         let mut ex = Executor::new(cfg(), 1);
         ex.handle(goal(3.0, 0.0), fresh(), t);
-        ex.handle(Input::Plan(plan(1, &line())), fresh(), t);
+        ex.handle(Input::Plan(Box::new(plan(1, &line()))), fresh(), t);
         let out = ex.handle(
             result("vitastar-r1-1-0-0", goal_status::ABORTED),
             fresh(),
@@ -1018,7 +1019,7 @@ mod tests {
         );
         assert!(matches!(out[0], Output::RequestPlan(_)), "{out:?}");
         assert!(!out.iter().any(|o| matches!(o, Output::Cancel { .. })));
-        ex.handle(Input::Plan(plan(1, &line())), fresh(), t);
+        ex.handle(Input::Plan(Box::new(plan(1, &line()))), fresh(), t);
         // No progress for longer than blocked_after: cancel and re-plan (second re-plan).
         assert!(
             ex.handle(Input::Tick, fresh(), t + Duration::from_secs(4))
@@ -1032,7 +1033,7 @@ mod tests {
             }
         );
         assert!(matches!(out[1], Output::RequestPlan(_)));
-        ex.handle(Input::Plan(plan(1, &line())), fresh(), t);
+        ex.handle(Input::Plan(Box::new(plan(1, &line()))), fresh(), t);
         // Progress resets the clock.
         let moved = || Ok(Pose2::new(0.5, 0.0, 0.0));
         assert!(
@@ -1064,7 +1065,7 @@ mod tests {
         let t = Instant::now();
         let mut ex = Executor::new(cfg(), 1);
         ex.handle(goal(3.0, 0.0), fresh(), t);
-        ex.handle(Input::Plan(plan(1, &line())), fresh(), t);
+        ex.handle(Input::Plan(Box::new(plan(1, &line()))), fresh(), t);
         let out = ex.handle(Input::MapChanged, fresh(), t);
         assert_eq!(
             out[0],
@@ -1094,7 +1095,7 @@ mod tests {
         let out = ex.handle(z.clone(), fresh(), t);
         assert!(!out.iter().any(|o| matches!(o, Output::RequestPlan(_))));
         assert!(ex.handle(z, fresh(), t).is_empty());
-        let out = ex.handle(Input::Plan(plan(40, &line())), fresh(), t);
+        let out = ex.handle(Input::Plan(Box::new(plan(40, &line()))), fresh(), t);
         let Output::PublishPath(path) = &out[0] else {
             panic!()
         };
