@@ -74,18 +74,18 @@ pub struct GuidanceArgs {
     /// mends best on short paths). `auto` takes 0.2 on maps whose larger side is at most 64
     /// cells, 0.5 (the training searches' α) from 128 cells on, log-linear in between
     /// (vitastar_core::search::alpha; chosen on the validation split, models/MODEL_CARD.md).
-    #[arg(long, default_value = "auto", value_name = "auto|A", env = "VITASTAR_ALPHA", value_parser = parse_alpha)]
+    #[arg(
+        long,
+        default_value = "auto",
+        value_name = "auto|A",
+        env = "VITASTAR_ALPHA"
+    )]
     pub alpha: Alpha,
     /// When the guidance model cannot be loaded or run (missing or mismatched file, map over the
     /// model's size bound, NaN output), plan with plain A* instead of failing; the JSON output
     /// then carries `"fallback"` with the reason. Off by default: such errors exit with code 1.
     #[arg(long)]
     pub fallback_astar: bool,
-}
-
-/// `--alpha`: `auto` or a number in [0, 1] (anything else is a usage error, exit code 2).
-fn parse_alpha(s: &str) -> Result<Alpha, String> {
-    s.parse::<Alpha>().map_err(|e| e.to_string())
 }
 
 impl GuidanceSource for vitastar_guidance::GuidanceModel {

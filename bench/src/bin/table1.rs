@@ -67,7 +67,7 @@ struct Args {
     threads: usize,
     /// Weight α of g in the guided key: `auto` (the planners' default: by map size, 0.5 on maps
     /// of 128 cells a side or more, as all five MRPB maps are) or a number in [0, 1].
-    #[arg(long, default_value = "auto", value_name = "auto|A", value_parser = parse_alpha)]
+    #[arg(long, default_value = "auto", value_name = "auto|A")]
     alpha: Alpha,
     /// Lookahead of the path shortening after each search, in path cells (0 = off), as the
     /// planners run it (`vitastar plan --shorten-window`).
@@ -147,11 +147,6 @@ fn median(v: &[f64]) -> f64 {
     } else {
         0.5 * (s[n / 2 - 1] + s[n / 2])
     }
-}
-
-/// `--alpha`: `auto` or a number in [0, 1].
-fn parse_alpha(s: &str) -> Result<Alpha, String> {
-    s.parse::<Alpha>().map_err(|e| e.to_string())
 }
 
 struct MapResult {

@@ -59,7 +59,12 @@ pub struct Args {
     /// Weight α of g in the guided search key (Neural A*'s g_ratio): `auto` or a number in
     /// [0, 1]. `auto` takes 0.2 on maps whose larger side is at most 64 cells, 0.5 from 128
     /// cells on, log-linear in between (vitastar_core::search::alpha).
-    #[arg(long, default_value = "auto", value_name = "auto|A", env = "VITASTAR_ALPHA", value_parser = parse_alpha)]
+    #[arg(
+        long,
+        default_value = "auto",
+        value_name = "auto|A",
+        env = "VITASTAR_ALPHA"
+    )]
     pub alpha: Alpha,
     /// Stop a search after this many expansions (answered with TIMEOUT). Default: no limit.
     #[arg(long, env = "VITASTAR_MAX_EXPANSIONS")]
@@ -131,6 +136,9 @@ pub async fn serve(
         allow_unknown: args.allow_unknown,
         inflation_radius_m: args.inflation_radius,
     };
+    if let Alpha::Fixed(a) = args.alpha {
+        Alpha::fixed(a).map_err(|e| anyhow::anyhow!("--alpha: {e}"))?;
+    }
     if !(args.tolerance.is_finite() && args.tolerance >= 0.0) {
         anyhow::bail!("--tolerance must be metres >= 0, got {}", args.tolerance);
     }
@@ -325,11 +333,6 @@ async fn plan(st: &State, req: &PlanRequest) -> Result<Plan, ErrorReply> {
         timings,
         guided_alpha,
     ))
-}
-
-/// `--alpha`: `auto` or a number in [0, 1].
-fn parse_alpha(s: &str) -> Result<Alpha, String> {
-    s.parse::<Alpha>().map_err(|e| e.to_string())
 }
 
 fn ms(d: Duration) -> f64 {
