@@ -56,7 +56,7 @@ echo "== evaluation (test split)"
 "$PY" -m vitastar_train.evaluate --data "$DATA" --split test --model "cnn=$ROOT/models/cnn.onnx" \
   --model "vit=$ROOT/models/vit.onnx" --model wastar=const:0.5 --max-maps-per-size 128:10,256:5 --out "$ROOT/models/eval/test_metrics.json" | tee "$ROOT/models/eval/test_metrics.txt"
 # ... and with the training searches' alpha 0.5 on every size (the planners' auto takes 0.2 on
-# maps up to 64 cells a side).
+# maps up to 112 cells a side).
 "$PY" -m vitastar_train.evaluate --data "$DATA" --split test --model "cnn=$ROOT/models/cnn.onnx" \
   --model "vit=$ROOT/models/vit.onnx" --model wastar=const:0.5 --max-maps-per-size 128:10,256:5 --alpha 0.5 \
   --out "$ROOT/models/eval/test_metrics_alpha0.5.json" | tee "$ROOT/models/eval/test_metrics_alpha0.5.txt"

@@ -71,7 +71,7 @@ pub struct GuidanceArgs {
     pub inference_threads: usize,
     /// Weight α of g in the guided search key (Neural A*'s g_ratio): `auto` or a number in [0, 1].
     /// Lower is greedier (fewer expansions, longer search paths, which the path shortening
-    /// mends best on short paths). `auto` takes 0.2 on maps whose larger side is at most 64
+    /// mends best on short paths). `auto` takes 0.2 on maps whose larger side is at most 112
     /// cells, 0.5 (the training searches' α) from 128 cells on, log-linear in between
     /// (vitastar_core::search::alpha; chosen on the validation split, models/MODEL_CARD.md).
     #[arg(

@@ -237,7 +237,8 @@ fn auto_alpha_follows_the_map_size() {
         );
         json_lines(&out).remove(0)
     };
-    for (side, want) in [(40, 0.2), (96, 0.2 + 0.3 * 1.5f64.log2()), (140, 0.5)] {
+    let between = 0.2 + 0.3 * (120f64 / 112.0).log2() / (128f64 / 112.0).log2();
+    for (side, want) in [(40, 0.2), (120, between), (140, 0.5)] {
         let map = small_map(side);
         let auto = plan(&map, side, &[]);
         let a = auto["alpha"].as_f64().unwrap();

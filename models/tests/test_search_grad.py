@@ -136,3 +136,22 @@ def test_the_alpha_and_the_shortening_window_are_the_core_constants():
     assert found and float(found[0]) == ALPHA
     found = re.findall(r"pub const DEFAULT_WINDOW: usize = ([0-9]+);", (core / "search" / "shorten.rs").read_text())
     assert found and int(found[0]) == SHORTEN_WINDOW
+
+
+def test_model_outputs_are_snapped_to_the_run_time_cost_grid():
+    # What vitastar_guidance does with every output: the nearest multiple of 1/65535 in
+    # [1/65535, 1]; values a float rounding put just above 1 become 1.
+    step = np.float32(1.0) / np.float32(65535)
+    raw = np.array([[[0.0, 1e-9, 0.5, 1.0, 1.0000001, 3.0]]], dtype=np.float32)
+    got = vitastar_search.snap_guidance(raw)
+    want = np.array([[[1, 1, 32768, 65535, 65535, 65535]]], dtype=np.float32) * step
+    assert got.dtype == np.float32 and got.shape == raw.shape
+    assert np.array_equal(got, want), got
+    assert got.max() == 1.0 and got.min() > 0
+    # Every value on the grid stays as it is.
+    grid = (np.arange(1, 65536, dtype=np.float32) * step).reshape(1, 255, 257)
+    assert np.array_equal(vitastar_search.snap_guidance(grid), grid)
+    bad = raw.copy()
+    bad[0, 0, 4] = np.nan
+    with pytest.raises(ValueError, match=r"guidance value NaN at \(batch 0, row 0, col 4\) is not finite"):
+        vitastar_search.snap_guidance(bad)

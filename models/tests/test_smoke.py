@@ -170,11 +170,12 @@ def test_train_refuses_bad_loss_parameters(tiny_data, tmp_path):
 def test_evaluate_takes_the_planners_alpha_by_map_size(tiny_data, tmp_path):
     import vitastar_search
 
-    # The core's rule, through the extension: 0.2 up to 64 cells a side, 0.5 from 128.
+    # The core's rule, through the extension: 0.2 up to 112 cells a side, 0.5 from 128.
     assert vitastar_search.alpha_for_size(32, 32) == 0.2
     assert vitastar_search.alpha_for_size(64, 40) == 0.2
     assert vitastar_search.alpha_for_size(128, 128) == 0.5
-    assert abs(vitastar_search.alpha_for_size(96, 96) - (0.2 + 0.3 * np.log2(1.5))) < 1e-12
+    assert vitastar_search.alpha_for_size(112, 96) == 0.2
+    assert abs(vitastar_search.alpha_for_size(120, 120) - (0.2 + 0.3 * np.log2(120 / 112) / np.log2(128 / 112))) < 1e-12
     res = {}
     for name, extra in (("auto", []), ("fixed", ["--alpha", "0.2"]), ("half", ["--alpha", "0.5"])):
         out = tmp_path / f"{name}.json"

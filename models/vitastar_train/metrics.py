@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 import torch
+import vitastar_search
 
 from .data import Bucket
 from .features import build_batch
@@ -20,13 +21,16 @@ EPS = 1e-10
 
 
 def predict(model: torch.nn.Module, b: Bucket, idx: np.ndarray) -> np.ndarray:
-    """Guidance maps (len(idx), H, W) float32 of a model on problems idx of a bucket."""
+    """Guidance maps (len(idx), H, W) float32 of a model on problems idx of a bucket. A network's
+    output is read as the planners read it: snapped to the run-time cost grid (multiples of
+    1/65535 in [1/65535, 1], ``vitastar_core::cost::snap``), which also bounds values a float
+    rounding put just above 1."""
     if hasattr(model, "guidance_for"):  # a reference, no network: constant guidance, path oracle
         return np.ascontiguousarray(model.guidance_for(b, idx), dtype=np.float32)
     x = build_batch(model.features, b.free[idx], b.starts[idx], b.goals[idx], model.size_multiple)
     with torch.no_grad():
         y = model(torch.from_numpy(x))[:, 0, : b.size, : b.size]
-    return np.ascontiguousarray(y.numpy())
+    return vitastar_search.snap_guidance(np.ascontiguousarray(y.numpy(), dtype=np.float32))
 
 
 def run_planner(model, b: Bucket, batch: int = 64, threads: int = 1, idx=None, shorten: int = 0,

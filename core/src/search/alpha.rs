@@ -4,15 +4,15 @@
 //! The guided search is followed by the path shortening ([`super::shorten`]), which gives back
 //! most of the optimality a greedier key (a smaller α) gives up when the path is short against
 //! the shortening's lookahead, and less of it on long paths. So the best α grows with the map:
-//! on the generated validation split (`models/MODEL_CARD.md`, *A greedier key*; the MRPB maps
-//! take no part in the choice) the best of 0.2 / 0.3 / 0.4 / 0.5 was 0.2 on 32² and 64² maps
-//! and 0.5 on 128² and 256² maps, for both guidance models. [`Alpha::BySize`], the planners'
-//! default, follows that:
+//! on generated validation maps of nine sizes from 32² to 256² (`models/MODEL_CARD.md`, *A
+//! greedier key*; the MRPB maps take no part in the choice) the ViT's best of 0.2 / 0.3 / 0.4 /
+//! 0.5 was 0.2 on every size up to 112², 0.5 on 128², 192² and 256² (0.4 on 160²).
+//! [`Alpha::BySize`], the planners' default, follows that:
 //!
-//! - larger map side ≤ [`SMALL_SIDE`] (64 cells): α = [`SMALL_ALPHA`] (0.2);
+//! - larger map side ≤ [`SMALL_SIDE`] (112 cells): α = [`SMALL_ALPHA`] (0.2);
 //! - larger map side ≥ [`LARGE_SIDE`] (128 cells): α = [`DEFAULT_ALPHA`] (0.5), the α of the
 //!   training searches;
-//! - in between, linear in log₂ of the side (96 cells: 0.375).
+//! - in between, linear in log₂ of the side (120 cells: 0.355).
 //!
 //! The side is the larger of the grid's width and height in cells, whatever the resolution.
 
@@ -24,7 +24,7 @@ use super::DEFAULT_ALPHA;
 /// α on maps whose larger side is at most [`SMALL_SIDE`] cells.
 pub const SMALL_ALPHA: f64 = 0.2;
 /// Up to this larger side (cells) a map takes [`SMALL_ALPHA`].
-pub const SMALL_SIDE: u32 = 64;
+pub const SMALL_SIDE: u32 = 112;
 /// From this larger side (cells) on a map takes [`DEFAULT_ALPHA`].
 pub const LARGE_SIDE: u32 = 128;
 
@@ -115,14 +115,16 @@ mod tests {
     fn by_size_follows_the_larger_side() {
         assert_eq!(alpha_for_size(32, 32), 0.2);
         assert_eq!(alpha_for_size(64, 64), 0.2);
+        assert_eq!(alpha_for_size(112, 100), 0.2);
         assert_eq!(alpha_for_size(1, 1), 0.2);
         assert_eq!(alpha_for_size(128, 128), 0.5);
         assert_eq!(alpha_for_size(760, 760), 0.5);
         assert_eq!(alpha_for_size(4096, 16), 0.5);
         assert_eq!(alpha_for_size(16, 200), 0.5);
-        // log-linear in between: 96 = 64 · 2^0.585 → 0.2 + 0.585 · 0.3
-        let a = alpha_for_size(96, 40);
-        assert!((a - (0.2 + 0.3 * 1.5f64.log2())).abs() < 1e-12, "{a}");
+        // log-linear in between: 120 cells → 0.2 + 0.3 · log2(120/112) / log2(128/112)
+        let a = alpha_for_size(120, 40);
+        let want = 0.2 + 0.3 * (120f64 / 112.0).log2() / (128f64 / 112.0).log2();
+        assert!((a - want).abs() < 1e-12 && (a - 0.355).abs() < 0.001, "{a}");
         // monotone, and continuous at both ends
         let mut last = 0.0;
         for side in 1..=300 {
@@ -130,8 +132,8 @@ mod tests {
             assert!(a >= last && (0.2..=0.5).contains(&a), "side {side}: {a}");
             last = a;
         }
-        assert!((alpha_for_size(65, 1) - 0.2) < 0.01);
-        assert!((0.5 - alpha_for_size(127, 1)) < 0.01);
+        assert!((alpha_for_size(113, 1) - 0.2) < 0.03);
+        assert!((0.5 - alpha_for_size(127, 1)) < 0.03);
     }
 
     #[test]

@@ -13,6 +13,9 @@
 //!   (`vitastar_core::search::field`): float32 (B, H, W), `d(s,v) + d(v,g) − d(s,g)` in cells,
 //!   0 exactly on the cells of optimal paths, `inf` on blocked and unreachable cells.
 //!
+//! - `snap_guidance(cost)` maps model outputs as the planners do (the run-time cost grid);
+//!   `alpha_for_size(width, height)` is the planners' default α (`--alpha auto`).
+//!
 //! Arrays: `free` uint8 (B, H, W), non-zero = free; `cost` float32 (B, H, W) in (0, 1];
 //! `starts`/`goals` int64 (B, 2) as (row, col); `upstream` float64 (B, H, W). Every array must be
 //! C-contiguous. Errors (bad shapes, a blocked start, guidance out of range) raise `ValueError`.
@@ -295,6 +298,35 @@ fn features<'py>(
     Ok(arr.into_pyarray(py))
 }
 
+/// Model outputs as the planners read them (`vitastar_core::cost::snap`, what
+/// `vitastar_guidance` applies to every output): each value snapped to the run-time cost grid,
+/// multiples of 1/65535 in [1/65535, 1]. `cost`: float32 (B, H, W), C-contiguous; a value that
+/// is not finite raises `ValueError` (the planners refuse such an output too).
+#[pyfunction]
+fn snap_guidance<'py>(
+    py: Python<'py>,
+    cost: PyReadonlyArray3<'py, f32>,
+) -> PyResult<Bound<'py, numpy::PyArray3<f32>>> {
+    let shape = cost.shape();
+    let (b, h, w) = (shape[0], shape[1], shape[2]);
+    let values = cost
+        .as_slice()
+        .map_err(|_| value_err("cost must be C-contiguous"))?;
+    if let Some(i) = values.iter().position(|v| !v.is_finite()) {
+        return Err(value_err(format!(
+            "guidance value {} at (batch {}, row {}, col {}) is not finite",
+            values[i],
+            i / (h * w),
+            i / w % h,
+            i % w
+        )));
+    }
+    let out: Vec<f32> = values.iter().map(|&v| vitastar_core::cost::snap(v)).collect();
+    Ok(Array3::from_shape_vec((b, h, w), out)
+        .map_err(value_err)?
+        .into_pyarray(py))
+}
+
 /// The planners' default α for a `width` x `height` map, cells (`--alpha auto`:
 /// `vitastar_core::search::alpha::alpha_for_size`).
 #[pyfunction]
@@ -306,6 +338,7 @@ fn alpha_for_size(width: u32, height: u32) -> f64 {
 fn vitastar_search(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(search, m)?)?;
     m.add_function(wrap_pyfunction!(alpha_for_size, m)?)?;
+    m.add_function(wrap_pyfunction!(snap_guidance, m)?)?;
     m.add_function(wrap_pyfunction!(guided_grad, m)?)?;
     m.add_function(wrap_pyfunction!(features, m)?)?;
     m.add_function(wrap_pyfunction!(excess, m)?)?;

@@ -57,7 +57,7 @@ pub struct Args {
     #[arg(long, default_value_t = 0.0, env = "VITASTAR_INFLATION_RADIUS")]
     pub inflation_radius: f64,
     /// Weight α of g in the guided search key (Neural A*'s g_ratio): `auto` or a number in
-    /// [0, 1]. `auto` takes 0.2 on maps whose larger side is at most 64 cells, 0.5 from 128
+    /// [0, 1]. `auto` takes 0.2 on maps whose larger side is at most 112 cells, 0.5 from 128
     /// cells on, log-linear in between (vitastar_core::search::alpha).
     #[arg(
         long,
