@@ -132,26 +132,10 @@ async fn guided_plans_equal_in_process_plans(guidance_link: bool, shm: bool) {
                 .unwrap();
         assert_eq!(model.kind(), kind);
         for (start, goal) in world_pairs(&pm, 2, 5) {
-            let sc = pm.info.world_to_cell(start.x, start.y).unwrap();
-            let gc = pm.info.world_to_cell(goal.x, goal.y).unwrap();
-            let guidance = model.infer(&pm.grid, sc, gc).unwrap();
-            let local = in_process_plan(&pm, start, goal, Some(&guidance)).unwrap();
-            let over = match query_plan(
-                &s,
-                "office01",
-                start,
-                goal,
-                planner,
-                Duration::from_secs(60),
+            let (over, _, _) = guided_query_equals_local(
+                &stack, &s, &pm, "office01", &model, planner, start, goal,
             )
-            .await
-            .unwrap()
-            {
-                Got::Ok(p) => p,
-                other => panic!("{kind}: {other:?}\n{}", stack.logs()),
-            };
-            assert_same("office01", &over, &local);
-            assert_eq!(over.planner, planner);
+            .await;
             // 280 x 280 cells: `auto` takes the large maps' alpha.
             assert_eq!(over.alpha, Some(0.5));
             let t = &over.timings;
@@ -205,28 +189,55 @@ async fn guided_plans_equal_in_process_plans(guidance_link: bool, shm: bool) {
     }
 }
 
+/// One guided query on `map` over Zenoh and the same query in-process, with the guidance
+/// computed in-process by `model`: checks that both give the same plan and returns the plan
+/// received, the in-process one and the guidance.
+#[allow(clippy::too_many_arguments)]
+async fn guided_query_equals_local(
+    stack: &Stack,
+    s: &zenoh::Session,
+    pm: &vitastar_core::PlanningMap,
+    map: &str,
+    model: &vitastar_guidance::GuidanceModel,
+    planner: Planner,
+    start: vitastar_proto::PoseSpec,
+    goal: vitastar_proto::PoseSpec,
+) -> (vitastar_proto::Plan, vitastar_core::plan::Plan, Vec<f32>) {
+    let sc = pm.info.world_to_cell(start.x, start.y).unwrap();
+    let gc = pm.info.world_to_cell(goal.x, goal.y).unwrap();
+    let guidance = model.infer(&pm.grid, sc, gc).unwrap();
+    let local = in_process_plan(pm, start, goal, Some(&guidance)).unwrap();
+    let over = match query_plan(s, map, start, goal, planner, Duration::from_secs(60))
+        .await
+        .unwrap()
+    {
+        Got::Ok(p) => p,
+        other => panic!("{map}, {planner}: {other:?}\n{}", stack.logs()),
+    };
+    assert_same(map, &over, &local);
+    assert_eq!(over.planner, planner);
+    (over, local, guidance)
+}
+
 /// Writes a 60 x 60 map_server map (0.05 m cells): rooms split by walls two cells thick, each
 /// with a door, and a few pillars. Returns the YAML file.
 fn small_map(dir: &std::path::Path) -> std::path::PathBuf {
     let side = 60;
-    let mut pgm = format!("P5\n{side} {side}\n255\n").into_bytes();
+    let mut data = Vec::with_capacity(side * side);
     for r in 0..side {
         for c in 0..side {
             let wall_v = (29..31).contains(&c) && !(8..13).contains(&r) && !(44..48).contains(&r);
             let wall_h = (20..22).contains(&r) && c < 29 && !(5..9).contains(&c);
             let pillar = (r % 12 == 6 && c % 12 == 9) && c > 31;
-            pgm.push(if wall_v || wall_h || pillar { 0 } else { 254 });
+            data.push(if wall_v || wall_h || pillar { 100 } else { 0 });
         }
     }
+    let info = vitastar_core::MapInfo::new(side as u32, side as u32, 0.05, Default::default());
+    let map = vitastar_core::OccupancyMap::new(info.unwrap(), data).unwrap();
     std::fs::create_dir_all(dir).unwrap();
-    std::fs::write(dir.join("small.pgm"), pgm).unwrap();
-    std::fs::write(
-        dir.join("small.yaml"),
-        "image: small.pgm\nresolution: 0.05\norigin: [0.0, 0.0, 0.0]\nnegate: 0\n\
-         occupied_thresh: 0.65\nfree_thresh: 0.196\n",
-    )
-    .unwrap();
-    dir.join("small.yaml")
+    let yaml = dir.join("small.yaml");
+    vitastar_core::mapio::save_map(&map, &yaml).unwrap();
+    yaml
 }
 
 /// On a small map astar-search's default `--alpha auto` takes the small maps' greedier key,
@@ -252,26 +263,12 @@ async fn guided_plans_on_a_small_map_use_the_small_maps_alpha() {
             .unwrap();
     let mut greedier = 0;
     for (start, goal) in world_pairs(&pm, 4, 3) {
+        let (over, local, guidance) =
+            guided_query_equals_local(&stack, &s, &pm, "small", &model, Planner::Vit, start, goal)
+                .await;
+        assert_eq!(over.alpha, Some(0.2));
         let sc = pm.info.world_to_cell(start.x, start.y).unwrap();
         let gc = pm.info.world_to_cell(goal.x, goal.y).unwrap();
-        let guidance = model.infer(&pm.grid, sc, gc).unwrap();
-        let local = in_process_plan(&pm, start, goal, Some(&guidance)).unwrap();
-        let over = match query_plan(
-            &s,
-            "small",
-            start,
-            goal,
-            Planner::Vit,
-            Duration::from_secs(60),
-        )
-        .await
-        .unwrap()
-        {
-            Got::Ok(p) => p,
-            other => panic!("{other:?}\n{}", stack.logs()),
-        };
-        assert_same("small", &over, &local);
-        assert_eq!(over.alpha, Some(0.2));
         // The large maps' key would have searched differently at least once.
         let at_half = vitastar_core::search::search(
             &pm.grid,

@@ -145,21 +145,32 @@ fn a_map_over_the_model_bound_falls_back_only_when_asked() {
     assert!(lines[0]["fallback"].as_str().unwrap().contains("bound"));
 }
 
+/// `vitastar plan --planner cnn --model tiny_cnn.onnx --json EXTRA`: the plan's JSON object.
+fn cnn_plan(extra: &[&str]) -> serde_json::Value {
+    let model = fixture("tiny_cnn.onnx");
+    let mut args = vec![
+        "plan",
+        "--planner",
+        "cnn",
+        "--model",
+        model.to_str().unwrap(),
+        "--json",
+    ];
+    args.extend_from_slice(extra);
+    let out = vitastar(&args);
+    assert!(
+        out.status.success(),
+        "stderr: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    json_lines(&out).remove(0)
+}
+
 #[test]
 fn alpha_and_the_path_shortening_are_parameters() {
     let model = fixture("tiny_cnn.onnx");
     let m = model.to_str().unwrap();
-    let plan = |extra: &[&str]| {
-        let mut args = vec!["plan", "--planner", "cnn", "--model", m, "--json"];
-        args.extend_from_slice(extra);
-        let out = vitastar(&args);
-        assert!(
-            out.status.success(),
-            "stderr: {}",
-            String::from_utf8_lossy(&out.stderr)
-        );
-        json_lines(&out).remove(0)
-    };
+    let plan = cnn_plan;
     let short = plan(&[]);
     let raw = plan(&["--shorten-window", "0"]);
     // The same search; without the shortening the path is the search's own.
@@ -188,37 +199,26 @@ fn alpha_and_the_path_shortening_are_parameters() {
 
 /// Writes a `side` x `side` map_server map with a wall across its middle, open at the right.
 fn small_map(side: usize) -> PathBuf {
-    let mut pgm = format!("P5\n{side} {side}\n255\n").into_bytes();
+    let mut data = Vec::with_capacity(side * side);
     for r in 0..side {
         for c in 0..side {
             let wall = r == side / 2 && c < side - 6;
-            pgm.push(if wall { 0 } else { 254 });
+            data.push(if wall { 100 } else { 0 });
         }
     }
+    let info = vitastar_core::MapInfo::new(side as u32, side as u32, 0.05, Default::default());
+    let map = vitastar_core::OccupancyMap::new(info.unwrap(), data).unwrap();
     let dir = tmp(&format!("small-{side}"));
     std::fs::create_dir_all(&dir).unwrap();
-    std::fs::write(dir.join("map.pgm"), pgm).unwrap();
-    std::fs::write(
-        dir.join("map.yaml"),
-        "image: map.pgm\nresolution: 0.05\norigin: [0.0, 0.0, 0.0]\nnegate: 0\n\
-         occupied_thresh: 0.65\nfree_thresh: 0.196\n",
-    )
-    .unwrap();
+    vitastar_core::mapio::save_map(&map, dir.join("map.yaml")).unwrap();
     dir.join("map.yaml")
 }
 
 #[test]
 fn auto_alpha_follows_the_map_size() {
-    let model = fixture("tiny_cnn.onnx");
-    let m = model.to_str().unwrap();
     let plan = |map: &PathBuf, side: usize, extra: &[&str]| {
         let (s, g) = (format!("2,{}", side - 3), "3,2".to_string());
         let mut args = vec![
-            "plan",
-            "--planner",
-            "cnn",
-            "--model",
-            m,
             "--map",
             map.to_str().unwrap(),
             "--cells",
@@ -226,16 +226,9 @@ fn auto_alpha_follows_the_map_size() {
             &s,
             "--goal",
             &g,
-            "--json",
         ];
         args.extend_from_slice(extra);
-        let out = vitastar(&args);
-        assert!(
-            out.status.success(),
-            "stderr: {}",
-            String::from_utf8_lossy(&out.stderr)
-        );
-        json_lines(&out).remove(0)
+        cnn_plan(&args)
     };
     let between = 0.2 + 0.3 * (120f64 / 112.0).log2() / (128f64 / 112.0).log2();
     for (side, want) in [(40, 0.2), (120, between), (140, 0.5)] {

@@ -60,6 +60,15 @@ impl Alpha {
             Alpha::Fixed(a) => a,
         }
     }
+
+    /// A fixed α, checked to lie in [0, 1].
+    pub fn fixed(a: f64) -> Result<Self, AlphaError> {
+        if a.is_finite() && (0.0..=1.0).contains(&a) {
+            Ok(Alpha::Fixed(a))
+        } else {
+            Err(AlphaError::OutOfRange(a))
+        }
+    }
 }
 
 /// Why an α setting was refused.
@@ -84,17 +93,6 @@ impl FromStr for Alpha {
             .parse()
             .map_err(|_| AlphaError::NotANumber(s.to_string()))?;
         Alpha::fixed(a)
-    }
-}
-
-impl Alpha {
-    /// A fixed α, checked to lie in [0, 1].
-    pub fn fixed(a: f64) -> Result<Self, AlphaError> {
-        if a.is_finite() && (0.0..=1.0).contains(&a) {
-            Ok(Alpha::Fixed(a))
-        } else {
-            Err(AlphaError::OutOfRange(a))
-        }
     }
 }
 
