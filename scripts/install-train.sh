@@ -5,7 +5,7 @@
 #   - a virtual environment that sees those system packages (--system-site-packages) and adds
 #     onnx, onnxruntime and maturin from PyPI (numpy pinned to the system's 1.x so Debian's
 #     torch keeps working),
-#   - the PyO3 extension `vitastar_search` (models/pyext), built from the project's own search
+#   - the PyO3 extension `vitastar_search` (training/pyext), built from the project's own search
 #     code and installed into that environment.
 #
 # Idempotent: when everything is present and the extension is up to date it returns in about a
@@ -13,7 +13,7 @@
 #
 # Environment:
 #   VITASTAR_TRAIN_VENV  where the environment lives (default: $HOME/.cache/vitastar/train-venv)
-#   CARGO_TARGET_DIR     cargo target dir for the extension (default: models/pyext/target)
+#   CARGO_TARGET_DIR     cargo target dir for the extension (default: training/pyext/target)
 #
 # Prints the environment's python on the last line of its output. Use it as
 #   PY=$(scripts/install-train.sh | tail -n1)
@@ -62,14 +62,14 @@ fi
 "$PY" -c 'import onnx, onnxruntime, maturin, pytest, torch, numpy' || { log "a python module is missing"; exit 1; }
 
 # 3. The PyO3 extension, rebuilt when its sources or the core search changed.
-STAMP_SRC="$( { cat "$ROOT"/models/pyext/Cargo.toml "$ROOT"/models/pyext/Cargo.lock "$ROOT"/models/pyext/src/*.rs \
+STAMP_SRC="$( { cat "$ROOT"/training/pyext/Cargo.toml "$ROOT"/training/pyext/Cargo.lock "$ROOT"/training/pyext/src/*.rs \
   "$ROOT"/core/Cargo.toml; find "$ROOT"/core/src -name '*.rs' -print0 | sort -z | xargs -0 cat; } | sha256sum | cut -d' ' -f1)"
 STAMP_FILE="$VENV/.vitastar_search.stamp"
 if [ "$(cat "$STAMP_FILE" 2>/dev/null || true)" != "$STAMP_SRC" ] || ! "$PY" -c 'import vitastar_search' >/dev/null 2>&1; then
   log "building the vitastar_search extension (release)"
-  export CARGO_TARGET_DIR="${CARGO_TARGET_DIR:-$ROOT/models/pyext/target}"
+  export CARGO_TARGET_DIR="${CARGO_TARGET_DIR:-$ROOT/training/pyext/target}"
   WHEELS="$(mktemp -d)"
-  (cd "$ROOT/models/pyext" && "$VENV/bin/maturin" build --release --locked -i "$PY" -o "$WHEELS" >&2)
+  (cd "$ROOT/training/pyext" && "$VENV/bin/maturin" build --release --locked -i "$PY" -o "$WHEELS" >&2)
   "$PY" -m pip install -q --disable-pip-version-check --force-reinstall --no-deps "$WHEELS"/*.whl >&2
   rm -rf "$WHEELS"
   echo "$STAMP_SRC" >"$STAMP_FILE"

@@ -39,5 +39,5 @@ cargo build --workspace --all-targets --locked
 step "test: Rust workspace"
 cargo test --workspace --locked -- --test-threads=2
 step "test: Python (training code, reference search, export)"
-VITASTAR_PYTHON="$PY" "$PY" -m pytest -q models/tests
+VITASTAR_PYTHON="$PY" "$PY" -m pytest -q training/tests
 step "all tests passed"

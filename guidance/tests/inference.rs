@@ -450,7 +450,7 @@ fn tempdir() -> PathBuf {
 
 #[test]
 fn input_tensor_equals_the_python_preprocessing() {
-    // The fixtures' inputs were built by models/vitastar_train/features.py (the training code).
+    // The fixtures' inputs were built by training/vitastar_train/features.py (the training code).
     let c = case();
     for name in ["tiny_vit", "tiny_cnn"] {
         let model = load(name, 1).unwrap();

@@ -131,11 +131,13 @@ def test_the_alpha_and_the_shortening_window_are_the_core_constants():
 
     from vitastar_train.search import ALPHA, SHORTEN_WINDOW
 
-    core = Path(__file__).resolve().parents[2] / "core" / "src"
-    found = re.findall(r"pub const DEFAULT_ALPHA: f64 = ([0-9.]+);", (core / "search.rs").read_text())
-    assert found and float(found[0]) == ALPHA
-    found = re.findall(r"pub const DEFAULT_WINDOW: usize = ([0-9]+);", (core / "search" / "shorten.rs").read_text())
-    assert found and int(found[0]) == SHORTEN_WINDOW
+    # Wherever in the core crate the constants live.
+    src = Path(__file__).resolve().parents[2] / "core" / "src"
+    core = "\n".join(f.read_text() for f in sorted(src.rglob("*.rs")))
+    found = re.findall(r"pub const DEFAULT_ALPHA: f64 = ([0-9.]+);", core)
+    assert len(found) == 1 and float(found[0]) == ALPHA
+    found = re.findall(r"pub const DEFAULT_WINDOW: usize = ([0-9]+);", core)
+    assert len(found) == 1 and int(found[0]) == SHORTEN_WINDOW
 
 
 def test_model_outputs_are_snapped_to_the_run_time_cost_grid():

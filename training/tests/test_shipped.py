@@ -11,7 +11,7 @@ import pytest
 
 from vitastar_train.features import SPECS, build_input
 
-MODELS = Path(__file__).resolve().parents[1]
+MODELS = Path(__file__).resolve().parents[2] / "models"
 
 
 def test_sha256sums_match():

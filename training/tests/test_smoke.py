@@ -13,8 +13,8 @@ import numpy as np
 import pytest
 import torch
 
-MODELS = Path(__file__).resolve().parents[1]
-ROOT = MODELS.parent
+TRAINING = Path(__file__).resolve().parents[1]
+ROOT = TRAINING.parent
 
 
 def datagen_cmd():
@@ -37,7 +37,7 @@ def tiny_data(tmp_path_factory):
 
 
 def run(args, **kw):
-    p = subprocess.run([sys.executable, "-m", *args], cwd=MODELS, capture_output=True, text=True, timeout=1200, **kw)
+    p = subprocess.run([sys.executable, "-m", *args], cwd=TRAINING, capture_output=True, text=True, timeout=1200, **kw)
     assert p.returncode == 0, p.stdout + p.stderr
     return p
 
@@ -106,7 +106,7 @@ def test_evaluate_scores_constant_guidance_as_weighted_astar(tiny_data, tmp_path
     assert g["wastar"]["mean_expansions"] < min(g["astar"]["mean_expansions"], g["plain"]["mean_expansions"])
     assert g["wastar"]["mean_cost_ratio"] >= 1.0
     p = subprocess.run([sys.executable, "-m", "vitastar_train.evaluate", "--data", str(tiny_data), "--split", "val",
-                        "--model", "bad=const:0"], cwd=MODELS, capture_output=True, text=True, timeout=600)
+                        "--model", "bad=const:0"], cwd=TRAINING, capture_output=True, text=True, timeout=600)
     assert p.returncode != 0 and "a constant guidance must be in (0, 1], got 0.0" in p.stderr
 
 
@@ -162,7 +162,7 @@ def test_train_refuses_bad_loss_parameters(tiny_data, tmp_path):
                        (["--loss", "quantile", "--dilate-gt"], "--loss quantile takes neither"),
                        (["--loss", "excess", "--excess-scale", "0"], "--excess-scale must be positive, got 0.0")):
         p = subprocess.run([sys.executable, "-m", "vitastar_train.train", "--kind", "cnn", "--data", str(tiny_data),
-                            "--out", str(tmp_path / "r"), *extra], cwd=MODELS, capture_output=True, text=True,
+                            "--out", str(tmp_path / "r"), *extra], cwd=TRAINING, capture_output=True, text=True,
                            timeout=600)
         assert p.returncode == 2 and msg in p.stderr, p.stderr
 
@@ -190,7 +190,7 @@ def test_evaluate_takes_the_planners_alpha_by_map_size(tiny_data, tmp_path):
     assert auto["mean_expansions"] != half["mean_expansions"]
     for bad, msg in (("1.5", "alpha must be in [0, 1], got 1.5"), ("x", "alpha must be \"auto\" or a number")):
         p = subprocess.run([sys.executable, "-m", "vitastar_train.evaluate", "--data", str(tiny_data), "--split", "val",
-                            "--alpha", bad], cwd=MODELS, capture_output=True, text=True, timeout=600)
+                            "--alpha", bad], cwd=TRAINING, capture_output=True, text=True, timeout=600)
         assert p.returncode == 2 and msg in p.stderr, p.stderr
 
 
@@ -212,11 +212,11 @@ def test_evaluate_path_oracle_is_optimal_with_fewer_expansions(tiny_data, tmp_pa
     assert g["blurred"]["success"] == 100.0 and g["blurred"]["mean_cost_ratio"] >= 1.0
     assert g["blurred"]["opt"] < g["excess"]["opt"] or g["blurred"]["mean_expansions"] > g["excess"]["mean_expansions"]
     p = subprocess.run([sys.executable, "-m", "vitastar_train.evaluate", "--data", str(tiny_data), "--split", "val",
-                        "--model", "bad=oracle:2"], cwd=MODELS, capture_output=True, text=True, timeout=600)
+                        "--model", "bad=oracle:2"], cwd=TRAINING, capture_output=True, text=True, timeout=600)
     assert p.returncode != 0 and "the oracle's path value must be in (0, 1], got 2.0" in p.stderr
     p = subprocess.run([sys.executable, "-m", "vitastar_train.evaluate", "--data", str(tiny_data), "--split", "val",
-                        "--model", "bad=oracle-excess:-1"], cwd=MODELS, capture_output=True, text=True, timeout=600)
+                        "--model", "bad=oracle-excess:-1"], cwd=TRAINING, capture_output=True, text=True, timeout=600)
     assert p.returncode != 0 and "the excess oracle's length scale must be positive, got -1.0" in p.stderr
     p = subprocess.run([sys.executable, "-m", "vitastar_train.evaluate", "--data", str(tiny_data), "--split", "val",
-                        "--model", "bad=oracle-excess-blur:0.5,2"], cwd=MODELS, capture_output=True, text=True, timeout=600)
+                        "--model", "bad=oracle-excess-blur:0.5,2"], cwd=TRAINING, capture_output=True, text=True, timeout=600)
     assert p.returncode != 0 and "the excess oracle's blur must be an odd number of cells, got 2" in p.stderr

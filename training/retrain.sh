@@ -8,14 +8,14 @@
 #   3. exports both to models/{vit,cnn}.onnx with their manifests (onnxruntime checked against
 #      PyTorch), rewrites models/SHA256SUMS,
 #   4. scores plain A*, N-A* (CNN), ViT-A* and the constant-guidance weighted A* (const:0.5) on
-#      the test split with the planners' alpha (models/eval/test_metrics.{json,txt}) and with
+#      the test split with the planners' alpha (training/eval/test_metrics.{json,txt}) and with
 #      alpha 0.5 on every size (test_metrics_alpha0.5.*), and the oracles (alpha 0.5), the training
 #      targets themselves as guidance: the stored path (exact, blurred) and the excess length
-#      of --loss excess (models/eval/oracle_test.{json,txt}),
+#      of --loss excess (training/eval/oracle_test.{json,txt}),
 #      and measures training speed, fast search vs the plain-autograd reference
-#      (models/eval/speed.{json,txt}).
+#      (training/eval/speed.{json,txt}, bench/training_speed.py).
 #
-# Usage: models/retrain.sh            (from anywhere)
+# Usage: training/retrain.sh           (from anywhere)
 # Environment: MINUTES (training budget per model, default 40), WORK (data and runs, default
 # target/vitastar-train at the repository root), CARGO_TARGET_DIR (as usual).
 # Exit codes: 0 done, non-zero the failing step's code.
@@ -26,7 +26,8 @@ WORK="${WORK:-$ROOT/target/vitastar-train}"
 DATA="$WORK/data"
 RUNS="$WORK/runs"
 PY="$("$ROOT/scripts/install-train.sh" | tail -n1)"
-mkdir -p "$DATA" "$RUNS" "$ROOT/models/eval"
+EVAL="$ROOT/training/eval"
+mkdir -p "$DATA" "$RUNS" "$EVAL"
 
 echo "== datasets -> $DATA"
 (cd "$ROOT" && cargo run --release -q -p vitastar-datagen -- --out "$DATA")
@@ -35,7 +36,7 @@ echo "== datasets -> $DATA"
 # term over the map and ellipse channels) and 48-dimensional tokens with 3 heads.
 VIT_CONFIG='{"stem": 8, "dim": 48, "heads": 3, "fuse": "depthwise", "pixel_channels": [0, 3]}'
 echo "== training ($MINUTES min each, in parallel) -> $RUNS"
-cd "$ROOT/models"
+cd "$ROOT/training"
 "$PY" -m vitastar_train.train --kind vit --data "$DATA" --out "$RUNS/vit" --minutes "$MINUTES" --val-every 180 --lr 5e-4 --schedule cosine \
   --loss excess --config "$VIT_CONFIG" \
   >"$RUNS/vit.log" 2>&1 &
@@ -54,18 +55,18 @@ done
 
 echo "== evaluation (test split)"
 "$PY" -m vitastar_train.evaluate --data "$DATA" --split test --model "cnn=$ROOT/models/cnn.onnx" \
-  --model "vit=$ROOT/models/vit.onnx" --model wastar=const:0.5 --max-maps-per-size 128:10,256:5 --out "$ROOT/models/eval/test_metrics.json" | tee "$ROOT/models/eval/test_metrics.txt"
+  --model "vit=$ROOT/models/vit.onnx" --model wastar=const:0.5 --max-maps-per-size 128:10,256:5 --out "$EVAL/test_metrics.json" | tee "$EVAL/test_metrics.txt"
 # ... and with the training searches' alpha 0.5 on every size (the planners' auto takes 0.2 on
 # maps up to 112 cells a side).
 "$PY" -m vitastar_train.evaluate --data "$DATA" --split test --model "cnn=$ROOT/models/cnn.onnx" \
   --model "vit=$ROOT/models/vit.onnx" --model wastar=const:0.5 --max-maps-per-size 128:10,256:5 --alpha 0.5 \
-  --out "$ROOT/models/eval/test_metrics_alpha0.5.json" | tee "$ROOT/models/eval/test_metrics_alpha0.5.txt"
+  --out "$EVAL/test_metrics_alpha0.5.json" | tee "$EVAL/test_metrics_alpha0.5.txt"
 
 echo "== oracles (the training target itself as guidance, exact and blurred; test split)"
 "$PY" -m vitastar_train.evaluate --data "$DATA" --split test --model wastar=const:0.5 --model oracle=oracle:0.1 \
   --model band=oracle-band:0.1 --model ranked=oracle-band:0.1,0.55 --model excess=oracle-excess:0.5 \
   --max-maps-per-size 128:10,256:5 --alpha 0.5 \
-  --out "$ROOT/models/eval/oracle_test.json" | tee "$ROOT/models/eval/oracle_test.txt"
+  --out "$EVAL/oracle_test.json" | tee "$EVAL/oracle_test.txt"
 
 echo "== training speed"
-"$PY" -m vitastar_train.bench_speed --data "$DATA" --out "$ROOT/models/eval/speed.json" | tee "$ROOT/models/eval/speed.txt"
+"$PY" "$ROOT/bench/training_speed.py" --data "$DATA" --out "$EVAL/speed.json" | tee "$EVAL/speed.txt"

@@ -1,6 +1,9 @@
 """Training speed: the fast search (Rust, closed-form gradient) vs the plain-autograd Neural A*.
 
-    python -m vitastar_train.bench_speed --data data [--sizes 32,64] [--batch 32] [--out speed.json]
+    $PY bench/training_speed.py --data data [--sizes 32,64] [--batch 32] [--out speed.json]
+
+$PY is the training environment's python (scripts/install-train.sh prints it); the training
+package is imported from training/ beside this folder.
 
 For each map size and method, one child process (so that its peak RSS is its own) trains the
 ViT for a few iterations on batches of generated training problems (loss, search cap 0.25·H·W,
@@ -25,13 +28,16 @@ from pathlib import Path
 import numpy as np
 import torch
 
+TRAINING = Path(__file__).resolve().parents[1] / "training"
+
 
 def child(args) -> dict:
-    from .data import load_split
-    from .features import build_batch
-    from .models import build_model
-    from .reference import neural_astar
-    from .search import default_tau, guided_search
+    sys.path.insert(0, str(TRAINING))
+    from vitastar_train.data import load_split
+    from vitastar_train.features import build_batch
+    from vitastar_train.models import build_model
+    from vitastar_train.reference import neural_astar
+    from vitastar_train.search import default_tau, guided_search
 
     torch.set_num_threads(1)
     torch.manual_seed(0)
@@ -102,10 +108,10 @@ def main(argv=None) -> int:
     rows = []
     for size in [int(s) for s in args.sizes.split(",")]:
         for method, iters in (("fast", args.iters_fast), ("reference", args.iters_reference)):
-            cmd = [sys.executable, "-m", "vitastar_train.bench_speed", "--data", str(args.data), "--child", method,
+            cmd = [sys.executable, __file__, "--data", str(args.data), "--child", method,
                    "--size", str(size), "--iters", str(iters), "--batch", str(args.batch),
                    "--epoch-problems", str(args.epoch_problems)]
-            p = subprocess.run(cmd, capture_output=True, text=True, cwd=Path(__file__).resolve().parents[1])
+            p = subprocess.run(cmd, capture_output=True, text=True)
             if p.returncode != 0:
                 print(p.stderr, file=sys.stderr)
                 return 1

@@ -3,6 +3,6 @@ from pathlib import Path
 
 import torch
 
-# The package lives in models/ (run pytest from anywhere).
+# The package lives in training/ (run pytest from anywhere).
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 torch.set_num_threads(1)
