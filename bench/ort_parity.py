@@ -52,7 +52,8 @@ def main():
             times.append((time.perf_counter() - t) * 1e3)
         np.ascontiguousarray(y, dtype="<f4").tofile(os.path.join(a.dir, f"ort_{item['name']}.f32"))
         results[item["name"]] = {"ms": times, "shape": list(y.shape)}
-    json.dump({"onnxruntime": ort.__version__, "threads": a.threads, "load_ms": load_ms, "results": results}, sys.stdout)
+    report = {"onnxruntime": ort.__version__, "threads": a.threads, "load_ms": load_ms, "results": results}
+    json.dump(report, sys.stdout)
     print()
 
 

@@ -5,6 +5,7 @@
 #   - a virtual environment that sees those system packages (--system-site-packages) and adds
 #     onnx, onnxruntime and maturin from PyPI (numpy pinned to the system's 1.x so Debian's
 #     torch keeps working),
+#   - ruff, the Python linter scripts/test.sh runs (pinned: a new release may add findings),
 #   - the PyO3 extension `vitastar_search` (training/pyext), built from the project's own search
 #     code and installed into that environment.
 #
@@ -60,6 +61,12 @@ if ! "$PY" -c 'import onnx, onnxruntime, maturin, pytest, torch, numpy' >/dev/nu
   rm -f "$CONSTRAINTS"
 fi
 "$PY" -c 'import onnx, onnxruntime, maturin, pytest, torch, numpy' || { log "a python module is missing"; exit 1; }
+RUFF_VERSION=0.17.7
+if [ "$("$PY" -m ruff --version 2>/dev/null || true)" != "ruff $RUFF_VERSION" ]; then
+  log "pip installing ruff $RUFF_VERSION"
+  "$PY" -m pip install -q --disable-pip-version-check "ruff==$RUFF_VERSION" >&2
+fi
+"$PY" -m ruff --version >/dev/null || { log "ruff does not run"; exit 1; }
 
 # 3. The PyO3 extension, rebuilt when its sources or the core search changed.
 STAMP_SRC="$( { cat "$ROOT"/training/pyext/Cargo.toml "$ROOT"/training/pyext/Cargo.lock "$ROOT"/training/pyext/src/*.rs \

@@ -38,6 +38,8 @@ fi
 cargo build --workspace --all-targets --locked
 step "test: Rust workspace"
 cargo test --workspace --locked -- --test-threads=2
+step "lint: Python (ruff, ruff.toml)"
+"$PY" -m ruff check .
 step "test: Python (training code, reference search, export)"
 VITASTAR_PYTHON="$PY" "$PY" -m pytest -q training/tests
 step "all tests passed"

@@ -43,7 +43,7 @@ class MockMoveBase:
         gid = self.server.current_goal.get_goal_id().id
         t = goal.target_pose
         p = t.pose.position
-        say('GOAL', gid, '%.6f' % p.x, '%.6f' % p.y, '%.6f' % yaw_of(t.pose.orientation), t.header.frame_id or '-')
+        say('GOAL', gid, f'{p.x:.6f}', f'{p.y:.6f}', f'{yaw_of(t.pose.orientation):.6f}', t.header.frame_id or '-')
         if self.abort_left > 0:
             self.abort_left -= 1
             rospy.sleep(0.1)

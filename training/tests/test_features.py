@@ -10,7 +10,8 @@ from vitastar_train.features import SPECS, build_input
 @pytest.mark.parametrize("spec", sorted(SPECS))
 # The last two are large enough for the Rust side to fill the geometric channels on two threads
 # (one with an odd number of rows).
-@pytest.mark.parametrize("h,w,multiple", [(5, 7, 1), (32, 32, 128), (33, 70, 16), (100, 64, 128), (300, 260, 64), (257, 300, 1)])
+@pytest.mark.parametrize("h,w,multiple",
+                         [(5, 7, 1), (32, 32, 128), (33, 70, 16), (100, 64, 128), (300, 260, 64), (257, 300, 1)])
 def test_python_features_equal_rust(spec, h, w, multiple):
     rng = np.random.default_rng(h * 1000 + w)
     for _ in range(3):

@@ -61,7 +61,8 @@ def test_gradient_for_an_arbitrary_upstream_equals_reference():
 
     def surrogate(cv):
         cv = cv.clone().requires_grad_(True)
-        closed, _, _ = neural_astar(cv, torch.from_numpy(free).bool(), torch.from_numpy(starts), torch.from_numpy(goals))
+        free_t = torch.from_numpy(free).bool()
+        closed, _, _ = neural_astar(cv, free_t, torch.from_numpy(starts), torch.from_numpy(goals))
         (closed * u).sum().backward()
         return cv.grad
 

@@ -16,7 +16,7 @@ MODELS = Path(__file__).resolve().parents[2] / "models"
 
 def test_sha256sums_match():
     lines = (MODELS / "SHA256SUMS").read_text().split("\n")
-    entries = [l.split() for l in lines if l.strip()]
+    entries = [line.split() for line in lines if line.strip()]
     assert {name for _, name in entries} >= {"vit.onnx", "cnn.onnx", "vit.json", "cnn.json"}
     for digest, name in entries:
         assert hashlib.sha256((MODELS / name).read_bytes()).hexdigest() == digest, name

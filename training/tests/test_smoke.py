@@ -58,18 +58,20 @@ def test_train_export_check(tiny_data, tmp_path, kind):
     assert first["baseline"] is True and first["step"] == 0 and first["val"]["problems"] > 0
     assert summary["initial_val_hmean"] == first["val"]["hmean"]
     assert 0.0 <= summary["best_val_hmean"] <= 100.0
-    log = [json.loads(l) for l in (run_dir / "log.jsonl").read_text().splitlines()]
+    log = [json.loads(line) for line in (run_dir / "log.jsonl").read_text().splitlines()]
     assert np.isfinite(log[-1]["loss"]) and log[-1]["val"]["problems"] > 0
 
     # Training changed the weights (same seed, same initialisation).
     model, ck = load_checkpoint(run_dir / "best.pt")
     torch.manual_seed(5)
     init = build_model(kind, **ck["config"])
-    changed = [k for k, v in init.state_dict().items() if v.dtype.is_floating_point and not torch.equal(v, ck["state_dict"][k])]
+    changed = [k for k, v in init.state_dict().items()
+               if v.dtype.is_floating_point and not torch.equal(v, ck["state_dict"][k])]
     assert changed, "no parameter moved after 4 steps"
 
     onnx_path = tmp_path / f"{kind}.onnx"
-    run(["vitastar_train.export", "--checkpoint", str(run_dir / "best.pt"), "--out", str(onnx_path), "--tolerance", "1e-4"])
+    run(["vitastar_train.export", "--checkpoint", str(run_dir / "best.pt"), "--out", str(onnx_path),
+         "--tolerance", "1e-4"])
     manifest = json.loads(onnx_path.with_suffix(".json").read_text())
     assert manifest["sha256"] == sha256_of(onnx_path)
     assert manifest["trained"] is True and manifest["onnxruntime_max_abs_diff"] <= 1e-4
@@ -122,7 +124,7 @@ def test_train_loss_options_train(tiny_data, tmp_path, extra):
     summary = json.loads((run_dir / "summary.json").read_text())
     assert summary["steps"] == 3
     assert summary["args"]["loss"] == (extra[1] if extra[0] == "--loss" else "search")
-    log = [json.loads(l) for l in (run_dir / "log.jsonl").read_text().splitlines()]
+    log = [json.loads(line) for line in (run_dir / "log.jsonl").read_text().splitlines()]
     assert np.isfinite(log[-1]["loss"]) and log[-1]["loss"] > 0
     _, ck = load_checkpoint(run_dir / "best.pt")
     torch.manual_seed(5)
@@ -135,10 +137,10 @@ def test_cosine_schedule_decays_over_the_budget(tiny_data, tmp_path):
     lrs = {}
     for schedule in ("constant", "cosine"):
         run_dir = tmp_path / schedule
-        run(["vitastar_train.train", "--kind", "cnn", "--data", str(tiny_data), "--out", str(run_dir), "--minutes", "0.08",
-             "--sizes", "32", "--batch", "32:6", "--val-every", "1e9", "--val-maps", "2", "--lr", "1e-3",
-             "--schedule", schedule])
-        log = [json.loads(l) for l in (run_dir / "log.jsonl").read_text().splitlines()]
+        run(["vitastar_train.train", "--kind", "cnn", "--data", str(tiny_data), "--out", str(run_dir),
+             "--minutes", "0.08", "--sizes", "32", "--batch", "32:6", "--val-every", "1e9", "--val-maps", "2",
+             "--lr", "1e-3", "--schedule", schedule])
+        log = [json.loads(line) for line in (run_dir / "log.jsonl").read_text().splitlines()]
         lrs[schedule] = log[-1]["lr"]
     # The last record is written after the budget ran out: the cosine has reached (nearly) 0.
     assert lrs["constant"] == 1e-3
@@ -197,7 +199,8 @@ def test_evaluate_takes_the_planners_alpha_by_map_size(tiny_data, tmp_path):
 def test_evaluate_path_oracle_is_optimal_with_fewer_expansions(tiny_data, tmp_path):
     out = tmp_path / "eval.json"
     run(["vitastar_train.evaluate", "--data", str(tiny_data), "--split", "val", "--model", "oracle=oracle:0.1",
-         "--model", "band=oracle-band:0.1", "--model", "excess=oracle-excess:0.5", "--model", "blurred=oracle-excess-blur:0.5,3",
+         "--model", "band=oracle-band:0.1", "--model", "excess=oracle-excess:0.5",
+         "--model", "blurred=oracle-excess-blur:0.5,3",
          "--threads", "1", "--alpha", "0.5", "--out", str(out)])
     g = json.loads(out.read_text())["groups"]["all_032"]
     # The blurred oracle still reaches every goal, never with a path better than optimal.
@@ -218,5 +221,6 @@ def test_evaluate_path_oracle_is_optimal_with_fewer_expansions(tiny_data, tmp_pa
                         "--model", "bad=oracle-excess:-1"], cwd=TRAINING, capture_output=True, text=True, timeout=600)
     assert p.returncode != 0 and "the excess oracle's length scale must be positive, got -1.0" in p.stderr
     p = subprocess.run([sys.executable, "-m", "vitastar_train.evaluate", "--data", str(tiny_data), "--split", "val",
-                        "--model", "bad=oracle-excess-blur:0.5,2"], cwd=TRAINING, capture_output=True, text=True, timeout=600)
+                        "--model", "bad=oracle-excess-blur:0.5,2"], cwd=TRAINING, capture_output=True, text=True,
+                       timeout=600)
     assert p.returncode != 0 and "the excess oracle's blur must be an odd number of cells, got 2" in p.stderr

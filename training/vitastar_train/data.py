@@ -44,7 +44,7 @@ class Bucket:
     def __len__(self) -> int:
         return len(self.free)
 
-    def take(self, idx: np.ndarray) -> "Bucket":
+    def take(self, idx: np.ndarray) -> Bucket:
         return Bucket(
             self.size,
             self.free[idx],
@@ -67,7 +67,9 @@ def list_files(data_dir: Path, split: str):
     return out
 
 
-def load_split(data_dir: Path, split: str, sizes=None, families=None, max_maps_per_file: int | None = None) -> dict[int, Bucket]:
+def load_split(
+    data_dir: Path, split: str, sizes=None, families=None, max_maps_per_file: int | None = None
+) -> dict[int, Bucket]:
     """Buckets by size of every file of `split` (optionally only some sizes/families, and only the
     first `max_maps_per_file` maps of each file)."""
     parts: dict[int, list] = {}

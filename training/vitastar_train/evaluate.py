@@ -32,6 +32,7 @@ from pathlib import Path
 
 import numpy as np
 import torch
+
 import vitastar_search
 
 from .data import FAMILIES, MP_FAMILIES, load_split
@@ -178,10 +179,11 @@ def main(argv=None) -> int:
     ap.add_argument("--split", default="test", choices=["train", "val", "test"], help="split to score (default test)")
     ap.add_argument("--model", action="append", default=[], metavar="NAME=PATH",
                     help="a model to score (checkpoint .pt, .onnx with its .json manifest, or const:V for the "
-                         "same guidance V in (0, 1] everywhere, a weighted A*, or oracle:V for V on the ground-truth path "
-                         "and 1 elsewhere, the ceiling of the training target, or oracle-band:V[,W] for V on the path and "
-                         "W (default V) on its 8 neighbours, or oracle-excess:T for the target of train --loss excess with length "
-                         "scale T cells, or oracle-excess-blur:T,K for it blurred by a KxK box, K odd); repeatable")
+                         "same guidance V in (0, 1] everywhere, a weighted A*, or oracle:V for V on the ground-truth "
+                         "path and 1 elsewhere, the ceiling of the training target, or oracle-band:V[,W] for V on the "
+                         "path and W (default V) on its 8 neighbours, or oracle-excess:T for the target of train "
+                         "--loss excess with length scale T cells, or oracle-excess-blur:T,K for it blurred by a KxK "
+                         "box, K odd); repeatable")
     ap.add_argument("--sizes", default=None, help="only these map sizes, comma-separated (default: all)")
     ap.add_argument("--max-maps", type=int, default=None, help="only the first N maps of each file (default: all)")
     ap.add_argument("--max-maps-per-size", default="", metavar="SIZE:N,...",
@@ -194,7 +196,8 @@ def main(argv=None) -> int:
     ap.add_argument("--shorten", type=int, default=SHORTEN_WINDOW, metavar="K",
                     help="shorten every found path as the planners do at run time (lookahead K path cells, "
                          "core/src/search/shorten.rs; 0 = off); Opt, Hmean and the cost ratio are then those of the "
-                         f"shortened paths, and the search's own paths are scored beside them (default {SHORTEN_WINDOW})")
+                         "shortened paths, and the search's own paths are scored beside them "
+                         f"(default {SHORTEN_WINDOW})")
     ap.add_argument("--out", type=Path, help="write the results as JSON here")
     args = ap.parse_args(argv)
     torch.set_num_threads(1)

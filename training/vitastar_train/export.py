@@ -208,7 +208,8 @@ def main(argv=None) -> int:
                     help="model config as JSON, for untrained weights (--kind; default: the model's defaults)")
     ap.add_argument("--out", type=Path, required=True, help="output .onnx path; the manifest goes beside it (.json)")
     ap.add_argument("--seed", type=int, default=0, help="seed of untrained weights and of the check inputs (default 0)")
-    ap.add_argument("--tolerance", type=float, default=1e-4, help="largest allowed |onnxruntime − torch| (default 1e-4)")
+    ap.add_argument("--tolerance", type=float, default=1e-4,
+                    help="largest allowed |onnxruntime − torch| (default 1e-4)")
     ap.add_argument("--manifest-extra", type=Path, help="JSON object merged into the manifest (training summary)")
     args = ap.parse_args(argv)
     torch.set_num_threads(1)

@@ -25,7 +25,9 @@ def _octile(dx: np.ndarray, dy: np.ndarray) -> np.ndarray:
     return (hi - lo) + SQRT2 * lo
 
 
-def build_input(spec: str, free: np.ndarray, start: tuple[int, int], goal: tuple[int, int], multiple: int) -> np.ndarray:
+def build_input(
+    spec: str, free: np.ndarray, start: tuple[int, int], goal: tuple[int, int], multiple: int
+) -> np.ndarray:
     """(C, H', W') float32 input for a map `free` (H, W; non-zero = free), start and goal given as
     (row, col), padded at the bottom/right to multiples of `multiple`."""
     if spec not in SPECS:

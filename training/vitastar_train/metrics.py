@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 import torch
+
 import vitastar_search
 
 from .data import Bucket

@@ -185,9 +185,12 @@ class ViTGuidance(nn.Module):
         if pixel_channels is not None:
             pixel_channels = [int(c) for c in pixel_channels]
             if not pixel_channels or any(not 0 <= c < in_channels for c in pixel_channels):
-                raise ValueError(f"pixel_channels must list input channels in 0..{in_channels - 1}, got {pixel_channels}")
+                raise ValueError(
+                    f"pixel_channels must list input channels in 0..{in_channels - 1}, got {pixel_channels}"
+                )
         self.config = dict(
-            in_channels=in_channels, features=features, stem=stem, dim=dim, depth=depth, heads=heads, window=window, mlp_ratio=mlp_ratio
+            in_channels=in_channels, features=features, stem=stem, dim=dim, depth=depth, heads=heads, window=window,
+            mlp_ratio=mlp_ratio,
         )
         # Options added after the first shipped models: recorded only when they differ from the
         # defaults, so that older checkpoints keep their configs.
@@ -201,7 +204,9 @@ class ViTGuidance(nn.Module):
         self.stem = nn.Conv2d(in_channels, stem, 4, stride=4)
         self.embed = nn.Conv2d(stem, dim, 4, stride=4)
         self.pos = nn.Conv2d(dim, dim, 3, padding=1, groups=dim)
-        self.blocks = nn.ModuleList(Block(dim, heads, window, shift=(i % 2 == 1), mlp_ratio=mlp_ratio) for i in range(depth))
+        self.blocks = nn.ModuleList(
+            Block(dim, heads, window, shift=(i % 2 == 1), mlp_ratio=mlp_ratio) for i in range(depth)
+        )
         self.norm = nn.LayerNorm(dim)
         self.up1 = nn.ConvTranspose2d(dim, stem, 4, stride=4)
         # The decoder's 3x3 mixing at quarter resolution: a full convolution (`conv`), a

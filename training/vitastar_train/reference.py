@@ -135,7 +135,7 @@ def neural_astar(
         gu = g[bi, idx]
         cu = cd[bi, idx]
         ur, uc = idx // w, idx % w
-        for k, (dc, dr) in enumerate(DIRS):
+        for k in range(len(DIRS)):
             ok = expand & moves[bi, k, idx]
             if not bool(ok.any()):
                 continue

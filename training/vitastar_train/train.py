@@ -27,6 +27,7 @@ from pathlib import Path
 
 import numpy as np
 import torch
+
 import vitastar_search
 
 from .data import load_split
@@ -85,7 +86,9 @@ def quantile_loss(cost: torch.Tensor, path: torch.Tensor, free: np.ndarray, q: f
     return (pin * f).sum() / f.sum().clamp(min=1.0)
 
 
-def excess_target(free: np.ndarray, starts: np.ndarray, goals: np.ndarray, scale: float, threads: int = 1) -> torch.Tensor:
+def excess_target(
+    free: np.ndarray, starts: np.ndarray, goals: np.ndarray, scale: float, threads: int = 1
+) -> torch.Tensor:
     """The supervised target 1 - exp(-delta / scale) of every problem (B, H, W), with delta the
     excess length of the best path through a cell (``vitastar_search.excess``: 0 on every cell
     of every optimal path, in cells); 1 on blocked and unreachable cells."""
@@ -129,7 +132,8 @@ def main(argv=None) -> int:
     ap.add_argument("--size-weights", default="32:0.4,64:0.25,128:0.2,256:0.15",
                     help="probability of drawing a batch of each size (renormalised over the sizes present)")
     ap.add_argument("--batch", default="32:48,64:24,128:8,256:3", help="batch size per map size")
-    ap.add_argument("--tmax", type=float, default=0.25, help="expansion cap during training, fraction of H*W (default 0.25)")
+    ap.add_argument("--tmax", type=float, default=0.25,
+                    help="expansion cap during training, fraction of H*W (default 0.25)")
     ap.add_argument("--path-weight", type=float, default=1.0,
                     help="weight of a ground-truth path cell in the L1 loss relative to any other cell "
                          "(default 1: the paper's plain mean L1)")
