@@ -63,7 +63,19 @@ class OnnxModel:
         return torch.from_numpy(np.concatenate(outs))
 
 
-class ConstantGuidance:
+class FixedGuidance:
+    """Guidance that no network computes (a reference to score the models against): `guidance_for`
+    returns the (B, H, W) guidance of problems `idx` of bucket `b`, which `metrics.predict` uses in
+    place of a forward pass."""
+
+    def eval(self):
+        return self
+
+    def guidance_for(self, b, idx) -> np.ndarray:
+        raise NotImplementedError
+
+
+class ConstantGuidance(FixedGuidance):
     """The same guidance value on every cell: with alpha 0.5 and value c the search orders nodes
     by 0.5 c g + 0.5 h0, a weighted A* with weight 1/c on the heuristic (c = 1 is plain A*) --
     the untrained reference a learned guidance has to beat (Neural A*'s WA* row)."""
@@ -73,14 +85,11 @@ class ConstantGuidance:
             raise ValueError(f"a constant guidance must be in (0, 1], got {value}")
         self.value = value
 
-    def eval(self):
-        return self
-
     def guidance_for(self, b, idx) -> np.ndarray:
         return np.full(b.free[idx].shape, self.value)
 
 
-class PathOracle:
+class PathOracle(FixedGuidance):
     """The ground-truth path map itself as guidance: `low` on the cells of the stored optimal
     path, 1 everywhere else. Not a planner (it reads the answer): the ceiling of what a model
     trained towards the path map (the paper's loss) can reach if it learns its target exactly."""
@@ -91,9 +100,6 @@ class PathOracle:
                 raise ValueError(f"the oracle's path value must be in (0, 1], got {v}")
         self.low = low
         self.band = band
-
-    def eval(self):
-        return self
 
     def guidance_for(self, b, idx) -> np.ndarray:
         on = b.paths[idx] > 0
@@ -106,7 +112,7 @@ class PathOracle:
         return out
 
 
-class ExcessOracle:
+class ExcessOracle(FixedGuidance):
     """The excess-length target of ``train --loss excess`` as guidance: max(1 - exp(-delta / T),
     1e-3), delta = d(start, v) + d(v, goal) - d(start, goal) in cells (0 on every cell of every
     optimal path; 1 on blocked and unreachable cells). Not a planner (it reads two distance
@@ -121,9 +127,6 @@ class ExcessOracle:
             raise ValueError(f"the excess oracle's blur must be an odd number of cells, got {blur}")
         self.scale = scale
         self.blur = blur
-
-    def eval(self):
-        return self
 
     def guidance_for(self, b, idx) -> np.ndarray:
         from .train import excess_target

@@ -77,34 +77,23 @@ def _export(model: torch.nn.Module, out: Path, example_side: int | None) -> None
     side = example_side or max(m, 128 if m == 1 else m)
     side = -(-side // m) * m
     x = torch.zeros(1, model.config["in_channels"], side, side + m if m > 1 else side + 8)
-    kwargs = {}
-    if int(torch.__version__.split(".")[0]) >= 2:
-        kwargs["dynamo"] = False  # the TorchScript exporter (the default before 2.9)
+    options = dict(
+        input_names=[INPUT_NAME],
+        output_names=[OUTPUT_NAME],
+        dynamic_axes={INPUT_NAME: {2: "H", 3: "W"}, OUTPUT_NAME: {2: "H", 3: "W"}},
+        opset_version=OPSET,
+        do_constant_folding=True,
+    )
+    # The TorchScript exporter (the default before torch 2.9); a torch 2 without the `dynamo`
+    # keyword refuses it with a TypeError and has no other exporter.
+    extra = {"dynamo": False} if int(torch.__version__.split(".")[0]) >= 2 else {}
     with torch.no_grad():
         try:
-            torch.onnx.export(
-                model,
-                (x,),
-                str(out),
-                input_names=[INPUT_NAME],
-                output_names=[OUTPUT_NAME],
-                dynamic_axes={INPUT_NAME: {2: "H", 3: "W"}, OUTPUT_NAME: {2: "H", 3: "W"}},
-                opset_version=OPSET,
-                do_constant_folding=True,
-                **kwargs,
-            )
+            torch.onnx.export(model, (x,), str(out), **options, **extra)
         except TypeError:
-            kwargs.pop("dynamo", None)
-            torch.onnx.export(
-                model,
-                (x,),
-                str(out),
-                input_names=[INPUT_NAME],
-                output_names=[OUTPUT_NAME],
-                dynamic_axes={INPUT_NAME: {2: "H", 3: "W"}, OUTPUT_NAME: {2: "H", 3: "W"}},
-                opset_version=OPSET,
-                do_constant_folding=True,
-            )
+            if not extra:
+                raise
+            torch.onnx.export(model, (x,), str(out), **options)
 
 
 def random_problem(rng: np.random.Generator, h: int, w: int):

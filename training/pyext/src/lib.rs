@@ -42,6 +42,36 @@ struct Batch<'a> {
 }
 
 impl<'a> Batch<'a> {
+    /// `f(i, problem)` for every problem of the batch, on up to `threads` threads with the GIL
+    /// released; the first error, prefixed with the problem's index, becomes a `ValueError`.
+    fn each<T, F>(&self, py: Python<'_>, threads: usize, f: F) -> PyResult<Vec<T>>
+    where
+        T: Clone + Default + Send,
+        F: Fn(usize, &Problem<'a>) -> Result<T, String> + Sync,
+    {
+        let mut outs = vec![T::default(); self.b];
+        py.allow_threads(|| {
+            parallel(self.b, threads, &mut outs, |i, o| {
+                let p = self.problem(i)?;
+                *o = f(i, &p).map_err(|e| format!("problem {i}: {e}"))?;
+                Ok(())
+            })
+        })
+        .map_err(value_err)?;
+        Ok(outs)
+    }
+
+    /// One (H, W) field per problem, as a (B, H, W) array.
+    fn stack<'py, T: numpy::Element>(
+        &self,
+        py: Python<'py>,
+        fields: Vec<Vec<T>>,
+    ) -> PyResult<Bound<'py, numpy::PyArray3<T>>> {
+        let flat: Vec<T> = fields.into_iter().flatten().collect();
+        let arr = Array3::from_shape_vec((self.b, self.h, self.w), flat).map_err(value_err)?;
+        Ok(arr.into_pyarray(py))
+    }
+
     fn problem(&self, i: usize) -> Result<Problem<'a>, String> {
         let n = self.h * self.w;
         let cell = |v: &[i64], what: &str| -> Result<Cell, String> {
@@ -144,16 +174,9 @@ fn search<'py>(
     }
     let bt = batch(&free, &starts, &goals, cost.as_ref())?;
     let (b, h, w) = (bt.b, bt.h, bt.w);
-    let mut outs: Vec<Forward> = vec![Forward::default(); b];
-    py.allow_threads(|| {
-        parallel(b, threads, &mut outs, |i, o| {
-            let p = bt.problem(i)?;
-            *o = grad::forward(&p, kind, max_expansions, shorten)
-                .map_err(|e| format!("problem {i}: {e}"))?;
-            Ok(())
-        })
-    })
-    .map_err(value_err)?;
+    let outs: Vec<Forward> = bt.each(py, threads, |_, p| {
+        grad::forward(p, kind, max_expansions, shorten)
+    })?;
     let n = h * w;
     let mut closed = vec![0f32; b * n];
     let mut paths = vec![0f32; b * n];
@@ -214,22 +237,20 @@ fn guided_grad<'py>(
         )));
     }
     let up = upstream.as_slice().map_err(value_err)?;
-    let (b, h, w) = (bt.b, bt.h, bt.w);
-    let n = h * w;
-    let mut grads: Vec<Vec<f64>> = vec![Vec::new(); b];
-    py.allow_threads(|| {
-        parallel(b, threads, &mut grads, |i, g| {
-            let p = bt.problem(i)?;
-            g.resize(n, 0.0);
-            grad::straight_through_grad(&p, alpha, tau, max_expansions, &up[i * n..(i + 1) * n], g)
-                .map_err(|e| format!("problem {i}: {e}"))?;
-            Ok(())
-        })
-    })
-    .map_err(value_err)?;
-    let flat: Vec<f64> = grads.into_iter().flatten().collect();
-    let arr = Array3::from_shape_vec((b, h, w), flat).map_err(value_err)?;
-    Ok(arr.into_pyarray(py))
+    let n = bt.h * bt.w;
+    let grads = bt.each(py, threads, |i, p| {
+        let mut g = vec![0.0; n];
+        grad::straight_through_grad(
+            p,
+            alpha,
+            tau,
+            max_expansions,
+            &up[i * n..(i + 1) * n],
+            &mut g,
+        )?;
+        Ok(g)
+    })?;
+    bt.stack(py, grads)
 }
 
 /// The excess-length field of every problem (`Searcher::excess_field`): float32 (B, H, W) in
@@ -245,22 +266,13 @@ fn excess<'py>(
     threads: usize,
 ) -> PyResult<Bound<'py, numpy::PyArray3<f32>>> {
     let bt = batch(&free, &starts, &goals, None)?;
-    let (b, h, w) = (bt.b, bt.h, bt.w);
-    let mut fields: Vec<Vec<f32>> = vec![Vec::new(); b];
-    py.allow_threads(|| {
-        parallel(b, threads, &mut fields, |i, out| {
-            let p = bt.problem(i)?;
-            let grid = grad::grid_of(&p).map_err(|e| format!("problem {i}: {e}"))?;
-            *out = vitastar_core::Searcher::new(&grid)
-                .excess_field(p.start, p.goal)
-                .map_err(|e| format!("problem {i}: {e}"))?;
-            Ok(())
-        })
-    })
-    .map_err(value_err)?;
-    let flat: Vec<f32> = fields.into_iter().flatten().collect();
-    let arr = Array3::from_shape_vec((b, h, w), flat).map_err(value_err)?;
-    Ok(arr.into_pyarray(py))
+    let fields = bt.each(py, threads, |_, p| {
+        let grid = grad::grid_of(p)?;
+        vitastar_core::Searcher::new(&grid)
+            .excess_field(p.start, p.goal)
+            .map_err(|e| e.to_string())
+    })?;
+    bt.stack(py, fields)
 }
 
 /// The guidance-model input (float32, (C, H', W')) of `vitastar_core::features::build_input`
@@ -321,7 +333,10 @@ fn snap_guidance<'py>(
             i % w
         )));
     }
-    let out: Vec<f32> = values.iter().map(|&v| vitastar_core::cost::snap(v)).collect();
+    let out: Vec<f32> = values
+        .iter()
+        .map(|&v| vitastar_core::cost::snap(v))
+        .collect();
     Ok(Array3::from_shape_vec((b, h, w), out)
         .map_err(value_err)?
         .into_pyarray(py))
