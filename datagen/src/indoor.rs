@@ -28,6 +28,23 @@ impl Rect {
     fn overlaps(&self, o: &Rect) -> bool {
         self.x0 < o.x1 && o.x0 < self.x1 && self.y0 < o.y1 && o.y0 < self.y1
     }
+    /// The part before `p` across a cut: left of x = `p` for a vertical cut, above y = `p`
+    /// otherwise.
+    fn before(self, vertical: bool, p: i64) -> Rect {
+        if vertical {
+            Rect { x1: p, ..self }
+        } else {
+            Rect { y1: p, ..self }
+        }
+    }
+    /// The part from `p` on across a cut (see [`Rect::before`]).
+    fn after(self, vertical: bool, p: i64) -> Rect {
+        if vertical {
+            Rect { x0: p, ..self }
+        } else {
+            Rect { y0: p, ..self }
+        }
+    }
     fn grow(&self, d: i64) -> Rect {
         Rect {
             x0: self.x0 - d,
@@ -103,73 +120,28 @@ impl Plan<'_> {
         let len = a1 - a0;
         let cw = ((self.size as f64 * self.rng.range_f(0.05, 0.09)).round() as i64).max(2);
         let doors = 1 + (len as f64 > 0.6 * self.size as f64 && self.rng.chance(0.5)) as u32;
-        if hi - lo >= 2 * m + 2 * t + cw && self.rng.chance(0.3) {
-            // A corridor: two walls with a free strip between them.
+        let wall = |p| Wall {
+            vertical,
+            p,
+            t,
+            a0,
+            a1,
+            doors,
+        };
+        // Where the part before the cut ends and the part after it starts.
+        let (first_end, second_start) = if hi - lo >= 2 * m + 2 * t + cw && self.rng.chance(0.3) {
+            // A corridor: two walls with a free strip between them, which stays empty.
             let p = self.rng.range_i(lo + m, hi - m - 2 * t - cw);
-            self.walls.push(Wall {
-                vertical,
-                p,
-                t,
-                a0,
-                a1,
-                doors,
-            });
-            self.walls.push(Wall {
-                vertical,
-                p: p + t + cw,
-                t,
-                a0,
-                a1,
-                doors,
-            });
-            let (first, corridor, second) = if vertical {
-                (
-                    Rect { x1: p, ..r },
-                    Rect {
-                        x0: p + t,
-                        x1: p + t + cw,
-                        ..r
-                    },
-                    Rect {
-                        x0: p + 2 * t + cw,
-                        ..r
-                    },
-                )
-            } else {
-                (
-                    Rect { y1: p, ..r },
-                    Rect {
-                        y0: p + t,
-                        y1: p + t + cw,
-                        ..r
-                    },
-                    Rect {
-                        y0: p + 2 * t + cw,
-                        ..r
-                    },
-                )
-            };
-            let _ = corridor; // corridors stay empty
-            self.split(first, depth + 1);
-            self.split(second, depth + 1);
+            self.walls.push(wall(p));
+            self.walls.push(wall(p + t + cw));
+            (p, p + 2 * t + cw)
         } else {
             let p = self.rng.range_i(lo + m, hi - m - t);
-            self.walls.push(Wall {
-                vertical,
-                p,
-                t,
-                a0,
-                a1,
-                doors,
-            });
-            let (first, second) = if vertical {
-                (Rect { x1: p, ..r }, Rect { x0: p + t, ..r })
-            } else {
-                (Rect { y1: p, ..r }, Rect { y0: p + t, ..r })
-            };
-            self.split(first, depth + 1);
-            self.split(second, depth + 1);
-        }
+            self.walls.push(wall(p));
+            (p, p + t)
+        };
+        self.split(r.before(vertical, first_end), depth + 1);
+        self.split(r.after(vertical, second_start), depth + 1);
     }
 }
 

@@ -35,18 +35,6 @@ pub enum Family {
 }
 
 impl Family {
-    pub const ALL: [Family; 9] = [
-        Family::AlternatingGaps,
-        Family::BugtrapForest,
-        Family::Forest,
-        Family::GapsAndForest,
-        Family::Mazes,
-        Family::MultipleBugtraps,
-        Family::ShiftingGaps,
-        Family::SingleBugtrap,
-        Family::Indoor,
-    ];
-
     /// The eight MP classes.
     pub const MP: [Family; 8] = [
         Family::AlternatingGaps,
@@ -58,6 +46,17 @@ impl Family {
         Family::ShiftingGaps,
         Family::SingleBugtrap,
     ];
+
+    /// Every family: the MP classes, then indoor plans.
+    pub const ALL: [Family; 9] = {
+        let mut all = [Family::Indoor; 9];
+        let mut i = 0;
+        while i < Family::MP.len() {
+            all[i] = Family::MP[i];
+            i += 1;
+        }
+        all
+    };
 
     /// The name used in file names and on the command line (the MP class names).
     pub fn name(self) -> &'static str {
@@ -312,21 +311,55 @@ fn random_dir(rng: &mut Rng) -> Dir {
     *rng.pick(&[Dir::East, Dir::West, Dir::South, Dir::North])
 }
 
-fn single_bugtrap(size: u32, rng: &mut Rng) -> Canvas {
+/// How a trap near the map's centre is drawn at random: its outer width and height and the
+/// offset of its centre as fractions of the side, the chance of lips and their size.
+struct CentredTrap {
+    w: (f64, f64),
+    h: (f64, f64),
+    offset: f64,
+    lip_chance: f64,
+    lip: (f64, f64),
+}
+
+impl CentredTrap {
+    /// Width range, height range, centre offset, lip chance, lip range.
+    fn new(w: (f64, f64), h: (f64, f64), offset: f64, lip_chance: f64, lip: (f64, f64)) -> Self {
+        Self {
+            w,
+            h,
+            offset,
+            lip_chance,
+            lip,
+        }
+    }
+}
+
+/// A fresh canvas with one trap open East near its centre, drawn as `p` says.
+fn centred_bugtrap(size: u32, rng: &mut Rng, p: CentredTrap) -> Canvas {
     let s = size as i64;
     let mut c = Canvas::new(size, true);
-    let w = (s as f64 * rng.range_f(0.3, 0.6)).round() as i64;
-    let h = (s as f64 * rng.range_f(0.35, 0.65)).round() as i64;
-    let cx = s / 2 + (s as f64 * rng.range_f(-0.12, 0.12)) as i64;
-    let cy = s / 2 + (s as f64 * rng.range_f(-0.12, 0.12)) as i64;
+    let w = (s as f64 * rng.range_f(p.w.0, p.w.1)).round() as i64;
+    let h = (s as f64 * rng.range_f(p.h.0, p.h.1)).round() as i64;
+    let cx = s / 2 + (s as f64 * rng.range_f(-p.offset, p.offset)) as i64;
+    let cy = s / 2 + (s as f64 * rng.range_f(-p.offset, p.offset)) as i64;
     let t = thickness(size, rng, 0.8, 2.0);
-    let lip = if rng.chance(0.6) {
-        rng.range_f(0.1, 0.35)
-    } else {
-        0.0
-    };
+    let lip = random_lip(rng, p.lip_chance, p.lip);
     bugtrap(&mut c, cx, cy, w, h, t, Dir::East, lip);
     c
+}
+
+/// With probability `chance` a lip fraction drawn from `range`, else none (0).
+fn random_lip(rng: &mut Rng, chance: f64, range: (f64, f64)) -> f64 {
+    if rng.chance(chance) {
+        rng.range_f(range.0, range.1)
+    } else {
+        0.0
+    }
+}
+
+fn single_bugtrap(size: u32, rng: &mut Rng) -> Canvas {
+    let trap = CentredTrap::new((0.3, 0.6), (0.35, 0.65), 0.12, 0.6, (0.1, 0.35));
+    centred_bugtrap(size, rng, trap)
 }
 
 fn multiple_bugtraps(size: u32, rng: &mut Rng) -> Canvas {
@@ -357,11 +390,7 @@ fn multiple_bugtraps(size: u32, rng: &mut Rng) -> Canvas {
                 continue;
             }
             boxes.push((cx - m, cy - m, cx + m, cy + m));
-            let lip = if rng.chance(0.4) {
-                rng.range_f(0.1, 0.3)
-            } else {
-                0.0
-            };
+            let lip = random_lip(rng, 0.4, (0.1, 0.3));
             let dir = random_dir(rng);
             bugtrap(&mut c, cx, cy, w, h, t, dir, lip);
             break;
@@ -371,19 +400,8 @@ fn multiple_bugtraps(size: u32, rng: &mut Rng) -> Canvas {
 }
 
 fn bugtrap_forest(size: u32, rng: &mut Rng) -> Canvas {
-    let s = size as i64;
-    let mut c = Canvas::new(size, true);
-    let w = (s as f64 * rng.range_f(0.3, 0.55)).round() as i64;
-    let h = (s as f64 * rng.range_f(0.3, 0.6)).round() as i64;
-    let cx = s / 2 + (s as f64 * rng.range_f(-0.15, 0.15)) as i64;
-    let cy = s / 2 + (s as f64 * rng.range_f(-0.15, 0.15)) as i64;
-    let t = thickness(size, rng, 0.8, 2.0);
-    let lip = if rng.chance(0.4) {
-        rng.range_f(0.1, 0.3)
-    } else {
-        0.0
-    };
-    bugtrap(&mut c, cx, cy, w, h, t, Dir::East, lip);
+    let trap = CentredTrap::new((0.3, 0.55), (0.3, 0.6), 0.15, 0.4, (0.1, 0.3));
+    let mut c = centred_bugtrap(size, rng, trap);
     let d = rng.range_f(0.08, 0.2);
     forest(&mut c, rng, d);
     c

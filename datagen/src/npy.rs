@@ -74,35 +74,27 @@ impl Array {
     }
 
     pub fn from_i32(shape: Vec<usize>, v: &[i32]) -> Self {
-        Self::checked(
-            Dtype::I32,
-            shape,
-            v.iter().flat_map(|x| x.to_le_bytes()).collect(),
-        )
+        Self::from_elements(shape, v)
     }
 
     pub fn from_u64(shape: Vec<usize>, v: &[u64]) -> Self {
-        Self::checked(
-            Dtype::U64,
-            shape,
-            v.iter().flat_map(|x| x.to_le_bytes()).collect(),
-        )
+        Self::from_elements(shape, v)
     }
 
     pub fn from_f32(shape: Vec<usize>, v: &[f32]) -> Self {
-        Self::checked(
-            Dtype::F32,
-            shape,
-            v.iter().flat_map(|x| x.to_le_bytes()).collect(),
-        )
+        Self::from_elements(shape, v)
     }
 
     pub fn from_f64(shape: Vec<usize>, v: &[f64]) -> Self {
-        Self::checked(
-            Dtype::F64,
-            shape,
-            v.iter().flat_map(|x| x.to_le_bytes()).collect(),
-        )
+        Self::from_elements(shape, v)
+    }
+
+    fn from_elements<T: Element>(shape: Vec<usize>, v: &[T]) -> Self {
+        let mut data = Vec::with_capacity(v.len() * T::DTYPE.size());
+        for &x in v {
+            x.put(&mut data);
+        }
+        Self::checked(T::DTYPE, shape, data)
     }
 
     /// Number of elements.
@@ -130,41 +122,55 @@ impl Array {
     }
 
     pub fn to_i32(&self) -> Result<Vec<i32>, DataError> {
-        self.expect(Dtype::I32)?;
-        Ok(self
-            .data
-            .chunks_exact(4)
-            .map(|c| i32::from_le_bytes(c.try_into().unwrap()))
-            .collect())
+        self.elements()
     }
 
     pub fn to_u64(&self) -> Result<Vec<u64>, DataError> {
-        self.expect(Dtype::U64)?;
-        Ok(self
-            .data
-            .chunks_exact(8)
-            .map(|c| u64::from_le_bytes(c.try_into().unwrap()))
-            .collect())
+        self.elements()
     }
 
     pub fn to_f32(&self) -> Result<Vec<f32>, DataError> {
-        self.expect(Dtype::F32)?;
-        Ok(self
-            .data
-            .chunks_exact(4)
-            .map(|c| f32::from_le_bytes(c.try_into().unwrap()))
-            .collect())
+        self.elements()
     }
 
     pub fn to_f64(&self) -> Result<Vec<f64>, DataError> {
-        self.expect(Dtype::F64)?;
+        self.elements()
+    }
+
+    fn elements<T: Element>(&self) -> Result<Vec<T>, DataError> {
+        self.expect(T::DTYPE)?;
         Ok(self
             .data
-            .chunks_exact(8)
-            .map(|c| f64::from_le_bytes(c.try_into().unwrap()))
+            .chunks_exact(T::DTYPE.size())
+            .map(T::get)
             .collect())
     }
 }
+
+/// A multi-byte element type of the arrays, stored little-endian.
+trait Element: Copy {
+    const DTYPE: Dtype;
+    /// Appends the element's little-endian bytes.
+    fn put(self, out: &mut Vec<u8>);
+    /// Reads an element from exactly its size of little-endian bytes.
+    fn get(bytes: &[u8]) -> Self;
+}
+
+macro_rules! element {
+    ($($t:ty => $dtype:expr),*) => {$(
+        impl Element for $t {
+            const DTYPE: Dtype = $dtype;
+            fn put(self, out: &mut Vec<u8>) {
+                out.extend_from_slice(&self.to_le_bytes());
+            }
+            fn get(bytes: &[u8]) -> Self {
+                <$t>::from_le_bytes(bytes.try_into().unwrap())
+            }
+        }
+    )*};
+}
+
+element!(i32 => Dtype::I32, u64 => Dtype::U64, f32 => Dtype::F32, f64 => Dtype::F64);
 
 const MAGIC: &[u8; 6] = b"\x93NUMPY";
 

@@ -5,7 +5,8 @@ use std::collections::HashSet;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-use vitastar_core::search::{self, Mode, SearchParams};
+use vitastar_core::geometry;
+use vitastar_core::search::{self, Mode, SearchParams, Searcher};
 use vitastar_core::{Cell, Grid};
 use vitastar_datagen::dataset::{self, MapRecord, SetSpec, Split};
 use vitastar_datagen::npz::{self, Compression};
@@ -129,7 +130,7 @@ fn check_records(s: &SetSpec, records: &[MapRecord]) {
             }
         }
         let goal = rec.problems[0].goal;
-        let field = problems::distance_field(grid.free_cells(), size, size, grid.index(goal));
+        let field = problems::distance_field(&Searcher::new(grid), goal).unwrap();
         let dmax = field
             .iter()
             .copied()
@@ -172,8 +173,8 @@ fn check_records(s: &SetSpec, records: &[MapRecord]) {
             search::validate_path(grid, &p.path, p.start, p.goal).unwrap();
             assert!((search::path_cost(grid.width, &p.path) - p.opt_dist).abs() < 1e-9);
             assert_eq!(
-                problems::step_counts(grid.width, &p.path),
-                (p.straight, p.diagonal)
+                geometry::path_steps(grid.width, &p.path),
+                (p.straight.into(), p.diagonal.into())
             );
             let a = search::search(grid, p.start, p.goal, Mode::AStar, &SearchParams::default())
                 .unwrap();
@@ -204,38 +205,6 @@ fn larger_maps_are_valid() {
     }
     let s = spec(Family::Indoor, 256, Split::Train, 1);
     check_records(&s, &dataset::generate_set(&s, 2).unwrap());
-}
-
-#[test]
-fn distance_field_matches_core_dijkstra_everywhere() {
-    let r = dataset::generate_map(&spec(Family::GapsAndForest, 32, Split::Val, 1), 0).unwrap();
-    let g = &r.grid;
-    let goal = r.problems[0].goal;
-    let field = problems::distance_field(g.free_cells(), 32, 32, g.index(goal));
-    let mut checked = 0;
-    for (i, &fi) in field.iter().enumerate() {
-        let c = g.cell(i);
-        if !g.is_free(c) {
-            assert!(fi.is_infinite());
-            continue;
-        }
-        let out = search::search(g, c, goal, Mode::Dijkstra, &SearchParams::default()).unwrap();
-        if out.found {
-            assert!(
-                (out.cost - field[i]).abs() < 1e-9,
-                "cell {c}: {} vs {}",
-                out.cost,
-                field[i]
-            );
-            checked += 1;
-        } else {
-            assert!(
-                field[i].is_infinite(),
-                "cell {c} unreachable for the search but not for the field"
-            );
-        }
-    }
-    assert!(checked > 400);
 }
 
 #[test]
@@ -404,28 +373,27 @@ fn bin() -> Command {
     Command::new(env!("CARGO_BIN_EXE_vitastar-datagen"))
 }
 
-#[test]
-fn cli_writes_the_files_and_manifest() {
-    let dir = tmpdir("cli");
+/// Runs `vitastar-datagen --out DIR --sizes 32 --counts 32=3/1/2 EXTRA`; checks it succeeded.
+fn generate_32(dir: &Path, extra: &[&str]) -> std::process::Output {
     let out = bin()
-        .args([
-            "--out",
-            dir.to_str().unwrap(),
-            "--sizes",
-            "32",
-            "--counts",
-            "32=3/1/2",
-            "--families",
-            "forest,indoor",
-            "--preview",
-        ])
+        .arg("--out")
+        .arg(dir)
+        .args(["--sizes", "32", "--counts", "32=3/1/2"])
+        .args(extra)
         .output()
         .unwrap();
     assert!(
         out.status.success(),
-        "{}",
+        "{extra:?}: {}",
         String::from_utf8_lossy(&out.stderr)
     );
+    out
+}
+
+#[test]
+fn cli_writes_the_files_and_manifest() {
+    let dir = tmpdir("cli");
+    let out = generate_32(&dir, &["--families", "forest,indoor", "--preview"]);
     let stdout = String::from_utf8_lossy(&out.stdout);
     let mut files: Vec<String> = std::fs::read_dir(&dir)
         .unwrap()
@@ -464,24 +432,15 @@ fn cli_writes_the_files_and_manifest() {
     assert_eq!(test["problems"], 2 * 15);
     // Same command again: byte-identical files.
     let first = std::fs::read(dir.join("indoor_032_train.npz")).unwrap();
-    let out2 = bin()
-        .args([
-            "--out",
-            dir.to_str().unwrap(),
-            "--sizes",
-            "32",
-            "--counts",
-            "32=3/1/2",
-            "--families",
-            "indoor",
-            "--splits",
-            "train",
-            "--threads",
-            "1",
-        ])
-        .output()
-        .unwrap();
-    assert!(out2.status.success());
+    let args = [
+        "--families",
+        "indoor",
+        "--splits",
+        "train",
+        "--threads",
+        "1",
+    ];
+    generate_32(&dir, &args);
     assert_eq!(
         std::fs::read(dir.join("indoor_032_train.npz")).unwrap(),
         first
