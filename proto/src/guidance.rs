@@ -58,8 +58,21 @@ impl Message for GuidanceRequest {
 /// on the cost grid of `vitastar_core::cost` (k in 1..=65535; value = k × the f32 nearest to
 /// 1/65535, computed in f32) in a little-endian u16 (`cost.len() == 2 * width * height`). Models return values on that grid,
 /// so the values decoded are bit for bit the values computed.
+pub type GuidanceReply = GuidanceReplyOf<Vec<u8>>;
+
+/// A [`GuidanceReply`] read in place: `cost` is a slice of the received payload, so a reply of
+/// several MB is unpacked into values with no copy of its bytes first. Decode it with
+/// [`GuidanceReplyRef::decode`] (the same strict checks as [`crate::decode`]).
+pub type GuidanceReplyRef<'a> = GuidanceReplyOf<&'a [u8]>;
+
+/// The fields of a guidance reply, with its cost bytes held as `B`: owned ([`GuidanceReply`])
+/// or borrowed from the payload ([`GuidanceReplyRef`]). Both encode and decode alike.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct GuidanceReply {
+#[serde(bound(
+    serialize = "B: serde_bytes::Serialize",
+    deserialize = "B: serde_bytes::Deserialize<'de>"
+))]
+pub struct GuidanceReplyOf<B> {
     pub version: u16,
     pub map_id: String,
     pub map_revision: u64,
@@ -68,9 +81,22 @@ pub struct GuidanceReply {
     pub width: u32,
     pub height: u32,
     #[serde(with = "serde_bytes")]
-    pub cost: Vec<u8>,
+    pub cost: B,
     /// Time spent in the model, milliseconds.
     pub inference_ms: f64,
+}
+
+impl<B: AsRef<[u8]>> GuidanceReplyOf<B> {
+    /// Unpacks the cost bytes; fails when the length is not `2 * width * height` or a step is 0.
+    pub fn values(&self) -> Result<Vec<f32>, crate::ErrorReply> {
+        unpack(self.cost.as_ref(), self.width, self.height)
+    }
+
+    /// The cost-grid steps (what `vitastar_core::Mode::GuidedSteps` searches on); fails as
+    /// [`Self::values`] does.
+    pub fn steps(&self) -> Result<Vec<u16>, crate::ErrorReply> {
+        unpack_steps(self.cost.as_ref(), self.width, self.height)
+    }
 }
 
 impl GuidanceReply {
@@ -94,17 +120,6 @@ impl GuidanceReply {
         out
     }
 
-    /// Unpacks the cost bytes; fails when the length is not `2 * width * height` or a step is 0.
-    pub fn values(&self) -> Result<Vec<f32>, crate::ErrorReply> {
-        unpack(&self.cost, self.width, self.height)
-    }
-
-    /// The cost-grid steps (what `vitastar_core::Mode::GuidedSteps` searches on); fails as
-    /// [`Self::values`] does.
-    pub fn steps(&self) -> Result<Vec<u16>, crate::ErrorReply> {
-        unpack_steps(&self.cost, self.width, self.height)
-    }
-
     /// A reply carrying `steps`, the guidance as cost-grid steps (e.g. straight from
     /// `GuidanceModel::infer_steps_with_stats`): the bytes are the steps' little-endian
     /// form, with no conversion of values.
@@ -125,17 +140,19 @@ impl GuidanceReply {
                 .to_vec();
         #[cfg(not(target_endian = "little"))]
         let cost = steps.iter().flat_map(|k| k.to_le_bytes()).collect();
-        Self::with_cost(
+        let no_values = Self::new(
             map_id,
             map_revision,
             model,
             width,
             height,
-            cost,
+            &[],
             inference_ms,
-        )
+        );
+        Self { cost, ..no_values }
     }
 
+    /// A reply carrying `values`, packed as [`Self::pack`] packs them.
     pub fn new(
         map_id: impl Into<String>,
         map_revision: u64,
@@ -145,28 +162,6 @@ impl GuidanceReply {
         values: &[f32],
         inference_ms: f64,
     ) -> Self {
-        let cost = Self::pack(values);
-        Self::with_cost(
-            map_id,
-            map_revision,
-            model,
-            width,
-            height,
-            cost,
-            inference_ms,
-        )
-    }
-
-    /// The reply with the cost bytes already in wire form.
-    fn with_cost(
-        map_id: impl Into<String>,
-        map_revision: u64,
-        model: impl Into<String>,
-        width: u32,
-        height: u32,
-        cost: Vec<u8>,
-        inference_ms: f64,
-    ) -> Self {
         Self {
             version: PROTOCOL_VERSION,
             map_id: map_id.into(),
@@ -174,7 +169,7 @@ impl GuidanceReply {
             model: model.into(),
             width,
             height,
-            cost,
+            cost: Self::pack(values),
             inference_ms,
         }
     }
@@ -188,36 +183,10 @@ impl Message for GuidanceReply {
     }
 }
 
-/// A [`GuidanceReply`] read in place: `cost` is a slice of the received payload, so a reply of
-/// several MB is unpacked into values with no copy of its bytes first. Decode it with
-/// [`GuidanceReplyRef::decode`] (the same strict checks as [`crate::decode`]).
-#[derive(Clone, Debug, PartialEq, Deserialize)]
-pub struct GuidanceReplyRef<'a> {
-    pub version: u16,
-    pub map_id: String,
-    pub map_revision: u64,
-    pub model: String,
-    pub width: u32,
-    pub height: u32,
-    #[serde(borrow, with = "serde_bytes")]
-    pub cost: &'a [u8],
-    pub inference_ms: f64,
-}
-
 impl<'a> GuidanceReplyRef<'a> {
     /// Decodes a [`GuidanceReply`] payload without copying its cost bytes.
     pub fn decode(bytes: &'a [u8]) -> Result<Self, crate::CodecError> {
         crate::codec::decode_borrowed(bytes, GuidanceReply::NAME)
-    }
-
-    /// [`GuidanceReply::values`].
-    pub fn values(&self) -> Result<Vec<f32>, crate::ErrorReply> {
-        unpack(self.cost, self.width, self.height)
-    }
-
-    /// [`GuidanceReply::steps`].
-    pub fn steps(&self) -> Result<Vec<u16>, crate::ErrorReply> {
-        unpack_steps(self.cost, self.width, self.height)
     }
 }
 
