@@ -4,8 +4,12 @@
 //! there). The reference outputs are what PyTorch computes for the same query after the same
 //! padding and cropping.
 
+mod common;
+
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
+
+use common::{guided_search, on_cost_grid};
 
 use vitastar_core::{Cell, Grid, Mode, SearchParams, search::search};
 use vitastar_guidance::{GuidanceError, GuidanceModel, GuidanceOptions, MAX_COST, MIN_COST};
@@ -15,11 +19,7 @@ fn fixtures() -> PathBuf {
 }
 
 fn read_f32(name: &str) -> Vec<f32> {
-    let bytes = std::fs::read(fixtures().join(name)).unwrap();
-    bytes
-        .chunks_exact(4)
-        .map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]]))
-        .collect()
+    common::read_f32(&fixtures().join(name))
 }
 
 struct Case {
@@ -227,17 +227,7 @@ fn guided_search_runs_on_the_output() {
     let model = load("tiny_vit", 1).unwrap();
     let cost = model.infer(&c.grid, c.start, c.goal).unwrap();
     assert!(cost.iter().all(|&v| on_cost_grid(v)));
-    let guided = search(
-        &c.grid,
-        c.start,
-        c.goal,
-        Mode::Guided {
-            cost: &cost,
-            alpha: 0.5,
-        },
-        &SearchParams::default(),
-    )
-    .unwrap();
+    let guided = guided_search(&c.grid, c.start, c.goal, &cost);
     let exact = search(
         &c.grid,
         c.start,
@@ -475,10 +465,4 @@ fn input_tensor_equals_the_python_preprocessing() {
         );
         assert!(input.iter().filter(|&&v| v != 0.0).count() > 1000);
     }
-}
-
-/// The guidance contract: a step of the cost grid in [1/65535, 1] (`vitastar_core::cost`).
-fn on_cost_grid(v: f32) -> bool {
-    (vitastar_core::cost::MIN..=vitastar_core::cost::MAX).contains(&v)
-        && vitastar_core::cost::snap(v).to_bits() == v.to_bits()
 }

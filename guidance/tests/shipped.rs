@@ -5,12 +5,14 @@
 //! sets up (`$VITASTAR_TRAIN_VENV/bin/python`, default `~/.cache/vitastar/train-venv/bin/python`,
 //! or `$VITASTAR_PYTHON`). Without it the test fails and says how to install it.
 
+mod common;
+
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
+use common::{guided_search, on_cost_grid, read_f32};
 use vitastar_core::mapio::load_map_yaml;
-use vitastar_core::protocol::random_pairs;
-use vitastar_core::search::{Mode, SearchParams, search};
+use vitastar_core::query_pairs::random_pairs;
 use vitastar_core::{GridOptions, PlanningMap};
 use vitastar_guidance::{GuidanceModel, GuidanceOptions};
 
@@ -18,17 +20,16 @@ fn root() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("..")
 }
 
+/// `$VITASTAR_PYTHON`, else `bin/python` of `$VITASTAR_TRAIN_VENV`, else of the default venv.
 fn python() -> PathBuf {
     if let Some(p) = std::env::var_os("VITASTAR_PYTHON") {
         return PathBuf::from(p);
     }
-    let venv = std::env::var_os("VITASTAR_TRAIN_VENV")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| {
-            PathBuf::from(std::env::var_os("HOME").unwrap_or_default())
-                .join(".cache/vitastar/train-venv")
-        });
-    venv.join("bin/python")
+    match std::env::var_os("VITASTAR_TRAIN_VENV") {
+        Some(venv) => PathBuf::from(venv).join("bin/python"),
+        None => Path::new(&std::env::var_os("HOME").unwrap_or_default())
+            .join(".cache/vitastar/train-venv/bin/python"),
+    }
 }
 
 fn office01() -> PlanningMap {
@@ -50,17 +51,7 @@ fn shipped_models_run_and_guide_the_search() {
         let cost = model.infer(&map.grid, pair.start, pair.goal).unwrap();
         assert_eq!(cost.len(), 280 * 280);
         assert!(cost.iter().all(|&v| on_cost_grid(v)));
-        let out = search(
-            &map.grid,
-            pair.start,
-            pair.goal,
-            Mode::Guided {
-                cost: &cost,
-                alpha: 0.5,
-            },
-            &SearchParams::default(),
-        )
-        .unwrap();
+        let out = guided_search(&map.grid, pair.start, pair.goal, &cost);
         assert!(out.found, "{name}: guided search found no path");
     }
 }
@@ -107,11 +98,7 @@ fn shipped_models_equal_onnxruntime() {
             "onnxruntime side failed: {}",
             String::from_utf8_lossy(&out.stderr)
         );
-        let theirs: Vec<f32> = std::fs::read(d.join("ort_q.f32"))
-            .unwrap()
-            .chunks_exact(4)
-            .map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]]))
-            .collect();
+        let theirs = read_f32(&d.join("ort_q.f32"));
         let ours = model.run_padded(input, pw, ph).unwrap();
         assert_eq!(ours.len(), theirs.len());
         let diff = ours
@@ -155,23 +142,7 @@ fn shipped_vit_runs_on_large_maps() {
             cost.iter().all(|&v| on_cost_grid(v)),
             "{side}: guidance off the cost grid [1/65535, 1]"
         );
-        let out = search(
-            &grid,
-            start,
-            goal,
-            Mode::Guided {
-                cost: &cost,
-                alpha: 0.5,
-            },
-            &SearchParams::default(),
-        )
-        .unwrap();
+        let out = guided_search(&grid, start, goal, &cost);
         assert!(out.found, "{side}: no path through the gap");
     }
-}
-
-/// The guidance contract: a step of the cost grid in [1/65535, 1] (`vitastar_core::cost`).
-fn on_cost_grid(v: f32) -> bool {
-    (vitastar_core::cost::MIN..=vitastar_core::cost::MAX).contains(&v)
-        && vitastar_core::cost::snap(v).to_bits() == v.to_bits()
 }
