@@ -24,21 +24,25 @@ fn pgm_p5() -> Vec<u8> {
     b
 }
 
-fn png_bytes(
-    w: u32,
-    h: u32,
-    color: png::ColorType,
-    depth: png::BitDepth,
-    data: &[u8],
-    palette: Option<&[u8]>,
-) -> Vec<u8> {
+/// Colour types and bit depths of the test PNGs.
+type Format = (png::ColorType, png::BitDepth);
+const GREY8: Format = (png::ColorType::Grayscale, png::BitDepth::Eight);
+const GREY16: Format = (png::ColorType::Grayscale, png::BitDepth::Sixteen);
+const GREY_ALPHA8: Format = (png::ColorType::GrayscaleAlpha, png::BitDepth::Eight);
+const RGB8: Format = (png::ColorType::Rgb, png::BitDepth::Eight);
+const RGBA8: Format = (png::ColorType::Rgba, png::BitDepth::Eight);
+/// Indexed colour with the palette: index 0 black, 1 white.
+const INDEXED8: Format = (png::ColorType::Indexed, png::BitDepth::Eight);
+
+/// A `w x h` PNG of `format` holding `data`.
+fn png_bytes(w: u32, h: u32, (color, depth): Format, data: &[u8]) -> Vec<u8> {
     let mut out = Vec::new();
     {
         let mut e = png::Encoder::new(&mut out, w, h);
         e.set_color(color);
         e.set_depth(depth);
-        if let Some(p) = palette {
-            e.set_palette(p.to_vec());
+        if color == png::ColorType::Indexed {
+            e.set_palette(vec![0, 0, 0, 255, 255, 255]);
         }
         let mut wr = e.write_header().unwrap();
         wr.write_image_data(data).unwrap();
@@ -153,83 +157,29 @@ fn ascii_and_16_bit_pgm() {
 
 #[test]
 fn png_grey_rgb_alpha_palette_16bit() {
-    let grey = png_bytes(
-        3,
-        2,
-        png::ColorType::Grayscale,
-        png::BitDepth::Eight,
-        &[0, 205, 254, 100, 128, 255],
-        None,
-    );
-    assert_eq!(
-        load(&yaml(None, 0), &grey).unwrap().data,
-        vec![100, -1, 0, -1, -1, 0]
-    );
+    // The cells read with the map's YAML in `mode` (negate 0).
+    let data = |mode: Option<&str>, image: &[u8]| load(&yaml(mode, 0), image).unwrap().data;
+    let grey = png_bytes(3, 2, GREY8, &[0, 205, 254, 100, 128, 255]);
+    assert_eq!(data(None, &grey), vec![100, -1, 0, -1, -1, 0]);
     // RGB: the mean of the three channels: (0,0,255) -> 85 -> occ 0.667 -> occupied.
-    let rgb = png_bytes(
-        2,
-        1,
-        png::ColorType::Rgb,
-        png::BitDepth::Eight,
-        &[0, 0, 255, 254, 254, 254],
-        None,
-    );
-    assert_eq!(load(&yaml(None, 0), &rgb).unwrap().data, vec![100, 0]);
+    let rgb = png_bytes(2, 1, RGB8, &[0, 0, 255, 254, 254, 254]);
+    assert_eq!(data(None, &rgb), vec![100, 0]);
     // RGBA: trinary averages alpha in (ROS quirk), scale leaves it out and a fully transparent
     // pixel between the thresholds is unknown.
-    let rgba = png_bytes(
-        4,
-        1,
-        png::ColorType::Rgba,
-        png::BitDepth::Eight,
-        &[
-            255, 255, 255, 0, 128, 128, 128, 0, 128, 128, 128, 255, 0, 0, 0, 255,
-        ],
-        None,
-    );
-    assert_eq!(
-        load(&yaml(None, 0), &rgba).unwrap().data,
-        vec![-1, -1, -1, 100]
-    );
-    assert_eq!(
-        load(&yaml(Some("scale"), 0), &rgba).unwrap().data,
-        vec![0, -1, 66, 100]
-    );
-    let ga = png_bytes(
-        2,
-        1,
-        png::ColorType::GrayscaleAlpha,
-        png::BitDepth::Eight,
-        &[128, 0, 128, 255],
-        None,
-    );
-    assert_eq!(
-        load(&yaml(Some("scale"), 0), &ga).unwrap().data,
-        vec![-1, 66]
-    );
+    let pixels = [
+        255, 255, 255, 0, 128, 128, 128, 0, 128, 128, 128, 255, 0, 0, 0, 255,
+    ];
+    let rgba = png_bytes(4, 1, RGBA8, &pixels);
+    assert_eq!(data(None, &rgba), vec![-1, -1, -1, 100]);
+    assert_eq!(data(Some("scale"), &rgba), vec![0, -1, 66, 100]);
+    let ga = png_bytes(2, 1, GREY_ALPHA8, &[128, 0, 128, 255]);
+    assert_eq!(data(Some("scale"), &ga), vec![-1, 66]);
     // 16-bit grey keeps its high byte: 0x80xx -> 128.
-    let g16 = png_bytes(
-        2,
-        1,
-        png::ColorType::Grayscale,
-        png::BitDepth::Sixteen,
-        &[0x80, 0x12, 0xff, 0xff],
-        None,
-    );
-    assert_eq!(
-        load(&yaml(Some("scale"), 0), &g16).unwrap().data,
-        vec![66, 0]
-    );
+    let g16 = png_bytes(2, 1, GREY16, &[0x80, 0x12, 0xff, 0xff]);
+    assert_eq!(data(Some("scale"), &g16), vec![66, 0]);
     // Palette: index 0 black, 1 white.
-    let pal = png_bytes(
-        2,
-        1,
-        png::ColorType::Indexed,
-        png::BitDepth::Eight,
-        &[0, 1],
-        Some(&[0, 0, 0, 255, 255, 255]),
-    );
-    assert_eq!(load(&yaml(None, 0), &pal).unwrap().data, vec![100, 0]);
+    let pal = png_bytes(2, 1, INDEXED8, &[0, 1]);
+    assert_eq!(data(None, &pal), vec![100, 0]);
 }
 
 #[test]
@@ -237,14 +187,11 @@ fn unknown_cells_and_thresholding_to_a_grid() {
     let m = load(&yaml(Some("scale"), 0), &pgm_p5()).unwrap(); // [100, 1, 0, 89, 66, 0]
     let g = Grid::from_occupancy(&m, &GridOptions::default()).unwrap();
     assert_eq!(g.free_cells(), &[0, 1, 1, 0, 0, 1]);
-    let g = Grid::from_occupancy(
-        &m,
-        &GridOptions {
-            threshold: 90.0,
-            ..Default::default()
-        },
-    )
-    .unwrap();
+    let strict = GridOptions {
+        threshold: 90.0,
+        ..Default::default()
+    };
+    let g = Grid::from_occupancy(&m, &strict).unwrap();
     assert_eq!(g.free_cells(), &[0, 1, 1, 1, 1, 1]);
     let t = load(&yaml(None, 0), &pgm_p5()).unwrap(); // [100, -1, 0, -1, -1, 0]
     assert_eq!(
@@ -285,14 +232,11 @@ fn inflation_grows_obstacles_by_the_radius() {
     let mut data = vec![0i8; 121];
     data[5 * 11 + 5] = 100;
     let m = OccupancyMap::new(info, data).unwrap();
-    let g = Grid::from_occupancy(
-        &m,
-        &GridOptions {
-            inflation_radius_m: 0.2,
-            ..Default::default()
-        },
-    )
-    .unwrap();
+    let inflated = GridOptions {
+        inflation_radius_m: 0.2,
+        ..Default::default()
+    };
+    let g = Grid::from_occupancy(&m, &inflated).unwrap();
     // Cells whose centre lies within 2 cells of the obstacle's centre: 13 cells.
     assert_eq!(g.len() - g.count_free(), 13);
     assert!(
@@ -378,36 +322,15 @@ fn bad_images_are_clear_errors() {
     check(b"P2\n2 1\n10\n3 11\n", "above maxval");
     check(b"GIF89a", "expected a PGM (P5/P2) or PNG");
     check(b"", "expected a PGM");
-    let mut png = png_bytes(
-        4,
-        4,
-        png::ColorType::Grayscale,
-        png::BitDepth::Eight,
-        &[7; 16],
-        None,
-    );
+    let mut png = png_bytes(4, 4, GREY8, &[7; 16]);
     let n = png.len();
     png.truncate(n - 20);
     check(&png, "invalid image");
-    let mut png = png_bytes(
-        4,
-        4,
-        png::ColorType::Grayscale,
-        png::BitDepth::Eight,
-        &[7; 16],
-        None,
-    );
+    let mut png = png_bytes(4, 4, GREY8, &[7; 16]);
     png[40] ^= 0xff;
     assert!(load(&y, &png).is_err());
     // A PNG header claiming 10^6 x 10^6 pixels is refused from the header.
-    let mut huge = png_bytes(
-        1,
-        1,
-        png::ColorType::Grayscale,
-        png::BitDepth::Eight,
-        &[0],
-        None,
-    );
+    let mut huge = png_bytes(1, 1, GREY8, &[0]);
     huge[16..20].copy_from_slice(&1_000_000u32.to_be_bytes());
     huge[20..24].copy_from_slice(&1_000_000u32.to_be_bytes());
     let e = load(&y, &huge).unwrap_err().to_string();
