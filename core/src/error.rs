@@ -1,6 +1,6 @@
 //! Typed errors of the core library. Messages are lower-case, without a trailing period.
 
-use crate::map::Cell;
+use crate::geometry::Cell;
 
 /// Errors while reading, validating or converting a map.
 #[derive(Debug, thiserror::Error)]
@@ -29,8 +29,8 @@ pub enum MapError {
     Empty { width: u64, height: u64 },
     #[error(
         "map of {width} x {height} cells is too large (limits: {max_side} cells a side, {max_cells} cells in all)",
-        max_side = crate::map::MAX_SIDE,
-        max_cells = crate::map::MAX_CELLS
+        max_side = crate::geometry::MAX_SIDE,
+        max_cells = crate::geometry::MAX_CELLS
     )]
     TooLarge { width: u64, height: u64 },
     #[error("resolution must be a finite number of metres per cell > 0, got {0}")]
@@ -61,6 +61,21 @@ impl std::fmt::Display for Endpoint {
             Endpoint::Goal => "goal",
         })
     }
+}
+
+/// Checks that an endpoint of a query lies on a `width` × `height` map
+/// ([`PlanError::CellOutsideMap`] otherwise). [`crate::Grid::check_endpoint`] adds the free-cell
+/// check; every planner checks its ends with these two.
+pub fn check_on_map(which: Endpoint, cell: Cell, width: u32, height: u32) -> Result<(), PlanError> {
+    if cell.col >= width || cell.row >= height {
+        return Err(PlanError::CellOutsideMap {
+            which,
+            cell,
+            width,
+            height,
+        });
+    }
+    Ok(())
 }
 
 /// Errors of a planning query. The variants mirror nav2's planner failure taxonomy.

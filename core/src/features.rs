@@ -5,7 +5,7 @@
 //! height and width rounded **up** to the model's size multiple (its manifest's
 //! `size_multiple`): the map occupies rows `0..H` and columns `0..W` (top-left), and the padding is
 //! added at the bottom and on the right. The caller crops the output back to `H × W`
-//! ([`crop`]). The Python training code (`models/vitastar_train/features.py`) computes exactly the
+//! ([`crop`]). The Python training code (`training/vitastar_train/features.py`) computes exactly the
 //! same values; a test compares the two element by element.
 //!
 //! Conventions: channel-major (`data[(c * H' + row) * W' + col]`), cells in image order (row 0 at
@@ -51,6 +51,7 @@ pub mod coarse;
 
 use thiserror::Error;
 
+use crate::geometry::octile_len;
 use crate::grid::Grid;
 use crate::map::Cell;
 
@@ -156,12 +157,6 @@ impl ModelInput {
     }
 }
 
-#[inline]
-fn octile(dx: f64, dy: f64) -> f64 {
-    let (lo, hi) = if dx < dy { (dx, dy) } else { (dy, dx) };
-    (hi - lo) + std::f64::consts::SQRT_2 * lo
-}
-
 /// Builds the input of a model with feature layout `spec` and size multiple `multiple` for a
 /// search from `start` to `goal` on `grid`. Start and goal must be on the map (they may be
 /// blocked: the search reports that, not the features).
@@ -213,7 +208,7 @@ pub fn build_input(
             data[2 * plane + gi] = 1.0;
             let (sc, sr) = (start.col as f64, start.row as f64);
             let (gc, gr) = (goal.col as f64, goal.row as f64);
-            let dsg = octile((sc - gc).abs(), (sr - gr).abs());
+            let dsg = octile_len((sc - gc).abs(), (sr - gr).abs());
             let d = dsg + 1.0;
             // Per-column terms once; the per-cell expressions are exactly those of the docs (and
             // of the Python mirror), laid out as row slices so that the loop vectorises.
@@ -235,8 +230,8 @@ pub fn build_input(
                     for ((((&vc, e), x), y), q) in
                         cols.iter().zip(e).zip(x).zip(y).zip(q.iter_mut())
                     {
-                        let dvs = octile((vc - sc).abs(), dys);
-                        let dvg = octile((vc - gc).abs(), dyg);
+                        let dvs = octile_len((vc - sc).abs(), dys);
+                        let dvg = octile_len((vc - gc).abs(), dyg);
                         *e = (1.0 - (dvs + dvg - dsg) / d).max(0.0) as f32;
                         let ex = gc - vc;
                         let norm = (ex * ex + ey * ey).sqrt().max(1.0);

@@ -2,7 +2,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::error::MapError;
+use crate::error::{Endpoint, MapError, PlanError, check_on_map};
 use crate::map::{Cell, MapInfo, OccupancyMap, UNKNOWN};
 
 /// How an occupancy map becomes a binary grid.
@@ -120,6 +120,16 @@ impl Grid {
     /// True when the cell is on the grid and traversable.
     pub fn is_free(&self, cell: Cell) -> bool {
         cell.col < self.width && cell.row < self.height && self.free[self.index(cell)] != 0
+    }
+
+    /// The endpoint check of every planner: `cell` is on the grid ([`check_on_map`]) and free
+    /// ([`PlanError::Occupied`] otherwise).
+    pub fn check_endpoint(&self, which: Endpoint, cell: Cell) -> Result<(), PlanError> {
+        check_on_map(which, cell, self.width, self.height)?;
+        if !self.is_free(cell) {
+            return Err(PlanError::Occupied { which, cell });
+        }
+        Ok(())
     }
 
     /// Flat index of a cell (row-major, image order).

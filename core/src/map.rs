@@ -15,12 +15,7 @@
 use serde::{Deserialize, Serialize};
 
 use crate::error::MapError;
-
-/// Largest width or height accepted for a map, in cells. Larger maps are refused before any
-/// allocation (a header claiming 10⁶ × 10⁶ cells must not allocate a terabyte).
-pub const MAX_SIDE: u32 = 16_384;
-/// Largest number of cells accepted for a map (`width * height`): 2²⁶ ≈ 67 M cells.
-pub const MAX_CELLS: u64 = 1 << 26;
+pub use crate::geometry::{Cell, MAX_CELLS, MAX_SIDE};
 
 /// A planar pose: position in metres, heading in radians (counter-clockwise from +x).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
@@ -33,25 +28,6 @@ pub struct Pose2 {
 impl Pose2 {
     pub const fn new(x: f64, y: f64, yaw: f64) -> Self {
         Self { x, y, yaw }
-    }
-}
-
-/// A cell in image pixel coordinates (row 0 = top image row).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
-pub struct Cell {
-    pub col: u32,
-    pub row: u32,
-}
-
-impl Cell {
-    pub const fn new(col: u32, row: u32) -> Self {
-        Self { col, row }
-    }
-}
-
-impl std::fmt::Display for Cell {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        write!(f, "({}, {})", self.col, self.row)
     }
 }
 

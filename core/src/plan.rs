@@ -9,19 +9,20 @@
 //!   position when the goal was not moved by the tolerance. Each pose faces along the path: its
 //!   yaw is the direction of the segment to the next pose. The last pose keeps the requested goal
 //!   yaw. A one-cell path (start and goal in the same cell) is the goal pose alone.
-//! - The search's path is shortened ([`crate::search::shorten`], lookahead
+//! - The search's path is shortened ([`crate::path::shorten`], lookahead
 //!   [`PlanOptions::shorten_window`] path cells; 0 turns it off) before the poses are made: the
 //!   guided searches' paths lose the excess length that is local; an optimal path (A*,
-//!   Dijkstra) is left as it is. [`Plan::search_cost`] keeps the search's own length.
+//!   Dijkstra) is left as it is. [`PathPlan::search_cost`] keeps the search's own length.
 
 use std::time::Duration;
 
 use serde::{Deserialize, Serialize};
 
-use crate::error::{Endpoint, PlanError};
+use crate::error::{Endpoint, PlanError, check_on_map};
 use crate::grid::PlanningMap;
 use crate::map::{Cell, MapInfo, Pose2};
-use crate::search::shorten::{DEFAULT_WINDOW, shorten_after};
+use crate::path::orient;
+use crate::path::shorten::{DEFAULT_WINDOW, shorten_after};
 use crate::search::{Mode, NoObserver, SearchParams, Searcher};
 
 /// Options of a planning query.
@@ -51,9 +52,9 @@ impl Default for PlanOptions {
     }
 }
 
-/// A planned path.
+/// A planned path in cells and map-frame poses (the wire form is `vitastar_proto::Plan`).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct Plan {
+pub struct PathPlan {
     /// Path cells in image pixel coordinates, start first.
     pub cells: Vec<Cell>,
     /// Poses in the map frame (see the module docs for positions and headings).
@@ -104,7 +105,7 @@ pub fn plan_world(
     goal: Pose2,
     mode: Mode<'_>,
     opts: &PlanOptions,
-) -> Result<Plan, PlanError> {
+) -> Result<PathPlan, PlanError> {
     let s = locate(&map.info, Endpoint::Start, start)?;
     let g = locate(&map.info, Endpoint::Goal, goal)?;
     plan_cells(map, searcher, s, g, Some(goal), mode, opts)
@@ -121,17 +122,10 @@ pub fn plan_cells(
     goal_pose: Option<Pose2>,
     mode: Mode<'_>,
     opts: &PlanOptions,
-) -> Result<Plan, PlanError> {
+) -> Result<PathPlan, PlanError> {
     let info = &map.info;
     for (which, cell) in [(Endpoint::Start, start), (Endpoint::Goal, goal)] {
-        if !info.contains(cell) {
-            return Err(PlanError::CellOutsideMap {
-                which,
-                cell,
-                width: info.width,
-                height: info.height,
-            });
-        }
+        check_on_map(which, cell, info.width, info.height)?;
     }
     if !(opts.tolerance_m.is_finite() && opts.tolerance_m >= 0.0) {
         return Err(PlanError::BadParameter(format!(
@@ -139,12 +133,7 @@ pub fn plan_cells(
             opts.tolerance_m
         )));
     }
-    if !map.grid.is_free(start) {
-        return Err(PlanError::Occupied {
-            which: Endpoint::Start,
-            cell: start,
-        });
-    }
+    map.grid.check_endpoint(Endpoint::Start, start)?;
     let (goal_cell, snapped) = resolve_goal(map, goal, opts.tolerance_m)?;
     let params = SearchParams {
         max_expansions: opts.max_expansions,
@@ -182,7 +171,7 @@ pub fn plan_cells(
         .windows(2)
         .map(|w| ((w[1].0 - w[0].0).powi(2) + (w[1].1 - w[0].1).powi(2)).sqrt())
         .sum();
-    Ok(Plan {
+    Ok(PathPlan {
         cells,
         poses,
         cost: short.cost,
@@ -204,14 +193,7 @@ pub fn resolve_goal(
     goal: Cell,
     tolerance_m: f64,
 ) -> Result<(Cell, bool), PlanError> {
-    if !map.info.contains(goal) {
-        return Err(PlanError::CellOutsideMap {
-            which: Endpoint::Goal,
-            cell: goal,
-            width: map.info.width,
-            height: map.info.height,
-        });
-    }
+    check_on_map(Endpoint::Goal, goal, map.info.width, map.info.height)?;
     if map.grid.is_free(goal) {
         return Ok((goal, false));
     }
@@ -228,54 +210,6 @@ pub fn resolve_goal(
             cell: goal,
             tolerance_m,
         })
-}
-
-/// Headings along a sequence of positions: each pose faces the next position; the last keeps
-/// `goal_yaw` (or the heading of the last segment when `None`). Zero-length segments take the
-/// heading of the next non-zero one. Yaw is normalised to (−π, π].
-pub fn orient(positions: &[(f64, f64)], goal_yaw: Option<f64>) -> Vec<Pose2> {
-    let n = positions.len();
-    let mut yaws = vec![f64::NAN; n];
-    for i in 0..n.saturating_sub(1) {
-        let (dx, dy) = (
-            positions[i + 1].0 - positions[i].0,
-            positions[i + 1].1 - positions[i].1,
-        );
-        if dx != 0.0 || dy != 0.0 {
-            yaws[i] = dy.atan2(dx);
-        }
-    }
-    let last_seg = yaws
-        .iter()
-        .rev()
-        .copied()
-        .find(|y| !y.is_nan())
-        .unwrap_or(0.0);
-    if n > 0 {
-        yaws[n - 1] = goal_yaw.unwrap_or(last_seg);
-    }
-    for i in (0..n.saturating_sub(1)).rev() {
-        if yaws[i].is_nan() {
-            yaws[i] = yaws[i + 1];
-        }
-    }
-    positions
-        .iter()
-        .zip(yaws)
-        .map(|(&(x, y), yaw)| Pose2::new(x, y, normalize_angle(yaw)))
-        .collect()
-}
-
-/// Wraps an angle to (−π, π].
-pub fn normalize_angle(a: f64) -> f64 {
-    use std::f64::consts::PI;
-    let mut a = a % (2.0 * PI);
-    if a <= -PI {
-        a += 2.0 * PI;
-    } else if a > PI {
-        a -= 2.0 * PI;
-    }
-    a
 }
 
 #[cfg(test)]
@@ -341,7 +275,7 @@ mod tests {
         assert_eq!(on.cells.last(), Some(&g));
         assert_eq!(on.poses.len(), on.cells.len());
         let idx: Vec<u32> = on.cells.iter().map(|&c| map.grid.index(c) as u32).collect();
-        crate::search::validate_path(&map.grid, &idx, s, g).unwrap();
+        crate::path::validate_path(&map.grid, &idx, s, g).unwrap();
         // A* paths are optimal and come back as they are.
         let a = plan_cells(
             &map,

@@ -4,7 +4,7 @@
 use std::path::PathBuf;
 
 use vitastar_core::search::{Mode, NoObserver, SearchParams, Searcher, validate_path};
-use vitastar_core::{GridOptions, PlanningMap, mapio, protocol};
+use vitastar_core::{GridOptions, PlanningMap, mapio, query_pairs};
 
 fn map_path(id: &str) -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
@@ -27,7 +27,7 @@ fn astar_equals_dijkstra_on_all_five_maps() {
         assert_eq!((occ.info.width, occ.info.height), (side, side), "{id}");
         assert!((occ.info.resolution - 0.05).abs() < 1e-12);
         let map = PlanningMap::from_occupancy(&occ, &GridOptions::default()).unwrap();
-        let pairs = protocol::random_pairs(&map.grid, 25, 2023, 0.25).unwrap();
+        let pairs = query_pairs::random_pairs(&map.grid, 25, 2023, 0.25).unwrap();
         let mut s = Searcher::new(&map.grid);
         let p = SearchParams::default();
         let mut astar_total = 0;
@@ -66,7 +66,7 @@ fn mrpb_free_space_is_one_component() {
     for id in ["office01", "room02", "office02", "maze", "mall"] {
         let occ = mapio::load_map_yaml(map_path(id)).unwrap();
         let map = PlanningMap::from_occupancy(&occ, &GridOptions::default()).unwrap();
-        let (_, sizes) = protocol::components(&map.grid);
+        let (_, sizes) = query_pairs::components(&map.grid);
         let largest = *sizes.iter().max().unwrap();
         assert!(
             largest as f64 > 0.99 * map.grid.count_free() as f64,

@@ -22,10 +22,8 @@
 //!   `Mode::AStar` gives the plain A*
 //!   expansion count (goal included) and must find the same length.
 
-use std::cmp::Ordering;
-use std::collections::BinaryHeap;
-
-use vitastar_core::search::{Mode, NoObserver, SQRT2, SearchParams, Searcher};
+use vitastar_core::geometry::{path_steps, steps_len};
+use vitastar_core::search::{Mode, NoObserver, SearchParams, Searcher};
 use vitastar_core::{Cell, Grid};
 
 use crate::error::DataError;
@@ -121,94 +119,15 @@ pub fn largest_component(free: &[u8], w: usize, h: usize) -> (Vec<bool>, usize) 
     )
 }
 
-#[derive(PartialEq)]
-struct Item(f64, u32);
-impl Eq for Item {}
-impl Ord for Item {
-    fn cmp(&self, o: &Self) -> Ordering {
-        // Min-heap on distance, then on index.
-        o.0.total_cmp(&self.0).then_with(|| o.1.cmp(&self.1))
-    }
-}
-impl PartialOrd for Item {
-    fn partial_cmp(&self, o: &Self) -> Option<Ordering> {
-        Some(self.cmp(o))
-    }
-}
-
-/// Dijkstra distances (octile, no corner cutting) from `goal` to every cell; `f64::INFINITY`
-/// where unreachable or blocked. Lengths are kept as exact counts of straight and diagonal
-/// steps and evaluated as `straight + diagonal · √2`, as the exact modes of the search do.
-pub fn distance_field(free: &[u8], w: usize, h: usize, goal: usize) -> Vec<f64> {
-    let mut d = vec![f64::INFINITY; w * h];
-    let mut steps = vec![(0u32, 0u32); w * h];
-    if free[goal] == 0 {
-        return d;
-    }
-    let ok = |c: i64, r: i64| {
-        c >= 0
-            && r >= 0
-            && (c as usize) < w
-            && (r as usize) < h
-            && free[r as usize * w + c as usize] != 0
-    };
-    let mut heap = BinaryHeap::new();
-    d[goal] = 0.0;
-    heap.push(Item(0.0, goal as u32));
-    while let Some(Item(du, u)) = heap.pop() {
-        let u = u as usize;
-        if du > d[u] {
-            continue;
-        }
-        let (c, r) = ((u % w) as i64, (u / w) as i64);
-        let (a, b) = steps[u];
-        for (dc, dr) in [
-            (1, 0),
-            (0, 1),
-            (-1, 0),
-            (0, -1),
-            (1, 1),
-            (-1, 1),
-            (-1, -1),
-            (1, -1),
-        ] {
-            let (nc, nr) = (c + dc, r + dr);
-            if !ok(nc, nr) {
-                continue;
-            }
-            let (na, nb) = if dc != 0 && dr != 0 {
-                if !ok(c + dc, r) || !ok(c, r + dr) {
-                    continue;
-                }
-                (a, b + 1)
-            } else {
-                (a + 1, b)
-            };
-            let v = nr as usize * w + nc as usize;
-            let nd = na as f64 + nb as f64 * SQRT2;
-            if nd < d[v] {
-                d[v] = nd;
-                steps[v] = (na, nb);
-                heap.push(Item(nd, v as u32));
-            }
-        }
-    }
-    d
-}
-
-/// Straight and diagonal step counts of a path of flat indices on a grid of width `width`.
-pub fn step_counts(width: u32, path: &[u32]) -> (u32, u32) {
-    let w = width as i64;
-    let (mut s, mut d) = (0, 0);
-    for pair in path.windows(2) {
-        let (a, b) = (pair[0] as i64, pair[1] as i64);
-        if a % w != b % w && a / w != b / w {
-            d += 1;
-        } else {
-            s += 1;
-        }
-    }
-    (s, d)
+/// Shortest-path lengths from `goal` to every cell, in cells; `f64::INFINITY` where unreachable
+/// or blocked: the core's distance field under the search's moves
+/// ([`Searcher::distance_steps`]), each length evaluated once from its exact step counts.
+pub fn distance_field(searcher: &Searcher, goal: Cell) -> Result<Vec<f64>, DataError> {
+    Ok(searcher
+        .distance_steps(goal)?
+        .into_iter()
+        .map(|d| d.map_or(f64::INFINITY, steps_len))
+        .collect())
 }
 
 /// True when flat index `i` lies in one of the four corner squares of side `q`.
@@ -261,7 +180,9 @@ pub fn sample(
         candidates = (0..w * h).filter(|&i| comp[i]).map(|i| i as u32).collect();
     }
     let goal = *rng.pick(&candidates) as usize;
-    let field = distance_field(free, w, h, goal);
+    let goal_cell = grid.cell(goal);
+    let mut searcher = Searcher::new(grid);
+    let field = distance_field(&searcher, goal_cell)?;
     let dmax = field
         .iter()
         .copied()
@@ -300,8 +221,6 @@ pub fn sample(
             }
         }
     }
-    let goal_cell = grid.cell(goal);
-    let mut searcher = Searcher::new(grid);
     let params = SearchParams::default();
     let mut out = Vec::with_capacity(picks.len());
     for (band, s) in picks {
@@ -314,8 +233,8 @@ pub fn sample(
                 dj.found, dj.cost
             )));
         }
-        let (straight, diagonal) = step_counts(grid.width, &dj.path);
-        let opt_dist = straight as f64 + diagonal as f64 * SQRT2;
+        let (straight, diagonal) = path_steps(grid.width, &dj.path);
+        let opt_dist = steps_len((straight, diagonal));
         if opt_dist != expected {
             return Err(DataError::Inconsistent(format!(
                 "dijkstra {start} -> {goal_cell}: path of {straight} straight + {diagonal} diagonal steps = {opt_dist}, distance field {expected}"
@@ -333,8 +252,9 @@ pub fn sample(
             goal: goal_cell,
             band,
             opt_dist,
-            straight,
-            diagonal,
+            // Step counts of a path are at most the map's cells (below 2^26).
+            straight: straight as u32,
+            diagonal: diagonal as u32,
             max_dist: dmax,
             path: dj.path,
             astar_expansions: a.expansions as u32,

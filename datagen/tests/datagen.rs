@@ -467,7 +467,7 @@ fn cli_rejects_bad_input_with_clear_errors() {
     }
     let help = bin().arg("--help").output().unwrap();
     let text = String::from_utf8_lossy(&help.stdout);
-    for flag in [
+    let documented = [
         "--out",
         "--seed",
         "[default: 1993]",
@@ -483,9 +483,12 @@ fn cli_rejects_bad_input_with_clear_errors() {
         "--compression",
         "--preview",
         "Exit codes",
-    ] {
-        assert!(text.contains(flag), "--help lacks {flag}");
-    }
+    ];
+    let missing: Vec<&str> = documented
+        .into_iter()
+        .filter(|flag| !text.contains(flag))
+        .collect();
+    assert!(missing.is_empty(), "--help lacks {missing:?}");
     let _ = std::fs::remove_dir_all(dir);
 }
 

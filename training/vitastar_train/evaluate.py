@@ -16,7 +16,7 @@ excess length of the best path through a cell: low on the cells of every optimal
 The guided searches take the planners' default alpha, ``auto`` (0.2 on maps of at most 112
 cells a side, 0.5 from 128 on, log-linear in between: ``core/src/search/alpha.rs``), unless ``--alpha``
 fixes one. Paths are
-shortened as the planners do at run time (``--shorten``, ``core/src/search/shorten.rs``):
+shortened as the planners do at run time (``--shorten``, ``core/src/path/shorten.rs``):
 Opt counts the shortened paths, and the search's own paths are scored beside them; Exp and the
 expansions are the search's whatever the shortening (it expands nothing).
 Exit codes: 0 done, 1 bad arguments or data.
@@ -198,7 +198,7 @@ def main(argv=None) -> int:
                          "training searches')")
     ap.add_argument("--shorten", type=int, default=SHORTEN_WINDOW, metavar="K",
                     help="shorten every found path as the planners do at run time (lookahead K path cells, "
-                         "core/src/search/shorten.rs; 0 = off); Opt, Hmean and the cost ratio are then those of the "
+                         "core/src/path/shorten.rs; 0 = off); Opt, Hmean and the cost ratio are then those of the "
                          "shortened paths, and the search's own paths are scored beside them "
                          f"(default {SHORTEN_WINDOW})")
     ap.add_argument("--out", type=Path, help="write the results as JSON here")

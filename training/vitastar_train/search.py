@@ -16,7 +16,7 @@ import torch
 import vitastar_search
 
 ALPHA = 0.5  # the guided key's weight of g, in training and by default at run time (core::search::DEFAULT_ALPHA)
-# The planners' path-shortening lookahead in path cells (core::search::shorten::DEFAULT_WINDOW).
+# The planners' path-shortening lookahead in path cells (core::path::shorten::DEFAULT_WINDOW).
 SHORTEN_WINDOW = 64
 
 

@@ -22,13 +22,12 @@
 //!   so they do not depend on the order in which blocks of equal length are taken). Unreachable
 //!   blocks have no length. A source block without a free cell has no edges.
 
+use crate::geometry::{MOVES, add_move, steps_len};
 use crate::grid::Grid;
 use crate::map::Cell;
 
 /// The block side `B` of spec `vitastar-v2`, in cells.
 pub const BLOCK: u32 = 4;
-
-const SQRT2: f64 = std::f64::consts::SQRT_2;
 
 /// From this many blocks on (a 256² map at `B = 4`), the two searches run on two threads.
 const PARALLEL_BLOCKS: usize = 4096;
@@ -82,18 +81,6 @@ struct Graph {
     edges: Vec<[bool; 8]>,
 }
 
-/// Block moves as (dcol, drow): 0..4 side by side, 4..8 corner to corner.
-const MOVES: [(i32, i32); 8] = [
-    (1, 0),
-    (-1, 0),
-    (0, 1),
-    (0, -1),
-    (1, 1),
-    (-1, 1),
-    (1, -1),
-    (-1, -1),
-];
-
 fn graph(grid: &Grid, block: u32) -> Graph {
     let (w, h) = (grid.width as usize, grid.height as usize);
     let b = block as usize;
@@ -121,14 +108,14 @@ fn graph(grid: &Grid, block: u32) -> Graph {
                 let (c, n) = (c1 - 1, c1);
                 if (r0..r1).any(|r| at(c, r) && at(n, r)) {
                     edges[i][0] = true;
-                    edges[i + 1][1] = true;
+                    edges[i + 1][2] = true;
                 }
             }
             // Neighbour below.
             if bi + 1 < bh {
                 let (r, n) = (r1 - 1, r1);
                 if (c0..c1).any(|c| at(c, r) && at(c, n)) {
-                    edges[i][2] = true;
+                    edges[i][1] = true;
                     edges[i + bw][3] = true;
                 }
             }
@@ -139,14 +126,14 @@ fn graph(grid: &Grid, block: u32) -> Graph {
                     let (c, m) = (c1 - 1, c1);
                     if at(c, r) && at(m, n) && at(m, r) && at(c, n) {
                         edges[i][4] = true;
-                        edges[i + bw + 1][7] = true;
+                        edges[i + bw + 1][6] = true;
                     }
                 }
                 if bj > 0 {
                     let (c, m) = (c0, c0 - 1);
                     if at(c, r) && at(m, n) && at(m, r) && at(c, n) {
                         edges[i][5] = true;
-                        edges[i + bw - 1][6] = true;
+                        edges[i + bw - 1][7] = true;
                     }
                 }
             }
@@ -166,7 +153,7 @@ fn graph(grid: &Grid, block: u32) -> Graph {
 /// three buckets are ever live: a ring of [`DIAL_RING`].
 fn dijkstra(g: &Graph, source: usize) -> Vec<Option<f64>> {
     let n = g.edges.len();
-    let mut steps = vec![(0u32, 0u32); n];
+    let mut steps = vec![(0u64, 0u64); n];
     let mut key = vec![f64::INFINITY; n];
     let mut done = vec![false; n];
     let mut ring: [Vec<u32>; DIAL_RING] = Default::default();
@@ -195,12 +182,8 @@ fn dijkstra(g: &Graph, source: usize) -> Vec<Option<f64>> {
             if done[m] {
                 continue;
             }
-            let next = if k < 4 {
-                (here.0 + 1, here.1)
-            } else {
-                (here.0, here.1 + 1)
-            };
-            let l = next.0 as f64 + next.1 as f64 * SQRT2;
+            let next = add_move(here, k);
+            let l = steps_len(next);
             if l < key[m] {
                 key[m] = l;
                 steps[m] = next;
@@ -254,6 +237,7 @@ pub fn coarse_fields(grid: &Grid, start: Cell, goal: Cell, block: u32) -> Coarse
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::geometry::SQRT2;
 
     /// A 12 × 8 map (3 × 2 blocks of 4) with a wall down column 5 (inside the middle blocks) and
     /// a gap at `gap_row`, if any.
@@ -348,7 +332,7 @@ mod tests {
         use std::collections::BinaryHeap;
         let reference = |g: &Graph, source: usize| -> Vec<Option<f64>> {
             let mut key = vec![f64::INFINITY; g.edges.len()];
-            let mut steps = vec![(0u32, 0u32); g.edges.len()];
+            let mut steps = vec![(0u64, 0u64); g.edges.len()];
             let mut heap = BinaryHeap::new();
             key[source] = 0.0;
             heap.push(Reverse((0u64, source)));
@@ -360,9 +344,8 @@ mod tests {
                 for (k, &(dc, dr)) in MOVES.iter().enumerate() {
                     if g.edges[u][k] {
                         let m = ((row + dr) as usize) * g.bw + (col + dc) as usize;
-                        let (a, b) = steps[u];
-                        let next = if k < 4 { (a + 1, b) } else { (a, b + 1) };
-                        let l = next.0 as f64 + next.1 as f64 * SQRT2;
+                        let next = add_move(steps[u], k);
+                        let l = steps_len(next);
                         if l < key[m] {
                             key[m] = l;
                             steps[m] = next;

@@ -1,13 +1,16 @@
 //! How the planners choose α, the weight of `g` in the guided key (see the module docs of
 //! [`crate::search`]).
 //!
-//! The guided search is followed by the path shortening ([`super::shorten`]), which gives back
-//! most of the optimality a greedier key (a smaller α) gives up when the path is short against
-//! the shortening's lookahead, and less of it on long paths. So the best α grows with the map:
-//! on generated validation maps of nine sizes from 32² to 256² (`models/MODEL_CARD.md`, *A
-//! greedier key*; the MRPB maps take no part in the choice) the ViT's best of 0.2 / 0.3 / 0.4 /
-//! 0.5 was 0.2 on every size up to 112², 0.5 on 128², 192² and 256² (0.4 on 160²).
-//! [`Alpha::BySize`], the planners' default, follows that:
+//! This module is the one statement of that rule; the CLI, the services, the deploy
+//! configuration and the training evaluation link here instead of restating it.
+//!
+//! The guided search is followed by the path shortening ([`crate::path::shorten`]), which gives
+//! back most of the optimality a greedier key (a smaller α) gives up when the path is short
+//! against the shortening's lookahead, and less of it on long paths, so the best α grows with the
+//! map. The break points below were chosen on generated validation maps only (the sweep and its
+//! figures: `models/MODEL_CARD.md`, *A greedier key*).
+//!
+//! [`Alpha::BySize`], the planners' default:
 //!
 //! - larger map side ≤ [`SMALL_SIDE`] (112 cells): α = [`SMALL_ALPHA`] (0.2);
 //! - larger map side ≥ [`LARGE_SIDE`] (128 cells): α = [`DEFAULT_ALPHA`] (0.5), the α of the

@@ -13,20 +13,15 @@
 use std::cmp::Ordering;
 use std::collections::BinaryHeap;
 
-use super::{SQRT2, Searcher};
+use super::Searcher;
 use crate::error::{Endpoint, PlanError};
+use crate::geometry::{SQRT2, add_move, steps_len};
 use crate::map::Cell;
 
 /// An unreachable or blocked cell in [`Searcher::excess_field`].
 pub const UNREACHABLE: f32 = f32::INFINITY;
 
-/// Shortest-path length from a source as (straight steps, diagonal steps).
-pub type Steps = (u32, u32);
-
-#[inline]
-fn len((a, b): Steps) -> f64 {
-    a as f64 + b as f64 * SQRT2
-}
+pub use crate::geometry::Steps;
 
 #[derive(PartialEq)]
 struct Item {
@@ -80,13 +75,9 @@ impl Searcher {
                 if done[j] {
                     continue;
                 }
-                let next = if k < 4 {
-                    (steps.0 + 1, steps.1)
-                } else {
-                    (steps.0, steps.1 + 1)
-                };
-                let key = len(next);
-                if dist[j].is_none_or(|d| key < len(d)) {
+                let next = add_move(steps, k);
+                let key = steps_len(next);
+                if dist[j].is_none_or(|d| key < steps_len(d)) {
                     dist[j] = Some(next);
                     heap.push(Item {
                         key,
@@ -109,7 +100,7 @@ impl Searcher {
         Ok(self
             .distance_steps(source)?
             .into_iter()
-            .map(|d| d.map_or(UNREACHABLE, |d| len(d) as f32))
+            .map(|d| d.map_or(UNREACHABLE, |d| steps_len(d) as f32))
             .collect())
     }
 
@@ -131,8 +122,8 @@ impl Searcher {
             .map(|(s, g)| match (s, g) {
                 (Some(s), Some(g)) => {
                     // Integer step differences first: the excess is exactly 0 on optimal cells.
-                    let a = i64::from(s.0) + i64::from(g.0) - i64::from(total.0);
-                    let b = i64::from(s.1) + i64::from(g.1) - i64::from(total.1);
+                    let a = s.0 as i64 + g.0 as i64 - total.0 as i64;
+                    let b = s.1 as i64 + g.1 as i64 - total.1 as i64;
                     (a as f64 + b as f64 * SQRT2).max(0.0) as f32
                 }
                 _ => UNREACHABLE,
@@ -164,7 +155,7 @@ mod tests {
         let d = s.distance_field(Cell::new(1, 1)).unwrap();
         for r in 0..4u32 {
             for c in 0..6u32 {
-                let want = super::super::octile(Cell::new(1, 1), Cell::new(c, r)) as f32;
+                let want = crate::geometry::octile(Cell::new(1, 1), Cell::new(c, r)) as f32;
                 assert_eq!(d[(r * 6 + c) as usize], want, "cell ({c}, {r})");
             }
         }

@@ -71,7 +71,7 @@ fn mode_of<'a>(kind: Kind, cost: Option<&'a [f32]>) -> Result<Mode<'a>, String> 
 }
 
 /// Runs one search, then shortens its path with lookahead `shorten` path cells (below 2: the
-/// search's path as it is; `vitastar_core::search::shorten`, as the planners run it).
+/// search's path as it is; `vitastar_core::path::shorten`, as the planners run it).
 pub fn forward(
     p: &Problem,
     kind: Kind,
@@ -91,7 +91,7 @@ pub fn forward(
             &mut vitastar_core::search::NoObserver,
         )
         .map_err(|e| e.to_string())?;
-    let short = vitastar_core::search::shorten::shorten_after(&grid, &mode, &out.path, shorten);
+    let short = vitastar_core::path::shorten::shorten_after(&grid, &mode, &out.path, shorten);
     Ok(Forward {
         found: out.found,
         expansions: out.expansions,

@@ -4,7 +4,7 @@
 //! - `search(free, starts, goals, mode, cost=None, alpha=0.5, max_expansions=None, threads=1,
 //!   shorten=0)` runs one search per batch element and returns `(closed, paths, expansions,
 //!   found, costs)`; with `shorten=K > 0` the paths are shortened afterwards
-//!   (`vitastar_core::search::shorten`, lookahead K path cells, the run-time pass), `paths` and
+//!   (`vitastar_core::path::shorten`, lookahead K path cells, the run-time pass), `paths` and
 //!   `costs` are the shortened ones and a sixth array holds the costs before shortening.
 //! - `guided_grad(free, starts, goals, cost, upstream, alpha=0.5, tau=..., max_expansions=None,
 //!   threads=1)` returns `∂L/∂cost` of Neural A*'s straight-through search given

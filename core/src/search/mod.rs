@@ -2,7 +2,7 @@
 //!
 //! # The one search definition
 //! This module is the only definition of the search. The planners at run time and the
-//! differentiable search used in training (the PyO3 extension under `models/pyext`, which calls
+//! differentiable search used in training (the PyO3 extension under `training/pyext`, which calls
 //! [`Searcher::search`] with a [`SearchObserver`]) both run this code, so the two cannot drift.
 //!
 //! - **Moves.** 8-connected. A straight move has length 1, a diagonal move length √2 (octile
@@ -41,36 +41,27 @@
 
 use std::time::{Duration, Instant};
 
-use crate::error::{Endpoint, PlanError};
+use crate::error::{Endpoint, PlanError, check_on_map};
+use crate::geometry::{MOVES, is_diagonal};
 use crate::grid::Grid;
 use crate::map::{Cell, MAX_CELLS};
 
 pub mod alpha;
 pub mod field;
-pub mod shorten;
+mod keys;
+mod open;
 
+pub use crate::geometry::{SQRT2, octile};
+pub use crate::path::{path_cost, shorten, validate_path};
 pub use alpha::Alpha;
 
-/// √2, the length of a diagonal move in cells.
-pub const SQRT2: f64 = std::f64::consts::SQRT_2;
+use keys::{AStarKeys, DijkstraKeys, GuidedKeys, KeyRule, packed_len};
+use open::{Open, entry, entry_f, entry_node};
+
 /// Weight α of `g` in the guided key (Neural A*'s `g_ratio`) of the training searches, and the
 /// planners' α on maps of 128 cells a side or more; smaller maps take a greedier one by default
 /// ([`Alpha::BySize`]; `--alpha` of the planners fixes one).
 pub const DEFAULT_ALPHA: f64 = 0.5;
-
-/// Octile distance between two cells, in cells (the heuristic `h0`).
-#[inline]
-pub fn octile(a: Cell, b: Cell) -> f64 {
-    let dx = (a.col as f64 - b.col as f64).abs();
-    let dy = (a.row as f64 - b.row as f64).abs();
-    octile_dxdy(dx, dy)
-}
-
-#[inline]
-fn octile_dxdy(dx: f64, dy: f64) -> f64 {
-    let (lo, hi) = if dx < dy { (dx, dy) } else { (dy, dx) };
-    (hi - lo) + SQRT2 * lo
-}
 
 /// What orders the search (see the module docs for the exact keys).
 #[derive(Clone, Copy, Debug)]
@@ -143,268 +134,11 @@ pub struct SearchOutput {
     pub time: Duration,
 }
 
-/// A heap entry: `f` bits (high 64), the tie-breaker `h` as `f32` bits (32), the padded node
-/// index (low 32). Keys are never negative, so the IEEE bit patterns order like the numbers and
-/// one `u128` comparison orders entries by (f, h, node).
-type Entry = u128;
-
-#[inline(always)]
-fn entry(f: f64, h: f64, node: u32) -> Entry {
-    ((f.to_bits() as u128) << 64) | (((h as f32).to_bits() as u128) << 32) | node as u128
-}
-
-#[inline(always)]
-fn entry_node(e: Entry) -> usize {
-    (e as u32) as usize
-}
-
-#[inline(always)]
-fn entry_f(e: Entry) -> f64 {
-    f64::from_bits((e >> 64) as u64)
-}
-
-/// A 4-ary min-heap with lazy deletion (stale entries are skipped when popped). Four 16-byte
-/// children fill one cache line. A one-entry "hot slot" in front of it holds the entry to be
-/// popped next when that entry was the last one pushed and is smaller than everything in the
-/// heap: the common case of a search walking towards its goal costs no heap operation. The pop
-/// order is exactly the order of the keys either way.
-#[derive(Default)]
-struct Heap {
-    v: Vec<Entry>,
-    slot: Option<Entry>,
-}
-
-impl Heap {
-    #[inline(always)]
-    fn push(&mut self, e: Entry) {
-        match self.slot {
-            None => {
-                if self.v.first().is_none_or(|&top| e < top) {
-                    self.slot = Some(e);
-                    return;
-                }
-            }
-            Some(s) => {
-                if e < s {
-                    self.slot = Some(e);
-                    self.push_heap(s);
-                    return;
-                }
-            }
-        }
-        self.push_heap(e);
-    }
-
-    #[inline(always)]
-    fn pop(&mut self) -> Option<Entry> {
-        match self.slot.take() {
-            Some(s) => Some(s),
-            None => self.pop_heap(),
-        }
-    }
-
-    #[inline(always)]
-    fn push_heap(&mut self, e: Entry) {
-        let v = &mut self.v;
-        let mut i = v.len();
-        v.push(e);
-        // SAFETY: all indices are < v.len().
-        unsafe {
-            while i > 0 {
-                let p = (i - 1) >> 2;
-                let pe = *v.get_unchecked(p);
-                if pe <= e {
-                    break;
-                }
-                *v.get_unchecked_mut(i) = pe;
-                i = p;
-            }
-            *v.get_unchecked_mut(i) = e;
-        }
-    }
-
-    #[inline(always)]
-    fn pop_heap(&mut self) -> Option<Entry> {
-        let last = self.v.pop()?;
-        if self.v.is_empty() {
-            return Some(last);
-        }
-        let top = std::mem::replace(&mut self.v[0], last);
-        self.sift_down(0);
-        Some(top)
-    }
-
-    /// Moves the entry at `i` down to its place below `i`.
-    #[inline(always)]
-    fn sift_down(&mut self, mut i: usize) {
-        let v = &mut self.v;
-        let n = v.len();
-        // SAFETY: all indices are checked against n = v.len(), and i < n.
-        unsafe {
-            let e = *v.get_unchecked(i);
-            loop {
-                let c0 = 4 * i + 1;
-                if c0 >= n {
-                    break;
-                }
-                let mut c = c0;
-                let mut ce = *v.get_unchecked(c0);
-                let end = (c0 + 4).min(n);
-                for j in c0 + 1..end {
-                    let je = *v.get_unchecked(j);
-                    if je < ce {
-                        ce = je;
-                        c = j;
-                    }
-                }
-                if ce >= e {
-                    break;
-                }
-                *v.get_unchecked_mut(i) = ce;
-                i = c;
-            }
-            *v.get_unchecked_mut(i) = e;
-        }
-    }
-
-    /// The smallest entry, without removing it.
-    #[inline(always)]
-    fn peek(&self) -> Option<Entry> {
-        self.slot.or_else(|| self.v.first().copied())
-    }
-
-    /// Replaces the (empty) heap by the entries of `entries`, which gets the old buffer.
-    fn fill_from(&mut self, entries: &mut Vec<Entry>) {
-        debug_assert!(self.v.is_empty() && self.slot.is_none());
-        std::mem::swap(&mut self.v, entries);
-        for i in (0..self.v.len().div_ceil(4)).rev() {
-            self.sift_down(i);
-        }
-    }
-
-    fn clear(&mut self) {
-        self.v.clear();
-        self.slot = None;
-    }
-}
-
-/// Buckets per unit of `f` in [`Open`].
-const BUCKETS_PER_UNIT: f64 = 16.0;
-/// Number of buckets in [`Open`]'s ring: one bit each in a `u64` mask. The ring spans 4 units of
-/// `f`, more than the 2√2 by which a consistent heuristic lets the keys of the open set spread,
-/// and more than the α·√2 + (1 − α)·(√2 + 1) ≤ 2.5 by which a guided push can exceed the key of
-/// the node being expanded.
-const RING: u64 = 64;
-
-/// The open set, in every mode: a bucket queue in front of the [`Heap`]. Pushed keys exceed the
-/// last popped one by a few units at most (2·len(u, v) ≤ 2√2 for the consistent heuristic of the
-/// exact modes, less than 2.5 in guided mode, whose keys may also fall below it). `f` is cut
-/// into buckets of width 1/[`BUCKETS_PER_UNIT`]; the heap holds the
-/// entries of buckets up to the current one `cur`, a ring of unsorted buckets those of the next
-/// [`RING`] − 1 buckets, and `far` anything beyond (never used by a consistent heuristic, kept
-/// so the order stays exact whatever the keys). A push to a later bucket is an append; a bucket
-/// is heapified when it becomes current, so the heap stays as small as one bucket, and the stale
-/// entries of nodes closed meanwhile (those left behind when a node's g improved) are dropped
-/// first instead of costing a pop each. Buckets are monotone in `f` and the heap is ordered on
-/// the whole entry, so the pop order is exactly the order of the keys, as with the heap alone.
-#[derive(Default)]
-struct Open {
-    heap: Heap,
-    ring: Vec<Vec<Entry>>,
-    /// Bit `j` set: `ring[j]` is not empty.
-    mask: u64,
-    cur: u64,
-    far: Heap,
-}
-
-/// The bucket of key `f`: monotone in `f`.
-#[inline(always)]
-fn bucket(f: f64) -> u64 {
-    // SAFETY: keys are finite, non-negative and below 2^28, so the product fits an i64: g and h
-    // are lengths of at most 2^26 steps (see `STEP_BITS`), weighted in guided mode by α, 1 − α
-    // and guidance values in (0, 1] (checked before every guided search).
-    unsafe { (f * BUCKETS_PER_UNIT).to_int_unchecked::<i64>() as u64 }
-}
-
-impl Open {
-    /// Empties the set; the first key pushed will be `f0` (or larger).
-    fn reset(&mut self, f0: f64) {
-        self.heap.clear();
-        self.far.clear();
-        if self.ring.is_empty() {
-            self.ring = vec![Vec::new(); RING as usize];
-        }
-        while self.mask != 0 {
-            self.ring[self.mask.trailing_zeros() as usize].clear();
-            self.mask &= self.mask - 1;
-        }
-        self.cur = bucket(f0);
-    }
-
-    #[inline(always)]
-    fn push(&mut self, e: Entry, f: f64) {
-        let b = bucket(f);
-        if b <= self.cur {
-            self.heap.push(e);
-        } else if b - self.cur < RING {
-            let j = (b % RING) as usize;
-            // SAFETY: the ring has RING buckets (set up by `reset`) and j < RING.
-            unsafe { self.ring.get_unchecked_mut(j) }.push(e);
-            self.mask |= 1 << j;
-        } else {
-            self.far.push(e);
-        }
-    }
-
-    /// Pops the smallest entry. `closed(node)`: the node is closed, so its entries are stale
-    /// (they may or may not be dropped before they would be popped).
-    #[inline(always)]
-    fn pop(&mut self, closed: impl Fn(usize) -> bool) -> Option<Entry> {
-        loop {
-            if let Some(e) = self.heap.pop() {
-                return Some(e);
-            }
-            self.advance(&closed)?;
-        }
-    }
-
-    /// The heap is empty: makes the next non-empty bucket current, less its stale entries (the
-    /// states of a whole bucket are loaded together, not one cache miss per pop). None when the
-    /// set is empty.
-    #[cold]
-    fn advance(&mut self, closed: &impl Fn(usize) -> bool) -> Option<()> {
-        if self.mask == 0 {
-            let e = self.far.pop()?;
-            self.cur = bucket(entry_f(e));
-            self.heap.push(e);
-        } else {
-            let d = self
-                .mask
-                .rotate_right(((self.cur + 1) % RING) as u32)
-                .trailing_zeros();
-            self.cur += 1 + d as u64;
-            let j = (self.cur % RING) as usize;
-            self.mask &= !(1 << j);
-            self.ring[j].retain(|&e| !closed(entry_node(e)));
-            self.heap.fill_from(&mut self.ring[j]);
-        }
-        // Keys in `far` that the ring now covers move in.
-        while let Some(e) = self.far.peek() {
-            if bucket(entry_f(e)) - self.cur >= RING {
-                break;
-            }
-            self.far.pop();
-            self.push(e, entry_f(e));
-        }
-        Some(())
-    }
-}
-
 /// Per-node search state, one `u64` word (8 bytes: a cache line holds the states of 8 cells):
 ///
 /// - bits 0..26: diagonal steps of g, bits 26..52: straight steps of g (exact modes; in guided
 ///   mode these bits are 0 and g lives in `Searcher::guided_g`);
-/// - bits 52..55: the move (index into `DIRS`) from the parent to the node;
+/// - bits 52..55: the move (index into [`MOVES`]) from the parent to the node;
 /// - bits 55..64: the tag `generation << 1 | closed`. The node belongs to the current query when
 ///   the generation matches (the words are not cleared between queries).
 ///
@@ -425,12 +159,6 @@ const TAG_SHIFT: u32 = DIR_SHIFT + 3;
 /// Generations run from 1 to this; then every word is cleared and they restart at 1.
 const MAX_GENERATION: u32 = (1 << (64 - TAG_SHIFT - 1)) - 1;
 
-/// The exact length `a + b·√2` of step counts in the [`STEPS`] layout, as a key.
-#[inline(always)]
-fn steps_len(g: u64) -> f64 {
-    (g >> STEP_BITS) as f64 + (g & (STRAIGHT_STEP - 1)) as f64 * SQRT2
-}
-
 /// A reusable search over one grid: holds the grid padded with a blocked border, the allowed
 /// moves of every cell (corner rule applied once) and per-query state that is reset lazily
 /// with a generation stamp, so repeated queries cost nothing per map cell (the stamp has 8 bits:
@@ -440,7 +168,7 @@ pub struct Searcher {
     height: u32,
     /// Padded width (width + 2).
     pw: usize,
-    /// Allowed moves per padded cell: bit k set = move k allowed (see `DIRS`). 0 for blocked cells.
+    /// Allowed moves per padded cell: bit k set = move k allowed (see [`MOVES`]). 0 for blocked cells.
     moves: Vec<u8>,
     /// The padded grid: 1 free, 0 blocked (the border is blocked).
     free: Vec<u8>,
@@ -452,18 +180,6 @@ pub struct Searcher {
     open: Open,
     guidance: Vec<f32>,
 }
-
-/// The 8 moves as (dcol, drow); 0..4 straight, 4..8 diagonal.
-const DIRS: [(i32, i32); 8] = [
-    (1, 0),
-    (0, 1),
-    (-1, 0),
-    (0, -1),
-    (1, 1),
-    (-1, 1),
-    (-1, -1),
-    (1, -1),
-];
 
 impl Searcher {
     /// Prepares a grid for searching: O(cells), done once per map.
@@ -477,7 +193,7 @@ impl Searcher {
             padded[(r + 1) * pw + 1..(r + 1) * pw + 1 + w]
                 .copy_from_slice(&free[r * w..(r + 1) * w]);
         }
-        let offsets: [isize; 8] = DIRS.map(|(dc, dr)| dr as isize * pw as isize + dc as isize);
+        let offsets: [isize; 8] = MOVES.map(|(dc, dr)| dr as isize * pw as isize + dc as isize);
         let mut moves = vec![0u8; pw * ph];
         for r in 1..=h {
             for c in 1..=w {
@@ -486,12 +202,12 @@ impl Searcher {
                     continue;
                 }
                 let mut m = 0u8;
-                for (k, &(dc, dr)) in DIRS.iter().enumerate() {
+                for (k, &(dc, dr)) in MOVES.iter().enumerate() {
                     let j = (i as isize + offsets[k]) as usize;
                     if padded[j] == 0 {
                         continue;
                     }
-                    if k >= 4 {
+                    if is_diagonal(k) {
                         let a = (i as isize + dc as isize) as usize;
                         let b = (i as isize + dr as isize * pw as isize) as usize;
                         if padded[a] == 0 || padded[b] == 0 {
@@ -537,16 +253,9 @@ impl Searcher {
         cell.col < self.width && cell.row < self.height && self.free[self.pad(cell)] != 0
     }
 
-    /// An endpoint must be on the grid and free.
+    /// An endpoint must be on the grid and free (as [`Grid::check_endpoint`]).
     fn check_endpoint(&self, which: Endpoint, cell: Cell) -> Result<(), PlanError> {
-        if cell.col >= self.width || cell.row >= self.height {
-            return Err(PlanError::CellOutsideMap {
-                which,
-                cell,
-                width: self.width,
-                height: self.height,
-            });
-        }
+        check_on_map(which, cell, self.width, self.height)?;
         if !self.is_free(cell) {
             return Err(PlanError::Occupied { which, cell });
         }
@@ -607,10 +316,10 @@ impl Searcher {
             _ => 1.0,
         };
         Ok(match mode {
-            Mode::Dijkstra => self.run::<0, O>(start, goal, alpha, params, observer),
-            Mode::AStar => self.run::<1, O>(start, goal, alpha, params, observer),
+            Mode::Dijkstra => self.run::<DijkstraKeys, O>(start, goal, alpha, params, observer),
+            Mode::AStar => self.run::<AStarKeys, O>(start, goal, alpha, params, observer),
             Mode::Guided { .. } | Mode::GuidedSteps { .. } => {
-                self.run::<2, O>(start, goal, alpha, params, observer)
+                self.run::<GuidedKeys, O>(start, goal, alpha, params, observer)
             }
         })
     }
@@ -650,8 +359,8 @@ impl Searcher {
             .map(move |row| &mut row[1..1 + w])
     }
 
-    /// The search loop. `KIND`: 0 Dijkstra, 1 A*, 2 guided. Start and goal are free cells.
-    fn run<const KIND: u8, O: SearchObserver>(
+    /// The search loop under the key rule `K`. Start and goal are free cells.
+    fn run<K: KeyRule, O: SearchObserver>(
         &mut self,
         start: Cell,
         goal: Cell,
@@ -673,7 +382,6 @@ impl Searcher {
         let sp = self.pad(start);
         let gp = self.pad(goal);
         let (gc, gr) = (goal.col as i64 + 1, goal.row as i64 + 1); // padded coordinates
-        let one_m_alpha = 1.0 - alpha;
         let offsets = self.offsets;
         let moves = &self.moves[..];
         let guidance = &self.guidance[..];
@@ -681,38 +389,13 @@ impl Searcher {
         let guided_g = &mut self.guided_g[..];
         let open = &mut self.open;
 
-        // Octile heuristic as exact integer parts: h0 = straight + diagonal * sqrt(2).
-        #[inline(always)]
-        fn octile_parts(c: i64, r: i64, gc: i64, gr: i64) -> (u64, u64) {
-            let (dx, dy) = ((c - gc).unsigned_abs(), (r - gr).unsigned_abs());
-            let (lo, hi) = if dx < dy { (dx, dy) } else { (dy, dx) };
-            (hi - lo, lo)
-        }
-        // Keys (f, h) of the node at padded (c, r) / index p with g: step counts in the exact
-        // modes, the bits of an f64 in guided mode.
-        let keys = |p: usize, c: i64, r: i64, g: u64| -> (f64, f64) {
-            match KIND {
-                0 => (steps_len(g), 0.0),
-                1 => {
-                    let (hs, hd) = octile_parts(c, r, gc, gr);
-                    let (a, b) = (g >> STEP_BITS, g & (STRAIGHT_STEP - 1));
-                    let h = hs as f64 + hd as f64 * SQRT2;
-                    ((a + hs) as f64 + (b + hd) as f64 * SQRT2, h)
-                }
-                _ => {
-                    let (hs, hd) = octile_parts(c, r, gc, gr);
-                    // SAFETY: p is a valid padded index.
-                    let cv = unsafe { *guidance.get_unchecked(p) } as f64;
-                    let h = one_m_alpha * ((hs as f64 + hd as f64 * SQRT2) + cv);
-                    (alpha * f64::from_bits(g) + h, h)
-                }
-            }
-        };
+        let rule = K::new((gc, gr), alpha);
+        let keys = |p: usize, c: i64, r: i64, g: u64| rule.keys(guidance, p, c, r, g);
         let unpad = |p: usize| -> u32 { ((p / pw - 1) * w + p % pw - 1) as u32 };
 
         let mut out = SearchOutput::default();
         nodes[sp] = open_tag << TAG_SHIFT;
-        if KIND == 2 {
+        if K::GUIDED {
             guided_g[sp] = 0.0;
         }
         let (f0, h0) = keys(sp, start.col as i64 + 1, start.row as i64 + 1, 0);
@@ -745,7 +428,7 @@ impl Searcher {
                 break;
             }
             let (uc, ur) = (uc as i64, ur as i64);
-            let (cu, gu_f) = if KIND == 2 {
+            let (cu, gu_f) = if K::GUIDED {
                 // SAFETY: u is a valid padded index.
                 unsafe {
                     (
@@ -771,9 +454,9 @@ impl Searcher {
                 }
                 // Exact modes count straight and diagonal steps, so equal path lengths give
                 // bit-identical keys; the guided mode accumulates floats.
-                let gv = if KIND == 2 {
-                    (gu_f + if k < 4 { cu } else { SQRT2 * cu }).to_bits()
-                } else if k < 4 {
+                let gv = if K::GUIDED {
+                    (gu_f + if is_diagonal(k) { SQRT2 * cu } else { cu }).to_bits()
+                } else if !is_diagonal(k) {
                     gu + STRAIGHT_STEP
                 } else {
                     gu + DIAGONAL_STEP
@@ -782,30 +465,30 @@ impl Searcher {
                 // g of the node before this update, when it is open.
                 let old_g = if fresh {
                     0
-                } else if KIND == 2 {
+                } else if K::GUIDED {
                     // SAFETY: v is a valid padded index.
                     unsafe { *guided_g.get_unchecked(v) }.to_bits()
                 } else {
                     *sv & STEPS
                 };
                 if !fresh {
-                    let better = if KIND == 2 {
+                    let better = if K::GUIDED {
                         f64::from_bits(gv) < f64::from_bits(old_g)
                     } else {
-                        steps_len(gv) < steps_len(old_g)
+                        packed_len(gv) < packed_len(old_g)
                     };
                     if !better {
                         continue;
                     }
                 }
                 *sv = open_tag << TAG_SHIFT | (k as u64) << DIR_SHIFT;
-                if KIND == 2 {
+                if K::GUIDED {
                     // SAFETY: v is a valid padded index.
                     unsafe { *guided_g.get_unchecked_mut(v) = f64::from_bits(gv) };
                 } else {
                     *sv |= gv;
                 }
-                let (dc, dr) = DIRS[k];
+                let (dc, dr) = MOVES[k];
                 let (vc, vr) = (uc + dc as i64, ur + dr as i64);
                 let (f, h) = keys(v, vc, vr, gv);
                 if fresh {
@@ -835,22 +518,6 @@ impl Searcher {
     }
 }
 
-/// Octile length in cells of a path of flat indices.
-pub fn path_cost(width: u32, path: &[u32]) -> f64 {
-    let w = width as i64;
-    let mut cost = 0.0;
-    for pair in path.windows(2) {
-        let (a, b) = (pair[0] as i64, pair[1] as i64);
-        let (dc, dr) = ((a % w - b % w).abs(), (a / w - b / w).abs());
-        cost += if dc + dr == 2 {
-            SQRT2
-        } else {
-            (dc + dr) as f64
-        };
-    }
-    cost
-}
-
 /// One search on a grid (prepares a [`Searcher`]; use one directly for repeated queries).
 pub fn search(
     grid: &Grid,
@@ -862,115 +529,9 @@ pub fn search(
     Searcher::new(grid).search(start, goal, mode, params, &mut NoObserver)
 }
 
-/// Checks that a path is valid on a grid: starts and ends where asked, every cell free, every
-/// step one of the 8 moves, no diagonal step cuts a blocked corner. Returns the first problem.
-pub fn validate_path(grid: &Grid, path: &[u32], start: Cell, goal: Cell) -> Result<(), String> {
-    let first = *path.first().ok_or("empty path")?;
-    let last = *path.last().unwrap();
-    if grid.cell(first as usize) != start {
-        return Err(format!(
-            "path starts at {} not {}",
-            grid.cell(first as usize),
-            start
-        ));
-    }
-    if grid.cell(last as usize) != goal {
-        return Err(format!(
-            "path ends at {} not {}",
-            grid.cell(last as usize),
-            goal
-        ));
-    }
-    for (i, &p) in path.iter().enumerate() {
-        if p as usize >= grid.len() || !grid.is_free(grid.cell(p as usize)) {
-            return Err(format!("path cell {i} ({}) is not free", p));
-        }
-    }
-    for pair in path.windows(2) {
-        let (a, b) = (grid.cell(pair[0] as usize), grid.cell(pair[1] as usize));
-        let dc = b.col as i64 - a.col as i64;
-        let dr = b.row as i64 - a.row as i64;
-        if dc.abs() > 1 || dr.abs() > 1 || (dc == 0 && dr == 0) {
-            return Err(format!("step {a} -> {b} is not an 8-connected move"));
-        }
-        if dc != 0 && dr != 0 {
-            let c1 = Cell::new(b.col, a.row);
-            let c2 = Cell::new(a.col, b.row);
-            if !grid.is_free(c1) || !grid.is_free(c2) {
-                return Err(format!("diagonal step {a} -> {b} cuts a blocked corner"));
-            }
-        }
-    }
-    Ok(())
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    /// The heap with its hot slot pops exactly the order of a reference binary heap.
-    #[test]
-    fn heap_pops_in_key_order() {
-        let mut rng = crate::rng::SplitMix64::new(42);
-        let mut heap = Heap::default();
-        let mut reference = std::collections::BinaryHeap::new();
-        for step in 0..20_000u32 {
-            if rng.chance(0.55) {
-                let e = entry((rng.below(50) as f64) * 0.5, rng.below(5) as f64, step);
-                heap.push(e);
-                reference.push(std::cmp::Reverse(e));
-            } else {
-                assert_eq!(heap.pop(), reference.pop().map(|r| r.0));
-            }
-        }
-        while let Some(std::cmp::Reverse(e)) = reference.pop() {
-            assert_eq!(heap.pop(), Some(e));
-        }
-        assert_eq!(heap.pop(), None);
-    }
-
-    /// The bucket queue pops exactly the order of a reference binary heap, whatever the keys:
-    /// pushes below the current bucket, into the ring and beyond it (`far`) included. Entries of
-    /// closed nodes may be dropped early; every other entry comes out in order.
-    #[test]
-    fn bucket_queue_pops_in_key_order() {
-        for closed_nodes in [false, true] {
-            let closed = |node: usize| closed_nodes && node.is_multiple_of(3);
-            let mut rng = crate::rng::SplitMix64::new(7);
-            let mut open = Open::default();
-            let mut reference = std::collections::BinaryHeap::new();
-            let mut last = 10.0;
-            open.reset(last);
-            // The next entry of an open node, from the queue and from the reference.
-            let pop = |open: &mut Open, reference: &mut std::collections::BinaryHeap<_>| {
-                let got = std::iter::from_fn(|| open.pop(closed)).find(|&e| !closed(entry_node(e)));
-                let want =
-                    std::iter::from_fn(|| reference.pop().map(|r: std::cmp::Reverse<_>| r.0))
-                        .find(|&e| !closed(entry_node(e)));
-                assert_eq!(got, want);
-                got
-            };
-            for step in 0..50_000u32 {
-                if rng.chance(0.55) {
-                    // Mostly a little above the last popped key (as in a search), sometimes
-                    // below it or far above it.
-                    let f = match rng.below(10) {
-                        0 => last - rng.below(8) as f64 * 0.25,
-                        1 => last + 4.0 + rng.below(400) as f64 * 0.125,
-                        _ => last + rng.below(24) as f64 * 0.125,
-                    }
-                    .max(0.0);
-                    let e = entry(f, rng.below(5) as f64, step);
-                    open.push(e, f);
-                    reference.push(std::cmp::Reverse(e));
-                } else if let Some(e) = pop(&mut open, &mut reference) {
-                    last = entry_f(e);
-                }
-            }
-            while pop(&mut open, &mut reference).is_some() {}
-            assert!(reference.is_empty());
-        }
-    }
 
     /// A searcher reused for many queries (past the wrap of the 8-bit generation, which clears
     /// the node states) answers exactly like a fresh one, in every mode.

@@ -36,14 +36,15 @@
 //! The search's closed set and expansion count are those of the search: shortening changes only
 //! the path.
 
+use crate::geometry::{Steps, octile_steps, step_between, steps_len};
 use crate::grid::Grid;
 use crate::map::Cell;
-use crate::search::{Mode, SQRT2, path_cost};
+use crate::path::path_cost;
+use crate::search::Mode;
 
-/// Default lookahead of the shortening, in path cells. On the validation split (ViT-A*, 256²
-/// maps) 32 / 64 / 128 path cells make 66 / 87 / 97 % of the paths optimal at about 0.2–0.3 /
-/// 1.0–1.3 / 1.8–2.7 ms a query; 64 takes most of the gain for under half the time of 128
-/// (`models/MODEL_CARD.md`, *Path shortening*).
+/// Default lookahead of the shortening, in path cells: the planners' one statement of it. Chosen
+/// on the validation split for most of the optimality gain at a fraction of the time of longer
+/// windows (the sweep: `models/MODEL_CARD.md`, *Path shortening*).
 pub const DEFAULT_WINDOW: usize = 64;
 /// Largest accepted lookahead: bounds the cone of one anchor (`window²/2` cells).
 pub const MAX_WINDOW: usize = 1024;
@@ -237,34 +238,11 @@ fn trace(view: &View, anchor: Cell, cone: &Cone, k: usize, m: usize) -> Vec<u32>
         .collect()
 }
 
-/// The octile length of the offset (dr, dc) as exact step counts (straight, diagonal).
-fn oct_steps(dr: i32, dc: i32) -> (u64, u64) {
-    let (a, b) = (dr.unsigned_abs() as u64, dc.unsigned_abs() as u64);
-    (a.max(b) - a.min(b), a.min(b))
-}
-
-/// The step counts (straight, diagonal) of the step between flat indices `a` and `b`; a step
-/// that is not a diagonal counts its Manhattan length as straight steps, as in [`path_cost`].
-fn step_counts(width: u32, a: u32, b: u32) -> (u64, u64) {
-    let w = width as i64;
-    let (a, b) = (a as i64, b as i64);
-    let (dc, dr) = ((a % w - b % w).abs(), (a / w - b / w).abs());
-    if dc == 1 && dr == 1 {
-        (0, 1)
-    } else {
-        ((dc + dr) as u64, 0)
-    }
-}
-
-fn len_of(s: (u64, u64)) -> f64 {
-    s.0 as f64 + s.1 as f64 * SQRT2
-}
-
-type Best = Option<((u64, u64), usize)>;
+type Best = Option<(Steps, usize)>;
 
 /// Keeps `best[j]` the shorter of itself and `total` reached from point `i`.
-fn relax(best: &mut [Best], j: usize, total: (u64, u64), i: usize) {
-    if best[j].is_none_or(|(t, _)| len_of(total) < len_of(t)) {
+fn relax(best: &mut [Best], j: usize, total: Steps, i: usize) {
+    if best[j].is_none_or(|(t, _)| steps_len(total) < steps_len(t)) {
         best[j] = Some((total, i));
     }
 }
@@ -277,7 +255,7 @@ struct Target {
     oct: Octant,
     k: usize,
     m: usize,
-    steps: (u64, u64),
+    steps: Steps,
 }
 
 /// One pass (see the module docs). Returns the new path and whether it got shorter.
@@ -291,7 +269,7 @@ fn pass(view: &View, path: &[u32], window: usize, reads: &mut usize) -> (Vec<u32
     // Prefix step counts of the path: the own stretch (i, j) is pre[j] − pre[i].
     let mut pre = vec![(0u64, 0u64); n + 1];
     for i in 0..n {
-        let s = step_counts(w, path[i], path[i + 1]);
+        let s = step_between(w, path[i], path[i + 1]);
         pre[i + 1] = (pre[i].0 + s.0, pre[i].1 + s.1);
     }
     let own = |i: usize, j: usize| (pre[j].0 - pre[i].0, pre[j].1 - pre[i].1);
@@ -300,7 +278,7 @@ fn pass(view: &View, path: &[u32], window: usize, reads: &mut usize) -> (Vec<u32
         let Some((here, _)) = best[i] else {
             continue;
         };
-        let add = |s: (u64, u64)| (here.0 + s.0, here.1 + s.1);
+        let add = |s: Steps| (here.0 + s.0, here.1 + s.1);
         let a = cell(path[i]);
         relax(&mut best, i + 1, add(own(i, i + 1)), i);
         // Shortcut candidates: the points whose own stretch from i is longer than octile (the
@@ -314,8 +292,8 @@ fn pass(view: &View, path: &[u32], window: usize, reads: &mut usize) -> (Vec<u32
                 relax(&mut best, j, here, i);
                 continue;
             }
-            let steps = oct_steps(dr, dc);
-            if len_of(own(i, j)) <= len_of(steps) + 1e-9 {
+            let steps = octile_steps(u64::from(dr.unsigned_abs()), u64::from(dc.unsigned_abs()));
+            if steps_len(own(i, j)) <= steps_len(steps) + 1e-9 {
                 continue;
             }
             let oct = Octant::of(dr, dc);
@@ -362,7 +340,12 @@ fn pass(view: &View, path: &[u32], window: usize, reads: &mut usize) -> (Vec<u32
         } else if (dr, dc) == (0, 0) {
             // The path came back to the cell it had left: the loop is cut out.
             changed = true;
-        } else if len_of(own(i, j)) > len_of(oct_steps(dr, dc)) + 1e-9 {
+        } else if steps_len(own(i, j))
+            > steps_len(octile_steps(
+                u64::from(dr.unsigned_abs()),
+                u64::from(dc.unsigned_abs()),
+            )) + 1e-9
+        {
             let oct = Octant::of(dr, dc);
             let (k, m) = oct.coords(dr, dc);
             let cone = sweep(view, a, oct, k, m as i64 - k as i64, m, reads);
@@ -423,6 +406,7 @@ pub fn shorten_after(grid: &Grid, mode: &Mode, path: &[u32], window: usize) -> S
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::geometry::SQRT2;
     use crate::search::{SearchParams, search, validate_path};
 
     fn grid(rows: &[&str]) -> Grid {
@@ -582,7 +566,7 @@ mod tests {
         let mut p = vec![idx(&g, 0, 0), idx(&g, 0, 1), idx(&g, 0, 2)];
         p.extend((1..7).map(|c| idx(&g, c, 2)));
         let s = shorten(&g, &p, DEFAULT_WINDOW, DEFAULT_PASSES);
-        let steps = s.path.windows(2).map(|p| step_counts(g.width, p[0], p[1]));
+        let steps = s.path.windows(2).map(|p| step_between(g.width, p[0], p[1]));
         assert_eq!(steps.fold((0, 0), |t, s| (t.0 + s.0, t.1 + s.1)), (4, 2));
         let rows: Vec<u32> = s.path.iter().map(|&i| i / g.width).collect();
         assert_eq!(rows, vec![0, 0, 1, 1, 1, 2, 2], "path {:?}", s.path);
