@@ -2,9 +2,11 @@
 
 mod common;
 
+use std::process::Output;
+
 use serde_json::Value;
 
-use common::{json_lines, root, tmp, vitastar as run};
+use common::{failed_with, json_lines, root, succeeded, tmp, vitastar as run};
 
 fn map(id: &str) -> String {
     root()
@@ -15,14 +17,27 @@ fn map(id: &str) -> String {
         .to_string()
 }
 
+/// `vitastar plan --map <bundled map ID> QUERY... --json EXTRA...`.
+fn plan_json(id: &str, query: &[&str], extra: &[&str]) -> Output {
+    let map = map(id);
+    let mut args = vec!["plan", "--map", &map];
+    args.extend_from_slice(query);
+    args.push("--json");
+    args.extend_from_slice(extra);
+    run(&args)
+}
+
+/// The `error` of the first JSON line.
+fn json_error(out: &Output) -> String {
+    json_lines(out)[0]["error"].as_str().unwrap().to_string()
+}
+
+/// A query in image pixels on office01.
+const OFFICE01_CELLS: [&str; 4] = ["--cells", "--start", "27,264", "--goal"];
+
 #[test]
 fn plan_on_the_embedded_map_prints_a_consistent_json_plan() {
-    let out = run(&["plan", "--json"]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    let out = succeeded(run(&["plan", "--json"]));
     let v = &json_lines(&out)[0];
     let cells = v["path_cells"].as_array().unwrap();
     let path = v["path"].as_array().unwrap();
@@ -50,21 +65,8 @@ fn plan_on_the_embedded_map_prints_a_consistent_json_plan() {
 #[test]
 fn plan_in_world_coordinates_keeps_the_goal_pose_and_faces_along_the_path() {
     // maze: origin (-15, -15), 0.05 m; free cells near both points.
-    let out = run(&[
-        "plan",
-        "--map",
-        &map("maze"),
-        "--start",
-        "-13.5,-13.5",
-        "--goal",
-        "13,12.5,1.25",
-        "--json",
-    ]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    let query = ["--start", "-13.5,-13.5", "--goal", "13,12.5,1.25"];
+    let out = succeeded(plan_json("maze", &query, &[]));
     let v = &json_lines(&out)[0];
     let path = v["path"].as_array().unwrap();
     let last = &path[path.len() - 1];
@@ -87,38 +89,12 @@ fn plan_in_world_coordinates_keeps_the_goal_pose_and_faces_along_the_path() {
 
 #[test]
 fn cells_flag_takes_image_pixels() {
-    let out = run(&[
-        "plan",
-        "--map",
-        &map("office01"),
-        "--cells",
-        "--start",
-        "27,264",
-        "--goal",
-        "136,166",
-        "--json",
-    ]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    let query = [&OFFICE01_CELLS[..], &["136,166"]].concat();
+    let out = succeeded(plan_json("office01", &query, &[]));
     let v = &json_lines(&out)[0];
     assert_eq!(v["start_cell"], serde_json::json!([27, 264]));
     assert_eq!(v["goal_cell"], serde_json::json!([136, 166]));
-    let dijkstra = run(&[
-        "plan",
-        "--map",
-        &map("office01"),
-        "--cells",
-        "--start",
-        "27,264",
-        "--goal",
-        "136,166",
-        "--json",
-        "--planner",
-        "dijkstra",
-    ]);
+    let dijkstra = plan_json("office01", &query, &["--planner", "dijkstra"]);
     let d = &json_lines(&dijkstra)[0];
     assert!((v["cost"].as_f64().unwrap() - d["cost"].as_f64().unwrap()).abs() < 1e-9);
 }
@@ -127,20 +103,14 @@ fn cells_flag_takes_image_pixels() {
 fn blocked_and_off_map_queries_exit_with_code_3() {
     // Image pixel (33, 27) of office01 is a wall pixel (value 0).
     let out = run(&["plan", "--cells", "--start", "27,264", "--goal", "33,27"]);
-    assert_eq!(out.status.code(), Some(3));
+    let err = failed_with(&out, 3);
     assert!(
-        String::from_utf8_lossy(&out.stderr).contains("goal cell (33, 27) is inside an obstacle"),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
+        err.contains("goal cell (33, 27) is inside an obstacle"),
+        "{err}"
     );
     let out = run(&["plan", "--start", "100,100", "--goal", "0,0", "--json"]);
     assert_eq!(out.status.code(), Some(3));
-    assert!(
-        json_lines(&out)[0]["error"]
-            .as_str()
-            .unwrap()
-            .contains("start (100.000, 100.000) m is outside the map")
-    );
+    assert!(json_error(&out).contains("start (100.000, 100.000) m is outside the map"));
     let out = run(&["plan", "--cells", "--start", "27,264", "--goal", "999,5"]);
     assert_eq!(out.status.code(), Some(3));
 }
@@ -149,46 +119,17 @@ fn blocked_and_off_map_queries_exit_with_code_3() {
 fn tolerance_snaps_a_blocked_goal() {
     // office01 pixel (34, 250) lies inside a wall (unknown pixels between two occupied ones); the
     // free pixel (32, 250) is 2 cells = 0.1 m away.
-    let args = [
-        "plan",
-        "--map",
-        &map("office01"),
-        "--cells",
-        "--start",
-        "27,264",
-        "--goal",
-        "34,250",
-        "--json",
-    ];
-    let plain = run(&args);
+    let query = [&OFFICE01_CELLS[..], &["34,250"]].concat();
+    let plain = plan_json("office01", &query, &[]);
     assert_eq!(plain.status.code(), Some(3));
-    assert!(
-        json_lines(&plain)[0]["error"]
-            .as_str()
-            .unwrap()
-            .contains("inside an obstacle")
-    );
-    let mut with_tol = args.to_vec();
-    with_tol.extend(["--tolerance", "0.2"]);
-    let out = run(&with_tol);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    assert!(json_error(&plain).contains("inside an obstacle"));
+    let out = succeeded(plan_json("office01", &query, &["--tolerance", "0.2"]));
     let v = &json_lines(&out)[0];
     assert_eq!(v["goal_snapped"], Value::Bool(true));
     assert_eq!(v["goal_cell"], serde_json::json!([32, 250]));
-    let mut too_small = args.to_vec();
-    too_small.extend(["--tolerance", "0.05"]);
-    let out = run(&too_small);
+    let out = plan_json("office01", &query, &["--tolerance", "0.05"]);
     assert_eq!(out.status.code(), Some(3));
-    assert!(
-        json_lines(&out)[0]["error"]
-            .as_str()
-            .unwrap()
-            .contains("no free cell lies within the tolerance of 0.05 m")
-    );
+    assert!(json_error(&out).contains("no free cell lies within the tolerance of 0.05 m"));
 }
 
 #[test]
@@ -196,8 +137,7 @@ fn usage_and_runtime_errors_have_their_codes() {
     assert_eq!(run(&["plan", "--planner", "bogus"]).status.code(), Some(2));
     assert_eq!(run(&["plan", "--start", "1,2"]).status.code(), Some(1));
     let out = run(&["plan", "--map", "/nonexistent/map.yaml"]);
-    assert_eq!(out.status.code(), Some(1));
-    assert!(String::from_utf8_lossy(&out.stderr).contains("/nonexistent/map.yaml"));
+    assert!(failed_with(&out, 1).contains("/nonexistent/map.yaml"));
     let help = run(&["plan", "--help"]);
     let h = String::from_utf8_lossy(&help.stdout);
     for flag in [
@@ -216,8 +156,7 @@ fn usage_and_runtime_errors_have_their_codes() {
 #[test]
 fn png_shows_the_path_and_the_search() {
     let png = tmp("plan.png");
-    let out = run(&["plan", "--json", "--png", png.to_str().unwrap()]);
-    assert!(out.status.success());
+    let out = succeeded(run(&["plan", "--json", "--png", png.to_str().unwrap()]));
     let v = &json_lines(&out)[0];
     let dec = png::Decoder::new(std::io::BufReader::new(std::fs::File::open(&png).unwrap()));
     let mut r = dec.read_info().unwrap();
@@ -244,7 +183,7 @@ fn png_shows_the_path_and_the_search() {
 
 #[test]
 fn bench_prints_queries_then_summaries() {
-    let out = run(&[
+    let out = succeeded(run(&[
         "bench",
         "--planner",
         "astar,dijkstra",
@@ -253,12 +192,7 @@ fn bench_prints_queries_then_summaries() {
         "--seed",
         "7",
         "--json",
-    ]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    ]));
     let lines = json_lines(&out);
     assert_eq!(lines.len(), 3 * 2 + 2);
     let astar: Vec<&Value> = lines
@@ -285,24 +219,19 @@ fn bench_prints_queries_then_summaries() {
 #[test]
 fn bench_reads_and_writes_pairs_files() {
     let saved = tmp("pairs.txt");
-    let out = run(&[
+    let saved = saved.to_str().unwrap();
+    let out = succeeded(run(&[
         "bench",
         "--pairs",
         "4",
         "--seed",
         "3",
         "--save-pairs",
-        saved.to_str().unwrap(),
+        saved,
         "--json",
-    ]);
-    assert!(out.status.success());
+    ]));
     let first = json_lines(&out);
-    let again = run(&["bench", "--pairs-file", saved.to_str().unwrap(), "--json"]);
-    assert!(
-        again.status.success(),
-        "{}",
-        String::from_utf8_lossy(&again.stderr)
-    );
+    let again = succeeded(run(&["bench", "--pairs-file", saved, "--json"]));
     let second = json_lines(&again);
     for (a, b) in first.iter().zip(&second).take(4) {
         assert_eq!(a["path_cells"], b["path_cells"]);
@@ -310,8 +239,7 @@ fn bench_reads_and_writes_pairs_files() {
     let bad = tmp("bad-pairs.txt");
     std::fs::write(&bad, "1 2 3\n").unwrap();
     let out = run(&["bench", "--pairs-file", bad.to_str().unwrap()]);
-    assert_eq!(out.status.code(), Some(1));
-    assert!(String::from_utf8_lossy(&out.stderr).contains(":1: expected four numbers"));
+    assert!(failed_with(&out, 1).contains(":1: expected four numbers"));
     // The table mode prints a header and one row per planner.
     let table = run(&["bench", "--pairs", "2"]);
     let t = String::from_utf8_lossy(&table.stdout);

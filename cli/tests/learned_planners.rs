@@ -3,35 +3,61 @@
 
 mod common;
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
+use std::process::Output;
 
-use common::{json_lines, root, tmp, vitastar};
+use common::{failed_with, json_lines, root, succeeded, tmp, vitastar};
 
 fn fixture(name: &str) -> PathBuf {
     root().join("guidance/tests/fixtures").join(name)
+}
+
+/// `vitastar plan --planner PLANNER --model MODEL EXTRA...`.
+fn plan(planner: &str, model: &Path, extra: &[&str]) -> Output {
+    let mut args = vec![
+        "plan",
+        "--planner",
+        planner,
+        "--model",
+        model.to_str().unwrap(),
+    ];
+    args.extend_from_slice(extra);
+    vitastar(&args)
+}
+
+/// `vitastar plan --planner vit --model MODEL` fails with exit code 1 and says `why`.
+fn vit_refuses(model: &Path, why: &str) {
+    let err = failed_with(&plan("vit", model, &[]), 1);
+    assert!(err.contains(why), "{err}");
+}
+
+/// [`vit_refuses`] `model` saying `why`, and yet `--planner PLANNERS --fallback-astar --json`
+/// succeeds with a first plan whose `fallback` says `says`. Returns that run's JSON lines.
+fn refused_unless_fallback(
+    model: &Path,
+    why: &str,
+    planners: &str,
+    says: &str,
+) -> Vec<serde_json::Value> {
+    vit_refuses(model, why);
+    let out = succeeded(plan(planners, model, &["--fallback-astar", "--json"]));
+    let lines = json_lines(&out);
+    assert!(lines[0]["fallback"].as_str().unwrap().contains(says));
+    lines
 }
 
 #[test]
 fn cnn_planner_reports_inference_and_total_time_and_draws_side_by_side() {
     let model = fixture("tiny_cnn.onnx");
     let png = tmp("fig4.png");
-    let out = vitastar(&[
-        "plan",
-        "--planner",
-        "astar,cnn",
-        "--model",
-        model.to_str().unwrap(),
+    let extra = [
         "--json",
         "--png",
         png.to_str().unwrap(),
         "--inference-threads",
         "2",
-    ]);
-    assert!(
-        out.status.success(),
-        "stderr: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    ];
+    let out = succeeded(plan("astar,cnn", &model, &extra));
     let lines = json_lines(&out);
     assert_eq!(lines.len(), 2);
     let (astar, cnn) = (&lines[0], &lines[1]);
@@ -64,50 +90,16 @@ fn cnn_planner_reports_inference_and_total_time_and_draws_side_by_side() {
 #[test]
 fn a_model_of_the_wrong_kind_is_refused() {
     let model = fixture("tiny_cnn.onnx");
-    let out = vitastar(&[
-        "plan",
-        "--planner",
-        "vit",
-        "--model",
-        model.to_str().unwrap(),
-    ]);
-    assert_eq!(out.status.code(), Some(1));
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert!(
-        err.contains("is a \"cnn\" model, the vit planner needs a \"vit\" one"),
-        "{err}"
+    vit_refuses(
+        &model,
+        "is a \"cnn\" model, the vit planner needs a \"vit\" one",
     );
 }
 
 #[test]
 fn a_missing_model_fails_unless_fallback_is_asked_for() {
     let missing = tmp("nope.onnx");
-    let out = vitastar(&[
-        "plan",
-        "--planner",
-        "vit",
-        "--model",
-        missing.to_str().unwrap(),
-    ]);
-    assert_eq!(out.status.code(), Some(1));
-    assert!(String::from_utf8_lossy(&out.stderr).contains("nope.onnx"));
-
-    let out = vitastar(&[
-        "plan",
-        "--planner",
-        "vit,astar",
-        "--model",
-        missing.to_str().unwrap(),
-        "--fallback-astar",
-        "--json",
-    ]);
-    assert!(
-        out.status.success(),
-        "stderr: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let lines = json_lines(&out);
-    assert!(lines[0]["fallback"].as_str().unwrap().contains("nope.onnx"));
+    let lines = refused_unless_fallback(&missing, "nope.onnx", "vit,astar", "nope.onnx");
     // The fallback is plain A*: the same path and expansions as the astar planner.
     assert_eq!(lines[0]["path_cells"], lines[1]["path_cells"]);
     assert_eq!(lines[0]["expansions"], lines[1]["expansions"]);
@@ -117,62 +109,22 @@ fn a_missing_model_fails_unless_fallback_is_asked_for() {
 fn a_map_over_the_model_bound_falls_back_only_when_asked() {
     // tiny_vit accepts at most 128x128; the embedded office01 map is 280x280.
     let model = fixture("tiny_vit.onnx");
-    let out = vitastar(&[
-        "plan",
-        "--planner",
-        "vit",
-        "--model",
-        model.to_str().unwrap(),
-    ]);
-    assert_eq!(out.status.code(), Some(1));
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert!(
-        err.contains("exceeds the model's bound of 128x128"),
-        "{err}"
-    );
-
-    let out = vitastar(&[
-        "plan",
-        "--planner",
-        "vit",
-        "--model",
-        model.to_str().unwrap(),
-        "--fallback-astar",
-        "--json",
-    ]);
-    assert!(out.status.success());
-    let lines = json_lines(&out);
-    assert!(lines[0]["fallback"].as_str().unwrap().contains("bound"));
+    let why = "exceeds the model's bound of 128x128";
+    refused_unless_fallback(&model, why, "vit", "bound");
 }
 
 /// `vitastar plan --planner cnn --model tiny_cnn.onnx --json EXTRA`: the plan's JSON object.
 fn cnn_plan(extra: &[&str]) -> serde_json::Value {
-    let model = fixture("tiny_cnn.onnx");
-    let mut args = vec![
-        "plan",
-        "--planner",
-        "cnn",
-        "--model",
-        model.to_str().unwrap(),
-        "--json",
-    ];
+    let mut args = vec!["--json"];
     args.extend_from_slice(extra);
-    let out = vitastar(&args);
-    assert!(
-        out.status.success(),
-        "stderr: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    json_lines(&out).remove(0)
+    json_lines(&succeeded(plan("cnn", &fixture("tiny_cnn.onnx"), &args))).remove(0)
 }
 
 #[test]
 fn alpha_and_the_path_shortening_are_parameters() {
     let model = fixture("tiny_cnn.onnx");
-    let m = model.to_str().unwrap();
-    let plan = cnn_plan;
-    let short = plan(&[]);
-    let raw = plan(&["--shorten-window", "0"]);
+    let short = cnn_plan(&[]);
+    let raw = cnn_plan(&["--shorten-window", "0"]);
     // The same search; without the shortening the path is the search's own.
     assert_eq!(short["expansions"], raw["expansions"]);
     assert_eq!(short["search_cost"], raw["search_cost"]);
@@ -181,15 +133,16 @@ fn alpha_and_the_path_shortening_are_parameters() {
     assert!(short["shorten_ms"].as_f64().unwrap() >= 0.0);
     // The embedded map (280 x 280 cells) is large: `auto` takes 0.5 there.
     assert_eq!(short["alpha"], 0.5);
-    assert_eq!(plan(&["--alpha", "0.5"])["expansions"], short["expansions"]);
+    assert_eq!(
+        cnn_plan(&["--alpha", "0.5"])["expansions"],
+        short["expansions"]
+    );
     // A greedier key is another search.
-    let greedy = plan(&["--alpha", "0.1"]);
+    let greedy = cnn_plan(&["--alpha", "0.1"]);
     assert_eq!(greedy["alpha"], 0.1);
     assert_ne!(greedy["expansions"], short["expansions"]);
     for bad in ["--alpha=1.5", "--alpha=-0.1", "--alpha=x"] {
-        let out = vitastar(&["plan", "--planner", "cnn", "--model", m, bad]);
-        assert_eq!(out.status.code(), Some(2), "{bad}");
-        let err = String::from_utf8_lossy(&out.stderr);
+        let err = failed_with(&plan("cnn", &model, &[bad]), 2);
         assert!(err.contains("alpha must be"), "{bad}: {err}");
     }
     // Classic planners run no guided search and report no alpha.
@@ -216,33 +169,26 @@ fn small_map(side: usize) -> PathBuf {
 
 #[test]
 fn auto_alpha_follows_the_map_size() {
-    let plan = |map: &PathBuf, side: usize, extra: &[&str]| {
+    let plan_small = |map: &PathBuf, side: usize, extra: &[&str]| {
         let (s, g) = (format!("2,{}", side - 3), "3,2".to_string());
-        let mut args = vec![
-            "--map",
-            map.to_str().unwrap(),
-            "--cells",
-            "--start",
-            &s,
-            "--goal",
-            &g,
-        ];
+        let mut args = vec!["--map", map.to_str().unwrap(), "--cells"];
+        args.extend(["--start", &s, "--goal", &g]);
         args.extend_from_slice(extra);
         cnn_plan(&args)
     };
     let between = 0.2 + 0.3 * (120f64 / 112.0).log2() / (128f64 / 112.0).log2();
     for (side, want) in [(40, 0.2), (120, between), (140, 0.5)] {
         let map = small_map(side);
-        let auto = plan(&map, side, &[]);
+        let auto = plan_small(&map, side, &[]);
         let a = auto["alpha"].as_f64().unwrap();
         assert!((a - want).abs() < 1e-12, "{side}: alpha {a}, want {want}");
         // The same search as that alpha given by hand.
-        let fixed = plan(&map, side, &["--alpha", &a.to_string()]);
+        let fixed = plan_small(&map, side, &["--alpha", &a.to_string()]);
         assert_eq!(fixed["expansions"], auto["expansions"], "{side}");
         assert_eq!(fixed["path_cells"], auto["path_cells"], "{side}");
         if side == 40 {
             // ... and not the large maps' one.
-            let large = plan(&map, side, &["--alpha", "0.5"]);
+            let large = plan_small(&map, side, &["--alpha", "0.5"]);
             assert_ne!(large["expansions"], auto["expansions"]);
         }
     }

@@ -19,6 +19,23 @@ pub fn vitastar(args: &[&str]) -> Output {
         .expect("running vitastar")
 }
 
+/// Checks that a run succeeded (its stderr in the message when not) and returns it.
+pub fn succeeded(out: Output) -> Output {
+    assert!(
+        out.status.success(),
+        "stderr: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    out
+}
+
+/// Checks that a run exited with `code` and returns its stderr.
+pub fn failed_with(out: &Output, code: i32) -> String {
+    let stderr = String::from_utf8_lossy(&out.stderr).into_owned();
+    assert_eq!(out.status.code(), Some(code), "stderr: {stderr}");
+    stderr
+}
+
 /// The JSON objects printed on stdout, one per line.
 pub fn json_lines(out: &Output) -> Vec<serde_json::Value> {
     String::from_utf8_lossy(&out.stdout)
