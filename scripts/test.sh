@@ -4,6 +4,9 @@
 #     Python environment with onnx/onnxruntime plus the search extension (scripts/install-train.sh),
 #     docker-compose for validating the compose file and the Python Zenoh client
 #     (scripts/install-zenoh.sh);
+#   - then the gates: `cargo fmt --check`, clippy over every target with warnings as errors
+#     (the allowed lints are stated once, in Cargo.toml's [workspace.lints]) and ruff over the
+#     Python code (ruff.toml);
 #   - then the Rust workspace tests (unit, property, integration and process tests), the Python
 #     tests of the training code, and the end-to-end training smoke test.
 # Usage: scripts/test.sh        Exit code: 0 when everything passed, non-zero otherwise.
@@ -15,6 +18,9 @@ export CARGO_TERM_COLOR=never
 export CARGO_INCREMENTAL="${CARGO_INCREMENTAL:-0}"
 
 step() { echo; echo "=== $* ($(date -u +%H:%M:%S))"; }
+
+step "lint: Rust formatting (cargo fmt --check)"
+cargo fmt --all -- --check
 
 step "install: ROS 1 (Debian)"
 scripts/install-ros.sh
@@ -36,6 +42,8 @@ if [ -n "$AVAIL_KB" ] && [ "$AVAIL_KB" -lt 4000000 ]; then
   echo "warning: only $((AVAIL_KB / 1024)) MB free under $ROOT; the Rust build needs about 3.3 GB" >&2
 fi
 cargo build --workspace --all-targets --locked
+step "lint: clippy, warnings as errors (Cargo.toml [workspace.lints])"
+cargo clippy --workspace --all-targets --locked -- -D warnings
 step "test: Rust workspace"
 cargo test --workspace --locked -- --test-threads=2
 step "lint: Python (ruff, ruff.toml)"

@@ -13,9 +13,8 @@ ground-truth optimal path, 1 elsewhere: not a planner, the ceiling of the paper'
 ``oracle-excess:T`` is the target of ``--loss excess``, max(1 - exp(-delta / T), 1e-3) with delta the
 excess length of the best path through a cell: low on the cells of every optimal path;
 ``oracle-excess-blur:T,K`` the same blurred by a K×K box filter, how much blur that target tolerates).
-The guided searches take the planners' default alpha, ``auto`` (0.2 on maps of at most 112
-cells a side, 0.5 from 128 on, log-linear in between: ``core/src/search/alpha.rs``), unless ``--alpha``
-fixes one. Paths are
+The guided searches take the planners' default alpha, ``auto`` (by map size, the rule stated in
+``core/src/search/alpha.rs`` and called through the extension), unless ``--alpha`` fixes one. Paths are
 shortened as the planners do at run time (``--shorten``, ``core/src/path/shorten.rs``):
 Opt counts the shortened paths, and the search's own paths are scored beside them; Exp and the
 expansions are the search's whatever the shortening (it expands nothing).
@@ -193,9 +192,8 @@ def main(argv=None) -> int:
                     help="only the first N maps of each file of these sizes (e.g. 128:10,256:5; default none)")
     ap.add_argument("--threads", type=int, default=2, help="search threads (default 2)")
     ap.add_argument("--alpha", type=parse_alpha, default="auto", metavar="auto|A",
-                    help="weight of g in the guided key: auto (the planners' default: by map size, 0.2 up to 112 "
-                         f"cells a side, 0.5 from 128, log-linear in between) or a number in [0, 1] ({ALPHA}: the "
-                         "training searches')")
+                    help="weight of g in the guided key: auto (the planners' default, by map size: "
+                         f"core/src/search/alpha.rs) or a number in [0, 1] ({ALPHA}: the training searches')")
     ap.add_argument("--shorten", type=int, default=SHORTEN_WINDOW, metavar="K",
                     help="shorten every found path as the planners do at run time (lookahead K path cells, "
                          "core/src/path/shorten.rs; 0 = off); Opt, Hmean and the cost ratio are then those of the "
