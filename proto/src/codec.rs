@@ -37,6 +37,8 @@ pub enum CodecError {
     },
     #[error("{count} trailing bytes after a {message}")]
     TrailingBytes { message: &'static str, count: usize },
+    #[error("{message} nests arrays or maps more than {limit} deep")]
+    TooDeep { message: &'static str, limit: usize },
     #[error("cannot encode {message}: {detail}")]
     Encode {
         message: &'static str,
@@ -53,6 +55,11 @@ pub fn encode<T: Message>(msg: &T) -> Result<Vec<u8>, CodecError> {
     })?;
     Ok(out)
 }
+
+/// Deepest nesting of arrays and maps a payload may have. The deepest message of the protocol
+/// nests a few levels; the limit is checked by a scan without recursion before any decoding,
+/// so a small payload of deeply nested arrays cannot exhaust the decoder's stack.
+pub const MAX_DEPTH: usize = 32;
 
 /// Only the version of a message; every other field is skipped.
 #[derive(Deserialize)]
@@ -86,6 +93,22 @@ pub fn decode_borrowed<'a, T: Deserialize<'a>>(
             detail: format!("first byte 0x{:02x} does not start a msgpack map", bytes[0]),
         });
     }
+    // 0. The shape: one complete msgpack value, nested at most MAX_DEPTH deep, and its length.
+    let used = match value_len(bytes) {
+        Ok(used) => used,
+        Err(Scan::TooDeep) => {
+            return Err(CodecError::TooDeep {
+                message: name,
+                limit: MAX_DEPTH,
+            });
+        }
+        Err(Scan::Truncated) => {
+            return Err(CodecError::Malformed {
+                message: name,
+                detail: "truncated msgpack value".into(),
+            });
+        }
+    };
     // 1. The version, read on its own so a peer of another version gets a clear answer. Both
     // passes read the payload in place (byte buffers are borrowed, or skipped, not copied).
     let probe = {
@@ -117,10 +140,6 @@ pub fn decode_borrowed<'a, T: Deserialize<'a>>(
         })?
     };
     // 3. Nothing after it.
-    let used = value_len(bytes).ok_or_else(|| CodecError::Malformed {
-        message: name,
-        detail: "truncated msgpack value".into(),
-    })?;
     if used < bytes.len() {
         return Err(CodecError::TrailingBytes {
             message: name,
@@ -130,19 +149,35 @@ pub fn decode_borrowed<'a, T: Deserialize<'a>>(
     Ok(msg)
 }
 
-/// The length in bytes of the first msgpack value of `bytes` (None if it is cut short). A walk
-/// over the markers without recursion or copies: strings, binaries and extensions are skipped
-/// by their lengths, arrays and maps add their items to the count of values still to skip.
-fn value_len(bytes: &[u8]) -> Option<usize> {
+/// Why [`value_len`] found no complete value.
+#[derive(Debug, PartialEq)]
+enum Scan {
+    /// The value is cut short (or uses the never-used marker 0xc1).
+    Truncated,
+    /// Arrays or maps nest deeper than [`MAX_DEPTH`].
+    TooDeep,
+}
+
+/// The length in bytes of the first msgpack value of `bytes`. A walk over the markers without
+/// recursion or copies: strings, binaries and extensions are skipped by their lengths; each open
+/// array or map keeps the count of its items still to skip on a stack of at most [`MAX_DEPTH`].
+fn value_len(bytes: &[u8]) -> Result<usize, Scan> {
     let mut at = 0usize;
-    let mut pending = 1u64;
-    let be = |at: usize, n: usize| -> Option<u64> {
-        let b = bytes.get(at..at.checked_add(n)?)?;
-        Some(b.iter().fold(0u64, |v, &x| (v << 8) | x as u64))
+    // Items still to skip, per open container; the bottom entry is the top-level value.
+    let mut open: Vec<u64> = vec![1];
+    let be = |at: usize, n: usize| -> Result<u64, Scan> {
+        let b = bytes
+            .get(at..at.checked_add(n).ok_or(Scan::Truncated)?)
+            .ok_or(Scan::Truncated)?;
+        Ok(b.iter().fold(0u64, |v, &x| (v << 8) | x as u64))
     };
-    while pending > 0 {
-        pending -= 1;
-        let m = *bytes.get(at)?;
+    while let Some(left) = open.last_mut() {
+        if *left == 0 {
+            open.pop();
+            continue;
+        }
+        *left -= 1;
+        let m = *bytes.get(at).ok_or(Scan::Truncated)?;
         at += 1;
         // (bytes after the marker, payload length, items added)
         let (head, body, items): (usize, u64, u64) = match m {
@@ -171,22 +206,30 @@ fn value_len(bytes: &[u8]) -> Option<usize> {
             0xdd => (4, 0, be(at, 4)?),
             0xde => (2, 0, 2 * be(at, 2)?),
             0xdf => (4, 0, 2 * be(at, 4)?),
-            0xc1 => return None, // never used
+            0xc1 => return Err(Scan::Truncated), // never used
         };
         at = at
-            .checked_add(head)?
-            .checked_add(usize::try_from(body).ok()?)?;
+            .checked_add(head)
+            .and_then(|a| a.checked_add(usize::try_from(body).ok()?))
+            .ok_or(Scan::Truncated)?;
         if at > bytes.len() {
-            return None;
+            return Err(Scan::Truncated);
         }
-        pending = pending.checked_add(items)?;
+        if matches!(m, 0x80..=0x9f | 0xdc..=0xdf) {
+            // `open` holds the top-level slot plus one entry per enclosing container; an empty
+            // container counts as a level too, and is closed at the next turn.
+            if open.len() > MAX_DEPTH {
+                return Err(Scan::TooDeep);
+            }
+            open.push(items);
+        }
     }
-    Some(at)
+    Ok(at)
 }
 
 #[cfg(test)]
 mod tests {
-    use super::value_len;
+    use super::{MAX_DEPTH, Scan, value_len};
     use serde::Serialize;
     use std::collections::BTreeMap;
 
@@ -255,12 +298,16 @@ mod tests {
                 } else {
                     rmp_serde::to_vec(&s).unwrap()
                 };
-                assert_eq!(value_len(&b), Some(b.len()), "sample {n}");
+                assert_eq!(value_len(&b), Ok(b.len()), "sample {n}");
                 let mut longer = b.clone();
                 longer.extend_from_slice(&[0xc0, 0x01]);
-                assert_eq!(value_len(&longer), Some(b.len()));
+                assert_eq!(value_len(&longer), Ok(b.len()));
                 for cut in [0, 1, b.len() / 2, b.len() - 1] {
-                    assert_eq!(value_len(&b[..cut]), None, "sample {n} cut at {cut}");
+                    assert_eq!(
+                        value_len(&b[..cut]),
+                        Err(Scan::Truncated),
+                        "sample {n} cut at {cut}"
+                    );
                 }
             }
         }
@@ -275,10 +322,63 @@ mod tests {
             (vec![0xc8, 0, 1, 1, 9], 5),
             (vec![0xc9, 0, 0, 0, 1, 1, 9], 7),
         ] {
-            assert_eq!(value_len(&b), Some(len));
+            assert_eq!(value_len(&b), Ok(len));
         }
-        assert_eq!(value_len(&[0xc1]), None);
+        assert_eq!(value_len(&[0xc1]), Err(Scan::Truncated));
         // A header claiming more items than there are bytes ends, refused.
-        assert_eq!(value_len(&[0xdd, 0xff, 0xff, 0xff, 0xff, 0x01]), None);
+        assert_eq!(
+            value_len(&[0xdd, 0xff, 0xff, 0xff, 0xff, 0x01]),
+            Err(Scan::Truncated)
+        );
+    }
+
+    /// A one-field map whose value is arrays nested so that the payload is `depth` levels deep
+    /// (the map included), as an attacker would send them.
+    fn nested(depth: usize) -> Vec<u8> {
+        let mut b = vec![0x81, 0xa7];
+        b.extend_from_slice(b"version");
+        b.extend(std::iter::repeat_n(0x91, depth - 2));
+        b.push(0x90);
+        b
+    }
+
+    #[test]
+    fn nesting_is_refused_past_the_limit_without_recursion() {
+        let ok = nested(MAX_DEPTH);
+        assert_eq!(value_len(&ok), Ok(ok.len()));
+        assert_eq!(value_len(&nested(MAX_DEPTH + 1)), Err(Scan::TooDeep));
+        for depth in [1000, 100_000] {
+            assert_eq!(
+                value_len(&nested(depth)),
+                Err(Scan::TooDeep),
+                "depth {depth}"
+            );
+        }
+    }
+
+    #[test]
+    fn decode_refuses_deep_payloads_with_a_coded_error() {
+        for depth in [MAX_DEPTH + 1, 1000, 100_000] {
+            let err = crate::decode::<crate::PlanStatus>(&nested(depth)).unwrap_err();
+            assert!(
+                matches!(
+                    err,
+                    crate::CodecError::TooDeep {
+                        limit: MAX_DEPTH,
+                        ..
+                    }
+                ),
+                "depth {depth}: {err}"
+            );
+        }
+        // Within the limit the payload reaches the decoder, which names what is wrong with it.
+        let err = crate::decode::<crate::PlanStatus>(&nested(3)).unwrap_err();
+        assert!(
+            matches!(
+                err,
+                crate::CodecError::UnsupportedVersion { .. } | crate::CodecError::NoVersion { .. }
+            ),
+            "{err}"
+        );
     }
 }
