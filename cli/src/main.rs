@@ -55,7 +55,7 @@ fn main() -> ExitCode {
     }
     common::init_tracing();
     // Inference buffers are reused instead of page-faulted in again on every query.
-    vitastar_core::alloc::keep_heap_memory();
+    vitastar_svc::alloc::keep_heap_memory();
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Plan(args) => plan::run(args),

@@ -7,6 +7,6 @@ use clap::Parser;
 async fn main() -> anyhow::Result<()> {
     vitastar_svc::init_tracing();
     // Guidance maps and their wire form (MB each) are reused instead of page-faulted in per query.
-    vitastar_core::alloc::keep_heap_memory();
+    vitastar_svc::alloc::keep_heap_memory();
     astar_search::run(astar_search::Args::parse()).await
 }

@@ -7,6 +7,6 @@ use clap::Parser;
 #[tokio::main]
 async fn main() -> anyhow::Result<()> {
     vitastar_svc::init_tracing();
-    vitastar_core::alloc::keep_heap_memory();
+    vitastar_svc::alloc::keep_heap_memory();
     guidance_inference::run(guidance_inference::Args::parse()).await
 }
