@@ -15,7 +15,8 @@ pub enum ErrorCode {
     None = 0,
     /// nav2 UNKNOWN: an unexpected failure.
     Unknown = 200,
-    /// nav2 INVALID_PLANNER: the `planner=` is not one of vit, cnn, astar, or its model is not loaded.
+    /// nav2 INVALID_PLANNER: the `planner=` is not one of vit, cnn, astar, dijkstra, or its model
+    /// is not loaded.
     InvalidPlanner = 201,
     /// nav2 TF_ERROR: the pose is in a frame the map is not in.
     TfError = 202,

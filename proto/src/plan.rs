@@ -42,7 +42,9 @@ pub struct CellMsg {
     pub row: u32,
 }
 
-/// Which planner answers: the guided A* with a ViT or CNN guidance model, or plain A*.
+/// Which planner answers: the guided A* with a ViT or CNN guidance model, or an exact search
+/// (A*, Dijkstra). The one list of planners: the services, the `vitastar` command and the
+/// benchmarks all name planners with it.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Planner {
@@ -53,20 +55,52 @@ pub enum Planner {
     Cnn,
     /// Plain A* with the octile heuristic (exactly optimal).
     Astar,
+    /// Dijkstra: no heuristic (exactly optimal).
+    Dijkstra,
 }
 
 impl Planner {
+    /// Every planner, the exact searches first.
+    pub const ALL: [Planner; 4] = [
+        Planner::Astar,
+        Planner::Dijkstra,
+        Planner::Vit,
+        Planner::Cnn,
+    ];
+
+    /// The name on the wire, in selectors and on command lines.
     pub fn as_str(self) -> &'static str {
         match self {
             Planner::Vit => "vit",
             Planner::Cnn => "cnn",
             Planner::Astar => "astar",
+            Planner::Dijkstra => "dijkstra",
+        }
+    }
+
+    /// The planner's name in tables and figures (the paper's).
+    pub fn label(self) -> &'static str {
+        match self {
+            Planner::Vit => "ViT-A*",
+            Planner::Cnn => "N-A*",
+            Planner::Astar => "A*",
+            Planner::Dijkstra => "Dijkstra",
+        }
+    }
+
+    /// One line on what the planner is (command-line help).
+    pub fn description(self) -> &'static str {
+        match self {
+            Planner::Vit => "ViT-A*: the Vision Transformer guidance model + guided A*",
+            Planner::Cnn => "N-A*: Neural A*'s CNN guidance model + guided A*",
+            Planner::Astar => "A* with the octile heuristic (exactly optimal)",
+            Planner::Dijkstra => "Dijkstra (exactly optimal, no heuristic)",
         }
     }
 
     /// True for the planners that need a guidance model.
     pub fn is_guided(self) -> bool {
-        !matches!(self, Planner::Astar)
+        matches!(self, Planner::Vit | Planner::Cnn)
     }
 }
 
@@ -79,12 +113,10 @@ impl std::fmt::Display for Planner {
 impl std::str::FromStr for Planner {
     type Err = ParamError;
     fn from_str(s: &str) -> Result<Self, Self::Err> {
-        match s {
-            "vit" => Ok(Planner::Vit),
-            "cnn" => Ok(Planner::Cnn),
-            "astar" => Ok(Planner::Astar),
-            other => Err(ParamError::BadPlanner(other.into())),
-        }
+        Planner::ALL
+            .into_iter()
+            .find(|p| p.as_str() == s)
+            .ok_or_else(|| ParamError::BadPlanner(s.into()))
     }
 }
 
@@ -95,7 +127,7 @@ pub enum ParamError {
     Missing(&'static str),
     #[error("parameter `{name}`: expected x,y or x,y,yaw (metres, radians), got `{value}`")]
     BadPose { name: &'static str, value: String },
-    #[error("unknown planner `{0}`: expected vit, cnn or astar")]
+    #[error("unknown planner `{0}`: expected vit, cnn, astar or dijkstra")]
     BadPlanner(String),
     #[error("parameter `tolerance`: expected metres >= 0, got `{0}`")]
     BadTolerance(String),
@@ -185,7 +217,7 @@ impl PlanRequest {
     }
 
     /// Parses selector parameters: `map=<id>;start=x,y[,yaw];goal=x,y[,yaw]` and optionally
-    /// `planner=vit|cnn|astar` (default vit), `tolerance=<metres>`, `frame=<frame id>`.
+    /// `planner=vit|cnn|astar|dijkstra` (default vit), `tolerance=<metres>`, `frame=<frame id>`.
     /// Parameters starting with `_` are Zenoh's own and ignored. Unknown ones are an error.
     pub fn from_params(params: &str) -> Result<Self, ParamError> {
         let (mut map, mut start, mut goal, mut planner, mut tol, mut frame) =

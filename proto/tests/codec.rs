@@ -212,6 +212,19 @@ fn plan_request_parameters() {
 }
 
 #[test]
+fn every_planner_travels_by_its_name() {
+    for p in Planner::ALL {
+        let r = PlanRequest::from_params(&format!("map=m;start=0,0;goal=1,1;planner={p}")).unwrap();
+        assert_eq!(r.planner, p);
+        let back: PlanRequest = decode(&encode(&r).unwrap()).unwrap();
+        assert_eq!(back.planner, p);
+        assert_eq!(p.as_str().parse::<Planner>(), Ok(p));
+    }
+    assert_eq!(Planner::Dijkstra.to_string(), "dijkstra");
+    assert!(!Planner::Dijkstra.is_guided() && Planner::Cnn.is_guided());
+}
+
+#[test]
 fn map_conversion_checks_the_payload() {
     use vitastar_core::{MapInfo, OccupancyMap, Pose2};
     let info = MapInfo::new(3, 2, 0.05, Pose2::new(-1.0, -1.0, 0.0)).unwrap();
