@@ -546,7 +546,7 @@ impl Stack {
     /// Peer-mode arguments: connected to the router and to `connect`, listening on `listen`.
     fn peer_args(&self, listen: &str, connect: &[&str]) -> Vec<String> {
         let mut z = vitastar_svc::ZenohArgs::client(self.router.endpoint());
-        z.mode = Some(vitastar_svc::Mode::Peer);
+        z.mode = Some(vitastar_svc::ZenohMode::Peer);
         z.connect.extend(connect.iter().map(|c| c.to_string()));
         z.listen = vec![listen.to_string()];
         self.service_args_with(z.to_cli_args())

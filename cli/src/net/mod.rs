@@ -10,7 +10,7 @@ use std::process::ExitCode;
 
 pub use query::{MapsArgs, QueryArgs};
 pub use up::UpArgs;
-use vitastar_svc::{Mode, ZenohArgs};
+use vitastar_svc::{ZenohArgs, ZenohMode};
 
 /// Default router endpoint of the networked subcommands (and of `vitastar up`).
 pub const DEFAULT_ENDPOINT: &str = "tcp/127.0.0.1:7447";
@@ -20,7 +20,7 @@ pub(crate) fn client_args(z: &ZenohArgs) -> ZenohArgs {
     let mut z = z.clone();
     let has_file = z.config.is_some() || std::env::var_os(vitastar_svc::ZENOH_CONFIG_ENV).is_some();
     if !has_file {
-        z.mode.get_or_insert(Mode::Client);
+        z.mode.get_or_insert(ZenohMode::Client);
         if z.connect.is_empty() {
             z.connect.push(DEFAULT_ENDPOINT.into());
         }

@@ -8,7 +8,7 @@ use std::time::{Duration, Instant};
 use anyhow::{Context, bail};
 use tracing::{info, warn};
 use vitastar_proto::keys;
-use vitastar_svc::{Mode, ZenohArgs};
+use vitastar_svc::{ZenohArgs, ZenohMode};
 
 /// Start the whole stack locally: router, map-ingest (the bundled MRPB maps office01, room02,
 /// office02, maze, mall), guidance-inference (when models are found), astar-search and a mock
@@ -175,7 +175,7 @@ pub async fn run(args: UpArgs) -> anyhow::Result<ExitCode> {
         zargs.clone()
     } else {
         let mut peer = common.clone();
-        peer.mode = Some(Mode::Peer);
+        peer.mode = Some(ZenohMode::Peer);
         peer.listen = vec!["tcp/127.0.0.1:0".into()];
         peer.to_cli_args()
     };
@@ -238,7 +238,7 @@ pub async fn run(args: UpArgs) -> anyhow::Result<ExitCode> {
     // The router, in this process.
     let router_args = ZenohArgs {
         config: args.router_config.clone(),
-        mode: Some(Mode::Router),
+        mode: Some(ZenohMode::Router),
         listen: vec![args.listen.clone()],
         no_multicast_scouting: true,
         ..Default::default()

@@ -2,11 +2,12 @@
 //!
 //! The queryable `vitastar/plan` that users and robots ask, and the planner of robot goals.
 //!
-//! A query is `vitastar/plan?map=<id>;start=x,y[,yaw];goal=x,y[,yaw][;planner=vit|cnn|astar]
-//! [;tolerance=<m>][;frame=<frame>]` (metres and radians in the map frame), or a get on
-//! `vitastar/plan` whose payload is a [`PlanRequest`]. The reply is a [`Plan`], or an error
-//! reply carrying an [`ErrorReply`] with a nav2-style code: bad parameter, unknown map, start or
-//! goal outside the map or occupied, no valid path, a service down, a timeout.
+//! A query is `vitastar/plan?map=<id>;start=x,y[,yaw];goal=x,y[,yaw]
+//! [;planner=vit|cnn|astar|dijkstra][;tolerance=<m>][;frame=<frame>]` (metres and radians in
+//! the map frame), or a get on `vitastar/plan` whose payload is a [`PlanRequest`]. The reply is
+//! a [`Plan`], or an error reply carrying an [`ErrorReply`] with a nav2-style code: bad
+//! parameter, unknown map, start or goal outside the map or occupied, no valid path, a service
+//! down, a timeout.
 //!
 //! - Maps are fetched from map-ingest once per id and revision and cached; a
 //!   `vitastar/map/<id>/changed` announcement drops the cached copy and fetches the new one.
@@ -26,7 +27,6 @@ use std::time::{Duration, Instant};
 
 use tracing::{debug, info, warn};
 use vitastar_core::plan::{PlanOptions, locate, plan_cells, resolve_goal};
-use vitastar_core::search::Alpha;
 use vitastar_core::{Cell, Endpoint, GridOptions, Mode, PlanningMap, Pose2, Searcher};
 use vitastar_proto::convert::plan_to_msg;
 use vitastar_proto::{
@@ -34,8 +34,9 @@ use vitastar_proto::{
     PlanRequest, PlanTimings, Planner, PoseSpec, RobotGoal, RobotPlan, RobotPose, decode, encode,
     keys,
 };
-use vitastar_svc::reply;
-use vitastar_svc::zenoh::{Session, bytes::ZBytes, qos::CongestionControl, query::Query};
+use vitastar_svc::args::SearchArgs;
+use vitastar_svc::zenoh::{Session, bytes::ZBytes, query::Query};
+use vitastar_svc::{reply, subscribe};
 
 /// astar-search: answers `vitastar/plan` queries and plans for robots' goals.
 #[derive(clap::Parser, Debug, Clone)]
@@ -43,37 +44,8 @@ use vitastar_svc::zenoh::{Session, bytes::ZBytes, qos::CongestionControl, query:
 pub struct Args {
     #[command(flatten)]
     pub zenoh: vitastar_svc::ZenohArgs,
-    /// Goal tolerance in metres used when a query gives none: an occupied goal moves to the
-    /// nearest free cell within it (nav2's `tolerance`).
-    #[arg(long, default_value_t = 0.0, env = "VITASTAR_TOLERANCE")]
-    pub tolerance: f64,
-    /// Occupancy threshold in percent: a known cell with occupancy >= threshold is an obstacle.
-    #[arg(long, default_value_t = 65.0, env = "VITASTAR_THRESHOLD")]
-    pub threshold: f64,
-    /// Treat unknown cells as free.
-    #[arg(long, env = "VITASTAR_ALLOW_UNKNOWN")]
-    pub allow_unknown: bool,
-    /// Grow obstacles by this radius, metres (the robot's footprint radius).
-    #[arg(long, default_value_t = 0.0, env = "VITASTAR_INFLATION_RADIUS")]
-    pub inflation_radius: f64,
-    /// Weight α of g in the guided search key (Neural A*'s g_ratio): `auto` or a number in
-    /// [0, 1]. `auto` takes 0.2 on maps whose larger side is at most 112 cells, 0.5 from 128
-    /// cells on, log-linear in between (vitastar_core::search::alpha).
-    #[arg(
-        long,
-        default_value = "auto",
-        value_name = "auto|A",
-        env = "VITASTAR_ALPHA"
-    )]
-    pub alpha: Alpha,
-    /// Stop a search after this many expansions (answered with TIMEOUT). Default: no limit.
-    #[arg(long, env = "VITASTAR_MAX_EXPANSIONS")]
-    pub max_expansions: Option<usize>,
-    /// Lookahead of the path shortening after the search, in path cells (0 = off): stretches of
-    /// the found path are replaced by octile-shortest ones through free cells; optimal A* paths
-    /// are left as they are.
-    #[arg(long, default_value_t = vitastar_core::search::shorten::DEFAULT_WINDOW, env = "VITASTAR_SHORTEN_WINDOW")]
-    pub shorten_window: usize,
+    #[command(flatten)]
+    pub search: SearchArgs,
     /// How long to wait for map-ingest, milliseconds.
     #[arg(long, default_value_t = 3000, env = "VITASTAR_MAP_TIMEOUT_MS")]
     pub map_timeout_ms: u64,
@@ -131,94 +103,62 @@ pub async fn serve(
     shutdown: impl Future<Output = ()>,
 ) -> anyhow::Result<()> {
     let zerr = vitastar_svc::zerr;
-    let grid = GridOptions {
-        threshold: args.threshold,
-        allow_unknown: args.allow_unknown,
-        inflation_radius_m: args.inflation_radius,
-    };
-    if let Alpha::Fixed(a) = args.alpha {
-        Alpha::fixed(a).map_err(|e| anyhow::anyhow!("--alpha: {e}"))?;
-    }
-    if !(args.tolerance.is_finite() && args.tolerance >= 0.0) {
-        anyhow::bail!("--tolerance must be metres >= 0, got {}", args.tolerance);
-    }
+    args.search.validate()?;
     let state = Arc::new(State {
         session: session.clone(),
+        grid: args.search.grid.options(),
         args,
-        grid,
         maps: Mutex::default(),
         fetch_locks: Mutex::default(),
         guidance: Mutex::default(),
         poses: Mutex::default(),
     });
-    // Each query is answered in a task of its own, spawned from the queryable's callback (on
-    // Zenoh's receiving thread): no hand-over through this loop on a query's way in.
+    // Queries, map changes and goals are each handled in a task of their own, spawned from the
+    // callback (on Zenoh's receiving thread): no hand-over through a loop on their way in.
+    let rt = tokio::runtime::Handle::current();
     let plan_q = {
-        let st = state.clone();
-        let rt = tokio::runtime::Handle::current();
+        let (state, rt) = (state.clone(), rt.clone());
         session
             .declare_queryable(keys::PLAN)
             .callback(move |q| {
-                let st = st.clone();
-                rt.spawn(async move { answer(&st, q).await });
+                let state = state.clone();
+                rt.spawn(async move { answer(&state, q).await });
             })
             .await
             .map_err(zerr)?
     };
-    let changed = session
-        .declare_subscriber(keys::MAP_CHANGED_ANY)
-        .await
-        .map_err(zerr)?;
-    let poses = session
-        .declare_subscriber(keys::ROBOT_POSE_ANY)
-        .await
-        .map_err(zerr)?;
-    let goals = session
-        .declare_subscriber(keys::ROBOT_GOAL_ANY)
-        .await
-        .map_err(zerr)?;
+    let changes = {
+        let (state, rt) = (state.clone(), rt.clone());
+        subscribe::watch_map_changes(&session, move |c| {
+            let state = state.clone();
+            rt.spawn(async move { on_map_changed(&state, c).await });
+        })
+        .await?
+    };
+    let poses = {
+        let state = state.clone();
+        subscribe::subscribe(&session, keys::ROBOT_POSE_ANY, move |_, p: RobotPose| {
+            state.poses.lock().unwrap().insert(p.robot_id.clone(), p);
+        })
+        .await?
+    };
+    let goals = {
+        let state = state.clone();
+        subscribe::subscribe(&session, keys::ROBOT_GOAL_ANY, move |key, g: RobotGoal| {
+            let (state, key) = (state.clone(), key.to_string());
+            rt.spawn(async move { on_goal(&state, &key, g).await });
+        })
+        .await?
+    };
     let _token = vitastar_svc::declare_alive(&session, keys::service::ASTAR_SEARCH).await?;
     info!("astar-search serving {}", keys::PLAN);
-    tokio::pin!(shutdown);
-    loop {
-        tokio::select! {
-            _ = &mut shutdown => break,
-            s = changed.recv_async() => {
-                let Ok(s) = s else { break };
-                match decode::<MapChanged>(&s.payload().to_bytes()) {
-                    Ok(c) => {
-                        let st = state.clone();
-                        tokio::spawn(async move { on_map_changed(&st, c).await });
-                    }
-                    Err(e) => warn!(key = %s.key_expr(), "bad map change announcement: {e}"),
-                }
-            }
-            s = poses.recv_async() => {
-                let Ok(s) = s else { break };
-                match decode::<RobotPose>(&s.payload().to_bytes()) {
-                    Ok(p) => { state.poses.lock().unwrap().insert(p.robot_id.clone(), p); }
-                    Err(e) => warn!(key = %s.key_expr(), "bad robot pose: {e}"),
-                }
-            }
-            s = goals.recv_async() => {
-                let Ok(s) = s else { break };
-                let key = s.key_expr().to_string();
-                match decode::<RobotGoal>(&s.payload().to_bytes()) {
-                    Ok(g) => {
-                        let st = state.clone();
-                        tokio::spawn(async move { on_goal(&st, &key, g).await });
-                    }
-                    Err(e) => warn!(%key, "bad robot goal: {e}"),
-                }
-            }
-        }
-    }
-    drop(plan_q);
+    shutdown.await;
+    drop((plan_q, changes, poses, goals));
     info!("astar-search stopped");
     Ok(())
 }
 
-async fn answer(st: &State, q: Query) {
+async fn answer(state: &State, q: Query) {
     let req = match reply::payload(&q) {
         Some(p) if !p.is_empty() => decode::<PlanRequest>(&p)
             .map_err(ErrorReply::from)
@@ -229,19 +169,16 @@ async fn answer(st: &State, q: Query) {
         _ => PlanRequest::from_params(q.parameters().as_str()).map_err(ErrorReply::from),
     };
     let result = match req {
-        Ok(req) => plan(st, &req).await,
+        Ok(req) => plan(state, &req).await,
         Err(e) => Err(e),
     };
-    match result {
-        Ok(plan) => reply::ok(&q, &plan).await,
-        Err(e) => reply::err(&q, &e).await,
-    }
+    reply::result(&q, &result).await;
 }
 
 /// Plans one request: map (cached), guidance (for guided planners), search.
-async fn plan(st: &State, req: &PlanRequest) -> Result<Plan, ErrorReply> {
+async fn plan(state: &State, req: &PlanRequest) -> Result<Plan, ErrorReply> {
     let t0 = Instant::now();
-    let map = get_map(st, &req.map_id).await?;
+    let map = get_map(state, &req.map_id).await?;
     let map_ms = ms(t0.elapsed());
     if let Some(frame) = &req.frame_id
         && frame != &map.frame_id
@@ -259,23 +196,20 @@ async fn plan(st: &State, req: &PlanRequest) -> Result<Plan, ErrorReply> {
     let info = &map.map.info;
     let start = locate(info, Endpoint::Start, start_pose).map_err(ErrorReply::from)?;
     let goal = locate(info, Endpoint::Goal, goal_pose).map_err(ErrorReply::from)?;
-    let tolerance_m = req.tolerance_m.unwrap_or(st.args.tolerance);
     let opts = PlanOptions {
-        tolerance_m,
-        max_expansions: st.args.max_expansions,
-        shorten_window: st.args.shorten_window,
+        tolerance_m: req.tolerance_m.unwrap_or(state.args.search.tolerance),
+        ..state.args.search.plan_options()
     };
     // Check the ends before asking for guidance: a blocked start or goal costs no inference.
-    if !map.map.grid.is_free(start) {
-        return Err(ErrorReply::from(vitastar_core::PlanError::Occupied {
-            which: Endpoint::Start,
-            cell: start,
-        }));
-    }
-    let (goal_cell, _) = resolve_goal(&map.map, goal, tolerance_m).map_err(ErrorReply::from)?;
+    map.map
+        .grid
+        .check_endpoint(Endpoint::Start, start)
+        .map_err(ErrorReply::from)?;
+    let (goal_cell, _) =
+        resolve_goal(&map.map, goal, opts.tolerance_m).map_err(ErrorReply::from)?;
     let t1 = Instant::now();
     let (guidance, inference_ms) = if req.planner.is_guided() {
-        let (g, inference_ms) = get_guidance(st, &map, req.planner, start, goal_cell).await?;
+        let (g, inference_ms) = get_guidance(state, &map, req.planner, start, goal_cell).await?;
         (Some(g), inference_ms)
     } else {
         (None, 0.0)
@@ -285,30 +219,32 @@ async fn plan(st: &State, req: &PlanRequest) -> Result<Plan, ErrorReply> {
     } else {
         0.0
     };
-    let alpha = st
+    let alpha = state
         .args
+        .search
         .alpha
         .resolve(map.map.grid.width, map.map.grid.height);
     let guided_alpha = guidance.as_ref().map(|_| alpha);
-    let goal_spec = req.goal;
-    let map2 = map.clone();
+    let (goal_spec, planner) = (req.goal, req.planner);
+    let searched = map.clone();
     let out = vitastar_svc::run_blocking(move || {
-        let mut searcher = map2
+        let mut searcher = searched
             .searchers
             .lock()
             .unwrap()
             .pop()
-            .unwrap_or_else(|| Searcher::new(&map2.map.grid));
-        let mode = match &guidance {
-            Some(c) => Mode::GuidedSteps {
+            .unwrap_or_else(|| Searcher::new(&searched.map.grid));
+        let mode = match (&guidance, planner) {
+            (Some(c), _) => Mode::GuidedSteps {
                 steps: c.as_slice(),
                 alpha,
             },
-            None => Mode::AStar,
+            (None, Planner::Dijkstra) => Mode::Dijkstra,
+            (None, _) => Mode::AStar,
         };
         let gp = goal_spec.yaw.map(|_| goal_pose);
-        let r = plan_cells(&map2.map, &mut searcher, start, goal, gp, mode, &opts);
-        map2.searchers.lock().unwrap().push(searcher);
+        let r = plan_cells(&searched.map, &mut searcher, start, goal, gp, mode, &opts);
+        searched.searchers.lock().unwrap().push(searcher);
         r
     })
     .await
@@ -340,11 +276,11 @@ fn ms(d: Duration) -> f64 {
 }
 
 /// The map `id`, from the cache or fetched from map-ingest.
-async fn get_map(st: &State, id: &str) -> Result<Arc<CachedMap>, ErrorReply> {
-    if let Some(m) = st.maps.lock().unwrap().get(id) {
+async fn get_map(state: &State, id: &str) -> Result<Arc<CachedMap>, ErrorReply> {
+    if let Some(m) = state.maps.lock().unwrap().get(id) {
         return Ok(m.clone());
     }
-    let lock = st
+    let lock = state
         .fetch_locks
         .lock()
         .unwrap()
@@ -352,21 +288,21 @@ async fn get_map(st: &State, id: &str) -> Result<Arc<CachedMap>, ErrorReply> {
         .or_default()
         .clone();
     let _guard = lock.lock().await;
-    if let Some(m) = st.maps.lock().unwrap().get(id) {
+    if let Some(m) = state.maps.lock().unwrap().get(id) {
         return Ok(m.clone());
     }
-    let m = Arc::new(fetch_map(st, id).await?);
+    let m = Arc::new(fetch_map(state, id).await?);
     info!(map = %id, revision = m.revision, width = m.map.info.width, height = m.map.info.height, "map cached");
-    st.maps.lock().unwrap().insert(id.to_string(), m.clone());
+    state.maps.lock().unwrap().insert(id.to_string(), m.clone());
     Ok(m)
 }
 
-async fn fetch_map(st: &State, id: &str) -> Result<CachedMap, ErrorReply> {
+async fn fetch_map(state: &State, id: &str) -> Result<CachedMap, ErrorReply> {
     let key = keys::map(id).map_err(|e| ErrorReply::new(ErrorCode::BadRequest, e.to_string()))?;
-    let timeout = Duration::from_millis(st.args.map_timeout_ms);
-    let bytes = query_once(&st.session, &key, None, timeout, "map-ingest").await?;
+    let timeout = Duration::from_millis(state.args.map_timeout_ms);
+    let bytes = query_once(&state.session, &key, None, timeout, "map-ingest").await?;
     let msg: MapMsg = decode(&bytes.to_bytes()).map_err(ErrorReply::from)?;
-    let grid_opts = st.grid;
+    let grid_opts = state.grid;
     let (map, msg) = tokio::task::spawn_blocking(move || {
         let occ = msg.to_occupancy().map_err(|e| ErrorReply::from(&e))?;
         let pm = PlanningMap::from_occupancy(&occ, &grid_opts).map_err(|e| ErrorReply::from(&e))?;
@@ -444,7 +380,7 @@ async fn query_once(
 }
 
 async fn get_guidance(
-    st: &State,
+    state: &State,
     map: &CachedMap,
     planner: Planner,
     start: Cell,
@@ -457,7 +393,7 @@ async fn get_guidance(
         start.into(),
         goal.into(),
     );
-    if let Some((_, v)) = st
+    if let Some((_, v)) = state
         .guidance
         .lock()
         .unwrap()
@@ -471,15 +407,15 @@ async fn get_guidance(
     let req = GuidanceRequest::new(
         map.id.clone(),
         map.revision,
-        st.grid.into(),
+        state.grid.into(),
         start.into(),
         goal.into(),
     );
     let payload = encode(&req).map_err(ErrorReply::from)?;
-    let timeout = Duration::from_millis(st.args.guidance_timeout_ms);
+    let timeout = Duration::from_millis(state.args.guidance_timeout_ms);
     let t0 = std::time::Instant::now();
     let bytes = query_once(
-        &st.session,
+        &state.session,
         &key,
         Some(payload),
         timeout,
@@ -519,16 +455,16 @@ async fn get_guidance(
         round_trip_ms = t0.elapsed().as_secs_f64() * 1e3,
         "guidance received"
     );
-    if st.args.guidance_cache > 0 {
-        let mut cache = st.guidance.lock().unwrap();
+    if state.args.guidance_cache > 0 {
+        let mut cache = state.guidance.lock().unwrap();
         cache.push_front((k, values.clone()));
-        cache.truncate(st.args.guidance_cache);
+        cache.truncate(state.args.guidance_cache);
     }
     Ok((values, rep.inference_ms))
 }
 
-async fn on_map_changed(st: &State, c: MapChanged) {
-    let stale = st
+async fn on_map_changed(state: &State, c: MapChanged) {
+    let stale = state
         .maps
         .lock()
         .unwrap()
@@ -538,14 +474,14 @@ async fn on_map_changed(st: &State, c: MapChanged) {
         return;
     }
     info!(map = %c.id, revision = c.revision, "map changed, fetching the new revision");
-    st.maps.lock().unwrap().remove(&c.id);
-    st.guidance.lock().unwrap().retain(|(k, _)| k.0 != c.id);
-    if let Err(e) = get_map(st, &c.id).await {
+    state.maps.lock().unwrap().remove(&c.id);
+    state.guidance.lock().unwrap().retain(|(k, _)| k.0 != c.id);
+    if let Err(e) = get_map(state, &c.id).await {
         warn!(map = %c.id, "cannot fetch the changed map: {e}");
     }
 }
 
-async fn on_goal(st: &State, key: &str, g: RobotGoal) {
+async fn on_goal(state: &State, key: &str, g: RobotGoal) {
     let robot = match keys::parse_robot_key(key) {
         Ok((id, _)) => id.to_string(),
         Err(e) => {
@@ -567,7 +503,7 @@ async fn on_goal(st: &State, key: &str, g: RobotGoal) {
         let start = match g.start {
             Some(s) => s,
             None => {
-                let pose = st.poses.lock().unwrap().get(&robot).map(|p| p.pose);
+                let pose = state.poses.lock().unwrap().get(&robot).map(|p| p.pose);
                 let p = pose.ok_or_else(|| {
                     ErrorReply::new(
                         ErrorCode::TfError,
@@ -581,7 +517,7 @@ async fn on_goal(st: &State, key: &str, g: RobotGoal) {
         req.tolerance_m = g.tolerance_m;
         req.frame_id = Some(g.frame_id.clone());
         req.validate()?;
-        plan(st, &req).await
+        plan(state, &req).await
     }
     .await;
     let msg = match result {
@@ -591,21 +527,37 @@ async fn on_goal(st: &State, key: &str, g: RobotGoal) {
             RobotPlan::err(&robot, g.goal_id, e)
         }
     };
-    let Ok(key) = keys::robot_plan(&robot) else {
-        return;
-    };
-    match encode(&msg) {
-        Ok(bytes) => {
-            if let Err(e) = st
-                .session
-                .put(key, bytes)
-                .encoding(reply::msgpack())
-                .congestion_control(CongestionControl::Block)
-                .await
-            {
-                warn!("cannot publish robot plan: {e}");
-            }
+    if let Ok(key) = keys::robot_plan(&robot) {
+        reply::publish(&state.session, &key, &msg).await;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use clap::CommandFactory;
+
+    /// The deployment configures the service by environment: every variable its file sets must
+    /// be the variable of a flag.
+    #[test]
+    fn every_variable_of_the_deployment_file_is_a_flag() {
+        let file = include_str!("../../../deploy/config/astar-search.env");
+        let cmd = super::Args::command();
+        let flags: Vec<String> = cmd
+            .get_arguments()
+            .filter_map(|a| a.get_env())
+            .map(|e| e.to_string_lossy().into_owned())
+            .collect();
+        let set: Vec<&str> = file
+            .lines()
+            .filter_map(|l| l.split_once('=').map(|(k, _)| k.trim()))
+            .filter(|k| k.starts_with("VITASTAR_"))
+            .collect();
+        assert!(set.len() >= 7, "{set:?}");
+        for var in set {
+            assert!(
+                flags.iter().any(|f| f == var),
+                "{var} is no flag's variable"
+            );
         }
-        Err(e) => warn!("cannot encode robot plan: {e}"),
     }
 }

@@ -23,9 +23,7 @@ use tracing::{debug, info, warn};
 use vitastar_core::{Grid, GridOptions};
 use vitastar_guidance::{Device, GuidanceModel, GuidanceOptions};
 use vitastar_proto::guidance::GridOptionsMsg;
-use vitastar_proto::{
-    ErrorCode, ErrorReply, GuidanceReply, GuidanceRequest, MapChanged, MapMsg, decode, keys,
-};
+use vitastar_proto::{ErrorCode, ErrorReply, GuidanceReply, GuidanceRequest, MapMsg, decode, keys};
 use vitastar_svc::reply;
 use vitastar_svc::zenoh::{Session, query::Query};
 
@@ -147,17 +145,17 @@ pub async fn serve(
     let mut queryables = Vec::new();
     for (kind, model) in &models {
         let key = keys::guidance(kind)?;
-        let (st, model, rt) = (state.clone(), model.clone(), rt.clone());
+        let (state, model, rt) = (state.clone(), model.clone(), rt.clone());
         // Each query is answered in a task of its own, spawned from the queryable's callback
-        // (on Zenoh's receiving thread): no hand-over through the serving loop on its way in.
+        // (on Zenoh's receiving thread): no hand-over through another task on its way in.
         let q = session
             .declare_queryable(key.clone())
             .callback(move |q| {
-                let (st, model) = (st.clone(), model.clone());
+                let (state, model) = (state.clone(), model.clone());
                 // Queries past the bound are refused at once instead of queueing without end.
-                let max = st.args.max_pending as usize;
-                if st.pending.fetch_add(1, Ordering::SeqCst) >= max {
-                    st.pending.fetch_sub(1, Ordering::SeqCst);
+                let max = state.args.max_pending as usize;
+                if state.pending.fetch_add(1, Ordering::SeqCst) >= max {
+                    state.pending.fetch_sub(1, Ordering::SeqCst);
                     warn!("{max} guidance queries waiting or running, one refused");
                     rt.spawn(async move {
                         let e = ErrorReply::new(
@@ -166,13 +164,13 @@ pub async fn serve(
                                 "guidance-inference is busy ({max} queries waiting or running)"
                             ),
                         );
-                        reply::err(&q, &e).await;
+                        reply::error(&q, &e).await;
                     });
                     return;
                 }
                 rt.spawn(async move {
-                    let _pending = Pending(&st.pending);
-                    respond(&st, &model, q).await;
+                    let _pending = Pending(&state.pending);
+                    respond(&state, &model, q).await;
                 });
             })
             .await
@@ -180,23 +178,18 @@ pub async fn serve(
         info!(%key, "serving guidance");
         queryables.push(q);
     }
-    let changed = session
-        .declare_subscriber(keys::MAP_CHANGED_ANY)
-        .await
-        .map_err(zerr)?;
+    // A new revision of a map makes the grids of its older revisions stale.
+    let changes = {
+        let state = state.clone();
+        vitastar_svc::subscribe::watch_map_changes(&session, move |c| {
+            let mut grids = state.grids.lock().unwrap();
+            grids.retain(|k, _| k.0 != c.id || k.1 == c.revision);
+        })
+        .await?
+    };
     let _token = vitastar_svc::declare_alive(&session, keys::service::GUIDANCE_INFERENCE).await?;
-    tokio::pin!(shutdown);
-    loop {
-        tokio::select! {
-            _ = &mut shutdown => break,
-            s = changed.recv_async() => {
-                let Ok(s) = s else { break };
-                if let Ok(c) = decode::<MapChanged>(&s.payload().to_bytes()) {
-                    state.grids.lock().unwrap().retain(|k, _| k.0 != c.id || k.1 == c.revision);
-                }
-            }
-        }
-    }
+    shutdown.await;
+    drop(changes);
     drop(queryables);
     info!("guidance-inference stopped");
     Ok(())
@@ -212,9 +205,9 @@ impl Drop for Pending<'_> {
 }
 
 /// Answers one guidance query: the guidance, or an error reply.
-async fn respond(st: &State, model: &Arc<GuidanceModel>, q: Query) {
+async fn respond(state: &State, model: &Arc<GuidanceModel>, q: Query) {
     let t0 = Instant::now();
-    match answer(st, model, &q).await {
+    match answer(state, model, &q).await {
         Ok(rep) => {
             let t1 = Instant::now();
             reply::ok(&q, &rep).await;
@@ -228,7 +221,7 @@ async fn respond(st: &State, model: &Arc<GuidanceModel>, q: Query) {
                 "guidance sent"
             );
         }
-        Err(e) => reply::err(&q, &e).await,
+        Err(e) => reply::error(&q, &e).await,
     }
 }
 
@@ -245,7 +238,7 @@ fn grid_key(map_id: &str, revision: u64, g: &GridOptionsMsg) -> GridKey {
 }
 
 async fn answer(
-    st: &State,
+    state: &State,
     model: &Arc<GuidanceModel>,
     q: &Query,
 ) -> Result<GuidanceReply, ErrorReply> {
@@ -256,20 +249,20 @@ async fn answer(
         )
     })?;
     let req: GuidanceRequest = decode(&payload)?;
-    let grid = get_grid(st, &req).await?;
-    let _slot = st
+    let grid = get_grid(state, &req).await?;
+    let _slot = state
         .slots
         .clone()
         .acquire_owned()
         .await
         .map_err(|_| ErrorReply::new(ErrorCode::Unknown, "shutting down"))?;
-    let model2 = model.clone();
+    let inferring = model.clone();
     let (w, h) = (grid.width, grid.height);
     let (start, goal) = (req.start.into(), req.goal.into());
     let t = Instant::now();
     // The model returns the cost-grid steps the reply carries: no pass over the map to pack them.
     let steps = vitastar_svc::run_blocking(move || {
-        model2
+        inferring
             .infer_steps_with_stats(&grid, start, goal)
             .map(|(s, _)| s)
     })
@@ -294,19 +287,19 @@ async fn answer(
     ))
 }
 
-async fn get_grid(st: &State, req: &GuidanceRequest) -> Result<Arc<Grid>, ErrorReply> {
+async fn get_grid(state: &State, req: &GuidanceRequest) -> Result<Arc<Grid>, ErrorReply> {
     let key = grid_key(&req.map_id, req.map_revision, &req.grid);
-    if let Some(g) = st.grids.lock().unwrap().get(&key) {
+    if let Some(g) = state.grids.lock().unwrap().get(&key) {
         return Ok(g.clone());
     }
-    let _guard = st.fetch.lock().await;
-    if let Some(g) = st.grids.lock().unwrap().get(&key) {
+    let _guard = state.fetch.lock().await;
+    if let Some(g) = state.grids.lock().unwrap().get(&key) {
         return Ok(g.clone());
     }
     let map_key = keys::map(&req.map_id)
         .map_err(|e| ErrorReply::new(ErrorCode::BadRequest, e.to_string()))?;
-    let timeout = Duration::from_millis(st.args.map_timeout_ms);
-    let replies = st
+    let timeout = Duration::from_millis(state.args.map_timeout_ms);
+    let replies = state
         .session
         .get(&map_key)
         .timeout(timeout)
@@ -349,6 +342,6 @@ async fn get_grid(st: &State, req: &GuidanceRequest) -> Result<Arc<Grid>, ErrorR
     .map_err(|e| ErrorReply::new(ErrorCode::Unknown, format!("map task failed: {e}")))??;
     let grid = Arc::new(grid);
     info!(map = %req.map_id, revision = req.map_revision, "grid cached");
-    st.grids.lock().unwrap().insert(key, grid.clone());
+    state.grids.lock().unwrap().insert(key, grid.clone());
     Ok(grid)
 }

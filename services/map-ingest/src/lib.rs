@@ -25,7 +25,7 @@ use vitastar_proto::{
     ErrorCode, ErrorReply, MapAck, MapChanged, MapList, MapMsg, MapSummary, decode, encode, keys,
 };
 use vitastar_svc::reply;
-use vitastar_svc::zenoh::{Session, bytes::ZBytes, qos::CongestionControl};
+use vitastar_svc::zenoh::{Session, bytes::ZBytes};
 
 /// map-ingest: serves ROS YAML occupancy maps by id over Zenoh and accepts updates.
 #[derive(clap::Parser, Debug, Clone, Default)]
@@ -205,7 +205,7 @@ pub async fn serve(
                     }
                     (id, None) => {
                         let id = id.unwrap_or_else(|| q.key_expr().to_string());
-                        reply::err(&q, &ErrorReply::new(ErrorCode::UnknownMap, format!("no map `{id}` is served"))).await;
+                        reply::error(&q, &ErrorReply::new(ErrorCode::UnknownMap, format!("no map `{id}` is served"))).await;
                     }
                 }
             }
@@ -220,10 +220,7 @@ pub async fn serve(
                     None => Err(ErrorReply::new(ErrorCode::BadRequest, "a map update needs the map as payload")),
                     Some(p) => accept(session, &store, q.key_expr().as_str(), &p).await,
                 };
-                match result {
-                    Ok(ack) => reply::ok(&q, &ack).await,
-                    Err(e) => reply::err(&q, &e).await,
-                }
+                reply::result(&q, &result).await;
             }
             s = update_sub.recv_async() => {
                 let Ok(s) = s else { break };
@@ -261,21 +258,8 @@ async fn accept(
     let (w, h) = (msg.info.width, msg.info.height);
     let revision = store.lock().unwrap().insert(msg, "put".into())?;
     info!(%id, revision, width = w, height = h, "map stored");
-    let changed = MapChanged::new(id, revision);
     let key =
         keys::map_changed(id).map_err(|e| ErrorReply::new(ErrorCode::BadRequest, e.to_string()))?;
-    match encode(&changed) {
-        Ok(bytes) => {
-            if let Err(e) = session
-                .put(key, bytes)
-                .encoding(reply::msgpack())
-                .congestion_control(CongestionControl::Block)
-                .await
-            {
-                warn!("cannot announce map change: {e}");
-            }
-        }
-        Err(e) => warn!("cannot encode map change: {e}"),
-    }
+    reply::publish(session, &key, &MapChanged::new(id, revision)).await;
     Ok(MapAck::new(id, revision))
 }

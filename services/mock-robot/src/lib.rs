@@ -21,11 +21,11 @@ use std::time::{Duration, Instant};
 
 use tracing::{info, warn};
 use vitastar_proto::{
-    Message, PlanState, PlanStatus, Planner, PoseMsg, PoseSpec, RobotGoal, RobotPlan, RobotPose,
-    decode, encode, keys,
+    PlanState, PlanStatus, Planner, PoseMsg, PoseSpec, RobotGoal, RobotPlan, RobotPose, decode,
+    keys,
 };
 use vitastar_svc::reply;
-use vitastar_svc::zenoh::{Session, qos::CongestionControl};
+use vitastar_svc::zenoh::Session;
 
 /// Built-in robot profiles: nominal walking speed in m/s.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
@@ -86,7 +86,7 @@ pub struct Args {
     #[arg(long = "goal", value_parser = parse_pose, allow_hyphen_values = true)]
     pub goals: Vec<PoseSpec>,
     /// Planner asked for the goals.
-    #[arg(long, value_parser = |s: &str| s.parse::<Planner>().map_err(|e| e.to_string()), default_value = "astar")]
+    #[arg(long, value_parser = vitastar_svc::args::planner_parser(), default_value = "astar")]
     pub planner: Planner,
     /// Robot profile: sets the speed unless --speed is given.
     #[arg(long, value_enum, default_value = "spot")]
@@ -137,22 +137,6 @@ struct Robot {
     failures: usize,
 }
 
-async fn put<T: Message>(session: &Session, key: &str, msg: &T) {
-    match encode(msg) {
-        Ok(bytes) => {
-            if let Err(e) = session
-                .put(key, bytes)
-                .encoding(reply::msgpack())
-                .congestion_control(CongestionControl::Block)
-                .await
-            {
-                warn!(%key, "cannot publish: {e}");
-            }
-        }
-        Err(e) => warn!(%key, "cannot encode: {e}"),
-    }
-}
-
 impl Robot {
     fn key(&self, f: fn(&str) -> Result<String, keys::KeyError>) -> String {
         f(&self.args.robot_id).expect("robot id validated at start")
@@ -162,7 +146,7 @@ impl Robot {
         info!(robot = %self.args.robot_id, goal_id, ?state, "{message}");
         let s = PlanStatus::new(&self.args.robot_id, goal_id, state, message)
             .with_progress(progress.0, progress.1);
-        put(&self.session, &self.key(keys::robot_status), &s).await;
+        reply::publish(&self.session, &self.key(keys::robot_status), &s).await;
     }
 
     async fn publish_pose(&self) {
@@ -172,7 +156,7 @@ impl Robot {
             vitastar_proto::now_ns(),
             self.pose,
         );
-        put(&self.session, &self.key(keys::robot_pose), &p).await;
+        reply::publish(&self.session, &self.key(keys::robot_pose), &p).await;
     }
 
     /// Starts working on a goal (preempting the current one).
@@ -217,7 +201,7 @@ impl Robot {
         );
         goal.frame_id = self.args.frame_id.clone();
         goal.start = Some(PoseSpec::new(self.pose.x, self.pose.y, Some(self.pose.yaw)));
-        put(&self.session, &self.key(keys::robot_goal), &goal).await;
+        reply::publish(&self.session, &self.key(keys::robot_goal), &goal).await;
         self.adopt(goal).await;
     }
 
@@ -292,7 +276,7 @@ impl Robot {
                 } else if last_sent.elapsed() > replan {
                     *last_sent = Instant::now();
                     let g = goal.clone();
-                    put(&self.session, &self.key(keys::robot_goal), &g).await;
+                    reply::publish(&self.session, &self.key(keys::robot_goal), &g).await;
                 }
             }
             Task::Executing {

@@ -141,7 +141,8 @@ enum Phase {
     Executing {
         waypoints: Vec<Pose2>,
         index: usize,
-        mb_id: String,
+        /// The move_base goal id of the waypoint being driven to.
+        move_base_id: String,
         best_dist: f64,
         best_at: Instant,
     },
@@ -236,8 +237,10 @@ impl Executor {
     }
 
     fn cancel_running(&mut self, out: &mut Vec<Output>) {
-        if let Phase::Executing { mb_id, .. } = &self.phase {
-            out.push(Output::Cancel { id: mb_id.clone() });
+        if let Phase::Executing { move_base_id, .. } = &self.phase {
+            out.push(Output::Cancel {
+                id: move_base_id.clone(),
+            });
         }
     }
 
@@ -474,9 +477,9 @@ impl Executor {
             active.attempt = a.plans;
             active.plans += 1;
         }
-        let mb_id = self.mb_id(&a, 0);
+        let move_base_id = self.move_base_id(&a, 0);
         out.push(Output::SendWaypoint {
-            id: mb_id.clone(),
+            id: move_base_id.clone(),
             pose: wps[0],
         });
         let n = wps.len();
@@ -484,14 +487,15 @@ impl Executor {
             best_dist: dist(robot, wps[0].x, wps[0].y),
             waypoints: wps,
             index: 0,
-            mb_id,
+            move_base_id,
             best_at: now,
         };
         let msg = format!("following {n} waypoints, {:.2} m", plan.length_m);
         out.push(self.status(a.goal_id, PlanState::Executing, msg));
     }
 
-    fn mb_id(&self, a: &Active, index: usize) -> String {
+    /// The move_base goal id of waypoint `index` of an attempt at a goal.
+    fn move_base_id(&self, a: &Active, index: usize) -> String {
         format!(
             "vitastar-{}-{}-{}-{}",
             self.cfg.robot_id, a.goal_id, a.attempt, index
@@ -511,13 +515,13 @@ impl Executor {
         let Phase::Executing {
             waypoints,
             index,
-            mb_id,
+            move_base_id,
             ..
         } = &self.phase
         else {
             return;
         };
-        if mb_id != id {
+        if move_base_id != id {
             return;
         }
         let (index, n) = (*index, waypoints.len());
@@ -546,21 +550,21 @@ impl Executor {
                     }
                     Ok(p) => {
                         let wp = waypoints[next];
-                        let mb_id = self.mb_id(&a, next);
+                        let move_base_id = self.move_base_id(&a, next);
                         out.push(Output::SendWaypoint {
-                            id: mb_id.clone(),
+                            id: move_base_id.clone(),
                             pose: wp,
                         });
                         if let Phase::Executing {
                             index,
-                            mb_id: m,
+                            move_base_id: m,
                             best_dist,
                             best_at,
                             ..
                         } = &mut self.phase
                         {
                             *index = next;
-                            *m = mb_id;
+                            *m = move_base_id;
                             *best_dist = dist(*p, wp.x, wp.y);
                             *best_at = now;
                         }

@@ -41,7 +41,8 @@ pub struct RosNode {
     last_path: Option<Vec<Pose2>>,
 }
 
-fn err(e: impl std::fmt::Display) -> String {
+/// A ROS error as the text the adapter's events carry.
+fn error_text(e: impl std::fmt::Display) -> String {
     e.to_string()
 }
 
@@ -94,14 +95,24 @@ impl RosNode {
         let mut path = self
             .ros
             .publish::<nav_msgs::Path>(&p.topics.plan, 1)
-            .map_err(err)?;
+            .map_err(error_text)?;
         path.set_latching(true);
-        let goal = self.ros.publish(&format!("{mb}/goal"), 10).map_err(err)?;
-        let cancel = self.ros.publish(&format!("{mb}/cancel"), 10).map_err(err)?;
+        let goal = self
+            .ros
+            .publish(&format!("{mb}/goal"), 10)
+            .map_err(error_text)?;
+        let cancel = self
+            .ros
+            .publish(&format!("{mb}/cancel"), 10)
+            .map_err(error_text)?;
         let pose = if p.topics.pose_out.is_empty() {
             None
         } else {
-            Some(self.ros.publish(&p.topics.pose_out, 10).map_err(err)?)
+            Some(
+                self.ros
+                    .publish(&p.topics.pose_out, 10)
+                    .map_err(error_text)?,
+            )
         };
         let mut subs = Vec::new();
         let map_frame = p.frames.map.clone();
@@ -120,7 +131,7 @@ impl RosNode {
                             ));
                         },
                     )
-                    .map_err(err)?,
+                    .map_err(error_text)?,
             );
         }
         {
@@ -139,7 +150,7 @@ impl RosNode {
                             let _ = tx.send((ev, Instant::now()));
                         },
                     )
-                    .map_err(err)?,
+                    .map_err(error_text)?,
             );
         }
         subs.push(
@@ -149,7 +160,7 @@ impl RosNode {
                         tracing::trace!(id = %s.goal_id.id, status = s.status, "move_base status");
                     }
                 })
-                .map_err(err)?,
+                .map_err(error_text)?,
         );
         subs.push(
             self.ros
@@ -157,7 +168,7 @@ impl RosNode {
                     let p = &m.feedback.base_position.pose.position;
                     tracing::trace!(id = %m.status.goal_id.id, x = p.x, y = p.y, "move_base feedback");
                 })
-                .map_err(err)?,
+                .map_err(error_text)?,
         );
         {
             let tx = self.tx.clone();
@@ -168,7 +179,7 @@ impl RosNode {
                         let _ =
                             tx.send((Event::RosMap(mapconv::from_ros(&m, &frame)), Instant::now()));
                     })
-                    .map_err(err)?,
+                    .map_err(error_text)?,
             );
         }
         {
@@ -189,7 +200,7 @@ impl RosNode {
                         })
                 }
             };
-            subs.push(sub.map_err(err)?);
+            subs.push(sub.map_err(error_text)?);
         }
         self.regs = Some(Registrations {
             path,
@@ -207,7 +218,7 @@ impl RosNode {
 
     /// True while the master is reachable and lists our plan publisher.
     fn registered(&self) -> Result<bool, String> {
-        let state = self.ros.state().map_err(err)?;
+        let state = self.ros.state().map_err(error_text)?;
         let me = self.ros.name();
         Ok(state
             .publishers
@@ -226,7 +237,7 @@ impl RosLink for RosNode {
     fn publish_path(&mut self, path: &[Pose2]) -> Result<(), String> {
         self.last_path = Some(path.to_vec());
         let msg = convert::path_msg(&self.profile.frames.map, path, self.ros.now());
-        self.regs()?.path.send(msg).map_err(err)
+        self.regs()?.path.send(msg).map_err(error_text)
     }
 
     fn send_goal(&mut self, id: &str, pose: Pose2) -> Result<(), String> {
@@ -238,11 +249,14 @@ impl RosLink for RosNode {
             ));
         }
         let msg = convert::action_goal(id, &self.profile.frames.map, pose, self.ros.now());
-        regs.goal.send(msg).map_err(err)
+        regs.goal.send(msg).map_err(error_text)
     }
 
     fn cancel_goal(&mut self, id: &str) -> Result<(), String> {
-        self.regs()?.cancel.send(convert::cancel(id)).map_err(err)
+        self.regs()?
+            .cancel
+            .send(convert::cancel(id))
+            .map_err(error_text)
     }
 
     fn publish_pose(&mut self, pose: Pose2) -> Result<(), String> {
@@ -254,7 +268,7 @@ impl RosLink for RosNode {
                     pose,
                     stamp,
                 ))
-                .map_err(err),
+                .map_err(error_text),
             None => Ok(()),
         }
     }

@@ -7,10 +7,10 @@ use std::time::{Duration, Instant};
 
 use anyhow::Context;
 use tokio::sync::mpsc;
-use tracing::{info, warn};
+use tracing::info;
 use vitastar_proto::{ErrorReply, MapAck, MapChanged, RobotGoal, RobotPlan, decode, encode, keys};
-use vitastar_svc::reply;
-use vitastar_svc::zenoh::{Session, qos::CongestionControl, sample::Locality};
+use vitastar_svc::zenoh::{Session, sample::Locality};
+use vitastar_svc::{reply, subscribe};
 
 use crate::adapter::{Adapter, Event, ZenohOut};
 use crate::profile::Profile;
@@ -94,22 +94,6 @@ fn first_goal_id() -> u64 {
     vitastar_proto::now_ns() / 1000
 }
 
-async fn put<T: vitastar_proto::Message>(session: &Session, key: &str, msg: &T) {
-    match encode(msg) {
-        Ok(bytes) => {
-            if let Err(e) = session
-                .put(key, bytes)
-                .encoding(reply::msgpack())
-                .congestion_control(CongestionControl::Block)
-                .await
-            {
-                warn!(%key, "cannot publish: {e}");
-            }
-        }
-        Err(e) => warn!(%key, "cannot encode: {e}"),
-    }
-}
-
 /// Uploads a map to map-ingest and reports the answer as an event.
 async fn upload_map(
     session: Session,
@@ -179,10 +163,14 @@ async fn serve(args: &Args, profile: &Profile, session: &Session) -> anyhow::Res
         .await
         .map_err(zerr)?;
     let plan_sub = session.declare_subscriber(&plan_key).await.map_err(zerr)?;
-    let changed_sub = session
-        .declare_subscriber(&changed_key)
-        .await
-        .map_err(zerr)?;
+    // Map changes become events of the loop, timed when they arrive.
+    let changes = {
+        let tx = tx.clone();
+        subscribe::subscribe(session, &changed_key, move |_, c: MapChanged| {
+            let _ = tx.send((Event::MapChanged(c), Instant::now()));
+        })
+        .await?
+    };
     let _token = vitastar_svc::declare_alive(session, keys::service::ROBOT_ADAPTER).await?;
 
     let stop = Arc::new(AtomicBool::new(false));
@@ -220,21 +208,14 @@ async fn serve(args: &Args, profile: &Profile, session: &Session) -> anyhow::Res
                 Ok(s) => (Event::ZenohPlan(decode::<RobotPlan>(&s.payload().to_bytes()).map_err(|e| e.to_string())), Instant::now()),
                 Err(_) => break,
             },
-            s = changed_sub.recv_async() => match s {
-                Ok(s) => match decode::<MapChanged>(&s.payload().to_bytes()) {
-                    Ok(c) => (Event::MapChanged(c), Instant::now()),
-                    Err(e) => { warn!("undecodable map change announcement: {e}"); continue }
-                },
-                Err(_) => break,
-            },
         };
         // Pose samples are judged by when they arrived, not by when the loop got to them.
         let outs = adapter.handle(ev, at, &mut ros);
         for o in outs {
             match o {
-                ZenohOut::Pose(p) => put(session, &pose_key, &p).await,
-                ZenohOut::Goal(g) => put(session, &goal_key, &g).await,
-                ZenohOut::Status(s) => put(session, &status_key, &s).await,
+                ZenohOut::Pose(p) => reply::publish(session, &pose_key, &p).await,
+                ZenohOut::Goal(g) => reply::publish(session, &goal_key, &g).await,
+                ZenohOut::Status(s) => reply::publish(session, &status_key, &s).await,
                 ZenohOut::MapUpdate(m) => {
                     tokio::spawn(upload_map(
                         session.clone(),
@@ -246,6 +227,7 @@ async fn serve(args: &Args, profile: &Profile, session: &Session) -> anyhow::Res
             }
         }
     }
+    drop(changes);
     info!(counters = ?adapter.counters, "robot-adapter stopping");
     stop.store(true, Ordering::Relaxed);
     let _ = tokio::task::spawn_blocking(move || sup_thread.join()).await;

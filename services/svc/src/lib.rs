@@ -1,20 +1,26 @@
 //! # vitastar-svc
 //!
-//! What every ViT-A* service shares:
+//! What every ViT-A* service (and the `vitastar` command) shares:
 //!
 //! - [`ZenohArgs`]: the same Zenoh flags for every binary (`-c/--config`, `-m/--mode`,
 //!   `-e/--connect`, `-l/--listen`, `--no-multicast-scouting`, `--cfg KEY:VALUE`), honouring
 //!   `ZENOH_CONFIG`; [`ZenohArgs::open`] opens the session (retrying while a router is not up yet).
+//! - [`args`]: the planning flags (grid, α, tolerance, expansion limit, shortening), declared
+//!   once for the `vitastar` command and astar-search.
 //! - [`init_tracing`]: `tracing` logs to stderr, `RUST_LOG` honoured, `zenoh=warn` unless said
 //!   otherwise.
 //! - [`shutdown_signal`]: resolves on SIGINT or SIGTERM (`docker stop` sends SIGTERM).
 //! - [`declare_alive`]: the liveliness token `vitastar/alive/<service>/<instance>`.
-//! - [`reply`]: encode-and-reply helpers so every service answers in the same way (msgpack with
-//!   the `application/octet-stream;msgpack` encoding; errors as [`vitastar_proto::ErrorReply`]).
+//! - [`reply`]: encode-and-reply and encode-and-put, so every service answers and publishes in
+//!   the same way (msgpack with the `application/octet-stream;msgpack` encoding; errors as
+//!   [`vitastar_proto::ErrorReply`]).
+//! - [`subscribe`]: subscriptions handing decoded messages to a handler, and the map-changed
+//!   watch of the services that cache maps.
+//! - [`alloc`]: the process memory policy of the binaries that plan.
 //!
-//! The binary `vitastar-router` (in this crate) is a Zenoh router: a session in router mode,
-//! configured like the services. Tests, `vitastar up` and the compose file use it instead of
-//! `zenohd`.
+//! The crate also ships the binary `vitastar-router` (`src/bin/vitastar-router.rs`, its loop in
+//! [`router`]): a Zenoh router, that is a session in router mode configured with the services'
+//! flags. Tests, `vitastar up` and the compose file use it instead of `zenohd`.
 
 use std::future::Future;
 use std::path::PathBuf;
@@ -24,28 +30,31 @@ use anyhow::{Context, bail};
 use tracing::{info, warn};
 use zenoh::Session;
 
+pub mod alloc;
+pub mod args;
 pub mod reply;
 pub mod router;
+pub mod subscribe;
 
 pub use zenoh;
 
 /// Environment variable naming a Zenoh JSON5 configuration file (Zenoh's own convention).
 pub const ZENOH_CONFIG_ENV: &str = "ZENOH_CONFIG";
 
-/// Session mode.
+/// Zenoh session mode (`-m/--mode`).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
-pub enum Mode {
+pub enum ZenohMode {
     Peer,
     Client,
     Router,
 }
 
-impl Mode {
+impl ZenohMode {
     pub fn as_str(self) -> &'static str {
         match self {
-            Mode::Peer => "peer",
-            Mode::Client => "client",
-            Mode::Router => "router",
+            ZenohMode::Peer => "peer",
+            ZenohMode::Client => "client",
+            ZenohMode::Router => "router",
         }
     }
 }
@@ -63,7 +72,7 @@ pub struct ZenohArgs {
     /// Session mode. Default: the config file's, else `peer` (services in a deployment use
     /// `client` and connect to their router).
     #[arg(short = 'm', long = "mode", value_enum)]
-    pub mode: Option<Mode>,
+    pub mode: Option<ZenohMode>,
     /// Endpoint to connect to, e.g. `tcp/127.0.0.1:7447`. Repeatable. Replaces the config file's
     /// list when given.
     #[arg(short = 'e', long = "connect", value_name = "ENDPOINT")]
@@ -85,7 +94,7 @@ impl ZenohArgs {
     /// Client-mode flags for a given router endpoint, multicast off (used by tests and tools).
     pub fn client(endpoint: impl Into<String>) -> Self {
         Self {
-            mode: Some(Mode::Client),
+            mode: Some(ZenohMode::Client),
             connect: vec![endpoint.into()],
             no_multicast_scouting: true,
             ..Default::default()

@@ -1,8 +1,11 @@
-//! Answering queries and publishing in the one way every service uses.
+//! Answering queries and publishing in the one way every service uses: msgpack payloads with the
+//! `application/octet-stream;msgpack` encoding, errors as encoded [`ErrorReply`]s.
 
 use tracing::{debug, warn};
 use vitastar_proto::{ENCODING_SCHEMA, ErrorReply, Message, decode, encode};
+use zenoh::Session;
 use zenoh::bytes::Encoding;
+use zenoh::qos::CongestionControl;
 use zenoh::query::Query;
 
 /// The encoding of every protocol message: `application/octet-stream;msgpack`.
@@ -15,7 +18,7 @@ pub async fn ok<T: Message>(query: &Query, msg: &T) {
     let bytes = match encode(msg) {
         Ok(b) => b,
         Err(e) => {
-            err(query, &ErrorReply::from(e)).await;
+            error(query, &ErrorReply::from(e)).await;
             return;
         }
     };
@@ -29,11 +32,37 @@ pub async fn ok<T: Message>(query: &Query, msg: &T) {
 }
 
 /// Replies with an error (an encoded [`ErrorReply`]).
-pub async fn err(query: &Query, error: &ErrorReply) {
+pub async fn error(query: &Query, error: &ErrorReply) {
     debug!(key = %query.key_expr(), %error, "error reply");
     let bytes = encode(error).unwrap_or_else(|_| error.to_string().into_bytes());
     if let Err(e) = query.reply_err(bytes).encoding(msgpack()).await {
         warn!(key = %query.key_expr(), "cannot send error reply: {e}");
+    }
+}
+
+/// Replies with the message, or with the error.
+pub async fn result<T: Message>(query: &Query, result: &Result<T, ErrorReply>) {
+    match result {
+        Ok(msg) => ok(query, msg).await,
+        Err(e) => error(query, e).await,
+    }
+}
+
+/// Encodes `msg` and puts it on `key`, waiting for room rather than dropping it when the link
+/// is congested. A message that cannot be encoded or sent is logged and dropped.
+pub async fn publish<T: Message>(session: &Session, key: &str, msg: &T) {
+    match encode(msg) {
+        Ok(bytes) => {
+            if let Err(e) = session
+                .put(key, bytes)
+                .encoding(msgpack())
+                .congestion_control(CongestionControl::Block)
+                .await
+            {
+                warn!(%key, "cannot publish {}: {e}", T::NAME);
+            }
+        }
+        Err(e) => warn!(%key, "cannot encode {}: {e}", T::NAME),
     }
 }
 
@@ -43,7 +72,7 @@ pub fn payload(query: &Query) -> Option<Vec<u8>> {
 }
 
 /// The [`ErrorReply`] of an error reply's payload: the encoded message a service sent with
-/// [`err`], or, for an error Zenoh made itself (a query timeout), its text with code `TIMEOUT`.
+/// [`error`], or, for an error Zenoh made itself (a query timeout), its text with code `TIMEOUT`.
 pub fn error_reply(payload: &[u8]) -> ErrorReply {
     decode::<ErrorReply>(payload).unwrap_or_else(|_| {
         ErrorReply::new(

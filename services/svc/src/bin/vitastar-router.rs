@@ -4,7 +4,7 @@
 //! Exit codes: 0 after a signal, 1 when the router cannot start (bad config, port in use).
 
 use clap::Parser;
-use vitastar_svc::{Mode, ZenohArgs};
+use vitastar_svc::{ZenohArgs, ZenohMode};
 
 /// Zenoh router for a ViT-A* deployment.
 #[derive(Parser, Debug)]
@@ -18,6 +18,6 @@ struct Args {
 async fn main() -> anyhow::Result<()> {
     vitastar_svc::init_tracing();
     let mut args = Args::parse();
-    args.zenoh.mode.get_or_insert(Mode::Router);
+    args.zenoh.mode.get_or_insert(ZenohMode::Router);
     vitastar_svc::router::run(&args.zenoh, vitastar_svc::shutdown_signal()).await
 }
