@@ -6,28 +6,21 @@ use std::process::ExitCode;
 
 use anyhow::Context;
 use serde_json::json;
-use vitastar_core::plan::PlanOptions;
 use vitastar_core::protocol::{self, Pair};
 use vitastar_core::search::{Mode, NoObserver, SearchParams};
 use vitastar_core::{Pose2, Searcher};
 
-use crate::common::{self, GridArgs};
+use crate::common;
 use crate::plan::{error_json, outcome_json};
-use crate::planners::{GuidanceArgs, Planner, PlannerKind, QueryError};
+use crate::planners::{PlannerArgs, QueryError};
 
 #[derive(clap::Args, Debug)]
 pub struct BenchArgs {
     /// Map to benchmark on: a ROS map_server YAML file. Default: the embedded MRPB office01 map.
     #[arg(long, value_name = "MAP.yaml")]
     pub map: Option<PathBuf>,
-    /// Planners to compare, comma-separated.
-    #[arg(long, value_enum, value_delimiter = ',', default_value = "astar")]
-    pub planner: Vec<PlannerKind>,
-    /// Guidance model file (ONNX) for vit/cnn. Default: models/vit.onnx or models/cnn.onnx.
-    #[arg(long, value_name = "FILE")]
-    pub model: Option<PathBuf>,
     #[command(flatten)]
-    pub guidance: GuidanceArgs,
+    pub planners: PlannerArgs,
     /// Number of random start/goal pairs (ignored with --pairs-file).
     #[arg(long, default_value_t = 25, value_name = "N")]
     pub pairs: usize,
@@ -44,8 +37,6 @@ pub struct BenchArgs {
     /// Write the pairs used to this file (same format as --pairs-file).
     #[arg(long, value_name = "FILE")]
     pub save_pairs: Option<PathBuf>,
-    #[command(flatten)]
-    pub grid: GridArgs,
     /// Print one JSON object per query (the fields of `plan --json`) and then one summary object
     /// per planner, instead of the table.
     #[arg(long)]
@@ -86,7 +77,7 @@ fn median(v: &[f64]) -> f64 {
 }
 
 pub fn run(args: BenchArgs) -> anyhow::Result<ExitCode> {
-    let map = common::load_map(args.map.as_deref(), &args.grid)?;
+    let map = common::load_map(args.map.as_deref(), &args.planners.search.grid)?;
     let grid = &map.planning.grid;
     let pairs: Vec<Pair> = match &args.pairs_file {
         Some(p) => protocol::read_pairs(p)?,
@@ -96,11 +87,7 @@ pub fn run(args: BenchArgs) -> anyhow::Result<ExitCode> {
     if let Some(p) = &args.save_pairs {
         common::write_file(p, protocol::format_pairs(&pairs).as_bytes())?;
     }
-    let planners: Vec<Planner> = args
-        .planner
-        .iter()
-        .map(|&k| Planner::with_guidance(k, args.model.as_deref(), &args.guidance))
-        .collect::<anyhow::Result<_>>()?;
+    let planners = args.planners.load()?;
     let mut searcher = Searcher::new(grid);
     // Optimal costs (A*) for the cost ratios.
     let optimal: Vec<Option<f64>> = pairs
@@ -141,7 +128,7 @@ pub fn run(args: BenchArgs) -> anyhow::Result<ExitCode> {
                 pair.start,
                 pair.goal,
                 Some(Pose2::new(gx, gy, 0.0)),
-                &PlanOptions::default(),
+                &args.planners.search.plan_options(),
             );
             let st = &mut stats[pi];
             match res {
@@ -183,7 +170,7 @@ pub fn run(args: BenchArgs) -> anyhow::Result<ExitCode> {
                 "{}",
                 json!({
                     "summary": true,
-                    "planner": planner.kind.name(),
+                    "planner": planner.kind.as_str(),
                     "map": map.name,
                     "queries": pairs.len(),
                     "succeeded": pairs.len() - st.failures,
@@ -225,7 +212,7 @@ pub fn run(args: BenchArgs) -> anyhow::Result<ExitCode> {
                 st.expansions.iter().sum::<f64>() / (st.search_ms.iter().sum::<f64>() / 1e3) / 1e6;
             println!(
                 "{:<9} {:>7} {:>8.3} ms {:>8.3} ms {:>8.3} ms {:>8.3} ms {:>11.0} {:>11.2} {:>9.4} {:>10.2}",
-                planner.kind.name(),
+                planner.kind.as_str(),
                 format!("{}/{}", pairs.len() - st.failures, pairs.len()),
                 mean(&st.search_ms),
                 median(&st.search_ms),

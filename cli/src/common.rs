@@ -1,10 +1,11 @@
-//! Pieces shared by the subcommands: logging, map loading, grid flags, point parsing.
+//! Pieces shared by the subcommands: logging, map loading, point parsing.
 
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, bail};
 use vitastar_core::mapio;
-use vitastar_core::{Cell, GridOptions, PlanningMap, Pose2};
+use vitastar_core::{Cell, PlanningMap, Pose2};
+use vitastar_svc::args::GridArgs;
 
 /// The map used when no `--map` is given: MRPB office01 (280 x 280 cells, 0.05 m), embedded in
 /// the binary so the command runs anywhere.
@@ -20,30 +21,6 @@ pub fn init_tracing() {
         .with_env_filter(filter)
         .with_writer(std::io::stderr)
         .try_init();
-}
-
-/// Flags that turn an occupancy map into the grid the planners search.
-#[derive(clap::Args, Clone, Debug)]
-pub struct GridArgs {
-    /// Grow obstacles by this radius, in metres (the robot's footprint radius).
-    #[arg(long, default_value_t = 0.0, value_name = "METRES")]
-    pub inflation_radius: f64,
-    /// Treat unknown cells as free (by default they are obstacles).
-    #[arg(long)]
-    pub allow_unknown: bool,
-    /// Occupancy threshold in percent: a cell with occupancy >= this is an obstacle.
-    #[arg(long, default_value_t = 65.0, value_name = "PERCENT")]
-    pub threshold: f64,
-}
-
-impl GridArgs {
-    pub fn options(&self) -> GridOptions {
-        GridOptions {
-            threshold: self.threshold,
-            allow_unknown: self.allow_unknown,
-            inflation_radius_m: self.inflation_radius,
-        }
-    }
 }
 
 /// A loaded map and a name to show for it.

@@ -5,14 +5,14 @@ use std::process::ExitCode;
 
 use anyhow::Context;
 use serde_json::json;
-use vitastar_core::plan::PlanOptions;
-use vitastar_core::protocol;
+use vitastar_core::query_pairs;
 use vitastar_core::render::{self, Panel};
-use vitastar_core::{Cell, Endpoint, PlanError, Pose2, Searcher};
+use vitastar_core::{Cell, Endpoint, PlanError, Pose2, Searcher, check_on_map};
+use vitastar_proto::Planner;
 
-use crate::common::{self, GridArgs, Point, parse_point};
+use crate::common::{self, Point, parse_point};
 use crate::exit;
-use crate::planners::{GuidanceArgs, Outcome, Planner, PlannerKind, QueryError};
+use crate::planners::{LoadedPlanner, Outcome, PlannerArgs, QueryError};
 
 #[derive(clap::Args, Debug)]
 pub struct PlanArgs {
@@ -31,29 +31,8 @@ pub struct PlanArgs {
     /// Read --start and --goal as image pixel coordinates col,row (row 0 = top image row).
     #[arg(long)]
     pub cells: bool,
-    /// Planners to run, comma-separated; several are drawn side by side with --png and reported
-    /// one per line (one JSON object each with --json).
-    #[arg(long, value_enum, value_delimiter = ',', default_value = "astar")]
-    pub planner: Vec<PlannerKind>,
-    /// Guidance model file (ONNX) for vit/cnn. Default: models/vit.onnx or models/cnn.onnx.
-    #[arg(long, value_name = "FILE")]
-    pub model: Option<PathBuf>,
     #[command(flatten)]
-    pub guidance: GuidanceArgs,
-    #[command(flatten)]
-    pub grid: GridArgs,
-    /// Goal tolerance in metres: a blocked goal moves to the nearest free cell within it.
-    #[arg(long, default_value_t = 0.0, value_name = "METRES")]
-    pub tolerance: f64,
-    /// Stop a search after this many expansions (default: no limit).
-    #[arg(long, value_name = "N")]
-    pub max_expansions: Option<usize>,
-    /// Lookahead of the path shortening after the search, in path cells (0 = off): stretches of
-    /// the found path are replaced by octile-shortest ones through free cells; optimal paths
-    /// (astar, dijkstra) are left as they are. The JSON keeps the search's own length as
-    /// `search_cost`.
-    #[arg(long, default_value_t = vitastar_core::search::shorten::DEFAULT_WINDOW, value_name = "CELLS")]
-    pub shorten_window: usize,
+    pub planners: PlannerArgs,
     /// Write a PNG of the map with the explored cells (green), the path (red), start (blue) and
     /// goal (magenta); one panel per planner, side by side.
     #[arg(long, value_name = "FILE")]
@@ -64,10 +43,10 @@ pub struct PlanArgs {
 }
 
 /// The JSON object of one query (shared with `vitastar bench --json`).
-pub fn outcome_json(kind: PlannerKind, start: Cell, goal: Cell, o: &Outcome) -> serde_json::Value {
+pub fn outcome_json(kind: Planner, start: Cell, goal: Cell, o: &Outcome) -> serde_json::Value {
     let p = &o.plan;
     let mut v = json!({
-        "planner": kind.name(),
+        "planner": kind.as_str(),
         "ok": true,
         "start_cell": [start.col, start.row],
         "requested_goal_cell": [goal.col, goal.row],
@@ -94,9 +73,9 @@ pub fn outcome_json(kind: PlannerKind, start: Cell, goal: Cell, o: &Outcome) -> 
 }
 
 /// The JSON object of a failed query.
-pub fn error_json(kind: PlannerKind, start: Cell, goal: Cell, e: &QueryError) -> serde_json::Value {
+pub fn error_json(kind: Planner, start: Cell, goal: Cell, e: &QueryError) -> serde_json::Value {
     json!({
-        "planner": kind.name(),
+        "planner": kind.as_str(),
         "ok": false,
         "start_cell": [start.col, start.row],
         "goal_cell": [goal.col, goal.row],
@@ -105,7 +84,7 @@ pub fn error_json(kind: PlannerKind, start: Cell, goal: Cell, e: &QueryError) ->
 }
 
 pub fn run(args: PlanArgs) -> anyhow::Result<ExitCode> {
-    let map = common::load_map(args.map.as_deref(), &args.grid)?;
+    let map = common::load_map(args.map.as_deref(), &args.planners.search.grid)?;
     let info = map.planning.info;
     // Resolve start and goal to cells (and the goal pose for the last heading).
     let (start, goal, goal_pose) = match (args.start, args.goal) {
@@ -113,16 +92,8 @@ pub fn run(args: PlanArgs) -> anyhow::Result<ExitCode> {
             if args.cells {
                 let (s, g) = (s.cell("start")?, g.cell("goal")?);
                 for (which, c) in [(Endpoint::Start, s), (Endpoint::Goal, g)] {
-                    if !info.contains(c) {
-                        return Ok(no_plan(
-                            args.json,
-                            PlanError::CellOutsideMap {
-                                which,
-                                cell: c,
-                                width: info.width,
-                                height: info.height,
-                            },
-                        ));
+                    if let Err(e) = check_on_map(which, c, info.width, info.height) {
+                        return Ok(no_plan(args.json, e));
                     }
                 }
                 let (gx, gy) = info.cell_to_world(g);
@@ -145,7 +116,7 @@ pub fn run(args: PlanArgs) -> anyhow::Result<ExitCode> {
             }
         }
         (None, None) => {
-            let pair = protocol::random_pairs(&map.planning.grid, 1, 1, 0.25)
+            let pair = query_pairs::random_pairs(&map.planning.grid, 1, 1, 0.25)
                 .context("drawing a default start/goal pair")?[0];
             let (gx, gy) = info.cell_to_world(pair.goal);
             (pair.start, pair.goal, Pose2::new(gx, gy, 0.0))
@@ -154,16 +125,14 @@ pub fn run(args: PlanArgs) -> anyhow::Result<ExitCode> {
             anyhow::bail!("give both --start and --goal, or neither (a default pair is then drawn)")
         }
     };
-    let opts = PlanOptions {
-        tolerance_m: args.tolerance,
-        max_expansions: args.max_expansions,
-        shorten_window: args.shorten_window,
-    };
+    let opts = args.planners.search.plan_options();
     let mut searcher = Searcher::new(&map.planning.grid);
     let mut outcomes = Vec::new();
     let mut failed = false;
-    for &kind in &args.planner {
-        let planner = Planner::with_guidance(kind, args.model.as_deref(), &args.guidance)?;
+    // Planners are loaded one after the other: the earlier ones report before a later model
+    // fails to load.
+    for &kind in &args.planners.planner {
+        let planner = LoadedPlanner::load(kind, &args.planners)?;
         match planner.plan(
             &map.planning,
             &mut searcher,
@@ -179,7 +148,7 @@ pub fn run(args: PlanArgs) -> anyhow::Result<ExitCode> {
                     let p = &o.plan;
                     println!(
                         "{:<9} map {}: start {} goal {}{}: cost {:.3} cells, {:.3} m, {} poses, {} expansions{}, search {:.3} ms, inference {:.3} ms, total {:.3} ms",
-                        kind.name(),
+                        kind.as_str(),
                         map.name,
                         start,
                         p.goal_cell,
@@ -201,7 +170,7 @@ pub fn run(args: PlanArgs) -> anyhow::Result<ExitCode> {
                 if args.json {
                     println!("{}", error_json(kind, start, goal, &QueryError::Plan(e)));
                 } else {
-                    eprintln!("{}: no plan: {e}", kind.name());
+                    eprintln!("{kind}: no plan: {e}");
                 }
             }
             Err(QueryError::Other(e)) => return Err(e),

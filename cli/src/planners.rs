@@ -6,37 +6,11 @@ use std::time::Instant;
 
 use anyhow::Context;
 
-use vitastar_core::plan::{self, Plan, PlanOptions};
+use vitastar_core::plan::{self, PathPlan, PlanOptions};
 use vitastar_core::search::{Alpha, Mode};
-use vitastar_core::{Cell, Grid, PlanError, PlanningMap, Pose2, Searcher};
-
-/// Planner names accepted by `--planner`.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
-pub enum PlannerKind {
-    /// A* with the octile heuristic (exactly optimal).
-    Astar,
-    /// Dijkstra (exactly optimal, no heuristic).
-    Dijkstra,
-    /// ViT-A*: the Vision Transformer guidance model + guided A*.
-    Vit,
-    /// N-A*: Neural A*'s CNN guidance model + guided A*.
-    Cnn,
-}
-
-impl PlannerKind {
-    pub fn name(self) -> &'static str {
-        match self {
-            PlannerKind::Astar => "astar",
-            PlannerKind::Dijkstra => "dijkstra",
-            PlannerKind::Vit => "vit",
-            PlannerKind::Cnn => "cnn",
-        }
-    }
-
-    pub fn is_learned(self) -> bool {
-        matches!(self, PlannerKind::Vit | PlannerKind::Cnn)
-    }
-}
+use vitastar_core::{Cell, Endpoint, Grid, PlanError, PlanningMap, Pose2, Searcher};
+use vitastar_proto::Planner;
+use vitastar_svc::args::{SearchArgs, planner_parser};
 
 /// A source of guidance cost maps (a learned model).
 pub trait GuidanceSource {
@@ -45,11 +19,11 @@ pub trait GuidanceSource {
 }
 
 /// The default model file of a learned planner, relative to the repository's `models/` folder.
-pub fn default_model_path(kind: PlannerKind) -> Option<PathBuf> {
+pub fn default_model_path(kind: Planner) -> Option<PathBuf> {
     let file = match kind {
-        PlannerKind::Vit => "vit.onnx",
-        PlannerKind::Cnn => "cnn.onnx",
-        _ => return None,
+        Planner::Vit => "vit.onnx",
+        Planner::Cnn => "cnn.onnx",
+        Planner::Astar | Planner::Dijkstra => return None,
     };
     Some(
         Path::new(env!("CARGO_MANIFEST_DIR"))
@@ -58,7 +32,33 @@ pub fn default_model_path(kind: PlannerKind) -> Option<PathBuf> {
     )
 }
 
-/// Options of the learned planners (flattened into `plan` and `bench`).
+/// The planner flags of `plan` and `bench`: which planners, their models, and how they search.
+#[derive(clap::Args, Clone, Debug)]
+pub struct PlannerArgs {
+    /// Planners to run, comma-separated (`plan` reports each and draws them side by side with
+    /// --png; `bench` compares them).
+    #[arg(long, value_parser = planner_parser(), value_delimiter = ',', default_value = "astar")]
+    pub planner: Vec<Planner>,
+    /// Guidance model file (ONNX) for vit/cnn. Default: models/vit.onnx or models/cnn.onnx.
+    #[arg(long, value_name = "FILE")]
+    pub model: Option<PathBuf>,
+    #[command(flatten)]
+    pub guidance: GuidanceArgs,
+    #[command(flatten)]
+    pub search: SearchArgs,
+}
+
+impl PlannerArgs {
+    /// Every planner of `--planner`, loaded.
+    pub fn load(&self) -> anyhow::Result<Vec<LoadedPlanner>> {
+        self.planner
+            .iter()
+            .map(|&kind| LoadedPlanner::load(kind, self))
+            .collect()
+    }
+}
+
+/// Options of the learned planners' inference.
 #[derive(clap::Args, Clone, Debug)]
 pub struct GuidanceArgs {
     /// Threads for the guidance inference (tract's matrix kernels); 1 runs on the calling thread.
@@ -69,18 +69,6 @@ pub struct GuidanceArgs {
         env = "VITASTAR_INFERENCE_THREADS"
     )]
     pub inference_threads: usize,
-    /// Weight α of g in the guided search key (Neural A*'s g_ratio): `auto` or a number in [0, 1].
-    /// Lower is greedier (fewer expansions, longer search paths, which the path shortening
-    /// mends best on short paths). `auto` takes 0.2 on maps whose larger side is at most 112
-    /// cells, 0.5 (the training searches' α) from 128 cells on, log-linear in between
-    /// (vitastar_core::search::alpha; chosen on the validation split, models/MODEL_CARD.md).
-    #[arg(
-        long,
-        default_value = "auto",
-        value_name = "auto|A",
-        env = "VITASTAR_ALPHA"
-    )]
-    pub alpha: Alpha,
     /// When the guidance model cannot be loaded or run (missing or mismatched file, map over the
     /// model's size bound, NaN output), plan with plain A* instead of failing; the JSON output
     /// then carries `"fallback"` with the reason. Off by default: such errors exit with code 1.
@@ -98,7 +86,7 @@ impl GuidanceSource for vitastar_guidance::GuidanceModel {
 
 /// Loads the guidance model of a learned planner and checks that it is of the planner's kind.
 fn load_guidance(
-    kind: PlannerKind,
+    kind: Planner,
     model: Option<&Path>,
     args: &GuidanceArgs,
 ) -> anyhow::Result<Box<dyn GuidanceSource>> {
@@ -110,47 +98,22 @@ fn load_guidance(
         threads: args.inference_threads,
         ..Default::default()
     };
-    let m = vitastar_guidance::GuidanceModel::load(&path, &opts).with_context(|| {
-        format!(
-            "loading the {} guidance model {}",
-            kind.name(),
-            path.display()
-        )
-    })?;
-    if m.kind() != kind.name() {
+    let m = vitastar_guidance::GuidanceModel::load(&path, &opts)
+        .with_context(|| format!("loading the {} guidance model {}", kind, path.display()))?;
+    if m.kind() != kind.as_str() {
         anyhow::bail!(
-            "model {} is a {:?} model, the {} planner needs a {:?} one",
+            "model {} is a {:?} model, the {kind} planner needs a {:?} one",
             path.display(),
             m.kind(),
-            kind.name(),
-            kind.name()
+            kind.as_str()
         );
     }
     Ok(Box::new(m))
 }
 
-fn check_start(map: &PlanningMap, start: Cell) -> Result<(), PlanError> {
-    use vitastar_core::Endpoint;
-    if !map.info.contains(start) {
-        return Err(PlanError::CellOutsideMap {
-            which: Endpoint::Start,
-            cell: start,
-            width: map.info.width,
-            height: map.info.height,
-        });
-    }
-    if !map.grid.is_free(start) {
-        return Err(PlanError::Occupied {
-            which: Endpoint::Start,
-            cell: start,
-        });
-    }
-    Ok(())
-}
-
-/// A ready planner.
-pub struct Planner {
-    pub kind: PlannerKind,
+/// A planner with its guidance model loaded (learned planners) and its α.
+pub struct LoadedPlanner {
+    pub kind: Planner,
     guidance: Option<Box<dyn GuidanceSource>>,
     /// Fall back to plain A* when the guidance fails (`--fallback-astar`).
     fallback: bool,
@@ -162,7 +125,7 @@ pub struct Planner {
 
 /// The result of one query.
 pub struct Outcome {
-    pub plan: Plan,
+    pub plan: PathPlan,
     /// Time of the guidance inference in milliseconds (0 for classic planners).
     pub inference_ms: f64,
     /// Inference plus search, milliseconds.
@@ -191,19 +154,16 @@ impl std::fmt::Display for QueryError {
     }
 }
 
-impl Planner {
-    /// Prepares a planner; learned planners load their model (`model` or the default file)
-    /// with the inference options `args`.
-    pub fn with_guidance(
-        kind: PlannerKind,
-        model: Option<&Path>,
-        args: &GuidanceArgs,
-    ) -> anyhow::Result<Self> {
+impl LoadedPlanner {
+    /// Prepares a planner; learned planners load their model (`--model` or the default file)
+    /// with the inference options of `args`.
+    pub fn load(kind: Planner, args: &PlannerArgs) -> anyhow::Result<Self> {
         let (mut guidance, mut load_error) = (None, None);
-        if kind.is_learned() {
-            match load_guidance(kind, model, args) {
+        let fallback = args.guidance.fallback_astar;
+        if kind.is_guided() {
+            match load_guidance(kind, args.model.as_deref(), &args.guidance) {
                 Ok(g) => guidance = Some(g),
-                Err(e) if args.fallback_astar => {
+                Err(e) if fallback => {
                     tracing::warn!("{e:#}; planning with plain A* instead (--fallback-astar)");
                     load_error = Some(format!("{e:#}"));
                 }
@@ -213,9 +173,9 @@ impl Planner {
         Ok(Self {
             kind,
             guidance,
-            fallback: args.fallback_astar,
+            fallback,
             load_error,
-            alpha: args.alpha,
+            alpha: args.search.alpha,
         })
     }
 
@@ -233,7 +193,10 @@ impl Planner {
         let mut fallback = self.load_error.clone();
         let (guidance, inference_ms) = match &self.guidance {
             Some(model) => {
-                check_start(map, start).map_err(QueryError::Plan)?;
+                // Check the start before the inference: a blocked start costs no model run.
+                map.grid
+                    .check_endpoint(Endpoint::Start, start)
+                    .map_err(QueryError::Plan)?;
                 let (goal_cell, _) =
                     plan::resolve_goal(map, goal, opts.tolerance_m).map_err(QueryError::Plan)?;
                 let t = Instant::now();
@@ -242,7 +205,7 @@ impl Planner {
                     Err(e) if self.fallback => {
                         tracing::warn!(
                             "{} guidance failed: {e:#}; planning with plain A* instead (--fallback-astar)",
-                            self.kind.name()
+                            self.kind
                         );
                         fallback = Some(format!("{e:#}"));
                         (None, t.elapsed().as_secs_f64() * 1e3)
@@ -256,7 +219,7 @@ impl Planner {
             .as_ref()
             .map(|_| self.alpha.resolve(map.grid.width, map.grid.height));
         let mode = match (self.kind, &guidance, alpha) {
-            (PlannerKind::Dijkstra, _, _) => Mode::Dijkstra,
+            (Planner::Dijkstra, _, _) => Mode::Dijkstra,
             (_, Some(g), Some(alpha)) => Mode::Guided { cost: g, alpha },
             _ => Mode::AStar,
         };

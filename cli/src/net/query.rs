@@ -9,6 +9,7 @@ use vitastar_proto::{
     ErrorCode, ErrorReply, MapAck, MapList, MapMsg, Message, Plan, PlanRequest, Planner, PoseSpec,
     decode, encode, keys,
 };
+use vitastar_svc::args::planner_parser;
 use vitastar_svc::{ZenohArgs, zenoh};
 
 use crate::exit;
@@ -22,10 +23,6 @@ fn parse_pose(s: &str) -> Result<PoseSpec, String> {
         }
         _ => Err(format!("`{s}`: expected X,Y or X,Y,YAW (metres, radians)")),
     }
-}
-
-fn parse_planner(s: &str) -> Result<Planner, String> {
-    s.parse::<Planner>().map_err(|e| e.to_string())
 }
 
 /// Query a running ViT-A* stack over Zenoh.
@@ -80,8 +77,8 @@ pub struct PlanQuery {
     /// Goal as X,Y[,YAW]: metres and radians in the map frame; the last pose takes YAW.
     #[arg(long, value_parser = parse_pose, allow_hyphen_values = true)]
     pub goal: PoseSpec,
-    /// Planner: vit (ViT-A*), cnn (Neural A*) or astar (plain A*).
-    #[arg(long, value_parser = parse_planner, default_value = "vit")]
+    /// Planner.
+    #[arg(long, value_parser = planner_parser(), default_value = "vit")]
     pub planner: Planner,
     /// Goal tolerance in metres. Default: the service's (0 unless configured).
     #[arg(long)]
@@ -169,6 +166,40 @@ async fn get<T: Message>(
     })
 }
 
+/// One get on the stack: opens a session, asks `selector`, closes the session.
+async fn ask<T: Message>(
+    common: &CommonArgs,
+    selector: &str,
+    payload: Option<Vec<u8>>,
+    what: &str,
+) -> anyhow::Result<Reply<T>> {
+    let timeout = common.timeout()?;
+    let s = open(&common.zenoh).await?;
+    let r = get::<T>(&s, selector, payload, timeout, what).await;
+    let _ = s.close().await;
+    r
+}
+
+/// Prints a reply: the message as JSON with `--json`, else as `text` prints it; an error reply
+/// as [`report_error`] does.
+fn print_reply<T: Message>(
+    reply: Reply<T>,
+    json: bool,
+    text: impl FnOnce(&T),
+) -> anyhow::Result<ExitCode> {
+    match reply {
+        Reply::Ok(msg) => {
+            if json {
+                println!("{}", serde_json::to_string(&msg)?);
+            } else {
+                text(&msg);
+            }
+            Ok(ExitCode::SUCCESS)
+        }
+        Reply::Err(e) => Ok(report_error(&e, json)),
+    }
+}
+
 fn no_plan(code: ErrorCode) -> bool {
     matches!(
         code,
@@ -210,79 +241,57 @@ async fn plan(q: PlanQuery) -> anyhow::Result<ExitCode> {
     req.tolerance_m = q.tolerance;
     req.validate()
         .map_err(|e| anyhow::anyhow!("{}", e.message))?;
-    let timeout = q.common.timeout()?;
-    let s = open(&q.common.zenoh).await?;
     let selector = format!("{}?{}", keys::PLAN, req.to_params());
-    let r = get::<Plan>(&s, &selector, None, timeout, "astar-search").await;
-    let _ = s.close().await;
-    match r? {
-        Reply::Ok(p) => {
-            if q.common.json {
-                println!("{}", serde_json::to_string(&p)?);
-            } else {
-                println!(
-                    "plan on {} (revision {}) by {}: {} poses, {:.3} m, cost {:.3} cells (search's path {:.3}), {} expansions{}",
-                    p.map_id,
-                    p.map_revision,
-                    p.planner,
-                    p.poses.len(),
-                    p.length_m,
-                    p.cost,
-                    p.search_cost,
-                    p.expansions,
-                    p.alpha.map(|a| format!(" (alpha {a})")).unwrap_or_default()
-                );
-                println!(
-                    "time: total {:.2} ms (map {:.2}, guidance {:.2} of which inference {:.2}, search {:.2}, shortening {:.2})",
-                    p.timings.total_ms,
-                    p.timings.map_ms,
-                    p.timings.guidance_ms,
-                    p.timings.inference_ms,
-                    p.timings.search_ms,
-                    p.timings.shorten_ms
-                );
-                if q.poses {
-                    for pose in &p.poses {
-                        println!("{:.4} {:.4} {:.4}", pose.x, pose.y, pose.yaw);
-                    }
-                }
+    let reply = ask::<Plan>(&q.common, &selector, None, "astar-search").await?;
+    print_reply(reply, q.common.json, |p| {
+        println!(
+            "plan on {} (revision {}) by {}: {} poses, {:.3} m, cost {:.3} cells (search's path {:.3}), {} expansions{}",
+            p.map_id,
+            p.map_revision,
+            p.planner,
+            p.poses.len(),
+            p.length_m,
+            p.cost,
+            p.search_cost,
+            p.expansions,
+            p.alpha.map(|a| format!(" (alpha {a})")).unwrap_or_default()
+        );
+        println!(
+            "time: total {:.2} ms (map {:.2}, guidance {:.2} of which inference {:.2}, search {:.2}, shortening {:.2})",
+            p.timings.total_ms,
+            p.timings.map_ms,
+            p.timings.guidance_ms,
+            p.timings.inference_ms,
+            p.timings.search_ms,
+            p.timings.shorten_ms
+        );
+        if q.poses {
+            for pose in &p.poses {
+                println!("{:.4} {:.4} {:.4}", pose.x, pose.y, pose.yaw);
             }
-            Ok(ExitCode::SUCCESS)
         }
-        Reply::Err(e) => Ok(report_error(&e, q.common.json)),
-    }
+    })
 }
 
 async fn list_maps(c: CommonArgs) -> anyhow::Result<ExitCode> {
-    let timeout = c.timeout()?;
-    let s = open(&c.zenoh).await?;
-    let r = get::<MapList>(&s, keys::MAPS, None, timeout, "map-ingest").await;
-    let _ = s.close().await;
-    match r? {
-        Reply::Ok(list) => {
-            if c.json {
-                println!("{}", serde_json::to_string(&list)?);
-            } else {
-                println!(
-                    "{:<16} {:>4} {:>11} {:>8}  {:<18} source",
-                    "id", "rev", "cells", "m/cell", "origin (m)"
-                );
-                for m in &list.maps {
-                    println!(
-                        "{:<16} {:>4} {:>11} {:>8.3}  {:<18} {}",
-                        m.id,
-                        m.revision,
-                        format!("{}x{}", m.info.width, m.info.height),
-                        m.info.resolution,
-                        format!("({:.2}, {:.2})", m.info.origin.x, m.info.origin.y),
-                        m.source
-                    );
-                }
-            }
-            Ok(ExitCode::SUCCESS)
+    let reply = ask::<MapList>(&c, keys::MAPS, None, "map-ingest").await?;
+    print_reply(reply, c.json, |list| {
+        println!(
+            "{:<16} {:>4} {:>11} {:>8}  {:<18} source",
+            "id", "rev", "cells", "m/cell", "origin (m)"
+        );
+        for m in &list.maps {
+            println!(
+                "{:<16} {:>4} {:>11} {:>8.3}  {:<18} {}",
+                m.id,
+                m.revision,
+                format!("{}x{}", m.info.width, m.info.height),
+                m.info.resolution,
+                format!("({:.2}, {:.2})", m.info.origin.x, m.info.origin.y),
+                m.source
+            );
         }
-        Reply::Err(e) => Ok(report_error(&e, c.json)),
-    }
+    })
 }
 
 async fn alive(a: AliveArgs) -> anyhow::Result<ExitCode> {
@@ -331,29 +340,12 @@ pub async fn run_maps(args: MapsArgs) -> anyhow::Result<ExitCode> {
         .with_context(|| format!("cannot load {}", a.map.display()))?;
     let msg = MapMsg::from_occupancy(&a.id, 0, &a.frame_id, &occ);
     let payload = encode(&msg)?;
-    let timeout = a.common.timeout()?;
-    let s = open(&a.common.zenoh).await?;
-    let r = get::<MapAck>(
-        &s,
-        &keys::map_update(&a.id)?,
-        Some(payload),
-        timeout,
-        "map-ingest",
-    )
-    .await;
-    let _ = s.close().await;
-    match r? {
-        Reply::Ok(ack) => {
-            if a.common.json {
-                println!("{}", serde_json::to_string(&ack)?);
-            } else {
-                println!(
-                    "map {} stored as revision {} ({}x{} cells)",
-                    ack.id, ack.revision, occ.info.width, occ.info.height
-                );
-            }
-            Ok(ExitCode::SUCCESS)
-        }
-        Reply::Err(e) => Ok(report_error(&e, a.common.json)),
-    }
+    let key = keys::map_update(&a.id)?;
+    let reply = ask::<MapAck>(&a.common, &key, Some(payload), "map-ingest").await?;
+    print_reply(reply, a.common.json, |ack| {
+        println!(
+            "map {} stored as revision {} ({}x{} cells)",
+            ack.id, ack.revision, occ.info.width, occ.info.height
+        );
+    })
 }
