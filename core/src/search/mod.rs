@@ -15,7 +15,9 @@
 //! - **Keys.** With `len(u, v)` the move length and `C` the guidance cost map:
 //!   - [`Mode::Dijkstra`]: `g(v) = g(u) + len(u, v)`, `f = g`, `h = 0`.
 //!   - [`Mode::AStar`]: `g(v) = g(u) + len(u, v)`, `h = h0(v)`, `f = g + h`. Exactly optimal.
-//!   - In these two exact modes g and h are kept as integer counts of straight and diagonal
+//!   - [`Mode::Jps`]: jump point search over the same grid and keys as A* ([`jps`]): the same
+//!     optimal lengths, with `expansions` counting jump points; it reports no observer events.
+//!   - In these exact modes g and h are kept as integer counts of straight and diagonal
 //!     steps, and a key `a + b·√2` is evaluated once as `a + b * SQRT2` in `f64`: equal lengths
 //!     give bit-identical keys, so ties are real ties and the tie-breaking below applies.
 //!   - [`Mode::Guided`] (Neural A* semantics in the octile metric, `α` = `alpha`; the planners'
@@ -48,6 +50,7 @@ use crate::map::{Cell, MAX_CELLS};
 
 pub mod alpha;
 pub mod field;
+pub mod jps;
 mod keys;
 mod open;
 
@@ -70,6 +73,8 @@ pub enum Mode<'a> {
     Dijkstra,
     /// A* with the octile heuristic: exactly optimal.
     AStar,
+    /// Jump point search ([`jps`]): A*'s optimal lengths, far fewer expansions.
+    Jps,
     /// Guided A*: `cost` is the guidance map C, row-major in image order, values in (0, 1].
     Guided { cost: &'a [f32], alpha: f64 },
     /// [`Mode::Guided`] with the guidance as steps of the cost grid (`crate::cost`): the very
@@ -84,13 +89,14 @@ impl Mode<'_> {
         match self {
             Mode::Dijkstra => "dijkstra",
             Mode::AStar => "astar",
+            Mode::Jps => "jps",
             Mode::Guided { .. } | Mode::GuidedSteps { .. } => "guided",
         }
     }
 
-    /// True for the exactly optimal modes (Dijkstra, A*): their paths are shortest paths.
+    /// True for the exactly optimal modes (Dijkstra, A*, JPS): their paths are shortest paths.
     pub fn is_exact(&self) -> bool {
-        matches!(self, Mode::Dijkstra | Mode::AStar)
+        matches!(self, Mode::Dijkstra | Mode::AStar | Mode::Jps)
     }
 }
 
@@ -132,6 +138,8 @@ pub struct SearchOutput {
     pub closed: Vec<u32>,
     /// Wall time of the search itself (no validation, no set-up of the map).
     pub time: Duration,
+    /// Cells the jump scans stepped onto ([`Mode::Jps`]; 0 in the other modes).
+    pub scanned: usize,
 }
 
 /// Per-node search state, one `u64` word (8 bytes: a cache line holds the states of 8 cells):
@@ -179,6 +187,7 @@ pub struct Searcher {
     generation: u32,
     open: Open,
     guidance: Vec<f32>,
+    jps: jps::JpsState,
 }
 
 impl Searcher {
@@ -232,6 +241,7 @@ impl Searcher {
             generation: 0,
             open: Open::default(),
             guidance: Vec::new(),
+            jps: jps::JpsState::default(),
         }
     }
 
@@ -318,6 +328,7 @@ impl Searcher {
         Ok(match mode {
             Mode::Dijkstra => self.run::<DijkstraKeys, O>(start, goal, alpha, params, observer),
             Mode::AStar => self.run::<AStarKeys, O>(start, goal, alpha, params, observer),
+            Mode::Jps => self.jump_point_search(start, goal, params),
             Mode::Guided { .. } | Mode::GuidedSteps { .. } => {
                 self.run::<GuidedKeys, O>(start, goal, alpha, params, observer)
             }
