@@ -6,7 +6,9 @@ use std::process::ExitCode;
 
 use anyhow::Context;
 use serde_json::json;
-use vitastar_core::protocol::{self, Pair};
+use vitastar_bench::pairs::PairArgs;
+use vitastar_bench::stats::{mean, median};
+use vitastar_core::query_pairs::{self, Pair};
 use vitastar_core::search::{Mode, NoObserver, SearchParams};
 use vitastar_core::{Pose2, Searcher};
 
@@ -21,15 +23,8 @@ pub struct BenchArgs {
     pub map: Option<PathBuf>,
     #[command(flatten)]
     pub planners: PlannerArgs,
-    /// Number of random start/goal pairs (ignored with --pairs-file).
-    #[arg(long, default_value_t = 25, value_name = "N")]
-    pub pairs: usize,
-    /// Seed of the random pairs.
-    #[arg(long, default_value_t = 0)]
-    pub seed: u64,
-    /// Minimum start-goal distance as a fraction of the map diagonal.
-    #[arg(long, default_value_t = 0.25, value_name = "FRACTION")]
-    pub min_separation: f64,
+    #[command(flatten)]
+    pub pair_args: PairArgs,
     /// Read pairs from a file instead: lines `sx sy gx gy` in image pixel coordinates (col row,
     /// row 0 = top); `#` starts a comment.
     #[arg(long, value_name = "FILE", conflicts_with_all = ["pairs", "seed"])]
@@ -54,38 +49,18 @@ struct Stats {
     failures: usize,
 }
 
-fn mean(v: &[f64]) -> f64 {
-    if v.is_empty() {
-        f64::NAN
-    } else {
-        v.iter().sum::<f64>() / v.len() as f64
-    }
-}
-
-fn median(v: &[f64]) -> f64 {
-    if v.is_empty() {
-        return f64::NAN;
-    }
-    let mut s = v.to_vec();
-    s.sort_by(|a, b| a.total_cmp(b));
-    let n = s.len();
-    if n % 2 == 1 {
-        s[n / 2]
-    } else {
-        0.5 * (s[n / 2 - 1] + s[n / 2])
-    }
-}
-
 pub fn run(args: BenchArgs) -> anyhow::Result<ExitCode> {
     let map = common::load_map(args.map.as_deref(), &args.planners.search.grid)?;
     let grid = &map.planning.grid;
     let pairs: Vec<Pair> = match &args.pairs_file {
-        Some(p) => protocol::read_pairs(p)?,
-        None => protocol::random_pairs(grid, args.pairs, args.seed, args.min_separation)
+        Some(p) => query_pairs::read_pairs(p)?,
+        None => args
+            .pair_args
+            .draw(grid, 0)
             .context("drawing start/goal pairs")?,
     };
     if let Some(p) = &args.save_pairs {
-        common::write_file(p, protocol::format_pairs(&pairs).as_bytes())?;
+        common::write_file(p, query_pairs::format_pairs(&pairs).as_bytes())?;
     }
     let planners = args.planners.load()?;
     let mut searcher = Searcher::new(grid);

@@ -21,8 +21,9 @@ use std::time::Instant;
 use anyhow::{Context, bail};
 use clap::Parser;
 use serde_json::{Value, json};
+use vitastar_bench::stats::median;
 use vitastar_core::mapio::load_map_yaml;
-use vitastar_core::protocol::random_pairs;
+use vitastar_core::query_pairs::random_pairs;
 use vitastar_core::{Grid, GridOptions, PlanningMap};
 use vitastar_guidance::{GuidanceModel, GuidanceOptions};
 
@@ -81,19 +82,6 @@ fn map_for(size: u32, dir: &Path) -> anyhow::Result<(String, Grid)> {
     }
 }
 
-fn median(v: &[f64]) -> f64 {
-    let mut s = v.to_vec();
-    s.sort_by(|a, b| a.total_cmp(b));
-    let n = s.len();
-    if n == 0 {
-        f64::NAN
-    } else if n % 2 == 1 {
-        s[n / 2]
-    } else {
-        0.5 * (s[n / 2 - 1] + s[n / 2])
-    }
-}
-
 fn read_f32(p: &Path) -> anyhow::Result<Vec<f32>> {
     let b = std::fs::read(p).with_context(|| format!("reading {}", p.display()))?;
     Ok(b.chunks_exact(4)
@@ -126,7 +114,7 @@ struct Row {
 
 fn main() -> anyhow::Result<()> {
     let args = Args::parse();
-    vitastar_core::alloc::keep_heap_memory(); // as the CLI and guidance-inference run
+    vitastar_svc::alloc::keep_heap_memory(); // as the CLI and guidance-inference run
     let python = args.python.clone().unwrap_or_else(default_python);
     if !python.exists() {
         bail!(

@@ -1,0 +1,244 @@
+//! The report of `table1`: the Markdown table with its protocol and claims, the JSON with every
+//! sample, and the bar chart.
+
+use serde_json::json;
+use vitastar_bench::chart::{Bar, Group, log_bar_chart};
+use vitastar_bench::stats::{mean, median};
+use vitastar_core::search::Alpha;
+
+use crate::args::Args;
+use crate::measure::{MapResult, PLANNERS};
+
+/// The paper's Table 1 planning times in seconds: (map, ViT-A*, N-A*, A*).
+const PAPER_S: [(&str, f64, f64, f64); 5] = [
+    ("office01", 5.68, 4.70, 6.03),
+    ("room02", 17.31, 14.73, 17.51),
+    ("office02", 4.81, 5.17, 15.59),
+    ("maze", 69.97, 75.20, 84.84),
+    ("mall", 12.73, 16.57, 36.24),
+];
+
+/// The paper's seconds for a map, in [`PLANNERS`] order (A*, N-A*, ViT-A*).
+fn paper(name: &str) -> Option<[f64; 3]> {
+    PAPER_S
+        .iter()
+        .find(|r| r.0 == name)
+        .map(|r| [r.3, r.2, r.1]) // A*, N-A*, ViT-A*
+}
+
+/// The mean of a part of the inference time, or "-" for a planner without inference.
+fn part(v: &[f64]) -> String {
+    if v.is_empty() {
+        "-".into()
+    } else {
+        format!("{:.2}", mean(v))
+    }
+}
+
+/// The command line of this run, as the report states it.
+fn command_line() -> String {
+    std::env::args().collect::<Vec<_>>().join(" ")
+}
+
+/// `--alpha` as the protocol text states it: the setting, and with `auto` the α it took.
+fn alpha_text(args: &Args, results: &[MapResult]) -> String {
+    let mut taken: Vec<f64> = results.iter().map(|r| r.alpha).collect();
+    taken.sort_by(f64::total_cmp);
+    taken.dedup();
+    match args.alpha {
+        Alpha::BySize => {
+            let list: Vec<String> = taken.iter().map(|a| a.to_string()).collect();
+            format!("auto (by map size; here {})", list.join(", "))
+        }
+        Alpha::Fixed(a) => a.to_string(),
+    }
+}
+
+/// The report's Markdown: command, machine, protocol, the table and the claims.
+pub fn markdown(args: &Args, results: &[MapResult]) -> String {
+    use std::fmt::Write;
+    let mut s = String::new();
+    let _ = writeln!(s, "# Table 1: planning time on the MRPB maps\n");
+    let _ = writeln!(s, "Command: `{}`\n", command_line());
+    if !args.machine.is_empty() {
+        let _ = writeln!(s, "Machine: {}\n", args.machine);
+    }
+    let _ = writeln!(
+        s,
+        "Protocol: {} random start/goal pairs per map (free cells in one component, Euclidean separation >= {} x diagonal, seed {} + map index); \
+         unknown cells are obstacles; inference threads {}; alpha {}; path shortening lookahead {} path cells. Planning time = guidance inference + guided search \
+         + path shortening (A*: search only, its path being optimal); the inference is split into building the input features and running the network \
+         (the rest: reading and checking the output). Plans for each map size are built once before timing (listed below the table). Cost ratio: path cost / optimal (A*) cost, after the shortening; \
+         `opt`: share of queries whose path is optimal; `search path`: the cost ratio and `opt` of the search's own path, before the shortening.\n",
+        args.pair_args.pairs,
+        args.pair_args.min_separation,
+        args.pair_args.seed,
+        args.threads,
+        alpha_text(args, results),
+        args.shorten_window
+    );
+    let _ = writeln!(
+        s,
+        "| map | size | planner | ok | time mean ms | time median ms | inference ms | (features ms | network ms) | search ms | shorten ms | expansions | exp. vs A* | cost ratio | opt | search path: cost ratio, opt | paper s | paper / ours |"
+    );
+    let _ = writeln!(
+        s,
+        "|---|---|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"
+    );
+    for r in results {
+        let paper = paper(&r.name);
+        let a_exp = mean(&r.series[0].expansions);
+        for (k, p) in PLANNERS.iter().enumerate() {
+            let x = &r.series[k];
+            let t = mean(&x.total_ms);
+            let ps = paper.map(|v| v[k]);
+            let _ = writeln!(
+                s,
+                "| {} | {}² | {} | {}/{} | {:.2} | {:.2} | {:.2} | {} | {} | {:.2} | {:.3} | {:.0} | {:.3} | {:.4} | {}/{} | {:.4}, {}/{} | {} | {} |",
+                r.name,
+                r.width,
+                p.label(),
+                x.ok,
+                x.n,
+                t,
+                median(&x.total_ms),
+                mean(&x.infer_ms),
+                part(&x.features_ms),
+                part(&x.network_ms),
+                mean(&x.search_ms),
+                mean(&x.shorten_ms),
+                mean(&x.expansions),
+                mean(&x.expansions) / a_exp,
+                mean(&x.cost_ratio),
+                x.optimal,
+                x.n,
+                mean(&x.search_cost_ratio),
+                x.search_optimal,
+                x.n,
+                ps.map(|v| format!("{v:.2}")).unwrap_or_else(|| "-".into()),
+                ps.map(|v| format!("{:.0}x", v * 1e3 / t))
+                    .unwrap_or_else(|| "-".into()),
+            );
+        }
+    }
+    let _ = writeln!(s);
+    let _ = writeln!(
+        s,
+        "Plan preparation per map (once per size, not in the times above): {}\n",
+        {
+            results
+                .iter()
+                .map(|r| {
+                    format!(
+                        "{} N-A* {:.0} ms, ViT-A* {:.0} ms",
+                        r.name, r.prepare_ms[0], r.prepare_ms[1]
+                    )
+                })
+                .collect::<Vec<_>>()
+                .join("; ")
+        }
+    );
+    let _ = writeln!(s, "## Claims\n");
+    for r in results {
+        let (a, c, v) = (
+            mean(&r.series[0].total_ms),
+            mean(&r.series[1].total_ms),
+            mean(&r.series[2].total_ms),
+        );
+        let _ = writeln!(
+            s,
+            "- {}: ViT-A* mean {:.2} ms vs A* {:.2} ms ({}), vs N-A* {:.2} ms; median ViT-A* {:.2} ms vs A* {:.2} ms.",
+            r.name,
+            v,
+            a,
+            if v < a {
+                format!("ViT-A* faster, {:.2}x", a / v)
+            } else {
+                format!("ViT-A* slower, {:.2}x", v / a)
+            },
+            c,
+            median(&r.series[2].total_ms),
+            median(&r.series[0].total_ms)
+        );
+    }
+    if let Some(m) = results.iter().find(|r| r.name == "mall") {
+        let v = mean(&m.series[2].total_ms);
+        let _ = writeln!(
+            s,
+            "- mall: the paper's ViT-A* took 12.73 s per query; ours takes {:.2} ms: {:.0}x less (ratio ours / paper = {:.2e}).",
+            v,
+            12.73e3 / v,
+            v / 12.73e3
+        );
+    }
+    s
+}
+
+/// The report's JSON: the settings, and per map and planner the summary and every sample.
+pub fn to_json(args: &Args, results: &[MapResult]) -> serde_json::Value {
+    json!({
+        "command": command_line(),
+        "machine": args.machine,
+        "pairs": args.pair_args.pairs,
+        "seed": args.pair_args.seed,
+        "min_separation": args.pair_args.min_separation,
+        "threads": args.threads,
+        "alpha": args.alpha.to_string(),
+        "shorten_window": args.shorten_window,
+        "maps": results.iter().map(|r| json!({
+            "name": r.name,
+            "width": r.width,
+            "height": r.height,
+            "alpha": r.alpha,
+            "free_cells": r.free,
+            "prepare_ms": {"cnn": r.prepare_ms[0], "vit": r.prepare_ms[1]},
+            "paper_s": paper(&r.name).map(|v| json!({"astar": v[0], "cnn": v[1], "vit": v[2]})),
+            "planners": PLANNERS.iter().enumerate().map(|(k, p)| {
+                let x = &r.series[k];
+                json!({
+                    "planner": p.label(),
+                    "queries": x.n,
+                    "succeeded": x.ok,
+                    "optimal": x.optimal,
+                    "search_optimal": x.search_optimal,
+                    "mean_total_ms": mean(&x.total_ms),
+                    "median_total_ms": median(&x.total_ms),
+                    "mean_inference_ms": mean(&x.infer_ms),
+                    "mean_features_ms": mean(&x.features_ms),
+                    "mean_network_ms": mean(&x.network_ms),
+                    "mean_search_ms": mean(&x.search_ms),
+                    "mean_shorten_ms": mean(&x.shorten_ms),
+                    "mean_expansions": mean(&x.expansions),
+                    "mean_cost_ratio": mean(&x.cost_ratio),
+                    "mean_search_cost_ratio": mean(&x.search_cost_ratio),
+                    "total_ms": x.total_ms,
+                    "expansions": x.expansions,
+                })
+            }).collect::<Vec<_>>(),
+        })).collect::<Vec<_>>(),
+    })
+}
+
+/// The chart: per map, a bar per planner of the mean planning time, with a tick at the median.
+pub fn figure(results: &[MapResult]) -> Vec<u8> {
+    let groups: Vec<Group> = results
+        .iter()
+        .map(|r| Group {
+            label: r.name.clone(),
+            bars: r
+                .series
+                .iter()
+                .map(|x| Bar {
+                    mean: mean(&x.total_ms),
+                    median: median(&x.total_ms),
+                })
+                .collect(),
+        })
+        .collect();
+    let legend = PLANNERS.map(|p| p.label());
+    log_bar_chart(
+        "PLANNING TIME PER QUERY (MS, LOG SCALE): MEAN BARS, MEDIAN TICKS",
+        &groups,
+        &legend,
+    )
+}
