@@ -12,31 +12,23 @@
 //! processes; the search and the rest of the planning are in both). First it prints the floor:
 //! the round trip of a query that astar-search refuses at once.
 //!
-//! Usage: `zenoh-overhead [--queries N] [--planners astar,vit] [--guidance-link]
-//! [--service-cfg KEY:VALUE]...` (build the services with the same profile first; the benchmark
-//! builds them with `cargo build` if needed). `--guidance-link`: guidance-inference and
+//! Usage: `cargo bench -p vitastar-bench --bench zenoh_overhead -- [--queries N]
+//! [--planners astar,vit] [--guidance-link] [--service-cfg KEY:VALUE]...` (the end-to-end
+//! harness first runs `cargo build --release --workspace --bins`, so that the services are built
+//! as the benchmark is). `--guidance-link`: guidance-inference and
 //! astar-search as peers with a direct link, as `vitastar up` runs them.
 //! Exit codes: 0 figures printed, 1 a failure (a query failed, a plan differed).
 
 use std::time::{Duration, Instant};
 
+use vitastar_bench::stats::median;
 use vitastar_e2e::*;
 use vitastar_proto::Planner;
-
-fn median(v: &mut [f64]) -> f64 {
-    v.sort_by(|a, b| a.total_cmp(b));
-    let n = v.len();
-    if n % 2 == 1 {
-        v[n / 2]
-    } else {
-        (v[n / 2 - 1] + v[n / 2]) / 2.0
-    }
-}
 
 #[tokio::main]
 async fn main() -> anyhow::Result<()> {
     // The in-process side runs the model as the CLI and guidance-inference do.
-    vitastar_core::alloc::keep_heap_memory();
+    vitastar_svc::alloc::keep_heap_memory();
     let mut queries = 25usize;
     let mut planners = vec![Planner::Astar, Planner::Vit];
     let mut guidance_link = false;
@@ -44,6 +36,7 @@ async fn main() -> anyhow::Result<()> {
     let mut it = std::env::args().skip(1);
     while let Some(a) = it.next() {
         match a.as_str() {
+            "--bench" => {} // passed by cargo bench
             "--queries" => {
                 queries = it
                     .next()
@@ -65,7 +58,7 @@ async fn main() -> anyhow::Result<()> {
             ),
             "-h" | "--help" => {
                 println!(
-                    "zenoh-overhead [--queries N (default 25, the paper's pairs per map)] [--planners astar,vit,cnn (default astar,vit)] [--guidance-link] [--service-cfg KEY:VALUE]...\n  --guidance-link: guidance-inference and astar-search as peers with a direct link (as `vitastar up` runs them)\n  --service-cfg: a Zenoh config entry for every service and the client (repeatable)"
+                    "zenoh_overhead [--queries N (default 25, the paper's pairs per map)] [--planners astar,vit,cnn (default astar,vit)] [--guidance-link] [--service-cfg KEY:VALUE]...\n  --guidance-link: guidance-inference and astar-search as peers with a direct link (as `vitastar up` runs them)\n  --service-cfg: a Zenoh config entry for every service and the client (repeatable)"
                 );
                 return Ok(());
             }
@@ -115,7 +108,7 @@ async fn main() -> anyhow::Result<()> {
     }
     println!(
         "floor: a query refused at once, through the router and back: median {:.2} ms (of 30)",
-        median(&mut floor)
+        median(&floor)
     );
     println!(
         "profile: {}, {} queries per map and planner (medians, ms)",
@@ -213,7 +206,7 @@ async fn main() -> anyhow::Result<()> {
                 // code in both processes; its spread between them is not distribution cost).
                 added_x_inf_ms.push((zt - plan.timings.inference_ms) - (lt - li));
             }
-            let (l, z) = (median(&mut local_ms), median(&mut zenoh_ms));
+            let (l, z) = (median(&local_ms), median(&zenoh_ms));
             println!(
                 "{:<9} {:>9} {:<6} {:>11.2} {:>11.2} {:>8.2} {:>10.2} {:>10.2} {:>9.2} {:>8.2} {:>10.2} {:>10.2} {:>11.2}",
                 map,
@@ -222,13 +215,13 @@ async fn main() -> anyhow::Result<()> {
                 l,
                 z,
                 z - l,
-                median(&mut search_ms),
-                median(&mut guid_ms),
-                median(&mut local_inf_ms),
-                median(&mut svc_inf_ms),
-                median(&mut messaging_ms),
-                median(&mut client_leg_ms),
-                median(&mut added_x_inf_ms)
+                median(&search_ms),
+                median(&guid_ms),
+                median(&local_inf_ms),
+                median(&svc_inf_ms),
+                median(&messaging_ms),
+                median(&client_leg_ms),
+                median(&added_x_inf_ms)
             );
         }
     }

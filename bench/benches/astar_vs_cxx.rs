@@ -1,10 +1,10 @@
-//! A* speed against a plain C++ binary-heap A* (core/benches/astar_baseline.cpp, built here with
-//! the system compiler), on the same maps and start/goal pairs, in the same run.
+//! A* speed against a plain C++ binary-heap A* (bench/benches/astar_baseline.cpp, built here
+//! with the system compiler), on the same maps and start/goal pairs, in the same run.
 //!
 //! Prints per map: mean expansions, mean and median per-query time of both, the speed-up (C++
 //! time / ours), expansions per second, and checks that every cost is identical.
 //!
-//! `cargo bench -p vitastar-core --bench astar_vs_cxx [-- OPTIONS]` with options
+//! `cargo bench -p vitastar-bench --bench astar_vs_cxx [-- OPTIONS]` with options
 //! `--maps a.yaml,b.yaml` (default: the five bundled MRPB maps), `--pairs N` (25), `--seed S` (0),
 //! `--min-separation F` (0.25 × diagonal), `--repeats R` (5; the per-query median is kept for
 //! both), `--cxx COMPILER` (g++), `--cxx-flags FLAGS` (-O2).
@@ -13,8 +13,9 @@ use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 
+use vitastar_bench::stats::{geometric_mean, mean, median};
 use vitastar_core::search::{Mode, NoObserver, SearchParams, Searcher};
-use vitastar_core::{GridOptions, PlanningMap, mapio, protocol};
+use vitastar_core::{GridOptions, PlanningMap, mapio, query_pairs};
 
 type Result<T> = std::result::Result<T, Box<dyn std::error::Error>>;
 
@@ -66,20 +67,6 @@ impl Args {
         }
         Ok(a)
     }
-}
-
-fn median(v: &mut [f64]) -> f64 {
-    v.sort_by(|a, b| a.total_cmp(b));
-    let n = v.len();
-    if n % 2 == 1 {
-        v[n / 2]
-    } else {
-        0.5 * (v[n / 2 - 1] + v[n / 2])
-    }
-}
-
-fn mean(v: &[f64]) -> f64 {
-    v.iter().sum::<f64>() / v.len() as f64
 }
 
 fn build_baseline(cxx: &str, flags: &str, dir: &Path) -> Result<PathBuf> {
@@ -161,7 +148,7 @@ fn main() -> Result<()> {
         let occ = mapio::load_map_yaml(map_path)?;
         let map = PlanningMap::from_occupancy(&occ, &GridOptions::default())?;
         let grid = &map.grid;
-        let pairs = protocol::random_pairs(grid, args.pairs, args.seed, args.min_separation)?;
+        let pairs = query_pairs::random_pairs(grid, args.pairs, args.seed, args.min_separation)?;
         let mut input = format!("{} {}\n", grid.width, grid.height).into_bytes();
         for r in 0..grid.height as usize {
             let row = &grid.free_cells()[r * grid.width as usize..(r + 1) * grid.width as usize];
@@ -224,8 +211,8 @@ fn main() -> Result<()> {
                 }
             }
         }
-        let ours: Vec<f64> = our_times.iter_mut().map(|t| median(t)).collect();
-        let cxx: Vec<f64> = cxx_times.iter_mut().map(|t| median(t)).collect();
+        let ours: Vec<f64> = our_times.iter().map(|t| median(t)).collect();
+        let cxx: Vec<f64> = cxx_times.iter().map(|t| median(t)).collect();
         let exp_ours: Vec<f64> = our_exp.iter().map(|&e| e as f64).collect();
         let exp_cxx: Vec<f64> = cxx_first.iter().map(|r| r.expansions as f64).collect();
         let speedup = mean(&cxx) / mean(&ours);
@@ -241,9 +228,9 @@ fn main() -> Result<()> {
             mean(&exp_ours),
             mean(&exp_cxx),
             mean(&ours) / 1e3,
-            median(&mut ours.clone()) / 1e3,
+            median(&ours) / 1e3,
             mean(&cxx) / 1e3,
-            median(&mut cxx.clone()) / 1e3,
+            median(&cxx) / 1e3,
             speedup,
             exp_ours.iter().sum::<f64>() / ours.iter().sum::<f64>(),
             exp_cxx.iter().sum::<f64>() / cxx.iter().sum::<f64>(),
@@ -251,10 +238,9 @@ fn main() -> Result<()> {
         );
         ensure!(costs_equal, "costs differ on {}", map_path.display());
     }
-    let geo = speedups.iter().map(|s| s.ln()).sum::<f64>() / speedups.len() as f64;
     println!(
         "geometric-mean speed-up over the C++ baseline: {:.2}x",
-        geo.exp()
+        geometric_mean(&speedups)
     );
     let _ = std::fs::remove_dir_all(&dir);
     Ok(())
