@@ -6,7 +6,7 @@ use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
 use vitastar_e2e::*;
-use vitastar_proto::{Planner, PoseSpec, RobotGoal, decode, encode, keys};
+use vitastar_proto::{Planner, PoseSpec, RobotGoal, encode, keys};
 
 fn creds(user: &str, pw: &str) -> [(String, String); 2] {
     [
@@ -58,17 +58,7 @@ async fn only_the_robot_may_publish_its_goals() {
     let user = session("user", "upw").await.unwrap();
 
     // The robot's adapter listens to its goal key.
-    let got: Arc<Mutex<Vec<RobotGoal>>> = Arc::default();
-    let g = got.clone();
-    let _sub = robot
-        .declare_subscriber(keys::robot_goal("go1").unwrap())
-        .callback(move |s| {
-            g.lock()
-                .unwrap()
-                .push(decode(&s.payload().to_bytes()).unwrap())
-        })
-        .await
-        .unwrap();
+    let got = Inbox::<RobotGoal>::subscribe(&robot, &keys::robot_goal("go1").unwrap()).await;
     tokio::time::sleep(Duration::from_millis(300)).await;
 
     let key = keys::robot_goal("go1").unwrap();
@@ -89,14 +79,14 @@ async fn only_the_robot_may_publish_its_goals() {
     // Goal 4 from the robot itself (another session with its credentials): delivered.
     let robot2 = session("go1", "gpw").await.unwrap();
     robot2.put(&key, goal(4)).await.unwrap();
-    let delivered = wait_until(Duration::from_secs(5), || !got.lock().unwrap().is_empty());
+    let delivered = wait_until(Duration::from_secs(5), || !got.all().is_empty());
     assert!(
         delivered,
         "the robot's own goal was not delivered:\n{}",
         router.proc.log()
     );
     tokio::time::sleep(Duration::from_millis(500)).await;
-    let ids: Vec<u64> = got.lock().unwrap().iter().map(|g| g.goal_id).collect();
+    let ids: Vec<u64> = got.all().iter().map(|g| g.goal_id).collect();
     assert_eq!(ids, [4], "only the robot's own goal may arrive");
 
     // The planner may publish a robot's plan (received by the robot), and users may query.

@@ -2,16 +2,25 @@
 //! robot) with the bundled MRPB maps; `vitastar query maps|plan|alive` and `vitastar maps add`
 //! talk to it; SIGTERM stops everything.
 
-use std::process::Command;
+use std::process::{Command, Output};
 use std::time::Duration;
 
 use vitastar_e2e::*;
 
-fn vitastar(args: &[&str]) -> std::process::Output {
+fn vitastar(args: &[&str]) -> Output {
     Command::new(bin_path("vitastar"))
         .args(args)
         .output()
         .unwrap()
+}
+
+/// [`vitastar`], checking that it succeeded.
+fn vitastar_ok(args: &[&str]) -> Output {
+    run_ok(
+        Command::new(bin_path("vitastar")).args(args),
+        "cannot run vitastar",
+        &format!("vitastar {args:?} failed"),
+    )
 }
 
 #[test]
@@ -41,12 +50,7 @@ fn vitastar_up_query_and_maps_add() {
     );
 
     // The five bundled maps under their ids.
-    let out = vitastar(&["query", "maps", "-e", &ep, "--json"]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    let out = vitastar_ok(&["query", "maps", "-e", &ep, "--json"]);
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     let ids: Vec<&str> = v["maps"]
         .as_array()
@@ -81,45 +85,20 @@ fn vitastar_up_query_and_maps_add() {
         format!("{},{}", a.x, a.y),
         format!("{},{},{}", b.x, b.y, b.yaw.unwrap()),
     );
-    let out = vitastar(&[
-        "query",
-        "plan",
-        "--map",
-        "maze",
-        "--start",
-        &sa,
-        "--goal",
-        &sb,
-        "--planner",
-        "astar",
-        "-e",
-        &ep,
-        "--json",
-    ]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    // `vitastar query plan` on maze from `sa` to GOAL with `--planner astar`, run by `run`.
+    let astar_query = |run: fn(&[&str]) -> Output, goal: &str, extra: &[&str]| {
+        let args = [
+            "query", "plan", "--map", "maze", "--start", &sa, "--goal", goal,
+        ];
+        run(&[&args[..], &["--planner", "astar", "-e", &ep], extra].concat())
+    };
+    let out = astar_query(vitastar_ok, &sb, &["--json"]);
     let p: vitastar_proto::Plan = serde_json::from_slice(&out.stdout).unwrap();
     let local = in_process_plan(&pm, a, b, None).unwrap();
     assert_eq!(p.expansions, local.expansions as u64);
     assert_eq!(p.poses.len(), local.poses.len());
     // Text output, and exit code 3 for "no plan".
-    let out = vitastar(&[
-        "query",
-        "plan",
-        "--map",
-        "maze",
-        "--start",
-        &sa,
-        "--goal",
-        "100,100",
-        "--planner",
-        "astar",
-        "-e",
-        &ep,
-    ]);
+    let out = astar_query(vitastar, "100,100", &[]);
     assert_eq!(
         out.status.code(),
         Some(3),
@@ -140,7 +119,7 @@ fn vitastar_up_query_and_maps_add() {
 
     // maps add: a new id, then a new revision of it.
     let yaml = maps_dir().join("room02/map.yaml");
-    let out = vitastar(&[
+    let add_lab = [
         "maps",
         "add",
         "--id",
@@ -148,25 +127,13 @@ fn vitastar_up_query_and_maps_add() {
         yaml.to_str().unwrap(),
         "-e",
         &ep,
-    ]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    ];
+    let out = vitastar_ok(&add_lab);
     assert_eq!(
         String::from_utf8_lossy(&out.stdout).trim(),
         "map lab stored as revision 1 (360x360 cells)"
     );
-    let out = vitastar(&[
-        "maps",
-        "add",
-        "--id",
-        "lab",
-        yaml.to_str().unwrap(),
-        "-e",
-        &ep,
-    ]);
+    let out = vitastar(&add_lab);
     assert!(String::from_utf8_lossy(&out.stdout).contains("revision 2"));
     let out = vitastar(&["query", "maps", "-e", &ep]);
     assert!(

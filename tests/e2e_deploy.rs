@@ -4,7 +4,7 @@
 
 use std::process::Command;
 
-use vitastar_e2e::workspace_root;
+use vitastar_e2e::{run_ok, workspace_root};
 
 #[test]
 fn zenoh_configs_load() {
@@ -45,16 +45,13 @@ fn zenoh_configs_load() {
 #[test]
 fn compose_file_is_valid_and_has_the_profiles() {
     let compose = workspace_root().join("deploy/docker-compose.yml");
-    let out = Command::new("docker-compose")
-        .arg("-f")
-        .arg(&compose)
-        .arg("config")
-        .output()
-        .expect("docker-compose missing: run scripts/install-zenoh.sh");
-    assert!(
-        out.status.success(),
-        "docker-compose config failed: {}",
-        String::from_utf8_lossy(&out.stderr)
+    let out = run_ok(
+        Command::new("docker-compose")
+            .arg("-f")
+            .arg(&compose)
+            .arg("config"),
+        "docker-compose missing: run scripts/install-zenoh.sh",
+        "docker-compose config failed",
     );
     let cfg: serde_yaml::Value = serde_yaml::from_slice(&out.stdout).unwrap();
     let services = cfg["services"].as_mapping().unwrap();

@@ -36,22 +36,29 @@ async fn timed_query(
     got
 }
 
-/// Queries until one succeeds; returns the time it took. Every failure must be a coded error
-/// or (router down) no reply.
+/// Queries until one succeeds, for `within_s` seconds at most; prints and returns the time it
+/// took `restarted` to serve again. Every failure must be a coded error or (router down) no
+/// reply.
 async fn until_ok(
     s: &zenoh::Session,
     map: &str,
     pairs: &[(PoseSpec, PoseSpec)],
     planner: Planner,
-    within: Duration,
+    within_s: u64,
+    restarted: &str,
 ) -> Duration {
+    let within = Duration::from_secs(within_s);
     let t0 = Instant::now();
     let mut i = 0;
     loop {
         let (a, b) = pairs[i % pairs.len()];
         i += 1;
         match timed_query(s, map, a, b, planner).await {
-            Got::Ok(_) => return t0.elapsed(),
+            Got::Ok(_) => {
+                let took = t0.elapsed();
+                println!("{restarted}: first plan {took:?} after the restart");
+                return took;
+            }
             Got::Err(e) => assert!(
                 matches!(
                     e.code,
@@ -79,15 +86,13 @@ async fn guidance_inference_killed_and_restarted_over_a_direct_link() {
 }
 
 async fn guidance_inference_killed_and_restarted(guidance_link: bool) {
-    let mut stack = Stack::start(StackOptions {
+    let (mut stack, s) = Stack::with_client(StackOptions {
         guidance: vec!["vit".into()],
         astar_args: fast_timeouts(),
         guidance_link,
         ..Default::default()
     })
-    .await
-    .unwrap();
-    let s = stack.client().await.unwrap();
+    .await;
     let (_, pm) = load_mrpb("office01").unwrap();
     // Distinct pairs, so no answer comes from the guidance cache.
     let pairs = world_pairs(&pm, 60, 99);
@@ -140,35 +145,27 @@ async fn guidance_inference_killed_and_restarted(guidance_link: bool) {
 
     Stack::restart(&mut stack.guidance).unwrap();
     let rest: Vec<_> = next.collect();
-    let took = until_ok(&s, "office01", &rest, Planner::Vit, Duration::from_secs(30)).await;
-    println!(
-        "guidance-inference (direct link: {guidance_link}): first plan {took:?} after the restart (includes process start and model load)"
-    );
+    // The time includes the process start and the model load.
+    let what = format!("guidance-inference (direct link: {guidance_link})");
+    until_ok(&s, "office01", &rest, Planner::Vit, 30, &what).await;
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn map_ingest_killed_and_restarted_during_a_query_stream() {
-    let mut stack = Stack::start(StackOptions {
+    let (mut stack, s) = Stack::with_client(StackOptions {
         maps: vec!["office01".into(), "room02".into()],
         astar_args: fast_timeouts(),
         ..Default::default()
     })
-    .await
-    .unwrap();
-    let s = stack.client().await.unwrap();
+    .await;
     let (_, office) = load_mrpb("office01").unwrap();
     let (_, room) = load_mrpb("room02").unwrap();
     let office_pairs = world_pairs(&office, 10, 4);
     let room_pairs = world_pairs(&room, 10, 4);
-    timed_query(
-        &s,
-        "office01",
-        office_pairs[0].0,
-        office_pairs[0].1,
-        Planner::Astar,
-    )
-    .await
-    .unwrap();
+    let (a, b) = office_pairs[0];
+    timed_query(&s, "office01", a, b, Planner::Astar)
+        .await
+        .unwrap();
     stack.kill_map_ingest();
     // office01 is cached by astar-search: still planned. room02 was never fetched: a clear error.
     for (a, b) in &office_pairs[1..4] {
@@ -184,27 +181,18 @@ async fn map_ingest_killed_and_restarted_during_a_query_stream() {
         assert!(e.message.contains("map-ingest"), "{e}");
     }
     Stack::restart(&mut stack.map_ingest).unwrap();
-    let took = until_ok(
-        &s,
-        "room02",
-        &room_pairs,
-        Planner::Astar,
-        Duration::from_secs(20),
-    )
-    .await;
-    println!("map-ingest: first plan on an uncached map {took:?} after the restart");
+    let what = "map-ingest (an uncached map)";
+    let took = until_ok(&s, "room02", &room_pairs, Planner::Astar, 20, what).await;
     assert!(took < Duration::from_secs(15), "recovery took {took:?}");
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn router_restart_is_survived() {
-    let mut stack = Stack::start(StackOptions {
+    let (mut stack, s) = Stack::with_client(StackOptions {
         astar_args: fast_timeouts(),
         ..Default::default()
     })
-    .await
-    .unwrap();
-    let s = stack.client().await.unwrap();
+    .await;
     let (_, pm) = load_mrpb("office01").unwrap();
     let pairs = world_pairs(&pm, 10, 6);
     timed_query(&s, "office01", pairs[0].0, pairs[0].1, Planner::Astar)
@@ -221,27 +209,17 @@ async fn router_restart_is_survived() {
     }
     tokio::time::sleep(Duration::from_secs(1)).await;
     stack.router = Router::start_on(stack.dir.path(), None, port).unwrap();
-    let took = until_ok(
-        &s,
-        "office01",
-        &pairs,
-        Planner::Astar,
-        Duration::from_secs(30),
-    )
-    .await;
-    println!("router: first plan {took:?} after the restart");
+    let took = until_ok(&s, "office01", &pairs, Planner::Astar, 30, "router").await;
     assert!(took < Duration::from_secs(20), "recovery took {took:?}");
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn malformed_payloads_and_wrong_versions_get_errors_and_never_crash_a_service() {
-    let mut stack = Stack::start(StackOptions {
+    let (mut stack, s) = Stack::with_client(StackOptions {
         guidance: vec!["vit".into()],
         ..Default::default()
     })
-    .await
-    .unwrap();
-    let s = stack.client().await.unwrap();
+    .await;
     let t = Duration::from_secs(10);
     let (_, pm) = load_mrpb("office01").unwrap();
     let (a, b) = world_pairs(&pm, 1, 2)[0];
@@ -346,7 +324,7 @@ async fn malformed_payloads_and_wrong_versions_get_errors_and_never_crash_a_serv
 /// are answered again.
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn guidance_inference_refuses_queries_past_its_bound() {
-    let stack = Stack::start(StackOptions {
+    let (stack, s) = Stack::with_client(StackOptions {
         maps: vec!["office01".into()],
         guidance: vec!["vit".into()],
         astar: false,
@@ -355,9 +333,7 @@ async fn guidance_inference_refuses_queries_past_its_bound() {
             .to_vec(),
         ..Default::default()
     })
-    .await
-    .unwrap();
-    let s = stack.client().await.unwrap();
+    .await;
     let (_, pm) = load_mrpb("office01").unwrap();
     let key = keys::guidance("vit").unwrap();
     let request = |i: usize| {

@@ -8,13 +8,11 @@ use vitastar_proto::Planner;
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn hundred_concurrent_queries_on_mall() {
-    let stack = Stack::start(StackOptions {
+    let (_stack, s) = Stack::with_client(StackOptions {
         maps: vec!["mall".into()],
         ..Default::default()
     })
-    .await
-    .unwrap();
-    let s = stack.client().await.unwrap();
+    .await;
     let (_, pm) = load_mrpb("mall").unwrap();
     let pairs = world_pairs(&pm, 100, 2024);
     // Warm the map cache (the first query fetches the map), so the figure is steady-state.

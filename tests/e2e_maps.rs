@@ -24,10 +24,17 @@ fn room(wall: bool) -> OccupancyMap {
     OccupancyMap::new(info, data).unwrap()
 }
 
+/// Puts `payload` as an update of map `room`; the reply.
+async fn update_room(s: &zenoh::Session, payload: Vec<u8>) -> Got<MapAck> {
+    let key = keys::map_update("room").unwrap();
+    get_one(s, &key, Some(payload), Duration::from_secs(10))
+        .await
+        .unwrap()
+}
+
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn uploaded_maps_are_listed_planned_on_and_updates_change_plans() {
-    let stack = Stack::start(StackOptions::default()).await.unwrap();
-    let s = stack.client().await.unwrap();
+    let (_stack, s) = Stack::with_client(StackOptions::default()).await;
     let t = Duration::from_secs(10);
 
     let list: MapList = get_one(&s, keys::MAPS, None, t).await.unwrap().unwrap();
@@ -45,15 +52,7 @@ async fn uploaded_maps_are_listed_planned_on_and_updates_change_plans() {
     );
 
     let upload = |m: &OccupancyMap| encode(&MapMsg::from_occupancy("room", 0, "map", m)).unwrap();
-    let ack: MapAck = get_one(
-        &s,
-        &keys::map_update("room").unwrap(),
-        Some(upload(&room(false))),
-        t,
-    )
-    .await
-    .unwrap()
-    .unwrap();
+    let ack = update_room(&s, upload(&room(false))).await.unwrap();
     assert_eq!((ack.id.as_str(), ack.revision), ("room", 1));
     let list: MapList = get_one(&s, keys::MAPS, None, t).await.unwrap().unwrap();
     assert_eq!(list.maps.len(), 2);
@@ -70,15 +69,7 @@ async fn uploaded_maps_are_listed_planned_on_and_updates_change_plans() {
     assert_eq!((p1.map_revision, p1.cost), (1, 10.0));
 
     // Put a wall in: revision 2, announced; the next plan goes around through the gap.
-    let ack: MapAck = get_one(
-        &s,
-        &keys::map_update("room").unwrap(),
-        Some(upload(&room(true))),
-        t,
-    )
-    .await
-    .unwrap()
-    .unwrap();
+    let ack = update_room(&s, upload(&room(true))).await.unwrap();
     assert_eq!(ack.revision, 2);
     let p2 = wait_until_async(Duration::from_secs(10), || async {
         match query_plan(&s, "room", a, b, Planner::Astar, t).await.ok()? {
@@ -102,22 +93,11 @@ async fn uploaded_maps_are_listed_planned_on_and_updates_change_plans() {
     // A map whose data does not match its size is refused with a reason.
     let mut bad = MapMsg::from_occupancy("room", 0, "map", &room(false));
     bad.data.truncate(10);
-    let e = get_one::<MapAck>(
-        &s,
-        &keys::map_update("room").unwrap(),
-        Some(encode(&bad).unwrap()),
-        t,
-    )
-    .await
-    .unwrap()
-    .unwrap_err();
+    let e = update_room(&s, encode(&bad).unwrap()).await.unwrap_err();
     assert_eq!(e.code, ErrorCode::BadRequest, "{e}");
     assert!(e.message.contains("180"), "{e}");
     // A payload id that differs from the key is refused.
     let other = encode(&MapMsg::from_occupancy("other", 0, "map", &room(false))).unwrap();
-    let e = get_one::<MapAck>(&s, &keys::map_update("room").unwrap(), Some(other), t)
-        .await
-        .unwrap()
-        .unwrap_err();
+    let e = update_room(&s, other).await.unwrap_err();
     assert_eq!(e.code, ErrorCode::BadRequest, "{e}");
 }

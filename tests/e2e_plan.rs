@@ -6,7 +6,7 @@ use std::time::Duration;
 use vitastar_e2e::*;
 use vitastar_proto::{ErrorCode, Planner};
 
-fn assert_same(map: &str, over: &vitastar_proto::Plan, local: &vitastar_core::plan::Plan) {
+fn assert_same(map: &str, over: &vitastar_proto::Plan, local: &vitastar_core::plan::PathPlan) {
     let poses: Vec<vitastar_proto::PoseMsg> = local.poses.iter().map(|&p| p.into()).collect();
     assert_eq!(over.poses, poses, "{map}: poses differ");
     assert_eq!(over.cost, local.cost, "{map}: cost differs");
@@ -37,13 +37,11 @@ fn assert_same(map: &str, over: &vitastar_proto::Plan, local: &vitastar_core::pl
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn astar_plans_over_zenoh_equal_in_process_plans_on_the_five_mrpb_maps() {
-    let stack = Stack::start(StackOptions {
+    let (stack, s) = Stack::with_client(StackOptions {
         maps: MRPB_MAPS.iter().map(|s| s.to_string()).collect(),
         ..Default::default()
     })
-    .await
-    .unwrap();
-    let s = stack.client().await.unwrap();
+    .await;
     for map in MRPB_MAPS {
         let (_, pm) = load_mrpb(map).unwrap();
         for (i, (start, goal)) in world_pairs(&pm, 3, 11).into_iter().enumerate() {
@@ -192,7 +190,6 @@ async fn guided_plans_equal_in_process_plans(guidance_link: bool, shm: bool) {
 /// One guided query on `map` over Zenoh and the same query in-process, with the guidance
 /// computed in-process by `model`: checks that both give the same plan and returns the plan
 /// received, the in-process one and the guidance.
-#[allow(clippy::too_many_arguments)]
 async fn guided_query_equals_local(
     stack: &Stack,
     s: &zenoh::Session,
@@ -202,7 +199,11 @@ async fn guided_query_equals_local(
     planner: Planner,
     start: vitastar_proto::PoseSpec,
     goal: vitastar_proto::PoseSpec,
-) -> (vitastar_proto::Plan, vitastar_core::plan::Plan, Vec<f32>) {
+) -> (
+    vitastar_proto::Plan,
+    vitastar_core::plan::PathPlan,
+    Vec<f32>,
+) {
     let sc = pm.info.world_to_cell(start.x, start.y).unwrap();
     let gc = pm.info.world_to_cell(goal.x, goal.y).unwrap();
     let guidance = model.infer(&pm.grid, sc, gc).unwrap();
@@ -246,14 +247,12 @@ fn small_map(dir: &std::path::Path) -> std::path::PathBuf {
 async fn guided_plans_on_a_small_map_use_the_small_maps_alpha() {
     let dir = std::env::temp_dir().join(format!("vitastar-e2e-small-{}", std::process::id()));
     let yaml = small_map(&dir);
-    let stack = Stack::start(StackOptions {
+    let (stack, s) = Stack::with_client(StackOptions {
         maps: vec![format!("small={}", yaml.display())],
         guidance: vec!["vit".into()],
         ..Default::default()
     })
-    .await
-    .unwrap();
-    let s = stack.client().await.unwrap();
+    .await;
     let occ = vitastar_core::mapio::load_map_yaml(&yaml).unwrap();
     let pm =
         vitastar_core::PlanningMap::from_occupancy(&occ, &vitastar_core::GridOptions::default())
@@ -292,8 +291,7 @@ async fn guided_plans_on_a_small_map_use_the_small_maps_alpha() {
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn bad_queries_get_coded_errors() {
-    let stack = Stack::start(StackOptions::default()).await.unwrap();
-    let s = stack.client().await.unwrap();
+    let (_stack, s) = Stack::with_client(StackOptions::default()).await;
     let t = Duration::from_secs(10);
     let get = |sel: String| {
         let s = s.clone();

@@ -10,14 +10,10 @@ use vitastar_proto::Planner;
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn python_client_gets_a_plan() {
     let python = std::env::var("PYTHON").unwrap_or_else(|_| "python3".into());
-    let check = Command::new(&python)
-        .args(["-c", "import zenoh, msgpack"])
-        .output()
-        .expect("python3 must be installed");
-    assert!(
-        check.status.success(),
-        "the Python client test needs eclipse-zenoh and msgpack: run scripts/install-zenoh.sh\n{}",
-        String::from_utf8_lossy(&check.stderr)
+    run_ok(
+        Command::new(&python).args(["-c", "import zenoh, msgpack"]),
+        "python3 must be installed",
+        "the Python client test needs eclipse-zenoh and msgpack: run scripts/install-zenoh.sh",
     );
     let stack = Stack::start(StackOptions::default()).await.unwrap();
     let (_, pm) = load_mrpb("office01").unwrap();
@@ -25,18 +21,15 @@ async fn python_client_gets_a_plan() {
     let req = vitastar_proto::PlanRequest::new("office01", start, goal, Planner::Astar);
     let selector = format!("vitastar/plan?{}", req.to_params());
     let script = workspace_root().join("tests/python/plan_client.py");
-    let out = Command::new(&python)
-        .arg(&script)
-        .arg(&selector)
-        .arg(stack.router.endpoint())
-        .output()
-        .unwrap();
-    let stdout = String::from_utf8_lossy(&out.stdout);
-    assert!(
-        out.status.success(),
-        "python client failed: {stdout}\n{}",
-        String::from_utf8_lossy(&out.stderr)
+    let out = run_ok(
+        Command::new(&python)
+            .arg(&script)
+            .arg(&selector)
+            .arg(stack.router.endpoint()),
+        "python3 must be installed",
+        "python client failed",
     );
+    let stdout = String::from_utf8_lossy(&out.stdout);
 
     // The same query from Rust; compare the decoded fields the Python side printed.
     let s = stack.client().await.unwrap();

@@ -1,52 +1,21 @@
 //! The mock robot (a separate process speaking the robot adapter's protocol) publishes a goal,
 //! gets its plan from astar-search over Zenoh, follows it and reaches the goal.
 
-use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
 use vitastar_e2e::*;
-use vitastar_proto::{PlanState, PlanStatus, RobotPlan, RobotPose, decode, keys};
+use vitastar_proto::{PlanState, PlanStatus, RobotPlan, RobotPose, keys};
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn mock_robot_reaches_its_goal() {
-    let stack = Stack::start(StackOptions::default()).await.unwrap();
-    let s = stack.client().await.unwrap();
+    let (stack, s) = Stack::with_client(StackOptions::default()).await;
     let (_, pm) = load_mrpb("office01").unwrap();
     let (start, goal) = world_pairs(&pm, 1, 8)[0];
 
-    let statuses: Arc<Mutex<Vec<PlanStatus>>> = Arc::default();
-    let plans: Arc<Mutex<Vec<RobotPlan>>> = Arc::default();
-    let poses: Arc<Mutex<Vec<RobotPose>>> = Arc::default();
-    let st = statuses.clone();
-    let _s1 = s
-        .declare_subscriber(keys::robot_status("go1").unwrap())
-        .callback(move |x| {
-            st.lock()
-                .unwrap()
-                .push(decode(&x.payload().to_bytes()).unwrap())
-        })
-        .await
-        .unwrap();
-    let pl = plans.clone();
-    let _s2 = s
-        .declare_subscriber(keys::robot_plan("go1").unwrap())
-        .callback(move |x| {
-            pl.lock()
-                .unwrap()
-                .push(decode(&x.payload().to_bytes()).unwrap())
-        })
-        .await
-        .unwrap();
-    let po = poses.clone();
-    let _s3 = s
-        .declare_subscriber(keys::robot_pose("go1").unwrap())
-        .callback(move |x| {
-            po.lock()
-                .unwrap()
-                .push(decode(&x.payload().to_bytes()).unwrap())
-        })
-        .await
-        .unwrap();
+    // Everything the robot says, from before it starts.
+    let statuses = Inbox::<PlanStatus>::subscribe(&s, &keys::robot_status("go1").unwrap()).await;
+    let plans = Inbox::<RobotPlan>::subscribe(&s, &keys::robot_plan("go1").unwrap()).await;
+    let poses = Inbox::<RobotPose>::subscribe(&s, &keys::robot_pose("go1").unwrap()).await;
 
     let mut args = client_args(&stack.router.endpoint());
     args.extend(
@@ -84,7 +53,7 @@ async fn mock_robot_reaches_its_goal() {
     tokio::time::sleep(Duration::from_millis(300)).await;
 
     // The status sequence of the goal.
-    let statuses = statuses.lock().unwrap().clone();
+    let statuses = statuses.all();
     let states: Vec<PlanState> = statuses.iter().map(|s| s.state).collect();
     let mut dedup = states.clone();
     dedup.dedup();
@@ -106,7 +75,7 @@ async fn mock_robot_reaches_its_goal() {
     );
 
     // The plan it followed is the in-process plan from its start to its goal.
-    let plans = plans.lock().unwrap().clone();
+    let plans = plans.all();
     let plan = plans
         .iter()
         .find_map(|p| p.plan.clone())
@@ -123,7 +92,7 @@ async fn mock_robot_reaches_its_goal() {
     assert_eq!(plan.poses, local_poses);
 
     // It walked there: poses moved from the start to exactly the goal pose.
-    let poses = poses.lock().unwrap().clone();
+    let poses = poses.all();
     let first = poses.first().unwrap().pose;
     let end = poses.last().unwrap().pose;
     assert!(

@@ -13,7 +13,9 @@
 //!   with a JSON5 config (ACL, TLS);
 //! - [`client`]: a Zenoh client session to a router, multicast off;
 //! - [`wait_alive`]: wait for a service's liveliness token;
-//! - [`get_one`]: one query, one decoded reply (a message or an [`ErrorReply`]), with a timeout.
+//! - [`get_one`]: one query, one decoded reply (a message or an [`ErrorReply`]), with a timeout;
+//! - [`Inbox`]: every message published on a key, decoded, for checks after the fact;
+//! - [`run_ok`]: a helper command run to completion, its failure shown with its output.
 //!
 //! Paths: [`workspace_root`], [`maps_dir`] (the bundled MRPB maps), [`model_path`].
 
@@ -456,6 +458,49 @@ pub async fn get_one<T: Message>(
     })
 }
 
+/// Every message of type `T` published on one key since [`Inbox::subscribe`] (a sample that
+/// does not decode as a `T` is logged and dropped). Dropping it ends the subscription.
+pub struct Inbox<T> {
+    received: std::sync::Arc<Mutex<Vec<T>>>,
+    _subscriber: zenoh::pubsub::Subscriber<()>,
+}
+
+impl<T: Message + Clone + Send + 'static> Inbox<T> {
+    /// Subscribes to `key`; panics when the subscription fails.
+    pub async fn subscribe(session: &Session, key: &str) -> Inbox<T> {
+        let received = std::sync::Arc::new(Mutex::new(Vec::new()));
+        let sink = received.clone();
+        let _subscriber = vitastar_svc::subscribe::subscribe(session, key, move |_, msg: T| {
+            sink.lock().unwrap().push(msg)
+        })
+        .await
+        .unwrap_or_else(|e| panic!("cannot subscribe to {key}: {e}"));
+        Inbox {
+            received,
+            _subscriber,
+        }
+    }
+
+    /// The messages received so far, in arrival order.
+    pub fn all(&self) -> Vec<T> {
+        self.received.lock().unwrap().clone()
+    }
+}
+
+/// Runs `cmd` to completion and returns its output; panics with `missing` when it cannot be
+/// started and with `failed`, its stdout and its stderr when it exits unsuccessfully.
+#[track_caller]
+pub fn run_ok(cmd: &mut Command, missing: &str, failed: &str) -> std::process::Output {
+    let out = cmd.output().expect(missing);
+    assert!(
+        out.status.success(),
+        "{failed}\n{}\n{}",
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    out
+}
+
 /// What [`Stack::start`] starts.
 #[derive(Clone, Debug)]
 pub struct StackOptions {
@@ -537,6 +582,13 @@ impl Stack {
         }
         stack.wait_all(Duration::from_secs(60)).await?;
         Ok(stack)
+    }
+
+    /// [`Stack::start`], and a client session to its router; panics when either fails.
+    pub async fn with_client(opts: StackOptions) -> (Stack, Session) {
+        let stack = Stack::start(opts).await.unwrap();
+        let session = stack.client().await.unwrap();
+        (stack, session)
     }
 
     fn service_args(&self) -> Vec<String> {
@@ -689,7 +741,7 @@ pub fn world_pairs(
     n: usize,
     seed: u64,
 ) -> Vec<(vitastar_proto::PoseSpec, vitastar_proto::PoseSpec)> {
-    let pairs = vitastar_core::protocol::random_pairs(&pm.grid, n, seed, 0.3).expect("pairs");
+    let pairs = vitastar_core::query_pairs::random_pairs(&pm.grid, n, seed, 0.3).expect("pairs");
     pairs
         .iter()
         .map(|p| {
@@ -711,7 +763,7 @@ pub fn in_process_plan(
     start: vitastar_proto::PoseSpec,
     goal: vitastar_proto::PoseSpec,
     guidance: Option<&[f32]>,
-) -> Result<vitastar_core::plan::Plan, vitastar_core::PlanError> {
+) -> Result<vitastar_core::plan::PathPlan, vitastar_core::PlanError> {
     use vitastar_core::Pose2;
     let mut searcher = vitastar_core::Searcher::new(&pm.grid);
     let mode = match guidance {

@@ -7,7 +7,6 @@
 
 use std::collections::HashSet;
 use std::path::{Path, PathBuf};
-use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
 use vitastar_e2e::*;
@@ -141,6 +140,16 @@ fn wait_line(p: &Proc, timeout: Duration, pred: impl Fn(&str) -> bool) -> bool {
     wait_until(timeout, || p.log().lines().any(&pred))
 }
 
+/// Waits up to `secs` seconds for a line of `p`'s output containing `text`; fails with its log.
+fn expect_line(p: &Proc, secs: u64, text: &str) {
+    assert!(
+        wait_line(p, Duration::from_secs(secs), |l| l.contains(text)),
+        "{} printed no `{text}`:\n{}",
+        p.name,
+        p.log()
+    );
+}
+
 fn goal_lines(mb: &Proc) -> Vec<(String, f64, f64, f64)> {
     mb.log()
         .lines()
@@ -240,39 +249,20 @@ fn start_adapter(ros: &Ros, router: &Router, dir: &Path) -> Proc {
         dir,
     )
     .unwrap();
-    assert!(
-        wait_line(&p, Duration::from_secs(30), |l| l
-            .contains("connected to the ROS master")),
-        "robot-adapter did not connect to the master:\n{}",
-        p.log()
-    );
+    expect_line(&p, 30, "connected to the ROS master");
     p
 }
 
 /// Every PlanStatus the adapter publishes.
-struct Statuses(
-    Arc<Mutex<Vec<PlanStatus>>>,
-    #[allow(dead_code)] vitastar_svc::zenoh::pubsub::Subscriber<()>,
-);
+struct Statuses(Inbox<PlanStatus>);
 
 impl Statuses {
     async fn watch(session: &vitastar_svc::zenoh::Session) -> Statuses {
-        let seen = Arc::new(Mutex::new(Vec::new()));
-        let s2 = seen.clone();
-        let sub = session
-            .declare_subscriber(keys::robot_status(ROBOT).unwrap())
-            .callback(move |s| {
-                if let Ok(st) = decode::<PlanStatus>(&s.payload().to_bytes()) {
-                    s2.lock().unwrap().push(st);
-                }
-            })
-            .await
-            .unwrap();
-        Statuses(seen, sub)
+        Statuses(Inbox::subscribe(session, &keys::robot_status(ROBOT).unwrap()).await)
     }
 
     fn all(&self) -> Vec<PlanStatus> {
-        self.0.lock().unwrap().clone()
+        self.0.all()
     }
 
     fn goal_ids(&self) -> Vec<u64> {
@@ -365,6 +355,80 @@ impl Planner {
             _map_ingest: map_ingest,
             _astar: astar,
         }
+    }
+}
+
+/// What every test here runs: the Zenoh planner, a ROS master, and a client session of the
+/// router that watches the robot's statuses. Fields drop in order, the folder last.
+struct Rig {
+    session: vitastar_svc::zenoh::Session,
+    statuses: Statuses,
+    ros: Ros,
+    planner: Planner,
+    dir: TempDir,
+}
+
+impl Rig {
+    async fn start(tag: &str) -> Rig {
+        let dir = TempDir::new(tag);
+        let planner = Planner::start(dir.path()).await;
+        let ros = Ros::start(dir.path());
+        let session = client(&planner.router.endpoint(), &[]).await.unwrap();
+        let statuses = Statuses::watch(&session).await;
+        Rig {
+            session,
+            statuses,
+            ros,
+            planner,
+            dir,
+        }
+    }
+
+    /// The mock move_base action server: the robot at (1, 1), `goal_time` seconds a goal.
+    fn move_base(&self, goal_time: &str) -> Proc {
+        let args = ["--start", "1.0,1.0", "--goal-time", goal_time];
+        self.ros_script("mock_move_base", "mock_move_base.py", &args)
+    }
+
+    /// The mock PhaseSpace: the robot's rigid body at (1, 1), `extra` arguments after those.
+    fn phasespace(&self, extra: &[&str]) -> Proc {
+        let id = RIGID_ID.to_string();
+        let args = [&["--id", &id, "--start", "1.0,1.0"], extra].concat();
+        self.ros_script("mock_phasespace", "mock_phasespace.py", &args)
+    }
+
+    /// A latched /map publisher (`publish_map.py ARGS`) named `name`.
+    fn map_publisher(&self, name: &str, args: &[&str]) -> Proc {
+        self.ros_script(name, "publish_map.py", args)
+    }
+
+    /// Starts `tests/ros/SCRIPT ARGS` as process `name`.
+    fn ros_script(&self, name: &str, script: &str, args: &[&str]) -> Proc {
+        self.ros
+            .spawn(name, &ros_script(script), args, self.dir.path())
+    }
+
+    fn adapter(&self) -> Proc {
+        start_adapter(&self.ros, &self.planner.router, self.dir.path())
+    }
+
+    /// Sends an RViz goal at (`x`, `y`) in `frame`; returns the id of the goal it became (one
+    /// not in `known`), within 20 s.
+    fn send_goal(&self, known: &[u64], frame: &str, x: f64, y: f64) -> u64 {
+        rviz_goal(&self.ros, self.dir.path(), frame, x, y);
+        self.statuses.new_goal(known, Duration::from_secs(20))
+    }
+
+    /// Waits up to `within` for `goal` to end, checks that it succeeded and returns its last
+    /// status.
+    fn succeeded(&self, goal: u64, within: Duration, adapter: &Proc) -> PlanStatus {
+        let s = self.statuses.terminal(goal, within);
+        assert_eq!(s.state, PlanState::Succeeded, "{s:?}\n{}", adapter.log());
+        s
+    }
+
+    async fn close(&self) {
+        let _ = self.session.close().await;
     }
 }
 
@@ -475,40 +539,20 @@ fn ros_vendored_messages_have_the_md5_sums_of_debian_ros() {
 /// no goal is sent, and the goal goes on once the pose is back.
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn ros_rviz_goal_through_zenoh_planner_to_move_base_succeeds() {
-    let dir = TempDir::new("ros-chain");
-    let d = dir.path();
-    let planner = Planner::start(d).await;
-    let ros = Ros::start(d);
-    let mb = ros.spawn(
-        "mock_move_base",
-        &ros_script("mock_move_base.py"),
-        &["--start", "1.0,1.0", "--goal-time", "0.3"],
-        d,
-    );
+    let rig = Rig::start("ros-chain").await;
+    let d = rig.dir.path();
+    let mb = rig.move_base("0.3");
     let dropout = d.join("dropout");
     let dropout_s = dropout.display().to_string();
-    let ps = ros.spawn(
-        "mock_phasespace",
-        &ros_script("mock_phasespace.py"),
-        &[
-            "--id",
-            &RIGID_ID.to_string(),
-            "--start",
-            "1.0,1.0",
-            "--dropout-file",
-            &dropout_s,
-        ],
-        d,
-    );
+    let ps = rig.phasespace(&["--dropout-file", &dropout_s]);
     let mut map_args: Vec<&str> = MAP_ARGS.to_vec();
     map_args.extend(["--unknown", "3"]);
-    let map_pub = ros.spawn("publish_map", &ros_script("publish_map.py"), &map_args, d);
+    let map_pub = rig.map_publisher("publish_map", &map_args);
     for p in [&mb, &ps, &map_pub] {
         wait_ready(p);
     }
-    let session = client(&planner.router.endpoint(), &[]).await.unwrap();
-    let statuses = Statuses::watch(&session).await;
-    let adapter = start_adapter(&ros, &planner.router, d);
+    let (ros, session, statuses) = (&rig.ros, &rig.session, &rig.statuses);
+    let adapter = rig.adapter();
     // A real ROS client records the action goals the adapter sends, in order.
     let echo = ros.spawn(
         "rostopic-echo-goals",
@@ -518,7 +562,7 @@ async fn ros_rviz_goal_through_zenoh_planner_to_move_base_succeeds() {
     );
 
     // The latched /map reached map-ingest: thresholded, unknown cells occupied, inflated.
-    let m = fetched_map(&session, 1)
+    let m = fetched_map(session, 1)
         .await
         .unwrap_or_else(|| panic!("map never reached map-ingest:\n{}", adapter.log()));
     assert_eq!(
@@ -575,15 +619,8 @@ async fn ros_rviz_goal_through_zenoh_planner_to_move_base_succeeds() {
     tokio::time::sleep(Duration::from_millis(500)).await;
 
     // An RViz "2D Nav Goal" on the far side of the wall.
-    rviz_goal(&ros, d, "map", 5.0, 1.0);
-    let g1 = statuses.new_goal(&[], Duration::from_secs(20));
-    let done = statuses.terminal(g1, Duration::from_secs(60));
-    assert_eq!(
-        done.state,
-        PlanState::Succeeded,
-        "{done:?}\n{}",
-        adapter.log()
-    );
+    let g1 = rig.send_goal(&[], "map", 5.0, 1.0);
+    let done = rig.succeeded(g1, Duration::from_secs(60), &adapter);
     let states: Vec<PlanState> = statuses.of(g1).iter().map(|s| s.state).collect();
     assert_eq!(
         &states[..3],
@@ -673,8 +710,7 @@ async fn ros_rviz_goal_through_zenoh_planner_to_move_base_succeeds() {
     std::fs::write(&dropout, b"").unwrap();
     tokio::time::sleep(Duration::from_millis(1200)).await;
     let sent_before = goal_lines(&mb).len();
-    rviz_goal(&ros, d, "map", 1.0, 1.0);
-    let g2 = statuses.new_goal(&[g1], Duration::from_secs(20));
+    let g2 = rig.send_goal(&[g1], "map", 1.0, 1.0);
     tokio::time::sleep(Duration::from_secs(2)).await;
     assert_eq!(
         goal_lines(&mb).len(),
@@ -693,20 +729,14 @@ async fn ros_rviz_goal_through_zenoh_planner_to_move_base_succeeds() {
         "{waiting:?}"
     );
     std::fs::remove_file(&dropout).unwrap();
-    let done2 = statuses.terminal(g2, Duration::from_secs(60));
-    assert_eq!(
-        done2.state,
-        PlanState::Succeeded,
-        "{done2:?}\n{}",
-        adapter.log()
-    );
+    rig.succeeded(g2, Duration::from_secs(60), &adapter);
     assert!(goal_lines(&mb).len() > sent_before);
     assert!(
         adapter
             .log()
             .contains("pose sample rejected: rigid body 2 dropped out (condition -1)")
     );
-    let _ = session.close().await;
+    rig.close().await;
 }
 
 /// Bad input: a goal in another frame, a goal off the map, a goal in a wall, an OccupancyGrid
@@ -714,45 +744,29 @@ async fn ros_rviz_goal_through_zenoh_planner_to_move_base_succeeds() {
 /// the adapter keeps running and the next good goal succeeds.
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn ros_bad_goals_and_bad_maps_are_clear_errors_and_nothing_crashes() {
-    let dir = TempDir::new("ros-bad");
-    let d = dir.path();
-    let planner = Planner::start(d).await;
-    let ros = Ros::start(d);
-    let mb = ros.spawn(
-        "mock_move_base",
-        &ros_script("mock_move_base.py"),
-        &["--start", "1.0,1.0", "--goal-time", "0.2"],
-        d,
-    );
-    let ps = ros.spawn(
-        "mock_phasespace",
-        &ros_script("mock_phasespace.py"),
-        &["--id", &RIGID_ID.to_string(), "--start", "1.0,1.0"],
-        d,
-    );
-    let map_pub = ros.spawn("publish_map", &ros_script("publish_map.py"), &MAP_ARGS, d);
+    let rig = Rig::start("ros-bad").await;
+    let mb = rig.move_base("0.2");
+    let ps = rig.phasespace(&[]);
+    let map_pub = rig.map_publisher("publish_map", &MAP_ARGS);
     for p in [&mb, &ps, &map_pub] {
         wait_ready(p);
     }
-    let session = client(&planner.router.endpoint(), &[]).await.unwrap();
-    let statuses = Statuses::watch(&session).await;
-    let mut adapter = start_adapter(&ros, &planner.router, d);
+    let session = &rig.session;
+    let mut adapter = rig.adapter();
     assert_eq!(
-        fetched_map(&session, 1)
+        fetched_map(session, 1)
             .await
             .expect("map never reached map-ingest")
             .revision,
         1
     );
-    assert!(wait_line(&adapter, Duration::from_secs(10), |l| l
-        .contains("map stored by map-ingest")));
+    expect_line(&adapter, 10, "map stored by map-ingest");
 
     let mut known = vec![];
     let mut expect_failure = |frame: &str, x: f64, y: f64, want: &str| {
-        rviz_goal(&ros, d, frame, x, y);
-        let g = statuses.new_goal(&known, Duration::from_secs(20));
+        let g = rig.send_goal(&known, frame, x, y);
         known.push(g);
-        let s = statuses.terminal(g, Duration::from_secs(20));
+        let s = rig.statuses.terminal(g, Duration::from_secs(20));
         assert_eq!(s.state, PlanState::Failed, "{s:?}");
         assert!(
             s.message.contains(want),
@@ -782,21 +796,12 @@ async fn ros_bad_goals_and_bad_maps_are_clear_errors_and_nothing_crashes() {
     // A second /map publisher sends a grid claiming 60 x 40 cells with 100 cells of data.
     let mut bad_args = MAP_ARGS.to_vec();
     bad_args.extend(["--bad-length", "100", "--node", "bad_map_server"]);
-    let bad = ros.spawn(
-        "publish_bad_map",
-        &ros_script("publish_map.py"),
-        &bad_args,
-        d,
-    );
+    let bad = rig.map_publisher("publish_bad_map", &bad_args);
     wait_ready(&bad);
-    assert!(
-        wait_line(&adapter, Duration::from_secs(20), |l| {
-            l.contains(
-            "OccupancyGrid refused, not forwarded: invalid OccupancyGrid: occupancy data has 100 cells but the map is 2400 cells"
-        )
-        }),
-        "{}",
-        adapter.log()
+    expect_line(
+        &adapter,
+        20,
+        "OccupancyGrid refused, not forwarded: invalid OccupancyGrid: occupancy data has 100 cells but the map is 2400 cells",
     );
     // Garbage and a wrong protocol version on the goal key.
     let goal_key = keys::robot_goal(ROBOT).unwrap();
@@ -808,12 +813,7 @@ async fn ros_bad_goals_and_bad_maps_are_clear_errors_and_nothing_crashes() {
         )
         .await
         .unwrap();
-    assert!(
-        wait_line(&adapter, Duration::from_secs(10), |l| l
-            .contains("unsupported protocol version 9")),
-        "{}",
-        adapter.log()
-    );
+    expect_line(&adapter, 10, "unsupported protocol version 9");
     assert!(adapter.log().contains("undecodable robot message on zenoh"));
 
     // Still alive, still the first map, and a good goal still works.
@@ -823,14 +823,12 @@ async fn ros_bad_goals_and_bad_maps_are_clear_errors_and_nothing_crashes() {
         "the adapter exited:\n{}",
         adapter.log()
     );
-    let m = fetched_map(&session, 1).await.unwrap();
+    let m = fetched_map(session, 1).await.unwrap();
     assert_eq!(m.revision, 1, "the malformed grid replaced the map");
-    rviz_goal(&ros, d, "map", 2.0, 1.0);
-    let g = statuses.new_goal(&known, Duration::from_secs(20));
-    let s = statuses.terminal(g, Duration::from_secs(30));
-    assert_eq!(s.state, PlanState::Succeeded, "{s:?}\n{}", adapter.log());
+    let g = rig.send_goal(&known, "map", 2.0, 1.0);
+    let s = rig.succeeded(g, Duration::from_secs(30), &adapter);
     assert_eq!(goal_lines(&mb).len(), s.waypoints as usize);
-    let _ = session.close().await;
+    rig.close().await;
 }
 
 /// The master goes away and comes back: the adapter reports it, keeps running, registers again
@@ -838,30 +836,21 @@ async fn ros_bad_goals_and_bad_maps_are_clear_errors_and_nothing_crashes() {
 /// it: the goal of a fresh rostopic client reaches the planner and the robot.
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn ros_master_restart_is_survived_and_registrations_are_renewed() {
-    let dir = TempDir::new("ros-restart");
-    let d = dir.path();
-    let planner = Planner::start(d).await;
-    let mut ros = Ros::start(d);
-    let map_pub = ros.spawn("publish_map", &ros_script("publish_map.py"), &MAP_ARGS, d);
+    let mut rig = Rig::start("ros-restart").await;
+    let d = rig.dir.path();
+    let map_pub = rig.map_publisher("publish_map", &MAP_ARGS);
     wait_ready(&map_pub);
-    let session = client(&planner.router.endpoint(), &[]).await.unwrap();
-    let statuses = Statuses::watch(&session).await;
-    let mut adapter = start_adapter(&ros, &planner.router, d);
+    let mut adapter = rig.adapter();
     assert!(
-        fetched_map(&session, 1).await.is_some(),
+        fetched_map(&rig.session, 1).await.is_some(),
         "{}",
         adapter.log()
     );
 
     // The master dies (and with it, for the test, every other node).
     drop(map_pub);
-    ros.master.take().unwrap().kill9();
-    assert!(
-        wait_line(&adapter, Duration::from_secs(10), |l| l
-            .contains("ROS master unreachable")),
-        "{}",
-        adapter.log()
-    );
+    rig.ros.master.take().unwrap().kill9();
+    expect_line(&adapter, 10, "ROS master unreachable");
     tokio::time::sleep(Duration::from_secs(1)).await;
     assert_eq!(
         adapter.try_exit(),
@@ -871,14 +860,9 @@ async fn ros_master_restart_is_survived_and_registrations_are_renewed() {
     );
 
     // A new master on the same port; the adapter registers again.
-    ros.start_master();
-    assert!(
-        wait_line(&adapter, Duration::from_secs(15), |l| l
-            .contains("registered again with the ROS master")),
-        "{}",
-        adapter.log()
-    );
-    let info = ros.run(
+    rig.ros.start_master();
+    expect_line(&adapter, 15, "registered again with the ROS master");
+    let info = rig.ros.run(
         "rostopic-info",
         "rostopic",
         &["info", "/vit_astar/global_plan"],
@@ -889,7 +873,7 @@ async fn ros_master_restart_is_survived_and_registrations_are_renewed() {
         info.contains("/vitastar_robot_adapter"),
         "the new master does not list the adapter:\n{info}"
     );
-    let info = ros.run(
+    let info = rig.ros.run(
         "rostopic-info-goal",
         "rostopic",
         &["info", "/move_base_simple/goal"],
@@ -899,26 +883,14 @@ async fn ros_master_restart_is_survived_and_registrations_are_renewed() {
     assert!(info.contains("/vitastar_robot_adapter"), "{info}");
 
     // The robot's nodes come back too; the whole loop works again.
-    let mb = ros.spawn(
-        "mock_move_base",
-        &ros_script("mock_move_base.py"),
-        &["--start", "1.0,1.0", "--goal-time", "0.2"],
-        d,
-    );
-    let ps = ros.spawn(
-        "mock_phasespace",
-        &ros_script("mock_phasespace.py"),
-        &["--id", &RIGID_ID.to_string(), "--start", "1.0,1.0"],
-        d,
-    );
+    let mb = rig.move_base("0.2");
+    let ps = rig.phasespace(&[]);
     for p in [&mb, &ps] {
         wait_ready(p);
     }
     tokio::time::sleep(Duration::from_secs(1)).await;
-    rviz_goal(&ros, d, "map", 2.0, 2.0);
-    let g = statuses.new_goal(&[], Duration::from_secs(20));
-    let s = statuses.terminal(g, Duration::from_secs(30));
-    assert_eq!(s.state, PlanState::Succeeded, "{s:?}\n{}", adapter.log());
+    let g = rig.send_goal(&[], "map", 2.0, 2.0);
+    rig.succeeded(g, Duration::from_secs(30), &adapter);
     assert!(!goal_lines(&mb).is_empty());
-    let _ = session.close().await;
+    rig.close().await;
 }
