@@ -1,0 +1,434 @@
+//! The executor's tests: one scenario of the state machine each, named by what it shows.
+
+use super::*;
+use vitastar_proto::{CellMsg, Plan, PlanTimings, PoseMsg};
+
+fn cfg() -> ExecConfig {
+    ExecConfig {
+        robot_id: "r1".into(),
+        map_id: "m".into(),
+        map_frame: "map".into(),
+        planner: Planner::Astar,
+        goal_tolerance_m: 0.2,
+        waypoint_spacing_m: 1.0,
+        blocked_progress_m: 0.2,
+        blocked_after: Duration::from_secs(5),
+        max_replans: 2,
+        plan_timeout: Duration::from_secs(3),
+        start_tolerance_m: 0.5,
+    }
+}
+
+fn plan(goal_id: u64, pts: &[(f64, f64)]) -> RobotPlan {
+    RobotPlan::ok(
+        "r1",
+        goal_id,
+        Plan {
+            version: 1,
+            map_id: "m".into(),
+            map_revision: 1,
+            frame_id: "map".into(),
+            planner: Planner::Astar,
+            poses: pts.iter().map(|&(x, y)| PoseMsg::new(x, y, 0.0)).collect(),
+            cost: 0.0,
+            length_m: 3.0,
+            expansions: 10,
+            start_cell: CellMsg::default(),
+            goal_cell: CellMsg::default(),
+            timings: PlanTimings::default(),
+            search_cost: 0.0,
+            alpha: None,
+        },
+    )
+}
+
+fn line() -> Vec<(f64, f64)> {
+    (0..=6).map(|i| (i as f64 * 0.5, 0.0)).collect()
+}
+
+fn fresh() -> Result<Pose2, LocalisationError> {
+    Ok(Pose2::new(0.0, 0.0, 0.0))
+}
+
+fn stale() -> Result<Pose2, LocalisationError> {
+    Err(LocalisationError::Stale {
+        age_s: 1.0,
+        limit_s: 0.5,
+    })
+}
+
+fn goal(x: f64, y: f64) -> Input {
+    Input::Goal {
+        goal: Ok(PoseSpec::new(x, y, None)),
+        origin: GoalOrigin::Ros,
+    }
+}
+
+fn states(out: &[Output]) -> Vec<PlanState> {
+    out.iter()
+        .filter_map(|o| match o {
+            Output::Status(s) => Some(s.state),
+            _ => None,
+        })
+        .collect()
+}
+
+fn sent(out: &[Output]) -> Vec<(String, f64, f64, f64)> {
+    out.iter()
+        .filter_map(|o| match o {
+            Output::SendWaypoint { id, pose } => Some((id.clone(), pose.x, pose.y, pose.yaw)),
+            _ => None,
+        })
+        .collect()
+}
+
+fn result(id: &str, status: u8) -> Input {
+    Input::MoveBaseResult {
+        id: id.into(),
+        status,
+        text: "t".into(),
+    }
+}
+
+#[test]
+fn goal_to_plan_to_waypoints_in_order_to_success() {
+    let t = Instant::now();
+    let mut ex = Executor::new(cfg(), 7);
+    let out = ex.handle(goal(3.0, 0.0), fresh(), t);
+    assert_eq!(states(&out), vec![PlanState::Accepted, PlanState::Planning]);
+    let Output::RequestPlan(g) = &out[1] else {
+        panic!("{out:?}")
+    };
+    assert_eq!(
+        (g.goal_id, g.map_id.as_str(), g.robot_id.as_str()),
+        (7, "m", "r1")
+    );
+    assert_eq!(g.start, Some(PoseSpec::new(0.0, 0.0, Some(0.0))));
+    assert_eq!(g.tolerance_m, Some(0.2));
+
+    let out = ex.handle(Input::Plan(Box::new(plan(7, &line()))), fresh(), t);
+    let Output::PublishPath(path) = &out[0] else {
+        panic!("{out:?}")
+    };
+    assert_eq!(path.len(), 7);
+    assert_eq!(
+        sent(&out),
+        vec![("vitastar-r1-7-0-0".to_string(), 1.0, 0.0, 0.0)]
+    );
+    assert_eq!(states(&out), vec![PlanState::Executing]);
+
+    let out = ex.handle(
+        result("vitastar-r1-7-0-0", goal_status::SUCCEEDED),
+        fresh(),
+        t,
+    );
+    assert_eq!(sent(&out)[0].0, "vitastar-r1-7-0-1");
+    let out = ex.handle(
+        result("vitastar-r1-7-0-1", goal_status::SUCCEEDED),
+        fresh(),
+        t,
+    );
+    assert_eq!(
+        sent(&out),
+        vec![("vitastar-r1-7-0-2".to_string(), 3.0, 0.0, 0.0)]
+    );
+    // A result for some other goal id changes nothing.
+    assert!(
+        ex.handle(result("other", goal_status::SUCCEEDED), fresh(), t)
+            .is_empty()
+    );
+    let out = ex.handle(
+        result("vitastar-r1-7-0-2", goal_status::SUCCEEDED),
+        fresh(),
+        t,
+    );
+    let Output::Status(s) = &out[0] else { panic!() };
+    assert_eq!(
+        (s.state, s.waypoint, s.waypoints),
+        (PlanState::Succeeded, 3, 3)
+    );
+    assert_eq!(ex.phase_name(), "idle");
+    // The next goal from ROS gets the next id.
+    let out = ex.handle(goal(1.0, 0.0), fresh(), t);
+    let Output::RequestPlan(g) = &out[1] else {
+        panic!()
+    };
+    assert_eq!(g.goal_id, 8);
+}
+
+#[test]
+fn a_new_goal_cancels_the_running_one() {
+    let t = Instant::now();
+    let mut ex = Executor::new(cfg(), 1);
+    ex.handle(goal(3.0, 0.0), fresh(), t);
+    ex.handle(Input::Plan(Box::new(plan(1, &line()))), fresh(), t);
+    let out = ex.handle(goal(0.0, 3.0), fresh(), t);
+    assert_eq!(
+        out[0],
+        Output::Cancel {
+            id: "vitastar-r1-1-0-0".into()
+        }
+    );
+    let Output::Status(s) = &out[1] else { panic!() };
+    assert_eq!((s.goal_id, s.state), (1, PlanState::Cancelled));
+    assert_eq!(
+        states(&out[2..]),
+        vec![PlanState::Accepted, PlanState::Planning]
+    );
+    // A late plan for the old goal is ignored.
+    assert!(
+        ex.handle(Input::Plan(Box::new(plan(1, &line()))), fresh(), t)
+            .is_empty()
+    );
+    assert_eq!(ex.active_goal(), Some(2));
+}
+
+#[test]
+fn nothing_is_sent_from_a_stale_pose() {
+    let t = Instant::now();
+    let mut ex = Executor::new(cfg(), 1);
+    let out = ex.handle(goal(3.0, 0.0), stale(), t);
+    assert!(
+        !out.iter()
+            .any(|o| matches!(o, Output::RequestPlan(_) | Output::SendWaypoint { .. }))
+    );
+    let Output::Status(s) = &out[1] else { panic!() };
+    assert!(
+        s.message
+            .contains("waiting for localisation: localisation is stale"),
+        "{}",
+        s.message
+    );
+    assert!(ex.handle(Input::Tick, stale(), t).is_empty());
+    // Localisation back: the plan is requested from the fresh pose.
+    let out = ex.handle(Input::Tick, fresh(), t);
+    assert!(matches!(out[0], Output::RequestPlan(_)));
+    // The plan arrives but the pose went stale meanwhile: no waypoint.
+    let out = ex.handle(Input::Plan(Box::new(plan(1, &line()))), stale(), t);
+    assert!(sent(&out).is_empty(), "{out:?}");
+    assert_eq!(ex.phase_name(), "waiting-for-pose");
+    ex.handle(Input::Tick, fresh(), t);
+    let out = ex.handle(Input::Plan(Box::new(plan(1, &line()))), fresh(), t);
+    assert_eq!(sent(&out).len(), 1);
+    // Stale while executing: the move_base goal is cancelled; after a waypoint succeeds
+    // while stale the next one is held back.
+    let out = ex.handle(Input::Tick, stale(), t);
+    assert_eq!(
+        out[0],
+        Output::Cancel {
+            id: "vitastar-r1-1-0-0".into()
+        }
+    );
+    assert!(ex.handle(Input::Tick, stale(), t).is_empty());
+    let out = ex.handle(Input::Tick, fresh(), t);
+    assert!(matches!(out[0], Output::RequestPlan(_)));
+    ex.handle(Input::Plan(Box::new(plan(1, &line()))), fresh(), t);
+    let out = ex.handle(
+        result("vitastar-r1-1-1-0", goal_status::SUCCEEDED),
+        stale(),
+        t,
+    );
+    assert!(sent(&out).is_empty() && out.len() == 1, "{out:?}");
+}
+
+#[test]
+fn invalid_plans_are_never_executed() {
+    let t = Instant::now();
+    let cases: Vec<(RobotPlan, &str)> = vec![
+        (plan(1, &[]), "invalid plan: the plan has no poses"),
+        (
+            plan(1, &[(0.0, 0.0), (f64::NAN, 0.0), (3.0, 0.0)]),
+            "invalid plan: pose 1 is not finite",
+        ),
+        (
+            plan(1, &[(2.0, 0.0), (3.0, 0.0)]),
+            "invalid plan: the plan starts 2.000 m from the robot",
+        ),
+        (
+            plan(1, &[(0.0, 0.0), (1.0, 0.0)]),
+            "invalid plan: the plan ends 2.000 m from the goal",
+        ),
+        (
+            RobotPlan::err(
+                "r1",
+                1,
+                ErrorReply::new(
+                    ErrorCode::GoalOccupied,
+                    "goal cell (3, 4) is inside an obstacle",
+                ),
+            ),
+            "planner: GOAL_OCCUPIED (206): goal cell (3, 4) is inside an obstacle",
+        ),
+        (
+            RobotPlan {
+                version: 1,
+                robot_id: "r1".into(),
+                goal_id: 1,
+                plan: None,
+                error: None,
+            },
+            "invalid plan: the reply has neither a plan nor an error",
+        ),
+    ];
+    for (p, want) in cases {
+        let mut ex = Executor::new(cfg(), 1);
+        ex.handle(goal(3.0, 0.0), fresh(), t);
+        let out = ex.handle(Input::Plan(Box::new(p)), fresh(), t);
+        assert!(sent(&out).is_empty(), "{out:?}");
+        let Output::Status(s) = &out[0] else {
+            panic!("{out:?}")
+        };
+        assert_eq!(s.state, PlanState::Failed);
+        assert!(s.message.starts_with(want), "{} vs {want}", s.message);
+        assert_eq!(ex.phase_name(), "idle");
+    }
+    let mut ex = Executor::new(cfg(), 1);
+    ex.handle(goal(3.0, 0.0), fresh(), t);
+    let mut p = plan(1, &line());
+    p.plan.as_mut().unwrap().frame_id = "odom".into();
+    let out = ex.handle(Input::Plan(Box::new(p)), fresh(), t);
+    assert!(
+        matches!(&out[0], Output::Status(s) if s.message == "invalid plan: the plan is in frame `odom`, not `map`")
+    );
+}
+
+#[test]
+fn malformed_and_off_map_goals_fail_before_planning() {
+    let t = Instant::now();
+    let mut ex = Executor::new(cfg(), 1);
+    let bad = ErrorReply::new(
+        ErrorCode::TfError,
+        "goal frame `odom` is not the map frame `map`",
+    );
+    let out = ex.handle(
+        Input::Goal {
+            goal: Err(bad),
+            origin: GoalOrigin::Ros,
+        },
+        fresh(),
+        t,
+    );
+    assert_eq!(states(&out), vec![PlanState::Failed]);
+    let out = ex.handle(goal(f64::INFINITY, 0.0), fresh(), t);
+    assert!(
+        matches!(&out[0], Output::Status(s) if s.message.starts_with("BAD_REQUEST (250): goal must be finite"))
+    );
+    ex.handle(
+        Input::MapInfo(MapInfo::new(10, 10, 0.1, Pose2::new(0.0, 0.0, 0.0)).unwrap()),
+        fresh(),
+        t,
+    );
+    let out = ex.handle(goal(1.5, 0.5), fresh(), t);
+    let Output::Status(s) = &out[0] else { panic!() };
+    assert_eq!(
+        s.message,
+        "GOAL_OUTSIDE_MAP (204): goal (1.500, 0.500) m is outside the map `m` (10 x 10 cells of 0.1 m)"
+    );
+    assert!(!out.iter().any(|o| matches!(o, Output::RequestPlan(_))));
+    assert_eq!(ex.active_goal(), None);
+}
+
+#[test]
+fn aborted_or_blocked_goals_are_replanned_then_fail() {
+    let t = Instant::now();
+    let mut ex = Executor::new(cfg(), 1);
+    ex.handle(goal(3.0, 0.0), fresh(), t);
+    ex.handle(Input::Plan(Box::new(plan(1, &line()))), fresh(), t);
+    let out = ex.handle(
+        result("vitastar-r1-1-0-0", goal_status::ABORTED),
+        fresh(),
+        t,
+    );
+    assert!(matches!(out[0], Output::RequestPlan(_)), "{out:?}");
+    assert!(!out.iter().any(|o| matches!(o, Output::Cancel { .. })));
+    ex.handle(Input::Plan(Box::new(plan(1, &line()))), fresh(), t);
+    // No progress for longer than blocked_after: cancel and re-plan (second re-plan).
+    assert!(
+        ex.handle(Input::Tick, fresh(), t + Duration::from_secs(4))
+            .is_empty()
+    );
+    let out = ex.handle(Input::Tick, fresh(), t + Duration::from_secs(6));
+    assert_eq!(
+        out[0],
+        Output::Cancel {
+            id: "vitastar-r1-1-1-0".into()
+        }
+    );
+    assert!(matches!(out[1], Output::RequestPlan(_)));
+    ex.handle(Input::Plan(Box::new(plan(1, &line()))), fresh(), t);
+    // Progress resets the clock.
+    let moved = || Ok(Pose2::new(0.5, 0.0, 0.0));
+    assert!(
+        ex.handle(Input::Tick, moved(), t + Duration::from_secs(4))
+            .is_empty()
+    );
+    assert!(
+        ex.handle(Input::Tick, moved(), t + Duration::from_secs(8))
+            .is_empty()
+    );
+    // Third failure exceeds max_replans = 2.
+    let out = ex.handle(
+        result("vitastar-r1-1-2-0", goal_status::REJECTED),
+        moved(),
+        t,
+    );
+    let Output::Status(s) = &out[0] else {
+        panic!("{out:?}")
+    };
+    assert_eq!(s.state, PlanState::Failed);
+    assert_eq!(
+        s.message,
+        "move_base REJECTED waypoint 0: t; gave up after 2 re-plans"
+    );
+}
+
+#[test]
+fn map_change_replans_and_planner_silence_times_out() {
+    let t = Instant::now();
+    let mut ex = Executor::new(cfg(), 1);
+    ex.handle(goal(3.0, 0.0), fresh(), t);
+    ex.handle(Input::Plan(Box::new(plan(1, &line()))), fresh(), t);
+    let out = ex.handle(Input::MapChanged, fresh(), t);
+    assert_eq!(
+        out[0],
+        Output::Cancel {
+            id: "vitastar-r1-1-0-0".into()
+        }
+    );
+    assert!(matches!(out[1], Output::RequestPlan(_)));
+    let out = ex.handle(Input::Tick, fresh(), t + Duration::from_secs(4));
+    let Output::Status(s) = &out[0] else { panic!() };
+    assert_eq!(s.state, PlanState::Failed);
+    assert!(
+        s.message.starts_with("TIMEOUT (207): no plan within 3.0 s"),
+        "{}",
+        s.message
+    );
+}
+
+#[test]
+fn zenoh_goals_are_not_requested_twice_and_preemption_cancels() {
+    let t = Instant::now();
+    let mut ex = Executor::new(cfg(), 1);
+    let z = Input::Goal {
+        goal: Ok(PoseSpec::new(3.0, 0.0, Some(1.0))),
+        origin: GoalOrigin::Zenoh { goal_id: 40 },
+    };
+    let out = ex.handle(z.clone(), fresh(), t);
+    assert!(!out.iter().any(|o| matches!(o, Output::RequestPlan(_))));
+    assert!(ex.handle(z, fresh(), t).is_empty());
+    let out = ex.handle(Input::Plan(Box::new(plan(40, &line()))), fresh(), t);
+    let Output::PublishPath(path) = &out[0] else {
+        panic!()
+    };
+    assert_eq!(path.last().unwrap().yaw, 1.0);
+    let out = ex.handle(
+        result("vitastar-r1-40-0-0", goal_status::PREEMPTED),
+        fresh(),
+        t,
+    );
+    assert_eq!(states(&out), vec![PlanState::Cancelled]);
+    // Later ROS goals are numbered after the Zenoh one.
+    let out = ex.handle(goal(1.0, 0.0), fresh(), t);
+    assert!(matches!(&out[1], Output::RequestPlan(g) if g.goal_id == 41));
+}
