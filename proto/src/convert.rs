@@ -153,9 +153,8 @@ impl From<&MapError> for ErrorReply {
 }
 
 /// The wire form of a core plan.
-#[allow(clippy::too_many_arguments)]
 pub fn plan_to_msg(
-    plan: &vitastar_core::plan::Plan,
+    plan: &vitastar_core::plan::PathPlan,
     map_id: &str,
     map_revision: u64,
     frame_id: &str,
