@@ -279,7 +279,6 @@ enum Dir {
 
 /// Draws a U-shaped trap of outer size `w × h` centred at `(cx, cy)`, walls `t` thick, open
 /// towards `dir`; `lip` (a fraction of the mouth) grows inward lips from both ends of the mouth.
-#[allow(clippy::too_many_arguments)]
 fn bugtrap(c: &mut Canvas, cx: i64, cy: i64, w: i64, h: i64, t: i64, dir: Dir, lip: f64) {
     // Draw opening East in local coordinates, then map each rectangle.
     let (x0, y0) = (cx - w / 2, cy - h / 2);
