@@ -21,6 +21,11 @@ fn random_grid(w: u32, h: u32, density: f64, seed: u64) -> Grid {
     Grid::from_fn(w, h, |_| !rng.chance(density)).unwrap()
 }
 
+/// One exact search (A* or Dijkstra) that must succeed.
+fn exact(g: &Grid, start: Cell, goal: Cell, mode: Mode) -> search::SearchOutput {
+    search::search(g, start, goal, mode, &SearchParams::default()).unwrap()
+}
+
 fn free_cells(g: &Grid) -> Vec<Cell> {
     (0..g.len())
         .filter(|&i| g.free_cells()[i] != 0)
@@ -31,14 +36,7 @@ fn free_cells(g: &Grid) -> Vec<Cell> {
 #[test]
 fn open_map_astar_is_a_straight_octile_line() {
     let g = Grid::from_fn(20, 10, |_| true).unwrap();
-    let out = search::search(
-        &g,
-        Cell::new(0, 0),
-        Cell::new(19, 9),
-        Mode::AStar,
-        &SearchParams::default(),
-    )
-    .unwrap();
+    let out = exact(&g, Cell::new(0, 0), Cell::new(19, 9), Mode::AStar);
     assert!(out.found);
     assert!((out.cost - (10.0 + 9.0 * search::SQRT2)).abs() < 1e-9);
     assert_eq!(out.path.len(), 20);
@@ -63,14 +61,7 @@ fn no_corner_cutting() {
     assert!(!err.found);
     // One blocked orthogonal neighbour is enough to forbid the diagonal.
     let g = grid_from_rows(&["..", "#."]);
-    let out = search::search(
-        &g,
-        Cell::new(0, 0),
-        Cell::new(1, 1),
-        Mode::AStar,
-        &SearchParams::default(),
-    )
-    .unwrap();
+    let out = exact(&g, Cell::new(0, 0), Cell::new(1, 1), Mode::AStar);
     assert!(out.found);
     assert_eq!(out.path.len(), 3, "must go around the corner");
     assert!((out.cost - 2.0).abs() < 1e-12);
@@ -89,8 +80,8 @@ fn pinned_expansions_on_a_fixture_map() {
         "..........#.........",
     ]);
     let (s, t) = (Cell::new(0, 7), Cell::new(19, 0));
-    let a = search::search(&g, s, t, Mode::AStar, &SearchParams::default()).unwrap();
-    let d = search::search(&g, s, t, Mode::Dijkstra, &SearchParams::default()).unwrap();
+    let a = exact(&g, s, t, Mode::AStar);
+    let d = exact(&g, s, t, Mode::Dijkstra);
     assert!((a.cost - d.cost).abs() < 1e-9);
     validate_path(&g, &a.path, s, t).unwrap();
     // Deterministic: pinned counts (change only with a deliberate change of the definition).
@@ -100,7 +91,7 @@ fn pinned_expansions_on_a_fixture_map() {
         "cost {}",
         a.cost
     );
-    let again = search::search(&g, s, t, Mode::AStar, &SearchParams::default()).unwrap();
+    let again = exact(&g, s, t, Mode::AStar);
     assert_eq!(again.closed, a.closed);
 }
 const PINNED_A: usize = 64;
@@ -152,7 +143,7 @@ fn guidance_steers_the_search() {
     // An open map with a U-shaped wall: guidance cheap along the detour reduces expansions.
     let g = Grid::from_fn(60, 60, |c| !(c.col == 30 && c.row > 5)).unwrap();
     let (s, t) = (Cell::new(10, 50), Cell::new(50, 50));
-    let a = search::search(&g, s, t, Mode::AStar, &SearchParams::default()).unwrap();
+    let a = exact(&g, s, t, Mode::AStar);
     let astar_path: std::collections::HashSet<u32> = a.path.iter().copied().collect();
     let cost: Vec<f32> = (0..g.len() as u32)
         .map(|i| if astar_path.contains(&i) { 0.05 } else { 1.0 })
@@ -326,14 +317,7 @@ fn errors_are_typed() {
 #[test]
 fn start_equals_goal() {
     let g = Grid::from_fn(3, 3, |_| true).unwrap();
-    let out = search::search(
-        &g,
-        Cell::new(1, 1),
-        Cell::new(1, 1),
-        Mode::AStar,
-        &SearchParams::default(),
-    )
-    .unwrap();
+    let out = exact(&g, Cell::new(1, 1), Cell::new(1, 1), Mode::AStar);
     assert!(out.found);
     assert_eq!(out.path, vec![4]);
     assert_eq!(out.cost, 0.0);
@@ -361,31 +345,24 @@ fn reference_distance(g: &Grid, s: Cell, t: Cell) -> Option<f64> {
         }
         done[u] = true;
         let c = g.cell(u);
-        for dr in -1i64..=1 {
-            for dc in -1i64..=1 {
-                if dr == 0 && dc == 0 {
+        for dr in -1i32..=1 {
+            for dc in -1i32..=1 {
+                // Off the map on the low side: no cell; on the high side `is_free` says no.
+                let (Some(nc), Some(nr)) =
+                    (c.col.checked_add_signed(dc), c.row.checked_add_signed(dr))
+                else {
                     continue;
-                }
-                let (nc, nr) = (c.col as i64 + dc, c.row as i64 + dr);
-                if nc < 0 || nr < 0 || nc >= g.width as i64 || nr >= g.height as i64 {
-                    continue;
-                }
-                let v = Cell::new(nc as u32, nr as u32);
-                if !g.is_free(v) {
-                    continue;
-                }
-                if dr != 0
-                    && dc != 0
-                    && (!g.is_free(Cell::new(nc as u32, c.row))
-                        || !g.is_free(Cell::new(c.col, nr as u32)))
+                };
+                let v = Cell::new(nc, nr);
+                let diagonal = dr != 0 && dc != 0;
+                if v == c
+                    || !g.is_free(v)
+                    || diagonal
+                        && !(g.is_free(Cell::new(nc, c.row)) && g.is_free(Cell::new(c.col, nr)))
                 {
                     continue;
                 }
-                let len = if dr != 0 && dc != 0 {
-                    search::SQRT2
-                } else {
-                    1.0
-                };
+                let len = if diagonal { search::SQRT2 } else { 1.0 };
                 let vi = g.index(v);
                 if dist[u] + len < dist[vi] {
                     dist[vi] = dist[u] + len;

@@ -32,7 +32,7 @@ use std::time::Instant;
 
 use super::open::{entry, entry_node};
 use super::{SearchOutput, SearchParams, Searcher};
-use crate::geometry::{Steps, octile_steps, steps_len};
+use crate::geometry::{MOVES, Steps, octile_steps, steps_len};
 use crate::map::Cell;
 
 /// Per-query state of a jump point search, kept by the [`Searcher`] and reset lazily with a
@@ -144,16 +144,10 @@ fn direction(from: usize, to: usize, pw: usize) -> (isize, isize) {
 /// `None` (the start) scans all eight. Returns how many of `out` it filled.
 fn pruned(dir: Option<(isize, isize)>, out: &mut [(isize, isize); 8]) -> usize {
     let list: &[(isize, isize)] = match dir {
-        None => &[
-            (1, 0),
-            (0, 1),
-            (-1, 0),
-            (0, -1),
-            (1, 1),
-            (-1, 1),
-            (-1, -1),
-            (1, -1),
-        ],
+        None => {
+            *out = MOVES.map(|(dc, dr)| (dc as isize, dr as isize));
+            return 8;
+        }
         Some((dc, 0)) => &[(dc, 0), (0, 1), (0, -1), (dc, 1), (dc, -1)],
         Some((0, dr)) => &[(0, dr), (1, 0), (-1, 0), (1, dr), (-1, dr)],
         Some((dc, dr)) => &[(dc, 0), (0, dr), (dc, dr)],
