@@ -27,6 +27,7 @@ pub mod convert;
 pub mod error;
 pub mod guidance;
 pub mod keys;
+pub mod limits;
 pub mod map;
 pub mod plan;
 pub mod robot;

@@ -16,9 +16,10 @@
 //!   revision). The last guidance maps are cached, so a repeated query costs no transfer.
 //! - Searches run on the blocking thread pool, each with a [`Searcher`] taken from a per-map
 //!   pool, so concurrent queries run in parallel.
-//! - Robots: the latest `vitastar/robot/<id>/pose` of every robot is kept; a
-//!   `vitastar/robot/<id>/goal` is planned from the goal's start (or that pose) and answered
-//!   with a [`RobotPlan`] on `vitastar/robot/<id>/plan`.
+//! - Robots: the latest `vitastar/robot/<id>/pose` of every robot is kept, under the `<id>`
+//!   of its key; a `vitastar/robot/<id>/goal` is planned from the goal's start (or that pose)
+//!   and answered with a [`RobotPlan`] on `vitastar/robot/<id>/plan`. A pose or goal whose
+//!   payload names another robot than its key is logged and dropped.
 
 use std::collections::{HashMap, VecDeque};
 use std::future::Future;
@@ -137,8 +138,10 @@ pub async fn serve(
     };
     let poses = {
         let state = state.clone();
-        subscribe::subscribe(&session, keys::ROBOT_POSE_ANY, move |_, p: RobotPose| {
-            state.poses.lock().unwrap().insert(p.robot_id.clone(), p);
+        subscribe::subscribe(&session, keys::ROBOT_POSE_ANY, move |key, p: RobotPose| {
+            if let Some(robot) = pose_robot(key, &p) {
+                state.poses.lock().unwrap().insert(robot, p);
+            }
         })
         .await?
     };
@@ -239,8 +242,7 @@ async fn plan(state: &State, req: &PlanRequest) -> Result<Plan, ErrorReply> {
                 steps: c.as_slice(),
                 alpha,
             },
-            (None, Planner::Dijkstra) => Mode::Dijkstra,
-            (None, _) => Mode::AStar,
+            (None, _) => vitastar_proto::convert::exact_mode(planner),
         };
         let gp = goal_spec.yaw.map(|_| goal_pose);
         let r = plan_cells(&searched.map, &mut searcher, start, goal, gp, mode, &opts);
@@ -481,25 +483,51 @@ async fn on_map_changed(state: &State, c: MapChanged) {
     }
 }
 
+/// The robot a pose sample belongs to: the id in its key `vitastar/robot/<id>/pose`, never
+/// the payload's. A pose whose payload names another robot, or that is not finite, is logged
+/// and dropped (`None`).
+fn pose_robot(key: &str, p: &RobotPose) -> Option<String> {
+    let robot = keys::parse_robot_key(key)
+        .inspect_err(|e| warn!("pose refused: {e}"))
+        .ok()?
+        .0;
+    if p.robot_id != robot {
+        warn!(
+            %robot,
+            claimed = %vitastar_proto::limits::quote(&p.robot_id),
+            "pose refused: its payload names another robot than its key"
+        );
+        return None;
+    }
+    let q = p.pose;
+    if !(q.x.is_finite() && q.y.is_finite() && q.yaw.is_finite()) {
+        warn!(%robot, pose = ?q, "pose refused: not finite");
+        return None;
+    }
+    Some(robot.to_string())
+}
+
 async fn on_goal(state: &State, key: &str, g: RobotGoal) {
     let robot = match keys::parse_robot_key(key) {
         Ok((id, _)) => id.to_string(),
         Err(e) => {
-            warn!("{e}");
+            warn!("goal refused: {e}");
             return;
         }
     };
+    // A goal is planned for the robot of its key only: one whose payload names another robot
+    // is dropped (no plan is published for either).
+    if g.robot_id != robot {
+        warn!(
+            %robot,
+            claimed = %vitastar_proto::limits::quote(&g.robot_id),
+            goal_id = g.goal_id,
+            "goal refused: its payload names another robot than its key"
+        );
+        return;
+    }
     info!(%robot, goal_id = g.goal_id, map = %g.map_id, "robot goal");
     let result = async {
-        if g.robot_id != robot {
-            return Err(ErrorReply::new(
-                ErrorCode::BadRequest,
-                format!(
-                    "goal for robot `{}` published on the key of `{robot}`",
-                    g.robot_id
-                ),
-            ));
-        }
         let start = match g.start {
             Some(s) => s,
             None => {

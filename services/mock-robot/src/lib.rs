@@ -10,7 +10,9 @@
 //!   `executing` (with waypoint progress), then `succeeded`, `failed` (the planner's error) or
 //!   `cancelled` (preempted by a newer goal);
 //! - follows the [`RobotPlan`] received on `vitastar/robot/<id>/plan` at the profile's speed
-//!   (`--speed` m/s, times `--time-scale` to run faster than real time in tests).
+//!   (`--speed` m/s, times `--time-scale` to run faster than real time in tests). A plan
+//!   whose `robot_id` is not the robot's is ignored; one with no poses, a pose that is not
+//!   finite, or another frame or map than the robot's is refused with a logged reason.
 //!
 //! While planning, the goal is re-published every `--replan-ms` until a plan arrives or
 //! `--plan-timeout-ms` passes (then `failed`), so a planner that starts later still gets it.
@@ -205,16 +207,33 @@ impl Robot {
         self.adopt(goal).await;
     }
 
+    /// Takes a plan for the goal being planned. A plan for another robot or another goal is
+    /// ignored, and one that [`check_plan`] refuses is logged and ignored too: the robot keeps
+    /// waiting for a plan it can follow (and fails the goal at `--plan-timeout-ms`).
     async fn on_plan(&mut self, rp: RobotPlan) {
+        if rp.robot_id != self.args.robot_id {
+            warn!(
+                robot = %self.args.robot_id,
+                claimed = %vitastar_proto::limits::quote(&rp.robot_id),
+                "plan for another robot on my key, ignored"
+            );
+            return;
+        }
         let Task::Planning { goal, .. } = &self.task else {
             return;
         };
         if rp.goal_id != goal.goal_id {
             return;
         }
+        if let Some(plan) = &rp.plan
+            && let Err(why) = check_plan(plan, &self.args)
+        {
+            warn!(robot = %self.args.robot_id, goal_id = rp.goal_id, "plan refused: {why}");
+            return;
+        }
         let goal = goal.clone();
         match (rp.plan, rp.error) {
-            (Some(plan), _) if !plan.poses.is_empty() => {
+            (Some(plan), _) => {
                 let mut cum = vec![0.0];
                 for w in plan.poses.windows(2) {
                     let d = ((w[1].x - w[0].x).powi(2) + (w[1].y - w[0].y).powi(2)).sqrt();
@@ -241,12 +260,12 @@ impl Robot {
                     .await;
                 self.task = Task::Idle;
             }
-            _ => {
+            (None, None) => {
                 self.failures += 1;
                 self.status(
                     goal.goal_id,
                     PlanState::Failed,
-                    "the planner sent an empty plan",
+                    "the planner sent neither a plan nor an error",
                     (0, 0),
                 )
                 .await;
@@ -313,6 +332,37 @@ impl Robot {
             }
         }
     }
+}
+
+/// Why a plan cannot be followed: it has no poses, a pose that is not finite, or it is in
+/// another frame or on another map than the robot's.
+fn check_plan(plan: &vitastar_proto::Plan, args: &Args) -> Result<(), String> {
+    if plan.poses.is_empty() {
+        return Err("the plan has no poses".into());
+    }
+    if let Some((i, p)) = plan
+        .poses
+        .iter()
+        .enumerate()
+        .find(|(_, p)| !(p.x.is_finite() && p.y.is_finite() && p.yaw.is_finite()))
+    {
+        return Err(format!("pose {i} is not finite ({p:?})"));
+    }
+    if plan.frame_id != args.frame_id {
+        return Err(format!(
+            "the plan is in frame `{}`, not `{}`",
+            vitastar_proto::limits::quote(&plan.frame_id),
+            args.frame_id
+        ));
+    }
+    if plan.map_id != args.map {
+        return Err(format!(
+            "the plan is on map `{}`, not `{}`",
+            vitastar_proto::limits::quote(&plan.map_id),
+            args.map
+        ));
+    }
+    Ok(())
 }
 
 /// Runs the mock robot until SIGINT/SIGTERM (or, with `--exit-when-done`, until its goals are done).

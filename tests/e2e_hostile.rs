@@ -1,0 +1,251 @@
+//! Hostile input over the wire, against the real services: a third-party Zenoh session (the
+//! attacker, with no more than an anonymous client's rights on the open stack) forges robot
+//! poses and plans, and sends oversized or out-of-range plan requests.
+
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::Duration;
+
+use vitastar_e2e::*;
+use vitastar_proto::{
+    CellMsg, ErrorCode, Plan, PlanState, PlanStatus, PlanTimings, Planner, PoseMsg, RobotGoal,
+    RobotPlan, RobotPose, keys,
+};
+use vitastar_svc::reply::publish;
+
+/// Waits until `inbox` holds a message for which `f` gives `Some`.
+async fn wait_for<T: vitastar_proto::Message + Clone + Send + 'static, U>(
+    inbox: &Inbox<T>,
+    timeout: Duration,
+    f: impl Fn(&T) -> Option<U>,
+) -> Option<U> {
+    wait_until_async(timeout, || async { inbox.all().iter().find_map(&f) }).await
+}
+
+/// Poses put on `vitastar/robot/evil/pose` claiming to be robot `mock`, and on
+/// `vitastar/robot/mock/pose` claiming to be robot `other`, do not become either robot's
+/// start: astar-search keys poses by the key expression and drops the mismatched ones.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn forged_poses_are_not_used_as_a_robots_start() {
+    let (stack, s) = Stack::with_client(StackOptions::default()).await;
+    let attacker = stack.client().await.unwrap();
+    let (_, pm) = load_mrpb("office01").unwrap();
+    let pairs = world_pairs(&pm, 2, 11);
+    let ((start, goal), (forged, _)) = (pairs[0], pairs[1]);
+    let true_cell: CellMsg = pm.info.world_to_cell(start.x, start.y).unwrap().into();
+    let forged_cell: CellMsg = pm.info.world_to_cell(forged.x, forged.y).unwrap().into();
+    assert_ne!(true_cell, forged_cell);
+
+    let mock_poses = Inbox::<RobotPose>::subscribe(&s, &keys::robot_pose("mock").unwrap()).await;
+    let mock_plans = Inbox::<RobotPlan>::subscribe(&s, &keys::robot_plan("mock").unwrap()).await;
+    let other_plans = Inbox::<RobotPlan>::subscribe(&s, &keys::robot_plan("other").unwrap()).await;
+
+    // The real robot, idle at `start`, publishing its pose at 20 Hz.
+    let mut args = client_args(&stack.router.endpoint());
+    args.extend(
+        [
+            "--robot-id",
+            "mock",
+            "--map",
+            "office01",
+            "--time-scale",
+            "20",
+            "--start",
+            &format!("{},{},0", start.x, start.y),
+        ]
+        .map(String::from),
+    );
+    let robot = Proc::bin("mock-robot", "mock-robot", &args, stack.dir.path()).unwrap();
+    let seen = wait_for(&mock_poses, Duration::from_secs(20), |p| {
+        (p.robot_id == "mock").then_some(())
+    })
+    .await;
+    assert!(seen.is_some(), "no pose of the mock robot\n{}", robot.log());
+
+    // The attacker floods both forgeries, far more often than the robot publishes.
+    let stop = Arc::new(AtomicBool::new(false));
+    let flood = {
+        let (attacker, stop) = (attacker.clone(), stop.clone());
+        let pose = PoseMsg::new(forged.x, forged.y, 0.0);
+        tokio::spawn(async move {
+            let evil = keys::robot_pose("evil").unwrap();
+            let mock = keys::robot_pose("mock").unwrap();
+            while !stop.load(Ordering::Relaxed) {
+                let now = vitastar_proto::now_ns();
+                publish(&attacker, &evil, &RobotPose::new("mock", "map", now, pose)).await;
+                publish(&attacker, &mock, &RobotPose::new("other", "map", now, pose)).await;
+                tokio::time::sleep(Duration::from_millis(2)).await;
+            }
+        })
+    };
+    tokio::time::sleep(Duration::from_millis(500)).await;
+
+    // Goals with no start: planned from the pose astar-search holds for the robot.
+    let goal_id = vitastar_proto::now_ns() / 1_000_000 + 1_000_000;
+    let g = RobotGoal::new("mock", goal_id, "office01", goal, Planner::Astar);
+    publish(&s, &keys::robot_goal("mock").unwrap(), &g).await;
+    let g_other = RobotGoal::new("other", 7, "office01", goal, Planner::Astar);
+    publish(&s, &keys::robot_goal("other").unwrap(), &g_other).await;
+
+    let plan = wait_for(&mock_plans, Duration::from_secs(30), |p| {
+        (p.goal_id == goal_id).then(|| p.clone())
+    })
+    .await;
+    let other = wait_for(&other_plans, Duration::from_secs(10), |p| {
+        (p.goal_id == 7).then(|| p.clone())
+    })
+    .await;
+    stop.store(true, Ordering::Relaxed);
+    flood.await.unwrap();
+
+    let plan = plan.unwrap_or_else(|| panic!("no plan for the goal\n{}", stack.logs()));
+    let plan = match plan.plan {
+        Some(p) => p,
+        None => panic!("error plan {:?}", plan.error),
+    };
+    assert_eq!(plan.start_cell, true_cell, "planned from a forged pose");
+    let first = plan.poses[0];
+    assert!(
+        (first.x - start.x).abs() < 1e-9 && (first.y - start.y).abs() < 1e-9,
+        "{first:?} is not the true start {start:?}"
+    );
+    // Robot `other` never published a pose: the forged one on mock's key is not its pose.
+    let other = other.unwrap_or_else(|| panic!("no answer for robot other\n{}", stack.logs()));
+    let err = other.error.expect("an error plan for robot other");
+    assert_eq!(err.code, ErrorCode::TfError, "{err}");
+    assert!(err.message.contains("no pose of robot `other`"), "{err}");
+
+    let log = stack.astar.as_ref().unwrap().log();
+    assert!(
+        log.contains("pose refused: its payload names another robot than its key"),
+        "{log}"
+    );
+}
+
+/// A plan with the fields of a good one (robot `mock`, the goal being planned, map frame).
+fn plan_for(robot: &str, goal_id: u64, poses: Vec<PoseMsg>) -> RobotPlan {
+    let plan = Plan {
+        version: vitastar_proto::PROTOCOL_VERSION,
+        map_id: "office01".into(),
+        map_revision: 1,
+        frame_id: "map".into(),
+        planner: Planner::Astar,
+        cost: 1.0,
+        length_m: 1.0,
+        expansions: 1,
+        start_cell: CellMsg::default(),
+        goal_cell: CellMsg::default(),
+        timings: PlanTimings::default(),
+        search_cost: 1.0,
+        alpha: None,
+        poses,
+    };
+    RobotPlan::ok(robot, goal_id, plan)
+}
+
+/// Forged plans on `vitastar/robot/mock/plan` (for another robot id, with a NaN pose, in
+/// another frame, with no poses) are not followed: the robot stays `planning`, then a valid
+/// plan for it is followed.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn forged_plans_are_not_followed() {
+    let opts = StackOptions {
+        maps: vec![],
+        astar: false,
+        ..StackOptions::default()
+    };
+    let (stack, s) = Stack::with_client(opts).await;
+    let attacker = stack.client().await.unwrap();
+    let statuses = Inbox::<PlanStatus>::subscribe(&s, &keys::robot_status("mock").unwrap()).await;
+    let poses = Inbox::<RobotPose>::subscribe(&s, &keys::robot_pose("mock").unwrap()).await;
+    let mut args = client_args(&stack.router.endpoint());
+    args.extend(
+        [
+            "--robot-id",
+            "mock",
+            "--map",
+            "office01",
+            "--time-scale",
+            "20",
+            "--plan-timeout-ms",
+            "120000",
+            "--start",
+            "1,1,0",
+            "--goal",
+            "2,1,0",
+        ]
+        .map(String::from),
+    );
+    let robot = Proc::bin("mock-robot", "mock-robot", &args, stack.dir.path()).unwrap();
+    let goal_id = wait_for(&statuses, Duration::from_secs(20), |st| {
+        (st.state == PlanState::Planning).then_some(st.goal_id)
+    })
+    .await
+    .unwrap_or_else(|| panic!("the robot is not planning\n{}", robot.log()));
+
+    let key = keys::robot_plan("mock").unwrap();
+    let good = vec![PoseMsg::new(1.0, 1.0, 0.0), PoseMsg::new(2.0, 1.0, 0.0)];
+    let far = vec![
+        PoseMsg::new(1.0, 1.0, 0.0),
+        PoseMsg::new(1000.0, 1000.0, 0.0),
+    ];
+    let mut wrong_frame = plan_for("mock", goal_id, good.clone());
+    wrong_frame.plan.as_mut().unwrap().frame_id = "odom".into();
+    let mut wrong_map = plan_for("mock", goal_id, good.clone());
+    wrong_map.plan.as_mut().unwrap().map_id = "room02".into();
+    let forged = [
+        plan_for("other", goal_id, far),
+        plan_for(
+            "mock",
+            goal_id,
+            vec![
+                PoseMsg::new(1.0, 1.0, 0.0),
+                PoseMsg::new(f64::NAN, 1.0, 0.0),
+            ],
+        ),
+        wrong_frame,
+        wrong_map,
+        plan_for("mock", goal_id, vec![]),
+    ];
+    for p in &forged {
+        publish(&attacker, &key, p).await;
+    }
+    tokio::time::sleep(Duration::from_secs(2)).await;
+
+    let states: Vec<PlanState> = statuses
+        .all()
+        .iter()
+        .filter(|st| st.goal_id == goal_id)
+        .map(|st| st.state)
+        .collect();
+    assert_eq!(
+        states,
+        [PlanState::Accepted, PlanState::Planning],
+        "{}",
+        robot.log()
+    );
+    assert!(
+        poses
+            .all()
+            .iter()
+            .all(|p| p.pose.x.is_finite() && p.pose.x < 10.0),
+        "the robot moved on a forged plan"
+    );
+    let log = robot.log();
+    for why in [
+        "plan for another robot on my key, ignored",
+        "plan refused: pose 1 is not finite",
+        "plan refused: the plan is in frame `odom`, not `map`",
+        "plan refused: the plan is on map `room02`, not `office01`",
+        "plan refused: the plan has no poses",
+    ] {
+        assert!(log.contains(why), "no `{why}` in\n{log}");
+    }
+
+    // The robot was listening all along: a valid plan for it is followed to its end.
+    publish(&attacker, &key, &plan_for("mock", goal_id, good)).await;
+    let done = wait_for(&statuses, Duration::from_secs(20), |st| {
+        (st.goal_id == goal_id && st.state.is_terminal()).then_some(st.state)
+    })
+    .await;
+    assert_eq!(done, Some(PlanState::Succeeded), "{}", robot.log());
+}
