@@ -27,13 +27,13 @@ topics:
   pose_out: /vit_astar/robot_pose
   cmd_vel: /cmd_vel
 localisation:
-  source: rigids
-  topic: /phasespace/rigids
+  # Drivers, units, axes and mount offset: see spot.yaml. Default: PhaseSpace's example node.
+  driver: phasespace-sdk
   rigid_id: 2
-  scale: 1.0
-  axes: z_up
   offset: { x: 0.0, y: 0.0, z: 0.0, yaw: 0.0 }
+  mount: { x: 0.0, y: 0.0, z: 0.0, roll: 0.0, pitch: 0.0, yaw: 0.0 }
   stale_after_s: 0.5
+  max_clock_skew_s: 0.1
 map:
   map_id: go1-map
   threshold: 65.0

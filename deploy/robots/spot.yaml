@@ -35,23 +35,38 @@ topics:
   # so the whole wiring is in one place).
   cmd_vel: /spot/cmd_vel
 localisation:
-  # pose source: `rigids` (phasespace_msgs/Rigids) or `pose_stamped` (geometry_msgs/PoseStamped,
-  # e.g. a vrpn_client_ros tracker).
-  source: rigids
-  topic: /phasespace/rigids
-  # Rigid body id of the tracker mounted on the robot.
+  # Motion-capture driver (`--localisation` overrides it):
+  # - phasespace-sdk: PhaseSpace's example node (OWL SDK psnode), `phasespace/Rigids` on
+  #   /phasespace_rigids, raw OWL millimetres, y-up tracking frame; no stamp (arrival time).
+  # - phasespace-msgs: `phasespace_msgs/Rigids` (std_msgs/Header) on /phasespace/rigids,
+  #   metres, z up; staleness from its stamp.
+  # - pose-stamped: geometry_msgs/PoseStamped (vrpn_client_ros, mocap_optitrack), default
+  #   topic /vrpn_client_node/<robot>/pose; staleness from its stamp.
+  # - tf: the transform tf_parent -> tf_child on /tf (default odom -> robot, as PhaseSpace's
+  #   node broadcasts it); staleness from its stamp.
+  driver: phasespace-sdk
+  # topic: /phasespace_rigids        # absent: the driver's default topic
+  # Rigid body id of the tracker mounted on the robot (the two PhaseSpace drivers).
   rigid_id: 1
-  # Units of the tracking system positions: metres per unit (PhaseSpace OWL streams
-  # millimetres unless the driver scales them; the common drivers divide by 1000 already).
-  scale: 1.0
-  # Axis convention of the tracking frame: `z_up` (ROS, REP 103) or `y_up` (PhaseSpace's
-  # native frame; converted by a +90 degree rotation about x, a proper rotation).
-  axes: z_up
+  # tf_parent: odom                  # the tf driver's frame pair
+  # tf_child: robot
+  # Units and axes of the tracking frame; absent: the driver's (phasespace-sdk: scale 0.001,
+  # i.e. millimetres, and y_up; the others: 1.0 and z_up). y_up is PhaseSpace's native frame,
+  # turned into REP 103 by +90 degrees about x: (x, y, z)_map = (x, -z, y)_tracking.
+  # scale: 0.001
+  # axes: y_up
   # Pose of the tracking frame in the map frame after the axis change (x, y, z in metres,
   # yaw in radians).
   offset: { x: 0.0, y: 0.0, z: 0.0, yaw: 0.0 }
-  # A pose older than this is stale: no goal is sent and a running goal is paused.
+  # Tracker -> base mount offset: the base's pose in the rigid body's frame after the axis
+  # change (x, y, z in metres; roll, pitch, yaw in radians). Measure it on the robot.
+  mount: { x: 0.0, y: 0.0, z: 0.0, roll: 0.0, pitch: 0.0, yaw: 0.0 }
+  # A pose older than this is stale: no goal is sent and a running goal is paused. Measured
+  # from the message stamp where the driver sends one, else from its arrival.
   stale_after_s: 0.5
+  # A stamp at most this far in the future (clock skew between hosts) counts as "now"; further
+  # ahead the sample is refused. Seconds.
+  max_clock_skew_s: 0.1
 map:
   # Zenoh map id under which the ROS /map is put to map-ingest.
   map_id: spot-map

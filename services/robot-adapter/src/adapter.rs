@@ -13,7 +13,9 @@ use vitastar_proto::{
 };
 
 use crate::executor::{ExecConfig, Executor, GoalOrigin, Input, Output, goal_status};
-use crate::localisation::{MocapTransform, Pose3, PoseTracker, RigidSample, select_rigid};
+use crate::localisation::{
+    MocapTransform, Pose3, PoseTracker, RigidSample, sample_time, select_rigid,
+};
 use crate::mapconv::{self, MapConvError};
 use crate::profile::Profile;
 
@@ -37,10 +39,18 @@ pub trait RosLink {
 pub enum Event {
     /// `/move_base_simple/goal`, converted.
     SimpleGoal(Result<PoseSpec, ErrorReply>),
-    /// A `phasespace_msgs/Rigids` message.
-    Rigids(Vec<RigidSample>),
-    /// A `geometry_msgs/PoseStamped` tracker pose (tracking frame).
-    TrackerPose(Pose3),
+    /// A PhaseSpace `Rigids` message (either package). `stamp_age_s`: arrival wall-clock time
+    /// minus the message stamp, seconds (`None`: no stamp, the arrival time counts).
+    Rigids {
+        rigids: Vec<RigidSample>,
+        stamp_age_s: Option<f64>,
+    },
+    /// One tracker pose in the tracking frame (`geometry_msgs/PoseStamped` or a `/tf`
+    /// transform), with its stamp's age as for `Rigids`.
+    TrackerPose {
+        pose: Pose3,
+        stamp_age_s: Option<f64>,
+    },
     /// A move_base action result.
     MoveBaseResult {
         id: String,
@@ -91,6 +101,8 @@ pub struct Adapter {
     inflation_radius_m: f64,
     rigid_id: u32,
     transform: MocapTransform,
+    /// Bound on how far a message stamp may lie in the future, seconds.
+    max_clock_skew_s: f64,
     tracker: PoseTracker,
     executor: Executor,
     pose_period: Duration,
@@ -127,6 +139,7 @@ impl Adapter {
             inflation_radius_m: profile.inflation_radius_m(),
             rigid_id: profile.localisation.rigid_id,
             transform: profile.mocap_transform(),
+            max_clock_skew_s: profile.localisation.max_clock_skew_s,
             tracker: PoseTracker::new(Duration::from_secs_f64(profile.localisation.stale_after_s)),
             executor: Executor::new(cfg, first_goal_id),
             pose_period: Duration::from_secs_f64(1.0 / pose_rate_hz.max(0.1)),
@@ -159,15 +172,18 @@ impl Adapter {
                     origin: GoalOrigin::Ros,
                 })
             }
-            Event::Rigids(rigids) => {
+            Event::Rigids {
+                rigids,
+                stamp_age_s,
+            } => {
                 let sample = select_rigid(&rigids, self.rigid_id)
                     .and_then(|p| self.transform.to_map_pose2(p));
-                self.pose_sample(sample, now, ros, &mut out);
+                self.pose_sample(sample, stamp_age_s, now, ros, &mut out);
                 None
             }
-            Event::TrackerPose(p) => {
-                let sample = self.transform.to_map_pose2(p);
-                self.pose_sample(sample, now, ros, &mut out);
+            Event::TrackerPose { pose, stamp_age_s } => {
+                let sample = self.transform.to_map_pose2(pose);
+                self.pose_sample(sample, stamp_age_s, now, ros, &mut out);
                 None
             }
             Event::MoveBaseResult { id, status, text } => {
@@ -226,17 +242,28 @@ impl Adapter {
         out
     }
 
+    /// One pose sample that arrived at `now`; it counts from its stamp where it has one.
     fn pose_sample(
         &mut self,
         sample: Result<Pose2, crate::localisation::SampleError>,
+        stamp_age_s: Option<f64>,
         now: Instant,
         ros: &mut dyn RosLink,
         out: &mut Vec<ZenohOut>,
     ) {
+        let (sample, at) = match sample_time(
+            now,
+            stamp_age_s,
+            self.max_clock_skew_s,
+            self.tracker.stale_after(),
+        ) {
+            Ok(at) => (sample, at),
+            Err(e) => (Err(e), now),
+        };
         if let Err(e) = &sample {
             debug!("pose sample rejected: {e}");
         }
-        self.tracker.update(sample, now);
+        self.tracker.update(sample, at);
         let Ok(pose) = self.tracker.current(now) else {
             return;
         };
@@ -421,13 +448,17 @@ mod tests {
         p
     }
 
+    /// A PhaseSpace SDK sample (millimetres, y up) of the body at map (x, 0), heading 0.
     fn rigid(id: u32, x: f64, cond: f32) -> Event {
-        Event::Rigids(vec![RigidSample {
-            id,
-            cond,
-            position: [x, 0.0, 0.0],
-            orientation: Quat::IDENTITY,
-        }])
+        Event::Rigids {
+            rigids: vec![RigidSample {
+                id,
+                cond,
+                position: [x * 1000.0, 0.0, 0.0],
+                orientation: Quat::IDENTITY,
+            }],
+            stamp_age_s: None,
+        }
     }
 
     fn plan(goal_id: u64) -> RobotPlan {
@@ -453,6 +484,42 @@ mod tests {
                 alpha: None,
             },
         )
+    }
+
+    /// A stamped sample counts from its stamp: one older than `stale_after_s` gives no pose, one
+    /// too far in the future is refused, a fresh one is reported.
+    #[test]
+    fn stamped_samples_are_judged_by_their_stamp() {
+        let t = Instant::now();
+        let mut ros = FakeRos::default();
+        let mut p = profile();
+        p.localisation.driver = crate::profile::Driver::PoseStamped;
+        let mut a = Adapter::new(&p, "go1", 10.0, 1);
+        let ev = |age| Event::TrackerPose {
+            pose: Pose3 {
+                position: [1.5, 2.0, 0.3],
+                orientation: Quat::from_yaw(0.5),
+            },
+            stamp_age_s: Some(age),
+        };
+        assert!(a.handle(ev(0.8), t, &mut ros).is_empty());
+        assert!(matches!(
+            a.tracker().last_error,
+            Some(crate::localisation::SampleError::StampTooOld { .. })
+        ));
+        assert!(a.handle(ev(-0.3), t, &mut ros).is_empty());
+        assert!(matches!(
+            a.tracker().last_error,
+            Some(crate::localisation::SampleError::StampInFuture { .. })
+        ));
+        let out = a.handle(ev(0.1), t, &mut ros);
+        assert!(
+            matches!(&out[0], ZenohOut::Pose(r) if r.pose.x == 1.5 && r.pose.y == 2.0 && (r.pose.yaw - 0.5).abs() < 1e-9),
+            "{out:?}"
+        );
+        // 0.1 s old on arrival: stale 0.45 s later (limit 0.5 s), not 0.55 s later.
+        assert!(a.tracker().current(t + Duration::from_millis(350)).is_ok());
+        assert!(a.tracker().current(t + Duration::from_millis(450)).is_err());
     }
 
     #[test]

@@ -6,7 +6,8 @@ use vitastar_proto::{ErrorCode, ErrorReply, PoseSpec};
 
 use crate::localisation::{Pose3, Quat, RigidSample};
 use crate::msg::{
-    actionlib_msgs, geometry_msgs, move_base_msgs, nav_msgs, phasespace_msgs, std_msgs,
+    actionlib_msgs, geometry_msgs, move_base_msgs, nav_msgs, phasespace, phasespace_msgs, std_msgs,
+    tf2_msgs,
 };
 
 /// ROS time.
@@ -90,22 +91,59 @@ pub fn goal_from_ros(
     Ok(PoseSpec::new(p.x, p.y, yaw))
 }
 
+/// One PhaseSpace rigid body (both packages carry the same fields).
+macro_rules! rigid_sample {
+    ($r:expr) => {
+        RigidSample {
+            id: $r.id,
+            cond: $r.cond,
+            position: [$r.x as f64, $r.y as f64, $r.z as f64],
+            orientation: Quat {
+                w: $r.qw as f64,
+                x: $r.qx as f64,
+                y: $r.qy as f64,
+                z: $r.qz as f64,
+            },
+        }
+    };
+}
+
+/// The rigid bodies of a `phasespace/Rigids` message (PhaseSpace's example node).
+pub fn sdk_rigids(msg: &phasespace::Rigids) -> Vec<RigidSample> {
+    msg.rigids.iter().map(|r| rigid_sample!(r)).collect()
+}
+
 /// The rigid bodies of a `phasespace_msgs/Rigids` message.
 pub fn rigids(msg: &phasespace_msgs::Rigids) -> Vec<RigidSample> {
-    msg.rigids
+    msg.rigids.iter().map(|r| rigid_sample!(r)).collect()
+}
+
+/// Seconds from `stamp` to the wall-clock time `now_ns` (nanoseconds since the Unix epoch);
+/// `None` for a zero stamp (not set by the sender).
+pub fn stamp_age_s(stamp: Time, now_ns: u64) -> Option<f64> {
+    let ns = stamp.nanos();
+    (ns != 0).then_some((now_ns as f64 - ns as f64) * 1e-9)
+}
+
+/// The transform `parent → child` among the transforms of a `tf2_msgs/TFMessage` (a direct
+/// transform between the two frames; chains are not composed), with its stamp. Frame names
+/// compare without a leading slash.
+pub fn tf_lookup(msg: &tf2_msgs::TFMessage, parent: &str, child: &str) -> Option<(Pose3, Time)> {
+    let name = |f: &str| f.trim_start_matches('/').to_string();
+    msg.transforms
         .iter()
-        .map(|r| RigidSample {
-            id: r.id,
-            cond: r.cond,
-            position: [r.x as f64, r.y as f64, r.z as f64],
-            orientation: Quat {
-                w: r.qw as f64,
-                x: r.qx as f64,
-                y: r.qy as f64,
-                z: r.qz as f64,
-            },
+        .rev()
+        .find(|t| name(&t.header.frame_id) == parent && name(&t.child_frame_id) == child)
+        .map(|t| {
+            let v = &t.transform.translation;
+            (
+                Pose3 {
+                    position: [v.x, v.y, v.z],
+                    orientation: quat(&t.transform.rotation),
+                },
+                t.header.stamp,
+            )
         })
-        .collect()
 }
 
 /// The pose of a `geometry_msgs/PoseStamped` tracker message.
@@ -195,6 +233,31 @@ pub fn pose_with_covariance(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn tf_lookup_finds_the_frame_pair_and_stamp_ages() {
+        let tf = |parent: &str, child: &str, x: f64| geometry_msgs::TransformStamped {
+            header: header(parent, Time::from_nanos(5_000_000_000)),
+            child_frame_id: child.into(),
+            transform: geometry_msgs::Transform {
+                translation: geometry_msgs::Vector3 { x, y: 0.0, z: 0.0 },
+                rotation: geometry_msgs::Quaternion {
+                    x: 0.0,
+                    y: 0.0,
+                    z: 0.0,
+                    w: 1.0,
+                },
+            },
+        };
+        let m = tf2_msgs::TFMessage {
+            transforms: vec![tf("odom", "other", 1.0), tf("/odom", "robot", 2.0)],
+        };
+        let (p, stamp) = tf_lookup(&m, "odom", "robot").unwrap();
+        assert_eq!(p.position, [2.0, 0.0, 0.0]);
+        assert_eq!(stamp_age_s(stamp, 5_250_000_000), Some(0.25));
+        assert!(tf_lookup(&m, "robot", "odom").is_none());
+        assert_eq!(stamp_age_s(Time::default(), 5), None);
+    }
 
     fn ps(frame: &str, x: f64, y: f64, q: (f64, f64, f64, f64)) -> geometry_msgs::PoseStamped {
         let mut m = geometry_msgs::PoseStamped::default();

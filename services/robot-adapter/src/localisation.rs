@@ -42,6 +42,24 @@ impl Quat {
         Self::from_axis_angle(0.0, 0.0, 1.0, yaw)
     }
 
+    /// Roll, pitch, yaw (radians) about fixed x, y, z, as ROS's `setRPY`: `Rz(yaw) Ry(pitch)
+    /// Rx(roll)`.
+    pub fn from_rpy(roll: f64, pitch: f64, yaw: f64) -> Quat {
+        Self::from_axis_angle(0.0, 0.0, 1.0, yaw)
+            * Self::from_axis_angle(0.0, 1.0, 0.0, pitch)
+            * Self::from_axis_angle(1.0, 0.0, 0.0, roll)
+    }
+
+    /// The inverse of a unit quaternion.
+    pub fn conj(self) -> Quat {
+        Quat {
+            w: self.w,
+            x: -self.x,
+            y: -self.y,
+            z: -self.z,
+        }
+    }
+
     /// The quaternion scaled to unit norm; `None` when it is not finite or (nearly) zero.
     pub fn normalized(self) -> Option<Quat> {
         let n = (self.w * self.w + self.x * self.x + self.y * self.y + self.z * self.z).sqrt();
@@ -64,13 +82,7 @@ impl Quat {
             y: v[1],
             z: v[2],
         };
-        let conj = Quat {
-            w: self.w,
-            x: -self.x,
-            y: -self.y,
-            z: -self.z,
-        };
-        let r = self * p * conj;
+        let r = self * p * self.conj();
         [r.x, r.y, r.z]
     }
 
@@ -114,7 +126,24 @@ pub enum Axes {
     YUp,
 }
 
-/// Tracking frame → map frame: axis change, unit scale, then a planar offset.
+/// Pose of the robot base in the tracker's (rigid body's) frame after the axis change: the
+/// tracker→base mount offset. Position in metres, orientation from roll, pitch, yaw in radians.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Mount {
+    pub position: [f64; 3],
+    pub orientation: Quat,
+}
+
+impl Mount {
+    /// The tracker sits on the base's origin with the base's axes.
+    pub const NONE: Mount = Mount {
+        position: [0.0; 3],
+        orientation: Quat::IDENTITY,
+    };
+}
+
+/// Tracking frame → map frame: unit scale, axis change, then a planar offset; and the tracker →
+/// base mount offset.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct MocapTransform {
     pub axes: Axes,
@@ -124,6 +153,8 @@ pub struct MocapTransform {
     pub offset: [f64; 3],
     /// Rotation of the (axis-changed) tracking frame about the map's z axis, radians.
     pub offset_yaw: f64,
+    /// Where the robot base is relative to the tracked rigid body.
+    pub mount: Mount,
 }
 
 impl MocapTransform {
@@ -132,9 +163,13 @@ impl MocapTransform {
         scale: 1.0,
         offset: [0.0; 3],
         offset_yaw: 0.0,
+        mount: Mount::NONE,
     };
 
-    /// The pose in the map frame.
+    /// The tracker's pose in the map frame. With `y_up` the change of basis `C` (+90° about x)
+    /// is applied to the position (`C p`) and to the orientation (`C q C⁻¹`), so the body's own
+    /// axes are expressed in REP 103 as well: a level rigid body with the tracking system's
+    /// identity orientation is level with identity orientation in the map.
     pub fn apply(&self, raw: Pose3) -> Result<Pose3, SampleError> {
         if !raw.position.iter().all(|v| v.is_finite()) {
             return Err(SampleError::NotFinite);
@@ -148,7 +183,7 @@ impl MocapTransform {
             Axes::ZUp => (p, q),
             Axes::YUp => {
                 let c = Quat::from_axis_angle(1.0, 0.0, 0.0, std::f64::consts::FRAC_PI_2);
-                (c.rotate(p), c * q)
+                (c.rotate(p), c * q * c.conj())
             }
         };
         let o = Quat::from_yaw(self.offset_yaw);
@@ -163,9 +198,25 @@ impl MocapTransform {
         })
     }
 
-    /// The planar pose in the map frame: position x, y and the heading of the body's x axis.
+    /// The robot base's pose in the map frame: the tracker's pose composed with the mount
+    /// offset (`T_map_base = T_map_tracker · T_tracker_base`).
+    pub fn base_pose(&self, raw: Pose3) -> Result<Pose3, SampleError> {
+        let t = self.apply(raw)?;
+        let d = t.orientation.rotate(self.mount.position);
+        Ok(Pose3 {
+            position: [
+                t.position[0] + d[0],
+                t.position[1] + d[1],
+                t.position[2] + d[2],
+            ],
+            orientation: t.orientation * self.mount.orientation,
+        })
+    }
+
+    /// The planar pose of the base in the map frame: position x, y and the heading of the base's
+    /// x axis.
     pub fn to_map_pose2(&self, raw: Pose3) -> Result<Pose2, SampleError> {
-        let p = self.apply(raw)?;
+        let p = self.base_pose(raw)?;
         let fwd = p.orientation.rotate([1.0, 0.0, 0.0]);
         if fwd[0].hypot(fwd[1]) < 1e-3 {
             return Err(SampleError::BodyAxisVertical);
@@ -191,6 +242,47 @@ pub enum SampleError {
     BadOrientation,
     #[error("the body's x axis points straight up or down: no heading")]
     BodyAxisVertical,
+    #[error("message stamp is {ahead_s:.3} s in the future (clock skew bound {limit_s:.3} s)")]
+    StampInFuture { ahead_s: f64, limit_s: f64 },
+    #[error("message stamp is {age_s:.3} s old (limit {limit_s:.3} s)")]
+    StampTooOld { age_s: f64, limit_s: f64 },
+}
+
+/// When a sample was taken, as an [`Instant`] of this process. `arrival` is when the message
+/// arrived; `stamp_age_s` is arrival wall-clock time minus the message's own stamp (`None` for
+/// messages without a stamp, or with a zero stamp: the arrival time is used).
+///
+/// A stamp up to `max_skew_s` in the future is taken as the arrival time (the clocks of the
+/// tracking host and this host differ by that much at most); further ahead the sample is
+/// refused. A stamp older than `stale_after` is refused (it would be stale on arrival).
+pub fn sample_time(
+    arrival: Instant,
+    stamp_age_s: Option<f64>,
+    max_skew_s: f64,
+    stale_after: Duration,
+) -> Result<Instant, SampleError> {
+    let Some(age) = stamp_age_s else {
+        return Ok(arrival);
+    };
+    if !age.is_finite() || age < -max_skew_s {
+        return Err(SampleError::StampInFuture {
+            ahead_s: -age,
+            limit_s: max_skew_s,
+        });
+    }
+    if age <= 0.0 {
+        return Ok(arrival);
+    }
+    let limit = stale_after.as_secs_f64();
+    if age > limit {
+        return Err(SampleError::StampTooOld {
+            age_s: age,
+            limit_s: limit,
+        });
+    }
+    Ok(arrival
+        .checked_sub(Duration::from_secs_f64(age))
+        .unwrap_or(arrival))
 }
 
 /// One rigid body of a `phasespace_msgs/Rigids` message (raw tracking-frame values).
@@ -250,12 +342,20 @@ impl PoseTracker {
         }
     }
 
-    /// Records one sample received at `now`. A rejected sample leaves the last good pose as it
-    /// was: it ages and turns stale after the timeout.
-    pub fn update(&mut self, sample: Result<Pose2, SampleError>, now: Instant) {
+    /// The staleness limit.
+    pub fn stale_after(&self) -> Duration {
+        self.stale_after
+    }
+
+    /// Records one sample taken at `at` (see [`sample_time`]). A rejected sample leaves the last
+    /// good pose as it was: it ages and turns stale after the timeout. A sample older than the
+    /// last good one (out of order) is counted but does not replace it.
+    pub fn update(&mut self, sample: Result<Pose2, SampleError>, at: Instant) {
         match sample {
             Ok(p) => {
-                self.last = Some((p, now));
+                if self.last.is_none_or(|(_, t)| at >= t) {
+                    self.last = Some((p, at));
+                }
                 self.accepted += 1;
             }
             Err(e) => {
@@ -379,6 +479,7 @@ mod tests {
             scale: 0.001,
             offset: [10.0, 20.0, 0.0],
             offset_yaw: 0.0,
+            mount: Mount::NONE,
         };
         let facing = Quat::from_axis_angle(0.0, 1.0, 0.0, FRAC_PI_2); // x turned towards -z
         let p = t
@@ -398,6 +499,7 @@ mod tests {
             scale: 1.0,
             offset: [1.0, 0.0, 0.0],
             offset_yaw: FRAC_PI_2,
+            mount: Mount::NONE,
         };
         let p = t
             .to_map_pose2(Pose3 {
@@ -456,6 +558,113 @@ mod tests {
             }),
             Err(SampleError::BodyAxisVertical)
         );
+    }
+
+    /// The y-up orientation is changed by conjugation: a level body keeps identity, and a
+    /// body pitched about its own left axis stays pitched about its left (+y) axis in the map.
+    #[test]
+    fn y_up_orientation_is_a_change_of_basis() {
+        let t = MocapTransform {
+            axes: Axes::YUp,
+            ..MocapTransform::IDENTITY
+        };
+        let level = t
+            .apply(Pose3 {
+                position: [0.0; 3],
+                orientation: Quat::IDENTITY,
+            })
+            .unwrap();
+        let q = level.orientation;
+        assert!(close(q.w.abs(), 1.0), "{q:?}");
+        // Tracking "left" is -z (map +y); a rotation about it is a pitch in the map.
+        let pitched = t
+            .apply(Pose3 {
+                position: [0.0; 3],
+                orientation: Quat::from_axis_angle(0.0, 0.0, -1.0, 0.4),
+            })
+            .unwrap()
+            .orientation;
+        let want = Quat::from_axis_angle(0.0, 1.0, 0.0, 0.4);
+        for (a, b) in [
+            (pitched.w, want.w),
+            (pitched.x, want.x),
+            (pitched.y, want.y),
+            (pitched.z, want.z),
+        ] {
+            assert!(close(a, b), "{pitched:?} vs {want:?}");
+        }
+    }
+
+    /// The mount offset is applied in the tracker's frame after the axis change: a tracker
+    /// 0.2 m behind the base's origin and turned by 0.5 rad, on a robot facing +y.
+    #[test]
+    fn mount_offset_moves_and_turns_the_base() {
+        let mount = Mount {
+            position: [0.2, 0.0, -0.3],
+            orientation: Quat::from_rpy(0.0, 0.0, -0.5),
+        };
+        let t = MocapTransform {
+            mount,
+            ..MocapTransform::IDENTITY
+        };
+        // Tracker at (1, 1, 0.3) with heading pi/2 + 0.5: the base is 0.2 m ahead along the
+        // tracker's x axis and faces pi/2.
+        let p = t
+            .to_map_pose2(Pose3 {
+                position: [1.0, 1.0, 0.3],
+                orientation: Quat::from_yaw(FRAC_PI_2 + 0.5),
+            })
+            .unwrap();
+        let h = FRAC_PI_2 + 0.5;
+        assert!(
+            close(p.x, 1.0 + 0.2 * h.cos()) && close(p.y, 1.0 + 0.2 * h.sin()),
+            "{p:?}"
+        );
+        assert!(yaw_diff(p.yaw, FRAC_PI_2) < 1e-9, "{p:?}");
+        let q = Quat::from_rpy(0.1, -0.2, 0.3);
+        let r = Quat::from_yaw(0.3)
+            * Quat::from_axis_angle(0.0, 1.0, 0.0, -0.2)
+            * Quat::from_axis_angle(1.0, 0.0, 0.0, 0.1);
+        assert!(close(q.w, r.w) && close(q.x, r.x) && close(q.y, r.y) && close(q.z, r.z));
+    }
+
+    #[test]
+    fn sample_time_uses_the_stamp_within_the_skew_bound() {
+        let t0 = Instant::now() + Duration::from_secs(10);
+        let stale = Duration::from_millis(500);
+        assert_eq!(sample_time(t0, None, 0.1, stale), Ok(t0));
+        assert_eq!(
+            sample_time(t0, Some(0.2), 0.1, stale),
+            Ok(t0 - Duration::from_millis(200))
+        );
+        assert_eq!(sample_time(t0, Some(-0.05), 0.1, stale), Ok(t0));
+        assert_eq!(
+            sample_time(t0, Some(-0.5), 0.1, stale),
+            Err(SampleError::StampInFuture {
+                ahead_s: 0.5,
+                limit_s: 0.1
+            })
+        );
+        let e = sample_time(t0, Some(2.0), 0.1, stale).unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "message stamp is 2.000 s old (limit 0.500 s)"
+        );
+        // A sample 0.4 s old on arrival is stale 0.1 s later.
+        let mut tr = PoseTracker::new(stale);
+        let at = sample_time(t0, Some(0.4), 0.1, stale).unwrap();
+        tr.update(Ok(Pose2::new(1.0, 0.0, 0.0)), at);
+        assert!(tr.current(t0 + Duration::from_millis(50)).is_ok());
+        assert!(matches!(
+            tr.current(t0 + Duration::from_millis(150)),
+            Err(LocalisationError::Stale { .. })
+        ));
+        // An older sample arriving later does not replace the newer pose.
+        tr.update(
+            Ok(Pose2::new(9.0, 0.0, 0.0)),
+            at - Duration::from_millis(100),
+        );
+        assert_eq!(tr.current(t0).unwrap().x, 1.0);
     }
 
     #[test]

@@ -16,6 +16,7 @@ rosrust::rosmsg_include!(
     actionlib_msgs / GoalID,
     actionlib_msgs / GoalStatusArray,
     tf2_msgs / TFMessage,
+    phasespace / Rigids,
     phasespace_msgs / Rigids
 );
 
@@ -59,6 +60,20 @@ pub fn md5_table() -> Vec<(&'static str, String)> {
         ),
         ("tf2_msgs/TFMessage", tf2_msgs::TFMessage::md5sum()),
     ]
+}
+
+/// The md5 sum rosrust computed for one of the adapter's types (those of [`md5_table`] and the
+/// two PhaseSpace `Rigids`, which no Debian package ships); `None` for other types.
+pub fn md5_of(ty: &str) -> Option<String> {
+    use rosrust::Message;
+    match ty {
+        "phasespace/Rigids" => Some(phasespace::Rigids::md5sum()),
+        "phasespace_msgs/Rigids" => Some(phasespace_msgs::Rigids::md5sum()),
+        _ => md5_table()
+            .into_iter()
+            .find(|(t, _)| *t == ty)
+            .map(|(_, m)| m),
+    }
 }
 
 #[cfg(test)]
@@ -141,14 +156,29 @@ mod tests {
         }
     }
 
-    /// The PhaseSpace messages have no Debian package; their sums are pinned against values
-    /// computed by genpy (rospy's generator) from the same definitions.
+    /// The PhaseSpace messages have no Debian package. Their sums are pinned against the
+    /// values the vendors' own generated code carries (`phasespace/Rigids`: the psnode package's
+    /// generated message code; `phasespace_msgs/Rigids`: the header-bearing driver's), and
+    /// the rospy tests compute them again with genpy from the vendors' field lists
+    /// (tests/ros/phasespace_defs.py). The two `Rigid` lists are the same, so are their sums;
+    /// the type names differ, and rosrust refuses a peer whose type name differs.
     #[test]
     fn phasespace_md5_sums() {
+        assert_eq!(phasespace::Rigid::md5sum(), PHASESPACE_RIGID_MD5);
+        assert_eq!(phasespace::Rigids::md5sum(), PHASESPACE_SDK_RIGIDS_MD5);
+        assert_eq!(phasespace::Rigids::msg_type(), "phasespace/Rigids");
         assert_eq!(phasespace_msgs::Rigid::md5sum(), PHASESPACE_RIGID_MD5);
-        assert_eq!(phasespace_msgs::Rigids::md5sum(), PHASESPACE_RIGIDS_MD5);
+        assert_eq!(
+            phasespace_msgs::Rigids::md5sum(),
+            PHASESPACE_MSGS_RIGIDS_MD5
+        );
+        assert_eq!(
+            phasespace_msgs::Rigids::msg_type(),
+            "phasespace_msgs/Rigids"
+        );
     }
 
     const PHASESPACE_RIGID_MD5: &str = "38b7ebb6b44ca41939e6c9ef2ebb6326";
-    const PHASESPACE_RIGIDS_MD5: &str = "a8f3dae161da20e992e073ef65cea8a4";
+    const PHASESPACE_SDK_RIGIDS_MD5: &str = "a8f3dae161da20e992e073ef65cea8a4";
+    const PHASESPACE_MSGS_RIGIDS_MD5: &str = "1db17ace582e60bc2646dffe29b31add";
 }

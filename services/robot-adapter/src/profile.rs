@@ -4,7 +4,7 @@
 
 use serde::Deserialize;
 
-use crate::localisation::{Axes, MocapTransform};
+use crate::localisation::{Axes, MocapTransform, Mount, Quat};
 
 /// The profile files shipped in `deploy/robots/`, by robot name.
 pub const BUILTIN: &[(&str, &str)] = &[
@@ -55,16 +55,63 @@ pub struct Topics {
     pub cmd_vel: String,
 }
 
-/// Which ROS message carries the motion-capture pose.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum PoseSource {
-    /// `phasespace_msgs/Rigids` (all rigid bodies in one message, no header).
-    Rigids,
-    /// `geometry_msgs/PoseStamped` (one tracker per topic).
+/// Which motion-capture driver the pose comes from (`localisation.driver`, `--localisation`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "kebab-case")]
+pub enum Driver {
+    /// PhaseSpace's example node (the OWL SDK's psnode): `phasespace/Rigids` on
+    /// `/phasespace_rigids`, no header, raw OWL millimetres in the y-up tracking frame.
+    PhasespaceSdk,
+    /// The `phasespace_msgs` drivers: `phasespace_msgs/Rigids` (with a `std_msgs/Header`) on
+    /// `/phasespace/rigids`, already in metres and z up.
+    PhasespaceMsgs,
+    /// `geometry_msgs/PoseStamped`, one tracker per topic (vrpn_client_ros, mocap_optitrack);
+    /// default topic `/vrpn_client_node/<robot>/pose`.
     PoseStamped,
+    /// A transform between a named frame pair on `/tf` (`tf2_msgs/TFMessage`), default
+    /// `odom → robot` as PhaseSpace's node broadcasts it.
+    Tf,
 }
 
+impl Driver {
+    /// The driver's name as in profiles and on the command line.
+    pub fn name(self) -> &'static str {
+        match self {
+            Driver::PhasespaceSdk => "phasespace-sdk",
+            Driver::PhasespaceMsgs => "phasespace-msgs",
+            Driver::PoseStamped => "pose-stamped",
+            Driver::Tf => "tf",
+        }
+    }
+
+    /// The ROS message type the driver subscribes to.
+    pub fn ros_type(self) -> &'static str {
+        match self {
+            Driver::PhasespaceSdk => "phasespace/Rigids",
+            Driver::PhasespaceMsgs => "phasespace_msgs/Rigids",
+            Driver::PoseStamped => "geometry_msgs/PoseStamped",
+            Driver::Tf => "tf2_msgs/TFMessage",
+        }
+    }
+
+    /// Metres per tracking unit the driver publishes (0.001: millimetres).
+    pub fn default_scale(self) -> f64 {
+        match self {
+            Driver::PhasespaceSdk => 0.001,
+            _ => 1.0,
+        }
+    }
+
+    /// Axis convention the driver publishes in.
+    pub fn default_axes(self) -> Axes {
+        match self {
+            Driver::PhasespaceSdk => Axes::YUp,
+            _ => Axes::ZUp,
+        }
+    }
+}
+
+/// Pose of the tracking origin in the map frame, after the axis change.
 #[derive(Clone, Copy, Debug, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Offset {
@@ -74,16 +121,92 @@ pub struct Offset {
     pub yaw: f64,
 }
 
+/// Tracker → base mount offset: the pose of the robot base in the tracked rigid body's frame
+/// (after the axis change, so x forward, z up for a tracker mounted level). Metres and
+/// radians; all zero when absent.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MountOffset {
+    #[serde(default)]
+    pub x: f64,
+    #[serde(default)]
+    pub y: f64,
+    #[serde(default)]
+    pub z: f64,
+    #[serde(default)]
+    pub roll: f64,
+    #[serde(default)]
+    pub pitch: f64,
+    #[serde(default)]
+    pub yaw: f64,
+}
+
+fn default_max_clock_skew_s() -> f64 {
+    0.1
+}
+
 #[derive(Clone, Debug, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Localisation {
-    pub source: PoseSource,
-    pub topic: String,
+    pub driver: Driver,
+    /// ROS topic; absent: the driver's default.
+    #[serde(default)]
+    pub topic: Option<String>,
+    /// Rigid body id (the two PhaseSpace drivers).
     pub rigid_id: u32,
-    pub scale: f64,
-    pub axes: Axes,
+    /// Frame pair of the `tf` driver; absent: `odom` and `robot`.
+    #[serde(default)]
+    pub tf_parent: Option<String>,
+    #[serde(default)]
+    pub tf_child: Option<String>,
+    /// Metres per tracking unit; absent: the driver's default (0.001 for phasespace-sdk, else 1).
+    #[serde(default)]
+    pub scale: Option<f64>,
+    /// Tracking-frame axes; absent: the driver's default (`y_up` for phasespace-sdk, else `z_up`).
+    #[serde(default)]
+    pub axes: Option<Axes>,
     pub offset: Offset,
+    #[serde(default)]
+    pub mount: MountOffset,
     pub stale_after_s: f64,
+    /// How far a message stamp may lie in the future (clock skew between the tracking host and
+    /// this one) before the sample is refused, seconds. Default 0.1.
+    #[serde(default = "default_max_clock_skew_s")]
+    pub max_clock_skew_s: f64,
+}
+
+impl Localisation {
+    /// The topic subscribed to (`robot` names the default pose-stamped topic).
+    pub fn topic(&self, robot: &str) -> String {
+        match &self.topic {
+            Some(t) => t.clone(),
+            None => match self.driver {
+                Driver::PhasespaceSdk => "/phasespace_rigids".into(),
+                Driver::PhasespaceMsgs => "/phasespace/rigids".into(),
+                Driver::PoseStamped => format!("/vrpn_client_node/{robot}/pose"),
+                Driver::Tf => "/tf".into(),
+            },
+        }
+    }
+
+    pub fn scale(&self) -> f64 {
+        self.scale.unwrap_or(self.driver.default_scale())
+    }
+
+    pub fn axes(&self) -> Axes {
+        self.axes.unwrap_or(self.driver.default_axes())
+    }
+
+    /// The `tf` driver's (parent, child) frames, without leading slashes.
+    pub fn tf_frames(&self) -> (String, String) {
+        let f = |v: &Option<String>, d: &str| {
+            v.as_deref()
+                .unwrap_or(d)
+                .trim_start_matches('/')
+                .to_string()
+        };
+        (f(&self.tf_parent, "odom"), f(&self.tf_child, "robot"))
+    }
 }
 
 /// What unknown (-1) cells of the ROS map become before the map goes to map-ingest.
@@ -182,7 +305,7 @@ impl Profile {
         vitastar_proto::keys::validate_id("map id", &self.map.map_id)
             .map_err(|e| bad("map.map_id", e.to_string()))?;
         let positive: [(&'static str, f64); 8] = [
-            ("localisation.scale", self.localisation.scale),
+            ("localisation.scale", self.localisation.scale()),
             (
                 "localisation.stale_after_s",
                 self.localisation.stale_after_s,
@@ -205,7 +328,11 @@ impl Profile {
                 return Err(bad(field, format!("must be a finite number > 0, got {v}")));
             }
         }
-        let non_negative: [(&'static str, f64); 4] = [
+        let non_negative: [(&'static str, f64); 5] = [
+            (
+                "localisation.max_clock_skew_s",
+                self.localisation.max_clock_skew_s,
+            ),
             ("footprint_radius_m", self.footprint_radius_m),
             ("map.inflation_margin_m", self.map.inflation_margin_m),
             (
@@ -232,12 +359,30 @@ impl Profile {
                 format!("must be finite, got {o:?}"),
             ));
         }
+        let m = self.localisation.mount;
+        if ![m.x, m.y, m.z, m.roll, m.pitch, m.yaw]
+            .iter()
+            .all(|v| v.is_finite())
+        {
+            return Err(bad(
+                "localisation.mount",
+                format!("must be finite, got {m:?}"),
+            ));
+        }
+        let (parent, child) = self.localisation.tf_frames();
+        if parent.is_empty() || child.is_empty() || parent == child {
+            return Err(bad(
+                "localisation.tf_parent",
+                format!("the tf frames must be two different names, got `{parent}` and `{child}`"),
+            ));
+        }
+        let pose_topic = self.localisation.topic(&self.robot);
         for (field, topic) in [
             ("topics.simple_goal", &self.topics.simple_goal),
             ("topics.move_base", &self.topics.move_base),
             ("topics.plan", &self.topics.plan),
             ("topics.map", &self.topics.map),
-            ("localisation.topic", &self.localisation.topic),
+            ("localisation.topic", &pose_topic),
         ] {
             if !topic.starts_with('/') || topic.len() < 2 || topic.contains(char::is_whitespace) {
                 return Err(bad(
@@ -261,11 +406,16 @@ impl Profile {
     /// The transform from the tracking frame to the map frame.
     pub fn mocap_transform(&self) -> MocapTransform {
         let l = &self.localisation;
+        let m = l.mount;
         MocapTransform {
-            axes: l.axes,
-            scale: l.scale,
+            axes: l.axes(),
+            scale: l.scale(),
             offset: [l.offset.x, l.offset.y, l.offset.z],
             offset_yaw: l.offset.yaw,
+            mount: Mount {
+                position: [m.x, m.y, m.z],
+                orientation: Quat::from_rpy(m.roll, m.pitch, m.yaw),
+            },
         }
     }
 
@@ -295,6 +445,29 @@ mod tests {
     }
 
     #[test]
+    fn localisation_drivers_have_their_topics_units_and_axes() {
+        let mut p = Profile::builtin("go1").unwrap();
+        let l = &mut p.localisation;
+        assert_eq!(l.driver, Driver::PhasespaceSdk);
+        assert_eq!(l.topic("go1"), "/phasespace_rigids");
+        assert_eq!((l.scale(), l.axes()), (0.001, Axes::YUp));
+        assert!((l.max_clock_skew_s - 0.1).abs() < 1e-12);
+        l.driver = Driver::PhasespaceMsgs;
+        assert_eq!(l.topic("go1"), "/phasespace/rigids");
+        assert_eq!((l.scale(), l.axes()), (1.0, Axes::ZUp));
+        l.driver = Driver::PoseStamped;
+        assert_eq!(l.topic("go1"), "/vrpn_client_node/go1/pose");
+        l.driver = Driver::Tf;
+        assert_eq!(l.topic("go1"), "/tf");
+        assert_eq!(l.tf_frames(), ("odom".to_string(), "robot".to_string()));
+        l.tf_child = Some("odom".into());
+        assert_eq!(
+            p.validate("t").unwrap_err().to_string(),
+            "invalid profile t: `localisation.tf_parent` the tf frames must be two different names, got `odom` and `odom`"
+        );
+    }
+
+    #[test]
     fn unknown_robot_and_bad_fields_are_clear_errors() {
         let e = Profile::builtin("atlas").unwrap_err();
         assert_eq!(
@@ -317,11 +490,19 @@ mod tests {
                 ..
             }
         ));
-        let text = BUILTIN[0].1.replace("  axes: z_up", "  axes: x_up");
-        assert!(matches!(
-            Profile::parse(&text, "t").unwrap_err(),
-            ProfileError::Parse { .. }
-        ));
+        let text = BUILTIN[0]
+            .1
+            .replace("  driver: phasespace-sdk", "  driver: optitrack");
+        let e = Profile::parse(&text, "t").unwrap_err();
+        assert!(matches!(e, ProfileError::Parse { .. }), "{e}");
+        assert!(e.to_string().contains("unknown variant `optitrack`"), "{e}");
+        let text = BUILTIN[0].1.replace("pitch: 0.0, yaw", "pitch: .nan, yaw");
+        let e = Profile::parse(&text, "t").unwrap_err();
+        assert!(
+            e.to_string()
+                .contains("`localisation.mount` must be finite"),
+            "{e}"
+        );
         let text = format!("{}\nextra_field: 1\n", BUILTIN[0].1);
         let e = Profile::parse(&text, "t").unwrap_err();
         assert!(e.to_string().contains("extra_field"), "{e}");

@@ -17,8 +17,10 @@ use vitastar_core::Pose2;
 use crate::adapter::{Event, RosLink};
 use crate::convert;
 use crate::mapconv;
-use crate::msg::{actionlib_msgs, geometry_msgs, move_base_msgs, nav_msgs, phasespace_msgs};
-use crate::profile::{PoseSource, Profile};
+use crate::msg::{
+    actionlib_msgs, geometry_msgs, move_base_msgs, nav_msgs, phasespace, phasespace_msgs, tf2_msgs,
+};
+use crate::profile::{Driver, Profile};
 
 /// Where events go (a tokio unbounded sender works from rosrust's callback threads).
 pub type EventSender = tokio::sync::mpsc::UnboundedSender<(Event, Instant)>;
@@ -182,26 +184,7 @@ impl RosNode {
                     .map_err(error_text)?,
             );
         }
-        {
-            let tx = self.tx.clone();
-            let topic = &p.localisation.topic;
-            let sub = match p.localisation.source {
-                PoseSource::Rigids => {
-                    self.ros
-                        .subscribe::<phasespace_msgs::Rigids, _>(topic, 4, move |m| {
-                            let _ = tx.send((Event::Rigids(convert::rigids(&m)), Instant::now()));
-                        })
-                }
-                PoseSource::PoseStamped => {
-                    self.ros
-                        .subscribe::<geometry_msgs::PoseStamped, _>(topic, 4, move |m| {
-                            let _ =
-                                tx.send((Event::TrackerPose(convert::pose3(&m)), Instant::now()));
-                        })
-                }
-            };
-            subs.push(sub.map_err(error_text)?);
-        }
+        subs.push(self.subscribe_localisation()?);
         self.regs = Some(Registrations {
             path,
             goal,
@@ -214,6 +197,62 @@ impl RosNode {
             let _ = self.publish_path(&last);
         }
         Ok(())
+    }
+
+    /// The motion-capture subscription of the profile's driver. Stamps are compared with this
+    /// host's wall clock (`vitastar_proto::now_ns`) when the message arrives.
+    fn subscribe_localisation(&self) -> Result<rosrust::Subscriber, String> {
+        let l = &self.profile.localisation;
+        let topic = l.topic(&self.profile.robot);
+        info!(driver = l.driver.name(), %topic, ty = l.driver.ros_type(), "localisation");
+        let tx = self.tx.clone();
+        let now_ns = vitastar_proto::now_ns;
+        let sub = match l.driver {
+            Driver::PhasespaceSdk => {
+                self.ros
+                    .subscribe::<phasespace::Rigids, _>(&topic, 4, move |m| {
+                        let ev = Event::Rigids {
+                            rigids: convert::sdk_rigids(&m),
+                            stamp_age_s: None,
+                        };
+                        let _ = tx.send((ev, Instant::now()));
+                    })
+            }
+            Driver::PhasespaceMsgs => {
+                self.ros
+                    .subscribe::<phasespace_msgs::Rigids, _>(&topic, 4, move |m| {
+                        let ev = Event::Rigids {
+                            rigids: convert::rigids(&m),
+                            stamp_age_s: convert::stamp_age_s(m.header.stamp, now_ns()),
+                        };
+                        let _ = tx.send((ev, Instant::now()));
+                    })
+            }
+            Driver::PoseStamped => {
+                self.ros
+                    .subscribe::<geometry_msgs::PoseStamped, _>(&topic, 4, move |m| {
+                        let ev = Event::TrackerPose {
+                            pose: convert::pose3(&m),
+                            stamp_age_s: convert::stamp_age_s(m.header.stamp, now_ns()),
+                        };
+                        let _ = tx.send((ev, Instant::now()));
+                    })
+            }
+            Driver::Tf => {
+                let (parent, child) = l.tf_frames();
+                self.ros
+                    .subscribe::<tf2_msgs::TFMessage, _>(&topic, 16, move |m| {
+                        if let Some((pose, stamp)) = convert::tf_lookup(&m, &parent, &child) {
+                            let ev = Event::TrackerPose {
+                                pose,
+                                stamp_age_s: convert::stamp_age_s(stamp, now_ns()),
+                            };
+                            let _ = tx.send((ev, Instant::now()));
+                        }
+                    })
+            }
+        };
+        sub.map_err(error_text)
     }
 
     /// True while the master is reachable and lists our plan publisher.

@@ -49,6 +49,13 @@ pub struct Args {
     /// `execution.waypoint_spacing_m`.
     #[arg(long, value_name = "METRES")]
     pub waypoint_spacing: Option<f64>,
+    /// Motion-capture driver: phasespace-sdk (phasespace/Rigids on /phasespace_rigids, mm, y
+    /// up), phasespace-msgs (phasespace_msgs/Rigids on /phasespace/rigids, stamped), pose-stamped
+    /// (geometry_msgs/PoseStamped, default /vrpn_client_node/<robot>/pose) or tf (a frame pair
+    /// on /tf, default odom -> robot). Topic, units and axes follow the driver unless the
+    /// profile sets them. Default: the profile's `localisation.driver`.
+    #[arg(long, value_name = "DRIVER", value_enum)]
+    pub localisation: Option<crate::profile::Driver>,
     /// ROS node name.
     #[arg(long, default_value = "vitastar_robot_adapter")]
     pub node_name: String,
@@ -83,6 +90,9 @@ pub fn effective_profile(args: &Args) -> anyhow::Result<Profile> {
     }
     if let Some(s) = args.waypoint_spacing {
         p.execution.waypoint_spacing_m = s;
+    }
+    if let Some(d) = args.localisation {
+        p.localisation.driver = d;
     }
     // The overridden values obey the profile's own rules.
     p.validate("with the command-line overrides")?;

@@ -1,1 +1,2 @@
+std_msgs/Header header
 Rigid[] rigids

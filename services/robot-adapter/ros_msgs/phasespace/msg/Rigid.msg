@@ -1,0 +1,11 @@
+uint32 id
+uint32 flags
+uint64 time
+float32 x
+float32 y
+float32 z
+float32 qw
+float32 qx
+float32 qy
+float32 qz
+float32 cond
