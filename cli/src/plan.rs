@@ -56,6 +56,7 @@ pub fn outcome_json(kind: Planner, start: Cell, goal: Cell, o: &Outcome) -> serd
         "search_cost": p.search_cost,
         "length_m": p.length_m,
         "expansions": p.expansions,
+        "scanned": p.scanned,
         "time_ms": p.search_time.as_secs_f64() * 1e3,
         "shorten_ms": p.shorten_time.as_secs_f64() * 1e3,
         "inference_ms": o.inference_ms,

@@ -23,7 +23,7 @@ pub fn default_model_path(kind: Planner) -> Option<PathBuf> {
     let file = match kind {
         Planner::Vit => "vit.onnx",
         Planner::Cnn => "cnn.onnx",
-        Planner::Astar | Planner::Dijkstra => return None,
+        Planner::Astar | Planner::Dijkstra | Planner::Jps => return None,
     };
     Some(
         Path::new(env!("CARGO_MANIFEST_DIR"))
@@ -218,10 +218,9 @@ impl LoadedPlanner {
         let alpha = guidance
             .as_ref()
             .map(|_| self.alpha.resolve(map.grid.width, map.grid.height));
-        let mode = match (self.kind, &guidance, alpha) {
-            (Planner::Dijkstra, _, _) => Mode::Dijkstra,
-            (_, Some(g), Some(alpha)) => Mode::Guided { cost: g, alpha },
-            _ => Mode::AStar,
+        let mode = match (&guidance, alpha) {
+            (Some(g), Some(alpha)) => Mode::Guided { cost: g, alpha },
+            _ => vitastar_proto::convert::exact_mode(self.kind),
         };
         let plan = plan::plan_cells(map, searcher, start, goal, goal_pose, mode, opts)
             .map_err(QueryError::Plan)?;

@@ -66,8 +66,11 @@ pub struct PathPlan {
     pub search_cost: f64,
     /// Length of the pose sequence in metres.
     pub length_m: f64,
-    /// Number of expanded cells.
+    /// Number of expanded cells (jump points for JPS).
     pub expansions: usize,
+    /// Cells the jump scans stepped onto (JPS only; 0 otherwise).
+    #[serde(default)]
+    pub scanned: usize,
     /// Expanded cells as flat image-order indices, in expansion order (the search area).
     pub closed: Vec<u32>,
     /// Time spent in the search itself.
@@ -178,6 +181,7 @@ pub fn plan_cells(
         search_cost: out.cost,
         length_m,
         expansions: out.expansions,
+        scanned: out.scanned,
         closed: out.closed,
         search_time: out.time,
         shorten_time,

@@ -152,6 +152,16 @@ impl From<&MapError> for ErrorReply {
     }
 }
 
+/// The core's search mode of a planner when it runs without guidance: its own exact search for
+/// Dijkstra and JPS, A* for the others (A* itself, and the learned planners falling back).
+pub fn exact_mode(planner: crate::Planner) -> vitastar_core::Mode<'static> {
+    match planner {
+        crate::Planner::Dijkstra => vitastar_core::Mode::Dijkstra,
+        crate::Planner::Jps => vitastar_core::Mode::Jps,
+        _ => vitastar_core::Mode::AStar,
+    }
+}
+
 /// The wire form of a core plan.
 pub fn plan_to_msg(
     plan: &vitastar_core::plan::PathPlan,

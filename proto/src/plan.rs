@@ -43,7 +43,7 @@ pub struct CellMsg {
 }
 
 /// Which planner answers: the guided A* with a ViT or CNN guidance model, or an exact search
-/// (A*, Dijkstra). The one list of planners: the services, the `vitastar` command and the
+/// (A*, jump point search, Dijkstra). The one list of planners: the services, the `vitastar` command and the
 /// benchmarks all name planners with it.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
@@ -57,12 +57,15 @@ pub enum Planner {
     Astar,
     /// Dijkstra: no heuristic (exactly optimal).
     Dijkstra,
+    /// Jump point search: A*'s optimal lengths over jump points (exactly optimal).
+    Jps,
 }
 
 impl Planner {
     /// Every planner, the exact searches first.
-    pub const ALL: [Planner; 4] = [
+    pub const ALL: [Planner; 5] = [
         Planner::Astar,
+        Planner::Jps,
         Planner::Dijkstra,
         Planner::Vit,
         Planner::Cnn,
@@ -75,6 +78,7 @@ impl Planner {
             Planner::Cnn => "cnn",
             Planner::Astar => "astar",
             Planner::Dijkstra => "dijkstra",
+            Planner::Jps => "jps",
         }
     }
 
@@ -85,6 +89,7 @@ impl Planner {
             Planner::Cnn => "N-A*",
             Planner::Astar => "A*",
             Planner::Dijkstra => "Dijkstra",
+            Planner::Jps => "JPS",
         }
     }
 
@@ -95,6 +100,9 @@ impl Planner {
             Planner::Cnn => "N-A*: Neural A*'s CNN guidance model + guided A*",
             Planner::Astar => "A* with the octile heuristic (exactly optimal)",
             Planner::Dijkstra => "Dijkstra (exactly optimal, no heuristic)",
+            Planner::Jps => {
+                "jump point search (exactly optimal, A*'s lengths, far fewer expansions)"
+            }
         }
     }
 
