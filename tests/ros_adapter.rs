@@ -10,7 +10,7 @@ use std::path::{Path, PathBuf};
 use std::time::Duration;
 
 use vitastar_e2e::*;
-use vitastar_proto::{MapMsg, PlanState, PlanStatus, decode, keys};
+use vitastar_proto::{MapMsg, PlanState, PlanStatus, RobotPose, decode, keys};
 
 const ROBOT: &str = "go1";
 const MAP_ID: &str = "lab";
@@ -229,8 +229,19 @@ fn write_profile(dir: &Path) -> PathBuf {
 }
 
 fn start_adapter(ros: &Ros, router: &Router, dir: &Path) -> Proc {
-    build_workspace().unwrap();
     let profile = write_profile(dir);
+    start_adapter_with(ros, router, dir, &profile, &[])
+}
+
+/// The adapter with the profile file `profile` and `extra` arguments.
+fn start_adapter_with(
+    ros: &Ros,
+    router: &Router,
+    dir: &Path,
+    profile: &Path,
+    extra: &[&str],
+) -> Proc {
+    build_workspace().unwrap();
     let mut args = client_args(&router.endpoint());
     args.extend([
         "--profile".into(),
@@ -238,6 +249,7 @@ fn start_adapter(ros: &Ros, router: &Router, dir: &Path) -> Proc {
         "--master-check-ms".into(),
         "300".into(),
     ]);
+    args.extend(extra.iter().map(|s| s.to_string()));
     let envs = ros.env();
     let mut envs: Vec<(&str, &str)> = envs.iter().map(|(k, v)| (*k, v.as_str())).collect();
     envs.push(("RUST_LOG", "info,robot_adapter=debug"));
@@ -892,5 +904,126 @@ async fn ros_master_restart_is_survived_and_registrations_are_renewed() {
     let g = rig.send_goal(&[], "map", 2.0, 2.0);
     rig.succeeded(g, Duration::from_secs(30), &adapter);
     assert!(!goal_lines(&mb).is_empty());
+    rig.close().await;
+}
+
+// ---------------------------------------------------------------------------------------------
+// Localisation drivers
+
+/// The tracker → base mount offset of the localisation test: x, y, z (m), roll, pitch, yaw (rad).
+const MOUNT: [f64; 6] = [0.25, -0.1, 0.4, 0.05, -0.1, 0.6];
+
+/// The test profile with `MOUNT` as the mount offset.
+fn write_mount_profile(dir: &Path) -> PathBuf {
+    let base = write_profile(dir);
+    let text = std::fs::read_to_string(&base).unwrap();
+    let old = "  mount: { x: 0.0, y: 0.0, z: 0.0, roll: 0.0, pitch: 0.0, yaw: 0.0 }";
+    assert!(text.contains(old), "the Go1 profile's mount line changed");
+    let [x, y, z, roll, pitch, yaw] = MOUNT;
+    let t = text.replace(
+        old,
+        &format!("  mount: {{ x: {x}, y: {y}, z: {z}, roll: {roll}, pitch: {pitch}, yaw: {yaw} }}"),
+    );
+    let p = dir.join("go1-mount.yaml");
+    std::fs::write(&p, t).unwrap();
+    p
+}
+
+/// Every localisation driver against a rospy publisher of the real driver's message (built from
+/// the vendor's field list; PhaseSpace's example node in millimetres and y up), with a mount
+/// offset in the profile: the pose the adapter publishes on Zenoh is the simulated robot
+/// base's to 1 cm and 1 degree. A stamped pose older than `stale_after_s` gives no pose.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn ros_localisation_drivers_report_the_robot_base_pose() {
+    let rig = Rig::start("ros-localisation").await;
+    let d = rig.dir.path();
+    let profile = write_mount_profile(d);
+    let poses: Inbox<RobotPose> =
+        Inbox::subscribe(&rig.session, &keys::robot_pose(ROBOT).unwrap()).await;
+    let mount = MOUNT.map(|v| v.to_string()).join(",");
+    let id = RIGID_ID.to_string();
+    let cases = [
+        ("phasespace-sdk", "phasespace/Rigids", [2.3, 1.7, 0.8]),
+        (
+            "phasespace-msgs",
+            "phasespace_msgs/Rigids",
+            [0.6, 3.1, -2.4],
+        ),
+        ("pose-stamped", "geometry_msgs/PoseStamped", [4.2, 0.9, 3.0]),
+        ("tf", "tf2_msgs/TFMessage", [1.1, 2.2, -0.3]),
+    ];
+    for (driver, ty, base) in cases {
+        let pose = base.map(|v| v.to_string()).join(",");
+        let args = [
+            "--driver", driver, "--id", &id, "--body", ROBOT, "--pose", &pose, "--mount", &mount,
+        ];
+        let mut mock = rig.ros_script(driver, "mock_mocap.py", &args);
+        wait_ready(&mock);
+        // genpy's md5 (rospy) and rosrust's agree, and the type names are the driver's.
+        let ready = mock
+            .log()
+            .lines()
+            .find(|l| l.starts_with("READY"))
+            .unwrap()
+            .to_string();
+        assert_eq!(
+            ready,
+            format!("READY {ty} {}", robot_adapter::msg::md5_of(ty).unwrap()),
+            "{driver}"
+        );
+        let seen = poses.all().len();
+        let mut adapter = start_adapter_with(
+            &rig.ros,
+            &rig.planner.router,
+            d,
+            &profile,
+            &["--localisation", driver],
+        );
+        let got = wait_until(Duration::from_secs(15), || poses.all().len() > seen + 3);
+        assert!(got, "{driver}: no pose on Zenoh:\n{}", adapter.log());
+        let last = poses.all().last().unwrap().clone();
+        assert_eq!(
+            (last.robot_id.as_str(), last.frame_id.as_str()),
+            (ROBOT, "map")
+        );
+        let p = last.pose;
+        let (dx, dy) = (p.x - base[0], p.y - base[1]);
+        assert!(
+            dx.hypot(dy) < 0.01 && angle_diff(p.yaw, base[2]) < 1f64.to_radians(),
+            "{driver}: adapter pose {p:?}, robot base {base:?}\n{}",
+            adapter.log()
+        );
+        adapter.terminate(Duration::from_secs(10));
+        mock.terminate(Duration::from_secs(10));
+    }
+
+    // Stamped 2 s in the past (stale_after_s 0.5): refused, so no pose is reported.
+    let args = [
+        "--driver",
+        "pose-stamped",
+        "--id",
+        &id,
+        "--body",
+        ROBOT,
+        "--pose",
+        "1,1,0",
+        "--stamp-age",
+        "2.0",
+    ];
+    let mut mock = rig.ros_script("pose-stamped-old", "mock_mocap.py", &args);
+    wait_ready(&mock);
+    let seen = poses.all().len();
+    let mut adapter = start_adapter_with(
+        &rig.ros,
+        &rig.planner.router,
+        d,
+        &profile,
+        &["--localisation", "pose-stamped"],
+    );
+    expect_line(&adapter, 15, "pose sample rejected: message stamp is 2.0");
+    tokio::time::sleep(Duration::from_secs(1)).await;
+    assert_eq!(poses.all().len(), seen, "{}", adapter.log());
+    adapter.terminate(Duration::from_secs(10));
+    mock.terminate(Duration::from_secs(10));
     rig.close().await;
 }
