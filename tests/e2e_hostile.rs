@@ -249,3 +249,80 @@ async fn forged_plans_are_not_followed() {
     .await;
     assert_eq!(done, Some(PlanState::Succeeded), "{}", robot.log());
 }
+
+/// Oversized and out-of-range plan requests get small coded errors, and astar-search goes on
+/// answering: a 5 MB `frame_id` in a payload (and in a selector), `tolerance=1e308`, NaN and
+/// negative tolerances, a 1 MB unknown parameter name.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn oversized_and_out_of_range_requests_get_small_coded_errors() {
+    let (stack, s) = Stack::with_client(StackOptions::default()).await;
+    let (_, pm) = load_mrpb("office01").unwrap();
+    let (start, goal) = world_pairs(&pm, 1, 5)[0];
+    let t = Duration::from_secs(20);
+    let huge = "f".repeat(5 << 20);
+
+    let mut req = vitastar_proto::PlanRequest::new("office01", start, goal, Planner::Astar);
+    req.frame_id = Some(huge.clone());
+    let payload = vitastar_proto::encode(&req).unwrap();
+    assert!(payload.len() > 5 << 20);
+    let e = get_one::<Plan>(&s, keys::PLAN, Some(payload), t)
+        .await
+        .unwrap()
+        .unwrap_err();
+    assert_eq!(e.code, ErrorCode::BadRequest, "{e}");
+    assert!(e.message.len() <= 250, "{} bytes", e.message.len());
+    assert!(
+        e.message
+            .starts_with("frame_id is 5242880 bytes long, at most 128"),
+        "{e}"
+    );
+
+    let base =
+        vitastar_proto::PlanRequest::new("office01", start, goal, Planner::Astar).to_params();
+    let long_name = "n".repeat(1 << 20);
+    for (extra, starts) in [
+        (
+            format!("frame={huge}"),
+            "parameter `frame` is 5242880 bytes long",
+        ),
+        (
+            "tolerance=1e308".into(),
+            "parameter `tolerance`: expected metres in 0..=5, got `1e308`",
+        ),
+        (
+            "tolerance=NaN".into(),
+            "parameter `tolerance`: expected metres in 0..=5, got `NaN`",
+        ),
+        (
+            "tolerance=-1".into(),
+            "parameter `tolerance`: expected metres in 0..=5, got `-1`",
+        ),
+        (format!("{long_name}=1"), "unknown parameter `nnnn"),
+    ] {
+        let sel = format!("{}?{base};{extra}", keys::PLAN);
+        let e = get_one::<Plan>(&s, &sel, None, t)
+            .await
+            .unwrap()
+            .unwrap_err();
+        assert_eq!(e.code, ErrorCode::BadRequest, "{e}");
+        assert!(e.message.len() <= 250, "{} bytes", e.message.len());
+        assert!(e.message.starts_with(starts), "{e}");
+    }
+
+    // Still serving: the normal plan, equal to the in-process one.
+    let plan = query_plan(&s, "office01", start, goal, Planner::Astar, t)
+        .await
+        .unwrap()
+        .unwrap();
+    let local = in_process_plan(&pm, start, goal, None).unwrap();
+    assert_eq!(plan.poses.len(), local.poses.len());
+    assert!((plan.length_m - local.length_m).abs() < 1e-9, "{plan:?}");
+    assert!(
+        stack
+            .astar
+            .as_ref()
+            .unwrap()
+            .log()
+            .contains("astar-search serving")
+    );
+}

@@ -128,16 +128,25 @@ impl std::fmt::Display for ErrorCode {
 pub struct ErrorReply {
     pub version: u16,
     pub code: ErrorCode,
-    /// Human-readable, lower-case, no trailing period.
+    /// Human-readable, lower-case, no trailing period; at most
+    /// [`crate::limits::MAX_ERROR_MESSAGE_BYTES`] bytes (plus a length marker) when built with
+    /// [`ErrorReply::new`].
     pub message: String,
 }
 
 impl ErrorReply {
+    /// An error reply; a message longer than [`crate::limits::MAX_ERROR_MESSAGE_BYTES`] is cut
+    /// (at a character boundary, marked with its full length).
     pub fn new(code: ErrorCode, message: impl Into<String>) -> Self {
+        let mut message = message.into();
+        if message.len() > crate::limits::MAX_ERROR_MESSAGE_BYTES {
+            message =
+                crate::limits::cut(&message, crate::limits::MAX_ERROR_MESSAGE_BYTES).into_owned();
+        }
         Self {
             version: PROTOCOL_VERSION,
             code,
-            message: message.into(),
+            message,
         }
     }
 }

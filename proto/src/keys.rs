@@ -49,17 +49,17 @@ pub const MAX_ID_LEN: usize = 64;
 pub enum KeyError {
     #[error("{what} must not be empty")]
     Empty { what: &'static str },
-    #[error("{what} `{id}` is longer than {max} bytes", max = MAX_ID_LEN)]
+    #[error("{what} `{}` is longer than {max} bytes", crate::limits::quote(.id), max = MAX_ID_LEN)]
     TooLong { what: &'static str, id: String },
-    #[error("{what} `{id}` has the character {ch:?}; use only A-Z a-z 0-9 _ - .")]
+    #[error("{what} `{}` has the character {ch:?}; use only A-Z a-z 0-9 _ - .", crate::limits::quote(.id))]
     BadChar {
         what: &'static str,
         id: String,
         ch: char,
     },
-    #[error("key `{0}` is not a vitastar robot key")]
+    #[error("key `{}` is not a vitastar robot key", crate::limits::quote(.0))]
     NotRobotKey(String),
-    #[error("key `{0}` is not a vitastar map key")]
+    #[error("key `{}` is not a vitastar map key", crate::limits::quote(.0))]
     NotMapKey(String),
 }
 

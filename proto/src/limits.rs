@@ -1,26 +1,110 @@
-//! Bounds on what a peer may send, in one place: the services refuse anything beyond them with
-//! a coded error (or drop it with a log, for publications) before doing work on it.
+//! Bounds on what a peer may send, in one place. A request beyond them gets a coded error
+//! (`BAD_REQUEST`, 250) before any work is done on it; a publication beyond them is logged
+//! and dropped. Every error message quotes at most [`MAX_QUOTE_BYTES`] of any input.
+//!
+//! | what | limit | unit |
+//! |---|---|---|
+//! | map, robot, model, service and instance ids | [`MAX_ID_LEN`] = 64 | bytes (one key chunk, see [`crate::keys::validate_id`]) |
+//! | `frame_id` of a request, goal or pose | [`MAX_FRAME_ID_LEN`] = 128 | bytes |
+//! | name of a selector parameter | [`MAX_PARAM_NAME_LEN`] = 32 | bytes |
+//! | goal `tolerance` | [`MAX_TOLERANCE_M`] = 5 | metres |
+//! | obstacle `inflation_radius_m` | [`MAX_INFLATION_RADIUS_M`] = 5 | metres |
+//! | input quoted by an error message | [`MAX_QUOTE_BYTES`] = 128 | bytes |
+//! | message of an [`crate::ErrorReply`] | [`MAX_ERROR_MESSAGE_BYTES`] = 1024 | bytes |
+
+use crate::error::{ErrorCode, ErrorReply};
+use crate::guidance::GridOptionsMsg;
+
+pub use crate::keys::MAX_ID_LEN;
+
+/// Longest `frame_id` accepted, in bytes. ROS frame names (`map`, `odom`, `spot/body`) are far
+/// shorter; the bound keeps a request's frame from inflating the error reply or the plan.
+pub const MAX_FRAME_ID_LEN: usize = 128;
+
+/// Longest selector parameter name, in bytes (the known ones are at most 9). Longer names are
+/// refused as unknown, quoted cut to [`MAX_QUOTE_BYTES`].
+pub const MAX_PARAM_NAME_LEN: usize = 32;
+
+/// Largest goal tolerance, metres: an occupied goal is moved to the nearest free cell within
+/// this radius. 5 m is ten times a legged robot's footprint, and the search for the nearest free
+/// cell stays under a millisecond at 5 cm cells (about 31,000 cells).
+pub const MAX_TOLERANCE_M: f64 = 5.0;
+
+/// Largest obstacle inflation radius, metres (the robot's footprint radius: Spot's is about
+/// 0.55 m). Inflation costs time in proportion to the radius squared per obstacle cell.
+pub const MAX_INFLATION_RADIUS_M: f64 = 5.0;
 
 /// Most bytes of any input an error message or a log line quotes: a longer input is cut at a
-/// character boundary and marked with its full length, so a 1 MB field gives a short error.
-pub const MAX_QUOTE_BYTES: usize = 200;
+/// character boundary and marked with its full length, so a 1 MB field gives an error message
+/// of about 250 bytes at most.
+pub const MAX_QUOTE_BYTES: usize = 128;
+
+/// Longest message an [`ErrorReply`] carries, in bytes; [`ErrorReply::new`] cuts longer ones
+/// (a decoder's message can echo a field of the payload).
+pub const MAX_ERROR_MESSAGE_BYTES: usize = 1024;
 
 /// `s` as an error message quotes it: unchanged up to [`MAX_QUOTE_BYTES`], else its first
 /// characters (at most that many bytes) followed by `… (N bytes)`.
 pub fn quote(s: &str) -> std::borrow::Cow<'_, str> {
-    if s.len() <= MAX_QUOTE_BYTES {
+    cut(s, MAX_QUOTE_BYTES)
+}
+
+/// `s` cut at a character boundary to at most `max` bytes, marked with its full length.
+pub(crate) fn cut(s: &str, max: usize) -> std::borrow::Cow<'_, str> {
+    if s.len() <= max {
         return s.into();
     }
-    let mut end = MAX_QUOTE_BYTES;
+    let mut end = max;
     while !s.is_char_boundary(end) {
         end -= 1;
     }
     format!("{}… ({} bytes)", &s[..end], s.len()).into()
 }
 
+fn bad(message: String) -> ErrorReply {
+    ErrorReply::new(ErrorCode::BadRequest, message)
+}
+
+/// Checks a `frame_id` (`what` names the field in the error): at most [`MAX_FRAME_ID_LEN`]
+/// bytes.
+pub fn check_frame_id(what: &str, frame: &str) -> Result<(), ErrorReply> {
+    if frame.len() > MAX_FRAME_ID_LEN {
+        return Err(bad(format!(
+            "{what} is {} bytes long, at most {MAX_FRAME_ID_LEN} are accepted: `{}`",
+            frame.len(),
+            quote(frame)
+        )));
+    }
+    Ok(())
+}
+
+/// True for a goal tolerance that is accepted: finite, in metres, in `0..=MAX_TOLERANCE_M`.
+pub fn tolerance_ok(t: f64) -> bool {
+    t.is_finite() && (0.0..=MAX_TOLERANCE_M).contains(&t)
+}
+
+/// Checks grid options received from a peer (or given on a command line): a threshold in
+/// `0..=100` percent and an inflation radius in `0..=MAX_INFLATION_RADIUS_M` metres.
+pub fn check_grid_options(g: &GridOptionsMsg) -> Result<(), ErrorReply> {
+    if !(g.threshold.is_finite() && (0.0..=100.0).contains(&g.threshold)) {
+        return Err(bad(format!(
+            "grid threshold must be a percentage in 0..=100, got {}",
+            g.threshold
+        )));
+    }
+    let r = g.inflation_radius_m;
+    if !(r.is_finite() && (0.0..=MAX_INFLATION_RADIUS_M).contains(&r)) {
+        return Err(bad(format!(
+            "inflation radius must be metres in 0..={MAX_INFLATION_RADIUS_M}, got {r}"
+        )));
+    }
+    Ok(())
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::{ParamError, PlanRequest, Planner, PoseSpec};
 
     #[test]
     fn quotes_are_cut_at_a_character_boundary() {
@@ -30,5 +114,133 @@ mod tests {
         assert!(q.len() <= MAX_QUOTE_BYTES + 32, "{}", q.len());
         assert!(q.ends_with("… (2000000 bytes)"), "{q}");
         assert!(q.starts_with("éé"));
+    }
+
+    fn request() -> PlanRequest {
+        PlanRequest::new(
+            "office01",
+            PoseSpec::new(1.0, 1.0, None),
+            PoseSpec::new(2.0, 2.0, Some(0.0)),
+            Planner::Astar,
+        )
+    }
+
+    const BASE: &str = "map=office01;start=1,1;goal=2,2,0";
+
+    #[test]
+    fn a_5_mb_frame_id_gets_a_short_coded_error() {
+        let frame = "f".repeat(5 << 20);
+        let mut req = request();
+        req.frame_id = Some(frame.clone());
+        let e = req.validate().unwrap_err();
+        assert_eq!(e.code, ErrorCode::BadRequest);
+        assert!(e.message.len() <= 250, "{} bytes", e.message.len());
+        assert!(
+            e.message.starts_with("frame_id is 5242880 bytes long"),
+            "{e}"
+        );
+
+        let e = ErrorReply::from(
+            PlanRequest::from_params(&format!("{BASE};frame={frame}")).unwrap_err(),
+        );
+        assert_eq!(e.code, ErrorCode::BadRequest);
+        assert!(
+            e.message.len() <= 250,
+            "{} bytes: {}",
+            e.message.len(),
+            quote(&e.message)
+        );
+        assert!(e.message.contains("5242880 bytes"), "{e}");
+
+        // The longest accepted frame goes through.
+        req.frame_id = Some("f".repeat(MAX_FRAME_ID_LEN));
+        req.validate().unwrap();
+    }
+
+    #[test]
+    fn tolerances_out_of_bounds_are_coded_errors() {
+        for t in ["1e308", "NaN", "-1", "inf", "5.0001"] {
+            let e = ErrorReply::from(
+                PlanRequest::from_params(&format!("{BASE};tolerance={t}")).unwrap_err(),
+            );
+            assert_eq!(e.code, ErrorCode::BadRequest, "{t}: {e}");
+            assert_eq!(
+                e.message,
+                format!("parameter `tolerance`: expected metres in 0..=5, got `{t}`")
+            );
+        }
+        for t in [1e308, f64::NAN, -1.0, f64::INFINITY] {
+            let mut req = request();
+            req.tolerance_m = Some(t);
+            let e = req.validate().unwrap_err();
+            assert_eq!(e.code, ErrorCode::BadRequest, "{t}: {e}");
+            assert!(e.message.starts_with("parameter `tolerance`"), "{e}");
+        }
+        let ok = PlanRequest::from_params(&format!("{BASE};tolerance=5")).unwrap();
+        assert_eq!(ok.tolerance_m, Some(MAX_TOLERANCE_M));
+        ok.validate().unwrap();
+    }
+
+    #[test]
+    fn inflation_radius_is_bounded() {
+        let g = |r| GridOptionsMsg {
+            threshold: 65.0,
+            allow_unknown: false,
+            inflation_radius_m: r,
+        };
+        for r in [1e308, f64::NAN, -0.1, 5.01] {
+            let e = check_grid_options(&g(r)).unwrap_err();
+            assert_eq!(e.code, ErrorCode::BadRequest);
+            assert!(
+                e.message
+                    .starts_with("inflation radius must be metres in 0..=5"),
+                "{e}"
+            );
+        }
+        check_grid_options(&g(0.0)).unwrap();
+        check_grid_options(&g(MAX_INFLATION_RADIUS_M)).unwrap();
+        let mut t = g(0.0);
+        t.threshold = f64::NAN;
+        assert_eq!(
+            check_grid_options(&t).unwrap_err().code,
+            ErrorCode::BadRequest
+        );
+    }
+
+    #[test]
+    fn parameter_errors_quote_at_most_200_bytes_of_their_input() {
+        let huge = "x".repeat(1 << 20);
+        for params in [
+            format!("map=office01;start={huge};goal=2,2"),
+            format!("{BASE};planner={huge}"),
+            format!("{BASE};tolerance={huge}"),
+            format!("{BASE};{huge}=1"),
+            format!("map={huge};start=1,1;goal=2,2"),
+            format!("{BASE};{huge}=1;{huge}=1"),
+        ] {
+            let e: ParamError = PlanRequest::from_params(&params).unwrap_err();
+            let msg = e.to_string();
+            assert!(msg.len() <= 250, "{} bytes: {}", msg.len(), quote(&msg));
+            assert!(msg.contains("(1048576 bytes)"), "{msg}");
+        }
+        let mut req = request();
+        req.map_id = huge.clone();
+        let e = req.validate().unwrap_err();
+        assert!(e.message.len() <= 250, "{}", e.message.len());
+    }
+
+    #[test]
+    fn error_reply_messages_are_bounded() {
+        let e = ErrorReply::new(ErrorCode::MalformedPayload, "y".repeat(1 << 20));
+        assert!(
+            e.message.len() <= MAX_ERROR_MESSAGE_BYTES + 32,
+            "{}",
+            e.message.len()
+        );
+        assert!(e.message.ends_with("(1048576 bytes)"));
+        assert_eq!(
+            ErrorReply::new(ErrorCode::Unknown, "short").message,
+            "short"
+        );
     }
 }

@@ -5,6 +5,7 @@ use serde::{Deserialize, Serialize};
 use crate::PROTOCOL_VERSION;
 use crate::codec::Message;
 use crate::error::{ErrorCode, ErrorReply};
+use crate::limits::quote;
 
 /// A planar pose in the map frame: metres and radians (counter-clockwise from +x).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
@@ -124,7 +125,7 @@ impl std::str::FromStr for Planner {
         Planner::ALL
             .into_iter()
             .find(|p| p.as_str() == s)
-            .ok_or_else(|| ParamError::BadPlanner(s.into()))
+            .ok_or_else(|| ParamError::BadPlanner(quote(s).into_owned()))
     }
 }
 
@@ -133,18 +134,25 @@ impl std::str::FromStr for Planner {
 pub enum ParamError {
     #[error("missing parameter `{0}`")]
     Missing(&'static str),
-    #[error("parameter `{name}`: expected x,y or x,y,yaw (metres, radians), got `{value}`")]
+    #[error("parameter `{name}`: expected x,y or x,y,yaw (metres, radians), got `{}`", quote(.value))]
     BadPose { name: &'static str, value: String },
     #[error("unknown planner `{0}`: expected vit, cnn, astar or dijkstra")]
     BadPlanner(String),
-    #[error("parameter `tolerance`: expected metres >= 0, got `{0}`")]
+    #[error("parameter `tolerance`: expected metres in 0..={}, got `{}`", crate::limits::MAX_TOLERANCE_M, quote(.0))]
     BadTolerance(String),
-    #[error("unknown parameter `{0}` (known: map, start, goal, planner, tolerance, frame)")]
+    #[error("unknown parameter `{}` (known: map, start, goal, planner, tolerance, frame)", quote(.0))]
     Unknown(String),
-    #[error("parameter `{0}` given twice")]
+    #[error("parameter `{}` given twice", quote(.0))]
     Duplicate(String),
     #[error("parameter `map`: {0}")]
     BadMapId(String),
+    /// A value longer than its limit in [`crate::limits`].
+    #[error("parameter `{name}` is {len} bytes long, at most {max} are accepted")]
+    TooLong {
+        name: &'static str,
+        len: usize,
+        max: usize,
+    },
 }
 
 impl ParamError {
@@ -172,9 +180,10 @@ pub struct PlanRequest {
     pub goal: PoseSpec,
     pub planner: Planner,
     /// Goal tolerance in metres: an occupied goal is moved to the nearest free cell within it.
-    /// `None`: the service's default.
+    /// `None`: the service's default. At most [`crate::limits::MAX_TOLERANCE_M`].
     pub tolerance_m: Option<f64>,
-    /// Frame of start and goal; `None` means the map's frame.
+    /// Frame of start and goal; `None` means the map's frame. At most
+    /// [`crate::limits::MAX_FRAME_ID_LEN`] bytes.
     pub frame_id: Option<String>,
 }
 
@@ -253,10 +262,17 @@ impl PlanRequest {
                 "planner" => set(&mut planner, k, v.parse::<Planner>()?)?,
                 "tolerance" => {
                     let t: f64 = v.parse().map_err(|_| ParamError::BadTolerance(v.into()))?;
-                    if !(t.is_finite() && t >= 0.0) {
+                    if !crate::limits::tolerance_ok(t) {
                         return Err(ParamError::BadTolerance(v.into()));
                     }
                     set(&mut tol, k, t)?
+                }
+                "frame" if v.len() > crate::limits::MAX_FRAME_ID_LEN => {
+                    return Err(ParamError::TooLong {
+                        name: "frame",
+                        len: v.len(),
+                        max: crate::limits::MAX_FRAME_ID_LEN,
+                    });
                 }
                 "frame" => set(&mut frame, k, v.to_string())?,
                 other => return Err(ParamError::Unknown(other.into())),
@@ -310,9 +326,12 @@ impl PlanRequest {
             }
         }
         if let Some(t) = self.tolerance_m
-            && !(t.is_finite() && t >= 0.0)
+            && !crate::limits::tolerance_ok(t)
         {
             return Err(ParamError::BadTolerance(t.to_string()).into());
+        }
+        if let Some(f) = &self.frame_id {
+            crate::limits::check_frame_id("frame_id", f)?;
         }
         Ok(())
     }

@@ -105,6 +105,15 @@ pub async fn serve(
 ) -> anyhow::Result<()> {
     let zerr = vitastar_svc::zerr;
     args.search.validate()?;
+    // The same bounds as a request's (proto::limits).
+    if !vitastar_proto::limits::tolerance_ok(args.search.tolerance) {
+        anyhow::bail!(
+            "--tolerance must be metres in 0..={}",
+            vitastar_proto::limits::MAX_TOLERANCE_M
+        );
+    }
+    vitastar_proto::limits::check_grid_options(&args.search.grid.options().into())
+        .map_err(|e| anyhow::anyhow!("{}", e.message))?;
     let state = Arc::new(State {
         session: session.clone(),
         grid: args.search.grid.options(),
