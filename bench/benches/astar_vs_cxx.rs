@@ -2,7 +2,10 @@
 //! with the system compiler), on the same maps and start/goal pairs, in the same run.
 //!
 //! Prints per map: mean expansions, mean and median per-query time of both, the speed-up (C++
-//! time / ours), expansions per second, and checks that every cost is identical.
+//! time / ours), expansions per second, and checks that every cost is identical. A second table
+//! sets jump point search (`Mode::Jps`) against our A* on the same pairs: per-query wall time,
+//! jump points, scanned cells, the one-off bit-line preparation and its memory, the speed-up,
+//! and checks that every JPS path has A*'s length (the same straight and diagonal step counts).
 //!
 //! `cargo bench -p vitastar-bench --bench astar_vs_cxx [-- OPTIONS]` with options
 //! `--maps a.yaml,b.yaml` (default: the five bundled MRPB maps), `--pairs N` (25), `--seed S` (0),
@@ -12,8 +15,10 @@
 use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
+use std::time::Instant;
 
 use vitastar_bench::stats::{geometric_mean, mean, median};
+use vitastar_core::geometry::path_steps;
 use vitastar_core::search::{Mode, NoObserver, SearchParams, Searcher};
 use vitastar_core::{GridOptions, PlanningMap, mapio, query_pairs};
 
@@ -144,6 +149,7 @@ fn main() -> Result<()> {
         "costs"
     );
     let mut speedups = Vec::new();
+    let mut jps_rows = Vec::new();
     for map_path in &maps {
         let occ = mapio::load_map_yaml(map_path)?;
         let map = PlanningMap::from_occupancy(&occ, &GridOptions::default())?;
@@ -237,11 +243,120 @@ fn main() -> Result<()> {
             if costs_equal { "same" } else { "DIFFER" }
         );
         ensure!(costs_equal, "costs differ on {}", map_path.display());
+        jps_rows.push((name, jps_vs_astar(grid, &pairs, args.repeats)?));
     }
     println!(
         "geometric-mean speed-up over the C++ baseline: {:.2}x",
         geometric_mean(&speedups)
     );
+    println!();
+    println!(
+        "JPS against our A*, wall time of the whole query call (checks, search, path), median of {} runs per query; prep: the first JPS query's bit lines, once per map",
+        args.repeats
+    );
+    println!(
+        "{:<10} {:>10} {:>10} {:>10} {:>10} {:>10} {:>9} {:>9} {:>8} {:>6}",
+        "map",
+        "A* mean",
+        "JPS mean",
+        "JPS med",
+        "jump pts",
+        "scanned",
+        "prep ms",
+        "lines KB",
+        "speedup",
+        "costs"
+    );
+    let mut jps_speedups = Vec::new();
+    for (name, r) in &jps_rows {
+        jps_speedups.push(r.speedup());
+        println!(
+            "{:<10} {:>7.3} ms {:>7.3} ms {:>7.3} ms {:>10.0} {:>10.0} {:>9.3} {:>9.1} {:>7.2}x {:>6}",
+            name,
+            mean(&r.astar_us) / 1e3,
+            mean(&r.jps_us) / 1e3,
+            median(&r.jps_us) / 1e3,
+            mean(&r.jump_points),
+            mean(&r.scanned),
+            r.prep_us / 1e3,
+            r.lines_bytes as f64 / 1024.0,
+            r.speedup(),
+            "same"
+        );
+    }
+    println!(
+        "geometric-mean speed-up of JPS over our A*: {:.2}x",
+        geometric_mean(&jps_speedups)
+    );
     let _ = std::fs::remove_dir_all(&dir);
     Ok(())
+}
+
+/// JPS and A* on the same pairs, per-query medians of wall times.
+struct JpsRow {
+    astar_us: Vec<f64>,
+    jps_us: Vec<f64>,
+    jump_points: Vec<f64>,
+    scanned: Vec<f64>,
+    prep_us: f64,
+    lines_bytes: usize,
+}
+
+impl JpsRow {
+    fn speedup(&self) -> f64 {
+        mean(&self.astar_us) / mean(&self.jps_us)
+    }
+}
+
+/// Times A* and JPS query by query (alternating, one searcher each, wall time around the call)
+/// and checks that JPS's paths have A*'s straight and diagonal step counts.
+fn jps_vs_astar(
+    grid: &vitastar_core::Grid,
+    pairs: &[query_pairs::Pair],
+    repeats: usize,
+) -> Result<JpsRow> {
+    let p = SearchParams::default();
+    let mut astar = Searcher::new(grid);
+    let mut jps = Searcher::new(grid);
+    // The bit lines are built by the first JPS query of a searcher: time that on its own.
+    let t0 = Instant::now();
+    jps.search(
+        pairs[0].start,
+        pairs[0].start,
+        Mode::Jps,
+        &p,
+        &mut NoObserver,
+    )?;
+    let prep_us = t0.elapsed().as_secs_f64() * 1e6;
+    let (mut a_t, mut j_t) = (vec![Vec::new(); pairs.len()], vec![Vec::new(); pairs.len()]);
+    let (mut jump_points, mut scanned) = (Vec::new(), Vec::new());
+    for rep in 0..repeats {
+        for (i, q) in pairs.iter().enumerate() {
+            let t = Instant::now();
+            let a = astar.search(q.start, q.goal, Mode::AStar, &p, &mut NoObserver)?;
+            a_t[i].push(t.elapsed().as_secs_f64() * 1e6);
+            let t = Instant::now();
+            let j = jps.search(q.start, q.goal, Mode::Jps, &p, &mut NoObserver)?;
+            j_t[i].push(t.elapsed().as_secs_f64() * 1e6);
+            ensure!(
+                path_steps(grid.width, &j.path) == path_steps(grid.width, &a.path),
+                "pair {i}: JPS length {} differs from A*'s {}",
+                j.cost,
+                a.cost
+            );
+            if rep == 0 {
+                jump_points.push(j.expansions as f64);
+                scanned.push(j.scanned as f64);
+            }
+        }
+    }
+    Ok(JpsRow {
+        astar_us: a_t.iter().map(|t| median(t)).collect(),
+        jps_us: j_t.iter().map(|t| median(t)).collect(),
+        jump_points,
+        scanned,
+        prep_us,
+        // One bit a padded cell, once by rows and once by columns.
+        lines_bytes: 2 * ((grid.width as usize + 2) * (grid.height as usize + 2)).div_ceil(8),
+    })
 }
