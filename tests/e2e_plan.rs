@@ -36,7 +36,7 @@ fn assert_same(map: &str, over: &vitastar_proto::Plan, local: &vitastar_core::pl
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
-async fn astar_plans_over_zenoh_equal_in_process_plans_on_the_five_mrpb_maps() {
+async fn exact_plans_over_zenoh_equal_in_process_plans_on_the_five_mrpb_maps() {
     let (stack, s) = Stack::with_client(StackOptions {
         maps: MRPB_MAPS.iter().map(|s| s.to_string()).collect(),
         ..Default::default()
@@ -65,6 +65,31 @@ async fn astar_plans_over_zenoh_equal_in_process_plans_on_the_five_mrpb_maps() {
             assert_eq!(over.alpha, None, "{map}: A* runs no guided search");
             assert!(over.poses.len() > 10, "{map}: trivial path");
             assert_eq!(over.timings.guidance_ms, 0.0);
+            // Jump point search over Zenoh: A*'s optimal length from far fewer expansions.
+            let jps = query_plan(&s, map, start, goal, Planner::Jps, Duration::from_secs(20))
+                .await
+                .unwrap();
+            let Got::Ok(jps) = jps else {
+                panic!("{map} pair {i}: {jps:?}\n{}", stack.logs());
+            };
+            assert_eq!(jps.planner, Planner::Jps);
+            assert!(
+                (jps.cost - local.cost).abs() < 1e-9,
+                "{map}: JPS {} vs A* {}",
+                jps.cost,
+                local.cost
+            );
+            assert!(
+                jps.expansions < over.expansions,
+                "{map}: {} jump points",
+                jps.expansions
+            );
+            // Equally short paths may leave the start in another direction: compare positions.
+            let ends = |p: &vitastar_proto::Plan| {
+                let (a, b) = (p.poses[0], p.poses[p.poses.len() - 1]);
+                [(a.x, a.y), (b.x, b.y)]
+            };
+            assert_eq!(ends(&jps), ends(&over), "{map}: JPS path ends");
         }
     }
 }

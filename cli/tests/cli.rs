@@ -100,6 +100,28 @@ fn cells_flag_takes_image_pixels() {
 }
 
 #[test]
+fn jps_plans_as_short_as_astar_over_jump_points() {
+    let query = [&OFFICE01_CELLS[..], &["136,166"]].concat();
+    let out = succeeded(plan_json("office01", &query, &["--planner", "astar,jps"]));
+    let lines = json_lines(&out);
+    let (a, j) = (&lines[0], &lines[1]);
+    assert_eq!(
+        (a["planner"].as_str(), j["planner"].as_str()),
+        (Some("astar"), Some("jps"))
+    );
+    assert!((a["cost"].as_f64().unwrap() - j["cost"].as_f64().unwrap()).abs() < 1e-9);
+    assert_eq!(j["path_cells"][0], serde_json::json!([27, 264]));
+    assert_eq!(j["goal_cell"], serde_json::json!([136, 166]));
+    let (ae, je) = (
+        a["expansions"].as_u64().unwrap(),
+        j["expansions"].as_u64().unwrap(),
+    );
+    assert!(je * 10 < ae, "JPS expanded {je} jump points, A* {ae} cells");
+    assert!(j["scanned"].as_u64().unwrap() > je);
+    assert_eq!(a["scanned"], 0);
+}
+
+#[test]
 fn blocked_and_off_map_queries_exit_with_code_3() {
     // Image pixel (33, 27) of office01 is a wall pixel (value 0).
     let out = run(&["plan", "--cells", "--start", "27,264", "--goal", "33,27"]);
