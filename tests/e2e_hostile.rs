@@ -251,7 +251,7 @@ async fn forged_plans_are_not_followed() {
 }
 
 /// Oversized and out-of-range plan requests get small coded errors, and astar-search goes on
-/// answering: a 5 MB `frame_id` in a payload (and in a selector), `tolerance=1e308`, NaN and
+/// answering: a 5 MB `frame_id` in a payload (refused by its size) and in a selector, `tolerance=1e308`, NaN and
 /// negative tolerances, a 1 MB unknown parameter name.
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn oversized_and_out_of_range_requests_get_small_coded_errors() {
@@ -265,16 +265,19 @@ async fn oversized_and_out_of_range_requests_get_small_coded_errors() {
     req.frame_id = Some(huge.clone());
     let payload = vitastar_proto::encode(&req).unwrap();
     assert!(payload.len() > 5 << 20);
-    let e = get_one::<Plan>(&s, keys::PLAN, Some(payload), t)
+    let e = get_one::<Plan>(&s, keys::PLAN, Some(payload.clone()), t)
         .await
         .unwrap()
         .unwrap_err();
     assert_eq!(e.code, ErrorCode::BadRequest, "{e}");
     assert!(e.message.len() <= 250, "{} bytes", e.message.len());
-    assert!(
-        e.message
-            .starts_with("frame_id is 5242880 bytes long, at most 128"),
-        "{e}"
+    // Refused by its size, before it is decoded.
+    assert_eq!(
+        e.message,
+        format!(
+            "a PlanRequest payload is {} bytes, at most 65536 are accepted",
+            payload.len()
+        )
     );
 
     let base =
@@ -324,5 +327,83 @@ async fn oversized_and_out_of_range_requests_get_small_coded_errors() {
             .unwrap()
             .log()
             .contains("astar-search serving")
+    );
+}
+
+/// Puts larger than their message type's payload limit are dropped, with a log, before they
+/// are decoded, and the service keeps serving: a well-formed 1 MB pose of robot `big` is not
+/// taken as its pose (its goal with no start fails with TF_ERROR), a 1 MB goal is not planned.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn oversized_puts_are_dropped_and_the_service_keeps_serving() {
+    let (stack, s) = Stack::with_client(StackOptions::default()).await;
+    let attacker = stack.client().await.unwrap();
+    let (_, pm) = load_mrpb("office01").unwrap();
+    let (start, goal) = world_pairs(&pm, 1, 3)[0];
+    let plans = Inbox::<RobotPlan>::subscribe(&s, &keys::robot_plan("big").unwrap()).await;
+
+    let big_frame = "m".repeat(1 << 20);
+    let pose = RobotPose::new(
+        "big",
+        big_frame.clone(),
+        1,
+        PoseMsg::new(start.x, start.y, 0.0),
+    );
+    let bytes = vitastar_proto::encode(&pose).unwrap();
+    assert!(bytes.len() > 1 << 20);
+    publish(&attacker, &keys::robot_pose("big").unwrap(), &pose).await;
+    let mut huge_goal = RobotGoal::new("big", 1, "office01", goal, Planner::Astar);
+    huge_goal.start = Some(start);
+    huge_goal.frame_id = big_frame;
+    publish(&attacker, &keys::robot_goal("big").unwrap(), &huge_goal).await;
+
+    let astar = stack.astar.as_ref().unwrap();
+    let dropped = |what: &str, len: usize| {
+        format!("dropped: a {what} payload is {len} bytes, at most 65536 are accepted")
+    };
+    let pose_line = dropped("RobotPose", bytes.len());
+    let goal_line = dropped(
+        "RobotGoal",
+        vitastar_proto::encode(&huge_goal).unwrap().len(),
+    );
+    let logged = wait_until(Duration::from_secs(10), || {
+        let log = astar.log();
+        log.contains(&pose_line) && log.contains(&goal_line)
+    });
+    assert!(
+        logged,
+        "no `{pose_line}` / `{goal_line}` in\n{}",
+        astar.log()
+    );
+
+    // The dropped pose is not robot big's pose; the dropped goal got no plan.
+    let g = RobotGoal::new("big", 2, "office01", goal, Planner::Astar);
+    publish(&s, &keys::robot_goal("big").unwrap(), &g).await;
+    let answer = wait_for(&plans, Duration::from_secs(20), |p| {
+        (p.goal_id == 2).then(|| p.clone())
+    })
+    .await
+    .unwrap_or_else(|| panic!("no answer to goal 2\n{}", stack.logs()));
+    let err = answer.error.expect("goal 2 fails: no pose of big known");
+    assert_eq!(err.code, ErrorCode::TfError, "{err}");
+    assert!(
+        plans.all().iter().all(|p| p.goal_id != 1),
+        "the 1 MB goal was planned"
+    );
+
+    // Still serving.
+    let plan = query_plan(
+        &s,
+        "office01",
+        start,
+        goal,
+        Planner::Astar,
+        Duration::from_secs(20),
+    )
+    .await
+    .unwrap()
+    .unwrap();
+    assert_eq!(
+        plan.start_cell,
+        pm.info.world_to_cell(start.x, start.y).unwrap().into()
     );
 }

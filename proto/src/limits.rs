@@ -11,6 +11,8 @@
 //! | obstacle `inflation_radius_m` | [`MAX_INFLATION_RADIUS_M`] = 5 | metres |
 //! | input quoted by an error message | [`MAX_QUOTE_BYTES`] = 128 | bytes |
 //! | message of an [`crate::ErrorReply`] | [`MAX_ERROR_MESSAGE_BYTES`] = 1024 | bytes |
+//! | payload of each message type | [`max_payload_bytes`] (64 KiB to 128 MiB + 64 KiB) | bytes |
+//! | Zenoh message (`transport/link/rx/max_message_size`) | [`ZENOH_MAX_MESSAGE_SIZE`] = 134,348,800 | bytes |
 
 use crate::error::{ErrorCode, ErrorReply};
 use crate::guidance::GridOptionsMsg;
@@ -42,6 +44,70 @@ pub const MAX_QUOTE_BYTES: usize = 128;
 /// Longest message an [`ErrorReply`] carries, in bytes; [`ErrorReply::new`] cuts longer ones
 /// (a decoder's message can echo a field of the payload).
 pub const MAX_ERROR_MESSAGE_BYTES: usize = 1024;
+
+/// Cells of the largest map accepted anywhere (`vitastar_core::geometry::MAX_CELLS`, 2^26).
+pub const MAX_MAP_CELLS: usize = vitastar_core::geometry::MAX_CELLS as usize;
+
+/// Room for a message's fields around its bulk data (ids, info, msgpack headers), bytes.
+pub const HEADER_BYTES: usize = 64 << 10;
+
+/// Largest payload of a message without bulk data (poses, goals, statuses, plan and guidance
+/// requests, errors, map announcements and acks), bytes: 64 KiB.
+pub const MAX_SMALL_PAYLOAD_BYTES: usize = 64 << 10;
+
+/// Largest [`crate::MapMsg`] payload, bytes: one byte a cell as msgpack `bin`, for
+/// [`MAX_MAP_CELLS`] cells, plus [`HEADER_BYTES`] (64 MiB + 64 KiB).
+pub const MAX_MAP_PAYLOAD_BYTES: usize = MAX_MAP_CELLS + HEADER_BYTES;
+
+/// Largest [`crate::GuidanceReply`] payload, bytes: two bytes a cell for [`MAX_MAP_CELLS`]
+/// cells, plus [`HEADER_BYTES`] (128 MiB + 64 KiB). The largest legal message of the protocol.
+pub const MAX_GUIDANCE_PAYLOAD_BYTES: usize = 2 * MAX_MAP_CELLS + HEADER_BYTES;
+
+/// Largest [`crate::Plan`] or [`crate::RobotPlan`] payload, bytes: 64 MiB, about two million
+/// poses of 34 bytes.
+pub const MAX_PLAN_PAYLOAD_BYTES: usize = 64 << 20;
+
+/// Largest [`crate::MapList`] payload, bytes: 4 MiB.
+pub const MAX_MAP_LIST_PAYLOAD_BYTES: usize = 4 << 20;
+
+/// The `transport/link/rx/max_message_size` of every Zenoh configuration in `deploy/zenoh/`,
+/// bytes: the largest legal message ([`MAX_GUIDANCE_PAYLOAD_BYTES`]) and 64 KiB for Zenoh's
+/// own headers and an attachment. Zenoh drops a larger message before reassembling it (its
+/// default is 1 GiB).
+pub const ZENOH_MAX_MESSAGE_SIZE: usize = MAX_GUIDANCE_PAYLOAD_BYTES + (64 << 10);
+
+/// The largest payload accepted for the message type named `message` ([`crate::Message::NAME`]),
+/// bytes; checked before the payload is copied or decoded. Unknown names get the small limit.
+///
+/// | message | limit |
+/// |---|---|
+/// | `MapMsg` | [`MAX_MAP_PAYLOAD_BYTES`] (64 MiB + 64 KiB) |
+/// | `GuidanceReply` | [`MAX_GUIDANCE_PAYLOAD_BYTES`] (128 MiB + 64 KiB) |
+/// | `Plan`, `RobotPlan` | [`MAX_PLAN_PAYLOAD_BYTES`] (64 MiB) |
+/// | `MapList` | [`MAX_MAP_LIST_PAYLOAD_BYTES`] (4 MiB) |
+/// | every other message | [`MAX_SMALL_PAYLOAD_BYTES`] (64 KiB) |
+pub fn max_payload_bytes(message: &str) -> usize {
+    match message {
+        "MapMsg" => MAX_MAP_PAYLOAD_BYTES,
+        "GuidanceReply" => MAX_GUIDANCE_PAYLOAD_BYTES,
+        "Plan" | "RobotPlan" => MAX_PLAN_PAYLOAD_BYTES,
+        "MapList" => MAX_MAP_LIST_PAYLOAD_BYTES,
+        _ => MAX_SMALL_PAYLOAD_BYTES,
+    }
+}
+
+/// Checks that a payload of `len` bytes is within [`max_payload_bytes`] for `T`: an error
+/// `BAD_REQUEST` that says so otherwise.
+pub fn check_payload_len<T: crate::Message>(len: usize) -> Result<(), ErrorReply> {
+    let max = max_payload_bytes(T::NAME);
+    if len > max {
+        return Err(bad(format!(
+            "a {} payload is {len} bytes, at most {max} are accepted",
+            T::NAME
+        )));
+    }
+    Ok(())
+}
 
 /// `s` as an error message quotes it: unchanged up to [`MAX_QUOTE_BYTES`], else its first
 /// characters (at most that many bytes) followed by `… (N bytes)`.
@@ -227,6 +293,47 @@ mod tests {
         req.map_id = huge.clone();
         let e = req.validate().unwrap_err();
         assert!(e.message.len() <= 250, "{}", e.message.len());
+    }
+
+    #[test]
+    fn payload_limits_fit_the_largest_legal_messages() {
+        use crate::{GuidanceReply, MapMsg, Message, PlanStatus, RobotPose};
+        assert_eq!(MAX_MAP_PAYLOAD_BYTES, 67_174_400);
+        assert_eq!(MAX_GUIDANCE_PAYLOAD_BYTES, 134_283_264);
+        assert_eq!(max_payload_bytes(MapMsg::NAME), MAX_MAP_PAYLOAD_BYTES);
+        assert_eq!(
+            max_payload_bytes(GuidanceReply::NAME),
+            MAX_GUIDANCE_PAYLOAD_BYTES
+        );
+        assert_eq!(max_payload_bytes(RobotPose::NAME), 65_536);
+        check_payload_len::<PlanStatus>(65_536).unwrap();
+        let e = check_payload_len::<PlanStatus>(65_537).unwrap_err();
+        assert_eq!(e.code, ErrorCode::BadRequest);
+        assert_eq!(
+            e.message,
+            "a PlanStatus payload is 65537 bytes, at most 65536 are accepted"
+        );
+        // Every Zenoh configuration of the deployment lowers the message size to the bound.
+        for (name, text) in [
+            ("router", include_str!("../../deploy/zenoh/router.json5")),
+            (
+                "router-acl",
+                include_str!("../../deploy/zenoh/router-acl.json5"),
+            ),
+            (
+                "router-tls",
+                include_str!("../../deploy/zenoh/router-tls.json5"),
+            ),
+            ("client", include_str!("../../deploy/zenoh/client.json5")),
+            (
+                "client-tls",
+                include_str!("../../deploy/zenoh/client-tls.json5"),
+            ),
+            ("peer", include_str!("../../deploy/zenoh/peer.json5")),
+        ] {
+            let line = format!("max_message_size: {ZENOH_MAX_MESSAGE_SIZE}");
+            assert!(text.contains(&line), "{name}.json5 lacks `{line}`");
+        }
     }
 
     #[test]

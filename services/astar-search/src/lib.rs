@@ -171,14 +171,15 @@ pub async fn serve(
 }
 
 async fn answer(state: &State, q: Query) {
-    let req = match reply::payload(&q) {
-        Some(p) if !p.is_empty() => decode::<PlanRequest>(&p)
+    let req = match reply::payload_of::<PlanRequest>(&q) {
+        Err(e) => Err(e),
+        Ok(Some(p)) if !p.is_empty() => decode::<PlanRequest>(&p)
             .map_err(ErrorReply::from)
             .and_then(|r| {
                 r.validate()?;
                 Ok(r)
             }),
-        _ => PlanRequest::from_params(q.parameters().as_str()).map_err(ErrorReply::from),
+        Ok(_) => PlanRequest::from_params(q.parameters().as_str()).map_err(ErrorReply::from),
     };
     let result = match req {
         Ok(req) => plan(state, &req).await,

@@ -23,10 +23,10 @@ use std::time::{Duration, Instant};
 
 use tracing::{info, warn};
 use vitastar_proto::{
-    PlanState, PlanStatus, Planner, PoseMsg, PoseSpec, RobotGoal, RobotPlan, RobotPose, decode,
-    keys,
+    PlanState, PlanStatus, Planner, PoseMsg, PoseSpec, RobotGoal, RobotPlan, RobotPose, keys,
 };
 use vitastar_svc::reply;
+use vitastar_svc::subscribe::decode_sample;
 use vitastar_svc::zenoh::Session;
 
 /// Built-in robot profiles: nominal walking speed in m/s.
@@ -441,14 +441,14 @@ pub async fn serve(
             }
             s = plans.recv_async() => {
                 let Ok(s) = s else { break };
-                match decode::<RobotPlan>(&s.payload().to_bytes()) {
+                match decode_sample::<RobotPlan>(&s) {
                     Ok(p) => robot.on_plan(p).await,
                     Err(e) => warn!("bad robot plan: {e}"),
                 }
             }
             s = goals.recv_async() => {
                 let Ok(s) = s else { break };
-                match decode::<RobotGoal>(&s.payload().to_bytes()) {
+                match decode_sample::<RobotGoal>(&s) {
                     Ok(g) if g.robot_id == robot.args.robot_id => robot.adopt(g).await,
                     Ok(g) => warn!(robot = %g.robot_id, "goal for another robot on my key, ignored"),
                     Err(e) => warn!("bad robot goal: {e}"),

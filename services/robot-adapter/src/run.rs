@@ -211,11 +211,11 @@ async fn serve(args: &Args, profile: &Profile, session: &Session) -> anyhow::Res
             _ = tick.tick() => (Event::Tick, Instant::now()),
             ev = rx.recv() => match ev { Some(ev) => ev, None => break },
             s = goal_sub.recv_async() => match s {
-                Ok(s) => (Event::ZenohGoal(decode::<RobotGoal>(&s.payload().to_bytes()).map_err(|e| e.to_string())), Instant::now()),
+                Ok(s) => (Event::ZenohGoal(subscribe::decode_sample::<RobotGoal>(&s)), Instant::now()),
                 Err(_) => break,
             },
             s = plan_sub.recv_async() => match s {
-                Ok(s) => (Event::ZenohPlan(decode::<RobotPlan>(&s.payload().to_bytes()).map_err(|e| e.to_string())), Instant::now()),
+                Ok(s) => (Event::ZenohPlan(subscribe::decode_sample::<RobotPlan>(&s)), Instant::now()),
                 Err(_) => break,
             },
         };

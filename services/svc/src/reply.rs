@@ -71,6 +71,20 @@ pub fn payload(query: &Query) -> Option<Vec<u8>> {
     query.payload().map(|p| p.to_bytes().into_owned())
 }
 
+/// The payload of a query that carries a `T`, if any, checked against `T`'s payload limit
+/// (`vitastar_proto::limits::max_payload_bytes`) before it is copied: a larger one is a
+/// `BAD_REQUEST` error, logged.
+pub fn payload_of<T: Message>(query: &Query) -> Result<Option<Vec<u8>>, ErrorReply> {
+    let Some(p) = query.payload() else {
+        return Ok(None);
+    };
+    if let Err(e) = vitastar_proto::limits::check_payload_len::<T>(p.len()) {
+        warn!(key = %query.key_expr(), "query refused: {}", e.message);
+        return Err(e);
+    }
+    Ok(Some(p.to_bytes().into_owned()))
+}
+
 /// The [`ErrorReply`] of an error reply's payload: the encoded message a service sent with
 /// [`error`], or, for an error Zenoh made itself (a query timeout), its text with code `TIMEOUT`.
 pub fn error_reply(payload: &[u8]) -> ErrorReply {
