@@ -36,7 +36,7 @@ fn assert_same(map: &str, over: &vitastar_proto::Plan, local: &vitastar_core::pl
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
-async fn exact_plans_over_zenoh_equal_in_process_plans_on_the_five_mrpb_maps() {
+async fn model_free_plans_over_zenoh_equal_in_process_plans_on_the_five_mrpb_maps() {
     let (stack, s) = Stack::with_client(StackOptions {
         maps: MRPB_MAPS.iter().map(|s| s.to_string()).collect(),
         ..Default::default()
@@ -90,6 +90,28 @@ async fn exact_plans_over_zenoh_equal_in_process_plans_on_the_five_mrpb_maps() {
                 [(a.x, a.y), (b.x, b.y)]
             };
             assert_eq!(ends(&jps), ends(&over), "{map}: JPS path ends");
+            // The constant-guidance baseline: the guided search with 0.5 in every cell.
+            let constant = vec![vitastar_core::cost::snap(0.5); pm.grid.len()];
+            let local = in_process_plan(&pm, start, goal, Some(&constant)).unwrap();
+            let wastar = query_plan(
+                &s,
+                map,
+                start,
+                goal,
+                Planner::Wastar,
+                Duration::from_secs(20),
+            )
+            .await
+            .unwrap();
+            let Got::Ok(wastar) = wastar else {
+                panic!("{map} pair {i}: {wastar:?}\n{}", stack.logs());
+            };
+            assert_same(map, &wastar, &local);
+            assert_eq!(wastar.planner, Planner::Wastar);
+            assert!(
+                wastar.alpha.is_some(),
+                "{map}: wastar runs the guided search"
+            );
         }
     }
 }

@@ -18,12 +18,21 @@ pub trait GuidanceSource {
     fn infer(&self, grid: &Grid, start: Cell, goal: Cell) -> anyhow::Result<Vec<f32>>;
 }
 
+/// The wastar planner's guidance: the same value in every cell (no model).
+struct ConstantGuidance(f32);
+
+impl GuidanceSource for ConstantGuidance {
+    fn infer(&self, grid: &Grid, _start: Cell, _goal: Cell) -> anyhow::Result<Vec<f32>> {
+        Ok(vec![self.0; grid.len()])
+    }
+}
+
 /// The default model file of a learned planner, relative to the repository's `models/` folder.
 pub fn default_model_path(kind: Planner) -> Option<PathBuf> {
     let file = match kind {
         Planner::Vit => "vit.onnx",
         Planner::Cnn => "cnn.onnx",
-        Planner::Astar | Planner::Dijkstra | Planner::Jps => return None,
+        Planner::Astar | Planner::Dijkstra | Planner::Jps | Planner::Wastar => return None,
     };
     Some(
         Path::new(env!("CARGO_MANIFEST_DIR"))
@@ -160,7 +169,9 @@ impl LoadedPlanner {
     pub fn load(kind: Planner, args: &PlannerArgs) -> anyhow::Result<Self> {
         let (mut guidance, mut load_error) = (None, None);
         let fallback = args.guidance.fallback_astar;
-        if kind.is_guided() {
+        if kind == Planner::Wastar {
+            guidance = Some(Box::new(ConstantGuidance(args.search.wastar_guidance)) as Box<_>);
+        } else if kind.is_guided() {
             match load_guidance(kind, args.model.as_deref(), &args.guidance) {
                 Ok(g) => guidance = Some(g),
                 Err(e) if fallback => {

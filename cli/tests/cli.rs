@@ -122,6 +122,40 @@ fn jps_plans_as_short_as_astar_over_jump_points() {
 }
 
 #[test]
+fn wastar_is_the_guided_search_with_a_constant_guidance() {
+    let query = [&OFFICE01_CELLS[..], &["136,166"]].concat();
+    let out = succeeded(plan_json(
+        "office01",
+        &query,
+        &["--planner", "astar,wastar"],
+    ));
+    let lines = json_lines(&out);
+    let (a, w) = (&lines[0], &lines[1]);
+    assert_eq!(w["planner"], "wastar");
+    // A weighted A*: never shorter than the optimum, and fewer expansions on this query.
+    assert!(w["cost"].as_f64().unwrap() >= a["cost"].as_f64().unwrap() - 1e-9);
+    assert!(w["expansions"].as_u64() < a["expansions"].as_u64());
+    // office01 is 280 cells a side: the guided key's α by size is the training searches' 0.5.
+    assert_eq!(w["alpha"], 0.5);
+    // Another constant is another search.
+    let low = succeeded(plan_json(
+        "office01",
+        &query,
+        &["--planner", "wastar", "--wastar-guidance", "0.05"],
+    ));
+    assert_ne!(json_lines(&low)[0]["expansions"], w["expansions"]);
+    for bad in ["0", "1.5", "nan"] {
+        let out = plan_json(
+            "office01",
+            &query,
+            &["--planner", "wastar", "--wastar-guidance", bad],
+        );
+        let err = failed_with(&out, 2);
+        assert!(err.contains("(0, 1]"), "{bad}: {err}");
+    }
+}
+
+#[test]
 fn blocked_and_off_map_queries_exit_with_code_3() {
     // Image pixel (33, 27) of office01 is a wall pixel (value 0).
     let out = run(&["plan", "--cells", "--start", "27,264", "--goal", "33,27"]);

@@ -35,6 +35,21 @@ pub fn from_u16(k: u16) -> f32 {
     k as f32 * STEP
 }
 
+/// Default guidance of the `wastar` planner: the guided search with the same guidance in every
+/// cell, which makes it a weighted A* (keys `α·C·g + (1 − α)·h0` plus a constant), with the
+/// learned planners' α and path shortening. It is the baseline the learned guidance must beat.
+pub const WASTAR_GUIDANCE: f32 = 0.5;
+
+/// Parses a constant guidance value: a number in (0, 1], snapped to the grid ([`snap`]) so the
+/// planners in-process and over the network search with the same value.
+pub fn parse_constant(s: &str) -> Result<f32, String> {
+    match s.trim().parse::<f32>() {
+        Ok(v) if v > 0.0 && v <= 1.0 => Ok(snap(v)),
+        Ok(v) => Err(format!("constant guidance must be in (0, 1], got {v}")),
+        Err(e) => Err(format!("constant guidance must be a number in (0, 1]: {e}")),
+    }
+}
+
 /// `v` snapped to the nearest grid value in [[`MIN`], [`MAX`]].
 #[inline]
 pub fn snap(v: f32) -> f32 {
@@ -90,6 +105,16 @@ mod tests {
         assert_eq!(to_u16(0.5), 32768);
         for v in [2e-5f32, 0.1, 0.3333, 0.5, 0.987654, 1.0 - f32::EPSILON] {
             assert!((snap(v) - v).abs() <= 0.5 / STEPS as f32 + 1e-7, "{v}");
+        }
+    }
+
+    #[test]
+    fn constant_guidance_parses_snapped_and_refuses_out_of_range() {
+        assert_eq!(parse_constant("0.5"), Ok(snap(0.5)));
+        assert_eq!(parse_constant("1"), Ok(1.0));
+        for bad in ["0", "-0.1", "1.01", "NaN", "x"] {
+            let e = parse_constant(bad).unwrap_err();
+            assert!(e.contains("(0, 1]"), "{bad}: {e}");
         }
     }
 }

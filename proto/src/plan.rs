@@ -60,14 +60,18 @@ pub enum Planner {
     Dijkstra,
     /// Jump point search: A*'s optimal lengths over jump points (exactly optimal).
     Jps,
+    /// The guided search with a constant guidance (a weighted A*, no model): the baseline of
+    /// the learned planners, with their α and path shortening.
+    Wastar,
 }
 
 impl Planner {
     /// Every planner, the exact searches first.
-    pub const ALL: [Planner; 5] = [
+    pub const ALL: [Planner; 6] = [
         Planner::Astar,
         Planner::Jps,
         Planner::Dijkstra,
+        Planner::Wastar,
         Planner::Vit,
         Planner::Cnn,
     ];
@@ -80,6 +84,7 @@ impl Planner {
             Planner::Astar => "astar",
             Planner::Dijkstra => "dijkstra",
             Planner::Jps => "jps",
+            Planner::Wastar => "wastar",
         }
     }
 
@@ -91,6 +96,7 @@ impl Planner {
             Planner::Astar => "A*",
             Planner::Dijkstra => "Dijkstra",
             Planner::Jps => "JPS",
+            Planner::Wastar => "wA*",
         }
     }
 
@@ -104,10 +110,14 @@ impl Planner {
             Planner::Jps => {
                 "jump point search (exactly optimal, A*'s lengths, far fewer expansions)"
             }
+            Planner::Wastar => {
+                "weighted A*: the guided search with a constant guidance (--wastar-guidance), no model"
+            }
         }
     }
 
-    /// True for the planners that need a guidance model.
+    /// True for the planners that need a guidance model ([`Planner::Wastar`] guides with a
+    /// constant and needs none).
     pub fn is_guided(self) -> bool {
         matches!(self, Planner::Vit | Planner::Cnn)
     }

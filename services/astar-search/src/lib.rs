@@ -224,6 +224,9 @@ async fn plan(state: &State, req: &PlanRequest) -> Result<Plan, ErrorReply> {
     let (guidance, inference_ms) = if req.planner.is_guided() {
         let (g, inference_ms) = get_guidance(state, &map, req.planner, start, goal_cell).await?;
         (Some(g), inference_ms)
+    } else if req.planner == Planner::Wastar {
+        let step = vitastar_core::cost::to_u16(state.args.search.wastar_guidance);
+        (Some(Arc::new(vec![step; map.map.grid.len()])), 0.0)
     } else {
         (None, 0.0)
     };

@@ -62,7 +62,7 @@ impl GridArgs {
 pub struct SearchArgs {
     #[command(flatten)]
     pub grid: GridArgs,
-    /// Weight α of g in the guided search key (Neural A*'s g_ratio), for vit and cnn: `auto`
+    /// Weight α of g in the guided search key (Neural A*'s g_ratio), for vit, cnn and wastar: `auto`
     /// (chosen by map size, the rule stated in vitastar_core::search::alpha) or a number in
     /// [0, 1]; lower is greedier.
     #[arg(
@@ -72,6 +72,16 @@ pub struct SearchArgs {
         env = "VITASTAR_ALPHA"
     )]
     pub alpha: Alpha,
+    /// Guidance of the wastar planner, the same in every cell: a number in (0, 1], snapped to
+    /// the 1/65535 cost grid (vitastar_core::cost::WASTAR_GUIDANCE says why the default).
+    #[arg(
+        long,
+        default_value_t = vitastar_core::cost::WASTAR_GUIDANCE,
+        value_parser = vitastar_core::cost::parse_constant,
+        value_name = "C",
+        env = "VITASTAR_WASTAR_GUIDANCE"
+    )]
+    pub wastar_guidance: f32,
     /// Goal tolerance in metres: a blocked goal moves to the nearest free cell within it
     /// (nav2's `tolerance`). For astar-search, the tolerance of queries that give none.
     #[arg(
