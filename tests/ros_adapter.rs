@@ -177,21 +177,24 @@ fn results(mb: &Proc, what: &str) -> Vec<String> {
         .collect()
 }
 
+/// The adapter's goal topic (RViz's "2D Nav Goal" with deploy/rviz/vit_astar.rviz).
+const GOAL_TOPIC: &str = "/vit_astar/goal";
+
+/// A goal as RViz's "2D Nav Goal" publishes it, on the adapter's goal topic.
 fn rviz_goal(ros: &Ros, dir: &Path, frame: &str, x: f64, y: f64) {
+    pose_stamped_pub(ros, dir, GOAL_TOPIC, frame, x, y);
+}
+
+/// One geometry_msgs/PoseStamped on `topic`, published by `rostopic pub` (a rospy publisher).
+fn pose_stamped_pub(ros: &Ros, dir: &Path, topic: &str, frame: &str, x: f64, y: f64) {
     let msg = format!(
         "{{header: {{frame_id: {frame}}}, pose: {{position: {{x: {x:?}, y: {y:?}}}, orientation: {{w: 1.0}}}}}}"
     );
-    // `rostopic pub -1` latches the message for 3 s, which is enough for the adapter to connect.
+    // `rostopic pub -1` latches the message for 3 s, which is enough for the subscribers to connect.
     ros.run(
         "rostopic-pub",
         "rostopic",
-        &[
-            "pub",
-            "-1",
-            "/move_base_simple/goal",
-            "geometry_msgs/PoseStamped",
-            &msg,
-        ],
+        &["pub", "-1", topic, "geometry_msgs/PoseStamped", &msg],
         dir,
         Duration::from_secs(20),
     );
@@ -888,7 +891,7 @@ async fn ros_master_restart_is_survived_and_registrations_are_renewed() {
     let info = rig.ros.run(
         "rostopic-info-goal",
         "rostopic",
-        &["info", "/move_base_simple/goal"],
+        &["info", GOAL_TOPIC],
         d,
         Duration::from_secs(20),
     );
@@ -1026,4 +1029,222 @@ async fn ros_localisation_drivers_report_the_robot_base_pose() {
     adapter.terminate(Duration::from_secs(10));
     mock.terminate(Duration::from_secs(10));
     rig.close().await;
+}
+
+// ---------------------------------------------------------------------------------------------
+// The navigation stack's side: goal topic, move_base_simple/goal, map → odom
+
+/// The robot's own odometry in the navigation test, `odom → base`: x, y, z (m), yaw (rad).
+const ODOM_BASE: &str = "0.4,-0.3,0.05,0.7";
+
+/// The last `MAP_BASE x y yaw n` line of the nav peer after line `after` of its log.
+fn map_base_after(peer: &Proc, after: usize) -> Option<(f64, f64, f64, u64)> {
+    peer.log()
+        .lines()
+        .skip(after)
+        .filter_map(|l| {
+            let w: Vec<&str> = l.split_whitespace().collect();
+            (w.len() == 5 && w[0] == "MAP_BASE").then(|| {
+                (
+                    w[1].parse().unwrap(),
+                    w[2].parse().unwrap(),
+                    w[3].parse().unwrap(),
+                    w[4].parse().unwrap(),
+                )
+            })
+        })
+        .last()
+}
+
+/// `map → base` as the nav peer composes it (the adapter's `map → odom` on /tf with the robot's
+/// `odom → base`), printed after line `after`, equals `want` (x, y, yaw) to 1 cm and 1 degree.
+fn expect_map_base(peer: &Proc, after: usize, want: (f64, f64, f64), adapter: &Proc) {
+    let mut got = None;
+    wait_until(Duration::from_secs(10), || {
+        got = map_base_after(peer, after);
+        got.is_some()
+    });
+    let (x, y, yaw, n) = got.unwrap_or_else(|| {
+        panic!(
+            "no map -> odom reached the tf reader:\n{}\n{}",
+            peer.log(),
+            adapter.log()
+        )
+    });
+    assert!(n > 0);
+    assert!(
+        (x - want.0).hypot(y - want.1) < 0.01 && angle_diff(yaw, want.2) < 1f64.to_radians(),
+        "map -> odom · odom -> base = ({x}, {y}, {yaw}), the mocap pose is {want:?}"
+    );
+}
+
+/// The lines of `rostopic info` under `section` (`Publishers:` or `Subscribers:`).
+fn info_section(info: &str, section: &str) -> String {
+    let mut lines = info.lines().skip_while(|l| !l.starts_with(section));
+    let head = lines.next().unwrap_or_default().to_string();
+    let rest: Vec<&str> = lines.take_while(|l| l.starts_with(" *")).collect();
+    format!("{head}\n{}", rest.join("\n"))
+}
+
+/// The navigation stack's view: a goal published on `/vit_astar/goal` by a rospy publisher
+/// (rostopic) reaches the mock move_base as action goals and succeeds; a rospy subscriber of
+/// move_base's own `/move_base_simple/goal`, listed by the master, receives nothing from the
+/// adapter during the whole scenario (and the one message the test itself publishes there
+/// does not become a goal); the adapter's `map → odom` on `/tf`, composed with the robot's
+/// `odom → base`, is the mocap pose to 1 cm and 1 degree, standing and after the goal.
+/// A goal topic move_base consumes is refused at start.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn ros_goal_topic_and_map_odom_tf_for_the_navigation_stack() {
+    let rig = Rig::start("ros-nav").await;
+    let d = rig.dir.path();
+    let mb = rig.move_base("0.2");
+    let ps = rig.phasespace(&[]);
+    let map_pub = rig.map_publisher("publish_map", &MAP_ARGS);
+    let peer_args = ["--odom", "odom", "--base", "base", "--odom-base", ODOM_BASE];
+    let peer = rig.ros_script("nav_peer", "nav_peer.py", &peer_args);
+    for p in [&mb, &ps, &map_pub, &peer] {
+        wait_ready(p);
+    }
+    let adapter = rig.adapter();
+    assert!(
+        fetched_map(&rig.session, 1).await.is_some(),
+        "{}",
+        adapter.log()
+    );
+    expect_line(&adapter, 10, "map stored by map-ingest");
+
+    // The master lists the watcher of move_base_simple/goal and no publisher of it; the adapter
+    // subscribes to its own goal topic.
+    let info = rig.ros.run(
+        "rostopic-info-simple",
+        "rostopic",
+        &["info", "/move_base_simple/goal"],
+        d,
+        Duration::from_secs(20),
+    );
+    assert!(
+        info_section(&info, "Subscribers:").contains("/nav_peer"),
+        "{info}"
+    );
+    assert_eq!(
+        info_section(&info, "Publishers:").trim(),
+        "Publishers: None",
+        "{info}"
+    );
+    let info = rig.ros.run(
+        "rostopic-info-goal",
+        "rostopic",
+        &["info", GOAL_TOPIC],
+        d,
+        Duration::from_secs(20),
+    );
+    assert!(
+        info_section(&info, "Subscribers:").contains("/vitastar_robot_adapter"),
+        "{info}"
+    );
+    let info = rig.ros.run(
+        "rostopic-info-tf",
+        "rostopic",
+        &["info", "/tf"],
+        d,
+        Duration::from_secs(20),
+    );
+    assert!(
+        info_section(&info, "Publishers:").contains("/vitastar_robot_adapter"),
+        "{info}"
+    );
+
+    // Standing at the mock PhaseSpace's (1, 1), heading 0.
+    expect_map_base(&peer, 0, (1.0, 1.0, 0.0), &adapter);
+
+    // A goal on /vit_astar/goal drives the robot through move_base's action interface.
+    let g = rig.send_goal(&[], "map", 2.0, 2.5);
+    let done = rig.succeeded(g, Duration::from_secs(60), &adapter);
+    let goals = goal_lines(&mb);
+    let ids: Vec<String> = goals.iter().map(|g| g.0.clone()).collect();
+    let want: Vec<String> = (0..goals.len())
+        .map(|i| format!("vitastar-{ROBOT}-{g}-0-{i}"))
+        .collect();
+    assert!(!ids.is_empty() && ids == want, "{ids:?}");
+    assert_eq!(done.waypoints as usize, goals.len());
+    let last = goals.last().unwrap();
+    assert!(
+        (last.1 - 2.0).abs() < 1e-6 && (last.2 - 2.5).abs() < 1e-6,
+        "{last:?}"
+    );
+    // The mock robot stands at the goal, facing along its last leg.
+    let (px, py) = match goals.len() {
+        1 => (1.0, 1.0),
+        n => (goals[n - 2].1, goals[n - 2].2),
+    };
+    let heading = (last.2 - py).atan2(last.1 - px);
+    tokio::time::sleep(Duration::from_millis(500)).await;
+    let after = peer.log().lines().count();
+    expect_map_base(&peer, after, (2.0, 2.5, heading), &adapter);
+
+    // Nothing reached move_base_simple/goal: the watcher, alive and counting, saw 0 messages.
+    let after = peer.log().lines().count();
+    expect_line_after(&peer, after, "WATCH_COUNT");
+    assert!(
+        peer.log().lines().skip(after).any(|l| l == "WATCH_COUNT 0")
+            && !peer.log().contains("WATCHED"),
+        "something was published on /move_base_simple/goal:\n{}",
+        peer.log()
+    );
+    // The watcher does receive what is published there, and the adapter does not take it.
+    let sent = goals.len();
+    pose_stamped_pub(&rig.ros, d, "/move_base_simple/goal", "map", 1.0, 1.0);
+    expect_line(&peer, 10, "WATCHED 1.0 1.0");
+    tokio::time::sleep(Duration::from_secs(2)).await;
+    assert_eq!(rig.statuses.goal_ids(), vec![g], "{:?}", rig.statuses.all());
+    assert_eq!(goal_lines(&mb).len(), sent);
+
+    // A goal topic move_base consumes: refused before anything starts, exit code 1.
+    let profile = write_profile(d);
+    let mut args = client_args(&rig.planner.router.endpoint());
+    args.extend([
+        "--profile".to_string(),
+        profile.display().to_string(),
+        "--goal-topic".into(),
+        "/move_base_simple/goal".into(),
+    ]);
+    let envs = rig.ros.env();
+    let envs: Vec<(&str, &str)> = envs.iter().map(|(k, v)| (*k, v.as_str())).collect();
+    let mut refused = Proc::spawn(
+        "robot-adapter-refused",
+        &bin_path("robot-adapter"),
+        &args,
+        &envs,
+        d,
+    )
+    .unwrap();
+    let mut code = None;
+    wait_until(Duration::from_secs(20), || {
+        code = refused.try_exit();
+        code.is_some()
+    });
+    assert_eq!(code, Some(Some(1)), "{}", refused.log());
+    assert!(
+        refused.log().contains(
+            "`topics.goal` must not be a topic move_base consumes: `/move_base_simple/goal` is \
+             move_base's own goal topic"
+        ),
+        "{}",
+        refused.log()
+    );
+    rig.close().await;
+}
+
+/// Waits up to 10 s for a line containing `text` after line `after` of `p`'s output.
+fn expect_line_after(p: &Proc, after: usize, text: &str) {
+    assert!(
+        wait_until(Duration::from_secs(10), || p
+            .log()
+            .lines()
+            .skip(after)
+            .any(|l| l.contains(text))),
+        "{} printed no `{text}`:\n{}",
+        p.name,
+        p.log()
+    );
 }

@@ -12,7 +12,8 @@
 #   y = +-0.04675 m, thigh offset 0.08 m) gives a standing envelope of about 0.65 m x 0.28 m,
 #   so the circumscribed radius is sqrt(0.325^2 + 0.14^2) = 0.36 m.
 # - speed limits: conservative indoor navigation values, far below the robot's limit.
-# - move_base action interface and /move_base_simple/goal: ros-planning/navigation, move_base.cpp.
+# - move_base action interface, and its own /move_base_simple/goal subscription that our goal
+#   topic must avoid: ros-planning/navigation, move_base.cpp.
 robot: go1
 robot_id: go1
 frames:
@@ -20,7 +21,7 @@ frames:
   odom: odom
   base: base
 topics:
-  simple_goal: /move_base_simple/goal
+  goal: /vit_astar/goal
   move_base: /move_base
   plan: /vit_astar/global_plan
   map: /map
@@ -34,6 +35,7 @@ localisation:
   mount: { x: 0.0, y: 0.0, z: 0.0, roll: 0.0, pitch: 0.0, yaw: 0.0 }
   stale_after_s: 0.5
   max_clock_skew_s: 0.1
+  map_odom_tf: true
 map:
   map_id: go1-map
   threshold: 65.0

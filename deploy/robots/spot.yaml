@@ -11,7 +11,8 @@
 #   circumscribed radius is sqrt(0.55^2 + 0.25^2) = 0.60 m.
 # - speed limits: spot_ros launch defaults max_linear_velocity_x/y = 0.5 m/s and
 #   max_angular_velocity_z = 0.5 rad/s (the hardware allows 1.6 m/s).
-# - move_base action interface and /move_base_simple/goal: ros-planning/navigation, move_base.cpp.
+# - move_base action interface, and its own /move_base_simple/goal subscription that our goal
+#   topic must avoid: ros-planning/navigation, move_base.cpp.
 robot: spot
 # Zenoh robot id (vitastar/robot/<id>/...); `--robot-id` overrides it.
 robot_id: spot
@@ -20,8 +21,10 @@ frames:
   odom: vision
   base: body
 topics:
-  # RViz "2D Nav Goal" (geometry_msgs/PoseStamped).
-  simple_goal: /move_base_simple/goal
+  # Our goals (geometry_msgs/PoseStamped, map frame): RViz's "2D Nav Goal" with
+  # deploy/rviz/vit_astar.rviz. Never move_base_simple/goal or a move_base action topic (refused):
+  # move_base would drive the robot with its own planner as well.
+  goal: /vit_astar/goal
   # Namespace of the move_base action server (goal, cancel, status, feedback, result).
   move_base: /move_base
   # Our global plan (nav_msgs/Path, latched) for RViz and for a global-planner plugin.
@@ -67,6 +70,10 @@ localisation:
   # A stamp at most this far in the future (clock skew between hosts) counts as "now"; further
   # ahead the sample is refused. Seconds.
   max_clock_skew_s: 0.1
+  # Publish map -> odom on /tf (as amcl does) so that map -> base is the motion-capture pose,
+  # given the robot's own odom -> base (frames above) on /tf. false (or --no-map-odom-tf) for
+  # labs that run their own localisation.
+  map_odom_tf: true
 map:
   # Zenoh map id under which the ROS /map is put to map-ingest.
   map_id: spot-map

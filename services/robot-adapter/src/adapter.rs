@@ -32,13 +32,16 @@ pub trait RosLink {
     fn cancel_goal(&mut self, id: &str) -> Result<(), String>;
     /// Publishes the robot pose for the navigation stack.
     fn publish_pose(&mut self, pose: Pose2) -> Result<(), String>;
+    /// Publishes the `map → odom` transform on `/tf`.
+    fn publish_map_odom(&mut self, map_odom: Pose3) -> Result<(), String>;
 }
 
 /// Everything the adapter reacts to.
 #[derive(Debug)]
 pub enum Event {
-    /// `/move_base_simple/goal`, converted.
-    SimpleGoal(Result<PoseSpec, ErrorReply>),
+    /// A goal on the adapter's ROS goal topic (`topics.goal`, default `/vit_astar/goal`),
+    /// converted.
+    RosGoal(Result<PoseSpec, ErrorReply>),
     /// A PhaseSpace `Rigids` message (either package). `stamp_age_s`: arrival wall-clock time
     /// minus the message stamp, seconds (`None`: no stamp, the arrival time counts).
     Rigids {
@@ -51,6 +54,8 @@ pub enum Event {
         pose: Pose3,
         stamp_age_s: Option<f64>,
     },
+    /// The robot's own `odom → base` transform from `/tf` (its odometry), metres, z up.
+    OdomBase(Pose3),
     /// A move_base action result.
     MoveBaseResult {
         id: String,
@@ -89,6 +94,8 @@ pub struct Counters {
     pub maps_forwarded: u64,
     pub maps_refused: u64,
     pub bad_zenoh_messages: u64,
+    /// `map → odom` transforms published on `/tf`.
+    pub map_odom_published: u64,
 }
 
 /// The adapter state.
@@ -104,6 +111,12 @@ pub struct Adapter {
     /// Bound on how far a message stamp may lie in the future, seconds.
     max_clock_skew_s: f64,
     tracker: PoseTracker,
+    /// Publish `map → odom` (the profile's `localisation.map_odom_tf`).
+    map_odom_tf: bool,
+    /// The latest `odom → base` from `/tf`.
+    odom_base: Option<Pose3>,
+    /// A missing `odom → base` has been logged.
+    odom_missing_logged: bool,
     executor: Executor,
     pose_period: Duration,
     last_pose_out: Option<Instant>,
@@ -141,6 +154,9 @@ impl Adapter {
             transform: profile.mocap_transform(),
             max_clock_skew_s: profile.localisation.max_clock_skew_s,
             tracker: PoseTracker::new(Duration::from_secs_f64(profile.localisation.stale_after_s)),
+            map_odom_tf: profile.localisation.map_odom_tf,
+            odom_base: None,
+            odom_missing_logged: false,
             executor: Executor::new(cfg, first_goal_id),
             pose_period: Duration::from_secs_f64(1.0 / pose_rate_hz.max(0.1)),
             last_pose_out: None,
@@ -162,7 +178,7 @@ impl Adapter {
     pub fn handle(&mut self, ev: Event, now: Instant, ros: &mut dyn RosLink) -> Vec<ZenohOut> {
         let mut out = Vec::new();
         let input = match ev {
-            Event::SimpleGoal(goal) => {
+            Event::RosGoal(goal) => {
                 match &goal {
                     Ok(g) => info!(x = g.x, y = g.y, yaw = ?g.yaw, "goal from ROS"),
                     Err(e) => warn!("goal from ROS refused: {e}"),
@@ -184,6 +200,12 @@ impl Adapter {
             Event::TrackerPose { pose, stamp_age_s } => {
                 let sample = self.transform.to_map_pose2(pose);
                 self.pose_sample(sample, stamp_age_s, now, ros, &mut out);
+                None
+            }
+            Event::OdomBase(p) => {
+                if self.map_odom_tf {
+                    self.odom_base = Some(p);
+                }
                 None
             }
             Event::MoveBaseResult { id, status, text } => {
@@ -282,6 +304,28 @@ impl Adapter {
         )));
         if let Err(e) = ros.publish_pose(pose) {
             debug!("cannot publish the pose to ROS: {e}");
+        }
+        if self.map_odom_tf {
+            self.publish_map_odom(pose, ros);
+        }
+    }
+
+    /// `map → odom` from the fresh mocap pose and the latest odometry; nothing (so the
+    /// navigation stack's transform goes stale) while either is missing.
+    fn publish_map_odom(&mut self, pose: Pose2, ros: &mut dyn RosLink) {
+        let Some(odom_base) = self.odom_base else {
+            if !self.odom_missing_logged {
+                self.odom_missing_logged = true;
+                warn!("no odom → base transform on /tf yet: map → odom is not published");
+            }
+            return;
+        };
+        match crate::localisation::map_to_odom(pose, odom_base) {
+            Some(t) => match ros.publish_map_odom(t) {
+                Ok(()) => self.counters.map_odom_published += 1,
+                Err(e) => debug!("cannot publish map → odom: {e}"),
+            },
+            None => debug!("odom → base is not a valid transform: map → odom not published"),
         }
     }
 
@@ -437,6 +481,16 @@ mod tests {
             self.calls.push(format!("pose {:.1} {:.1}", pose.x, pose.y));
             Ok(())
         }
+        fn publish_map_odom(&mut self, t: Pose3) -> Result<(), String> {
+            let p = t.position;
+            self.calls.push(format!(
+                "map_odom {:.2} {:.2} {:.2}",
+                p[0],
+                p[1],
+                t.orientation.yaw()
+            ));
+            Ok(())
+        }
     }
 
     fn profile() -> Profile {
@@ -538,7 +592,7 @@ mod tests {
                 .is_empty()
         );
         let out = a.handle(
-            Event::SimpleGoal(Ok(PoseSpec::new(2.0, 0.0, None))),
+            Event::RosGoal(Ok(PoseSpec::new(2.0, 0.0, None))),
             t,
             &mut ros,
         );
@@ -584,6 +638,41 @@ mod tests {
         );
     }
 
+    /// map → odom goes out with each pose once the odometry is known; with `map_odom_tf: false`
+    /// it never does.
+    #[test]
+    fn map_odom_follows_the_pose_and_the_odometry_and_can_be_off() {
+        let t = Instant::now();
+        let odom = Event::OdomBase(Pose3 {
+            position: [0.5, 0.0, 0.0],
+            orientation: Quat::IDENTITY,
+        });
+        let mut ros = FakeRos::default();
+        let mut a = Adapter::new(&profile(), "go1", 10.0, 1);
+        a.handle(rigid(2, 1.0, 1.0), t, &mut ros);
+        assert_eq!(ros.calls, vec!["pose 1.0 0.0"], "no odometry yet");
+        a.handle(odom, t, &mut ros);
+        a.handle(rigid(2, 2.0, 1.0), t + Duration::from_millis(200), &mut ros);
+        assert_eq!(ros.calls[1..], ["pose 2.0 0.0", "map_odom 1.50 0.00 0.00"]);
+        assert_eq!(a.counters.map_odom_published, 1);
+
+        let mut p = profile();
+        p.localisation.map_odom_tf = false;
+        let mut ros = FakeRos::default();
+        let mut a = Adapter::new(&p, "go1", 10.0, 1);
+        a.handle(
+            Event::OdomBase(Pose3 {
+                position: [0.5, 0.0, 0.0],
+                orientation: Quat::IDENTITY,
+            }),
+            t,
+            &mut ros,
+        );
+        a.handle(rigid(2, 2.0, 1.0), t, &mut ros);
+        assert_eq!(ros.calls, vec!["pose 2.0 0.0"]);
+        assert_eq!(a.counters.map_odom_published, 0);
+    }
+
     #[test]
     fn dropouts_make_the_pose_stale_and_hold_goals_back() {
         let t = Instant::now();
@@ -593,7 +682,7 @@ mod tests {
         let later = t + Duration::from_millis(600);
         assert!(a.handle(rigid(2, 0.0, -1.0), later, &mut ros).is_empty());
         let out = a.handle(
-            Event::SimpleGoal(Ok(PoseSpec::new(2.0, 0.0, None))),
+            Event::RosGoal(Ok(PoseSpec::new(2.0, 0.0, None))),
             later,
             &mut ros,
         );
@@ -617,7 +706,7 @@ mod tests {
         let mut a = Adapter::new(&profile(), "go1", 10.0, 1);
         a.handle(rigid(2, 0.0, 1.0), t, &mut ros);
         a.handle(
-            Event::SimpleGoal(Ok(PoseSpec::new(2.0, 0.0, None))),
+            Event::RosGoal(Ok(PoseSpec::new(2.0, 0.0, None))),
             t,
             &mut ros,
         );
@@ -676,7 +765,7 @@ mod tests {
         a.handle(Event::MapStored(Ok(MapAck::new("m", 1))), t, &mut ros);
         a.handle(rigid(2, 0.0, 1.0), t, &mut ros);
         let out = a.handle(
-            Event::SimpleGoal(Ok(PoseSpec::new(5.0, 0.0, None))),
+            Event::RosGoal(Ok(PoseSpec::new(5.0, 0.0, None))),
             t,
             &mut ros,
         );

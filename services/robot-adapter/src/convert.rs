@@ -52,7 +52,8 @@ fn header(frame: &str, stamp: Time) -> std_msgs::Header {
     }
 }
 
-/// A goal from `/move_base_simple/goal` (RViz "2D Nav Goal"). The frame must be the map frame
+/// A goal from the adapter's goal topic (RViz "2D Nav Goal" with the shipped RViz config;
+/// default `/vit_astar/goal`). The frame must be the map frame
 /// (an empty frame is taken as the map frame). A zero quaternion (an unset orientation) means
 /// "no heading requested"; any other quaternion must be finite and is normalised.
 pub fn goal_from_ros(
@@ -144,6 +145,28 @@ pub fn tf_lookup(msg: &tf2_msgs::TFMessage, parent: &str, child: &str) -> Option
                 t.header.stamp,
             )
         })
+}
+
+/// One transform `parent → child` as a `tf2_msgs/TFMessage` (what amcl broadcasts for
+/// `map → odom`).
+pub fn tf_message(parent: &str, child: &str, t: Pose3, stamp: Time) -> tf2_msgs::TFMessage {
+    let [x, y, z] = t.position;
+    let q = t.orientation;
+    tf2_msgs::TFMessage {
+        transforms: vec![geometry_msgs::TransformStamped {
+            header: header(parent.trim_start_matches('/'), stamp),
+            child_frame_id: child.trim_start_matches('/').into(),
+            transform: geometry_msgs::Transform {
+                translation: geometry_msgs::Vector3 { x, y, z },
+                rotation: geometry_msgs::Quaternion {
+                    x: q.x,
+                    y: q.y,
+                    z: q.z,
+                    w: q.w,
+                },
+            },
+        }],
+    }
 }
 
 /// The pose of a `geometry_msgs/PoseStamped` tracker message.
@@ -256,6 +279,17 @@ mod tests {
         assert_eq!(p.position, [2.0, 0.0, 0.0]);
         assert_eq!(stamp_age_s(stamp, 5_250_000_000), Some(0.25));
         assert!(tf_lookup(&m, "robot", "odom").is_none());
+        // What the adapter broadcasts is what it reads back.
+        let t = Pose3 {
+            position: [1.0, -2.0, 0.5],
+            orientation: Quat::from_yaw(0.3),
+        };
+        let out = tf_message("/map", "odom", t, Time::from_nanos(7));
+        assert_eq!(out.transforms[0].header.frame_id, "map");
+        assert_eq!(
+            tf_lookup(&out, "map", "odom"),
+            Some((t, Time::from_nanos(7)))
+        );
         assert_eq!(stamp_age_s(Time::default(), 5), None);
     }
 

@@ -114,6 +114,56 @@ pub struct Pose3 {
     pub orientation: Quat,
 }
 
+impl Pose3 {
+    /// A planar pose on the ground plane (z = 0, rotation about z only).
+    pub fn planar(p: Pose2) -> Pose3 {
+        Pose3 {
+            position: [p.x, p.y, 0.0],
+            orientation: Quat::from_yaw(p.yaw),
+        }
+    }
+
+    /// `self · o`: the pose `o`, given in `self`'s frame, in the frame `self` is given in.
+    pub fn compose(self, o: Pose3) -> Pose3 {
+        let d = self.orientation.rotate(o.position);
+        Pose3 {
+            position: [
+                self.position[0] + d[0],
+                self.position[1] + d[1],
+                self.position[2] + d[2],
+            ],
+            orientation: self.orientation * o.orientation,
+        }
+    }
+
+    /// The inverse transform (the orientation must be a unit quaternion).
+    pub fn inverse(self) -> Pose3 {
+        let q = self.orientation.conj();
+        let p = q.rotate(self.position);
+        Pose3 {
+            position: [-p[0], -p[1], -p[2]],
+            orientation: q,
+        }
+    }
+}
+
+/// The `map → odom` transform that makes `map → base` the motion-capture pose `map_base`, given
+/// the robot's own `odom → base` (its odometry): `T_map_odom = T_map_base · T_odom_base⁻¹`.
+/// As amcl does, `map → base` is planar (on the ground plane, heading only) and `odom → base`
+/// is taken whole, so a tilt the odometry reports stays in `odom → base`. `None` when
+/// `odom_base` is not finite or its quaternion is not a rotation.
+pub fn map_to_odom(map_base: Pose2, odom_base: Pose3) -> Option<Pose3> {
+    if !odom_base.position.iter().all(|v| v.is_finite()) {
+        return None;
+    }
+    let q = odom_base.orientation.normalized()?;
+    let odom_base = Pose3 {
+        position: odom_base.position,
+        orientation: q,
+    };
+    Some(Pose3::planar(map_base).compose(odom_base.inverse()))
+}
+
 /// Axis convention of the tracking frame.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize)]
 #[serde(rename_all = "snake_case")]
@@ -396,6 +446,53 @@ mod tests {
     fn yaw_diff(a: f64, b: f64) -> f64 {
         let d = (a - b).rem_euclid(2.0 * PI);
         d.min(2.0 * PI - d)
+    }
+
+    /// `map → odom` composed with the odometry's `odom → base` gives the motion-capture pose,
+    /// for a tilted, drifted odometry; bad odometry gives none.
+    #[test]
+    fn map_to_odom_composes_with_odometry_to_the_mocap_pose() {
+        let map_base = Pose2::new(2.5, -1.0, 2.8);
+        let odom_base = Pose3 {
+            position: [0.7, 0.3, 0.05],
+            orientation: Quat::from_rpy(0.02, -0.03, -1.1),
+        };
+        let map_odom = map_to_odom(map_base, odom_base).unwrap();
+        let back = map_odom.compose(odom_base);
+        assert!(
+            close(back.position[0], 2.5) && close(back.position[1], -1.0),
+            "{back:?}"
+        );
+        assert!(back.position[2].abs() < 1e-9, "{back:?}");
+        let want = Quat::from_yaw(2.8);
+        let q = back.orientation;
+        let dot = q.w * want.w + q.x * want.x + q.y * want.y + q.z * want.z;
+        assert!(close(dot.abs(), 1.0), "{q:?}");
+        // Identity odometry: map → odom is the mocap pose itself.
+        let p = map_to_odom(
+            map_base,
+            Pose3 {
+                position: [0.0; 3],
+                orientation: Quat::IDENTITY,
+            },
+        )
+        .unwrap();
+        assert!(close(p.position[0], 2.5) && close(p.orientation.yaw(), 2.8));
+        let bad = Pose3 {
+            position: [f64::NAN, 0.0, 0.0],
+            orientation: Quat::IDENTITY,
+        };
+        assert_eq!(map_to_odom(map_base, bad), None);
+        let zero = Pose3 {
+            position: [0.0; 3],
+            orientation: Quat {
+                w: 0.0,
+                x: 0.0,
+                y: 0.0,
+                z: 0.0,
+            },
+        };
+        assert_eq!(map_to_odom(map_base, zero), None);
     }
 
     #[test]

@@ -46,13 +46,49 @@ pub struct Frames {
 #[derive(Clone, Debug, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Topics {
-    pub simple_goal: String,
+    /// Where the adapter takes goals from (geometry_msgs/PoseStamped in the map frame, RViz's
+    /// "2D Nav Goal" with `deploy/rviz/vit_astar.rviz`). Never a topic move_base consumes
+    /// (`move_base_simple/goal`, the action topics): move_base's own planner would drive the
+    /// robot as well. Default `/vit_astar/goal`.
+    #[serde(default = "default_goal_topic", alias = "simple_goal")]
+    pub goal: String,
     pub move_base: String,
     pub plan: String,
     pub map: String,
     /// Empty: the pose is not published to ROS.
     pub pose_out: String,
     pub cmd_vel: String,
+}
+
+/// The adapter's goal topic unless the profile or `--goal-topic` names another.
+pub const DEFAULT_GOAL_TOPIC: &str = "/vit_astar/goal";
+
+fn default_goal_topic() -> String {
+    DEFAULT_GOAL_TOPIC.into()
+}
+
+/// Why `topic` must not be the adapter's goal topic, where move_base (action namespace
+/// `move_base`) consumes it: its `move_base_simple/goal` subscription (in any namespace) or a
+/// topic of its action interface.
+pub fn consumed_by_move_base(topic: &str, move_base: &str) -> Option<String> {
+    let mb = move_base.trim_end_matches('/');
+    let t = topic.trim_end_matches('/');
+    if t == "/move_base_simple/goal" || t.ends_with("/move_base_simple/goal") {
+        Some(format!(
+            "`{topic}` is move_base's own goal topic: its planner would drive the robot as well \
+             (use `{DEFAULT_GOAL_TOPIC}`)"
+        ))
+    } else if t == mb || t.starts_with(&format!("{mb}/")) {
+        Some(format!(
+            "`{topic}` is in move_base's action namespace `{mb}` (use `{DEFAULT_GOAL_TOPIC}`)"
+        ))
+    } else {
+        None
+    }
+}
+
+fn default_true() -> bool {
+    true
 }
 
 /// Which motion-capture driver the pose comes from (`localisation.driver`, `--localisation`).
@@ -173,6 +209,11 @@ pub struct Localisation {
     /// this one) before the sample is refused, seconds. Default 0.1.
     #[serde(default = "default_max_clock_skew_s")]
     pub max_clock_skew_s: f64,
+    /// Publish `map → odom` on `/tf` (as amcl does) so that `map → base` is the motion-capture
+    /// pose, given the robot's `odom → base` from `/tf`. Default true; false (or
+    /// `--no-map-odom-tf`) for labs that run their own localisation.
+    #[serde(default = "default_true")]
+    pub map_odom_tf: bool,
 }
 
 impl Localisation {
@@ -378,7 +419,7 @@ impl Profile {
         }
         let pose_topic = self.localisation.topic(&self.robot);
         for (field, topic) in [
-            ("topics.simple_goal", &self.topics.simple_goal),
+            ("topics.goal", &self.topics.goal),
             ("topics.move_base", &self.topics.move_base),
             ("topics.plan", &self.topics.plan),
             ("topics.map", &self.topics.map),
@@ -390,6 +431,28 @@ impl Profile {
                     format!("must be an absolute ROS name, got `{topic}`"),
                 ));
             }
+        }
+        if let Some(why) = consumed_by_move_base(&self.topics.goal, &self.topics.move_base) {
+            return Err(bad(
+                "topics.goal",
+                format!("must not be a topic move_base consumes: {why}"),
+            ));
+        }
+        let frames = [&self.frames.map, &self.frames.odom, &self.frames.base];
+        if frames.iter().any(|f| {
+            let f = f.trim_start_matches('/');
+            f.is_empty() || f.contains(char::is_whitespace)
+        }) || frames[0] == frames[1]
+            || frames[1] == frames[2]
+            || frames[0] == frames[2]
+        {
+            return Err(bad(
+                "frames",
+                format!(
+                    "map, odom and base must be three different frame names, got `{}`, `{}`, `{}`",
+                    self.frames.map, self.frames.odom, self.frames.base
+                ),
+            ));
         }
         if !self.topics.pose_out.is_empty() && !self.topics.pose_out.starts_with('/') {
             return Err(bad(
@@ -467,6 +530,57 @@ mod tests {
         );
     }
 
+    /// The goal topic is `/vit_astar/goal` unless set; a topic move_base consumes is refused
+    /// (its planner would drive the robot too), in any namespace.
+    #[test]
+    fn goal_topics_move_base_consumes_are_refused() {
+        for (robot, text) in BUILTIN {
+            let p = Profile::builtin(robot).unwrap();
+            assert_eq!(p.topics.goal, "/vit_astar/goal");
+            assert!(p.localisation.map_odom_tf);
+            assert!(text.contains("  goal: /vit_astar/goal\n"), "{robot}");
+        }
+        let mut p = Profile::builtin("go1").unwrap();
+        for (topic, why) in [
+            (
+                "/move_base_simple/goal",
+                "`/move_base_simple/goal` is move_base's own goal topic: its planner would drive \
+                 the robot as well (use `/vit_astar/goal`)",
+            ),
+            (
+                "/go1/move_base_simple/goal",
+                "`/go1/move_base_simple/goal` is move_base's own goal topic: its planner would \
+                 drive the robot as well (use `/vit_astar/goal`)",
+            ),
+            (
+                "/move_base/goal",
+                "`/move_base/goal` is in move_base's action namespace `/move_base` (use \
+                 `/vit_astar/goal`)",
+            ),
+        ] {
+            p.topics.goal = topic.into();
+            assert_eq!(
+                p.validate("t").unwrap_err().to_string(),
+                format!(
+                    "invalid profile t: `topics.goal` must not be a topic move_base consumes: {why}"
+                )
+            );
+        }
+        p.topics.goal = "/lab/goal".into();
+        p.validate("t").unwrap();
+        // A profile with the former `simple_goal` field gets the same refusal.
+        let text = BUILTIN[1].1.replace(
+            "  goal: /vit_astar/goal",
+            "  simple_goal: /move_base_simple/goal",
+        );
+        let e = Profile::parse(&text, "old.yaml").unwrap_err();
+        assert!(e.to_string().contains("`topics.goal` must not be"), "{e}");
+        let text = BUILTIN[1]
+            .1
+            .replace("  map_odom_tf: true", "  map_odom_tf: false");
+        assert!(!Profile::parse(&text, "t").unwrap().localisation.map_odom_tf);
+    }
+
     #[test]
     fn unknown_robot_and_bad_fields_are_clear_errors() {
         let e = Profile::builtin("atlas").unwrap_err();
@@ -502,6 +616,12 @@ mod tests {
             e.to_string()
                 .contains("`localisation.mount` must be finite"),
             "{e}"
+        );
+        let text = BUILTIN[0].1.replace("  odom: vision", "  odom: body");
+        let e = Profile::parse(&text, "t").unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "invalid profile t: `frames` map, odom and base must be three different frame names, got `map`, `body`, `body`"
         );
         let text = format!("{}\nextra_field: 1\n", BUILTIN[0].1);
         let e = Profile::parse(&text, "t").unwrap_err();

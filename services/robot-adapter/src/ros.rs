@@ -16,6 +16,7 @@ use vitastar_core::Pose2;
 
 use crate::adapter::{Event, RosLink};
 use crate::convert;
+use crate::localisation::Pose3;
 use crate::mapconv;
 use crate::msg::{
     actionlib_msgs, geometry_msgs, move_base_msgs, nav_msgs, phasespace, phasespace_msgs, tf2_msgs,
@@ -31,8 +32,17 @@ struct Registrations {
     goal: rosrust::Publisher<move_base_msgs::MoveBaseActionGoal>,
     cancel: rosrust::Publisher<actionlib_msgs::GoalID>,
     pose: Option<rosrust::Publisher<geometry_msgs::PoseWithCovarianceStamped>>,
+    /// `/tf`, for `map → odom` (absent when `localisation.map_odom_tf` is off).
+    tf: Option<rosrust::Publisher<tf2_msgs::TFMessage>>,
     _subs: Vec<rosrust::Subscriber>,
 }
+
+/// The transform topic (`tf2_msgs/TFMessage`), as tf2 and amcl use it.
+pub const TF_TOPIC: &str = "/tf";
+
+/// How far ahead of now `map → odom` is stamped, seconds: amcl's default `transform_tolerance`,
+/// so that tf lookups of the latest odometry find a transform valid at that time.
+pub const MAP_ODOM_POST_DATE_S: f64 = 0.1;
 
 /// A connected rosrust node.
 pub struct RosNode {
@@ -116,23 +126,39 @@ impl RosNode {
                     .map_err(error_text)?,
             )
         };
+        let tf = if p.localisation.map_odom_tf {
+            Some(self.ros.publish(TF_TOPIC, 100).map_err(error_text)?)
+        } else {
+            None
+        };
         let mut subs = Vec::new();
         let map_frame = p.frames.map.clone();
+        if p.localisation.map_odom_tf {
+            // The robot's odometry, `odom → base`, for `map → odom`.
+            let tx = self.tx.clone();
+            let odom = p.frames.odom.trim_start_matches('/').to_string();
+            let base = p.frames.base.trim_start_matches('/').to_string();
+            subs.push(
+                self.ros
+                    .subscribe::<tf2_msgs::TFMessage, _>(TF_TOPIC, 16, move |m| {
+                        if let Some((pose, _)) = convert::tf_lookup(&m, &odom, &base) {
+                            let _ = tx.send((Event::OdomBase(pose), Instant::now()));
+                        }
+                    })
+                    .map_err(error_text)?,
+            );
+        }
         {
             let tx = self.tx.clone();
             let frame = map_frame.clone();
             subs.push(
                 self.ros
-                    .subscribe::<geometry_msgs::PoseStamped, _>(
-                        &p.topics.simple_goal,
-                        10,
-                        move |m| {
-                            let _ = tx.send((
-                                Event::SimpleGoal(convert::goal_from_ros(&m, &frame)),
-                                Instant::now(),
-                            ));
-                        },
-                    )
+                    .subscribe::<geometry_msgs::PoseStamped, _>(&p.topics.goal, 10, move |m| {
+                        let _ = tx.send((
+                            Event::RosGoal(convert::goal_from_ros(&m, &frame)),
+                            Instant::now(),
+                        ));
+                    })
                     .map_err(error_text)?,
             );
         }
@@ -190,6 +216,7 @@ impl RosNode {
             goal,
             cancel,
             pose,
+            tf,
             _subs: subs,
         });
         if let Some(last) = self.last_path.clone() {
@@ -311,6 +338,23 @@ impl RosLink for RosNode {
             None => Ok(()),
         }
     }
+
+    fn publish_map_odom(&mut self, map_odom: Pose3) -> Result<(), String> {
+        self.send_map_odom(map_odom)
+    }
+}
+
+impl RosNode {
+    fn send_map_odom(&mut self, map_odom: Pose3) -> Result<(), String> {
+        let f = &self.profile.frames;
+        let now = self.ros.now();
+        let stamp = rosrust::Time::from_nanos(now.nanos() + (MAP_ODOM_POST_DATE_S * 1e9) as i64);
+        let msg = convert::tf_message(&f.map, &f.odom, map_odom, stamp);
+        match &self.regs()?.tf {
+            Some(p) => p.send(msg).map_err(error_text),
+            None => Ok(()),
+        }
+    }
 }
 
 /// The node, or nothing while the master has not been reached yet.
@@ -329,6 +373,9 @@ impl RosLink for SharedRos {
     }
     fn publish_pose(&mut self, pose: Pose2) -> Result<(), String> {
         self.with(|n| n.publish_pose(pose))
+    }
+    fn publish_map_odom(&mut self, map_odom: Pose3) -> Result<(), String> {
+        self.with(|n| n.publish_map_odom(map_odom))
     }
 }
 

@@ -56,6 +56,15 @@ pub struct Args {
     /// profile sets them. Default: the profile's `localisation.driver`.
     #[arg(long, value_name = "DRIVER", value_enum)]
     pub localisation: Option<crate::profile::Driver>,
+    /// ROS topic the adapter takes goals from (geometry_msgs/PoseStamped, map frame). Never
+    /// move_base_simple/goal or a move_base action topic (refused). Default: the profile's
+    /// `topics.goal` (/vit_astar/goal).
+    #[arg(long, value_name = "TOPIC")]
+    pub goal_topic: Option<String>,
+    /// Do not publish map -> odom on /tf (for labs that run their own localisation). Default:
+    /// the profile's `localisation.map_odom_tf` (true).
+    #[arg(long)]
+    pub no_map_odom_tf: bool,
     /// ROS node name.
     #[arg(long, default_value = "vitastar_robot_adapter")]
     pub node_name: String,
@@ -93,6 +102,12 @@ pub fn effective_profile(args: &Args) -> anyhow::Result<Profile> {
     }
     if let Some(d) = args.localisation {
         p.localisation.driver = d;
+    }
+    if let Some(t) = &args.goal_topic {
+        p.topics.goal = t.clone();
+    }
+    if args.no_map_odom_tf {
+        p.localisation.map_odom_tf = false;
     }
     // The overridden values obey the profile's own rules.
     p.validate("with the command-line overrides")?;
