@@ -1248,3 +1248,91 @@ fn expect_line_after(p: &Proc, after: usize, text: &str) {
         p.log()
     );
 }
+
+/// The shipped RViz config's "2D Nav Goal" publishes on the profiles' goal topic, and nothing in
+/// it publishes on move_base's own goal topic; the roslaunch file resolves (roslaunch --args) to
+/// the adapter with the profile, and its node wrapper hands the adapter its flags without
+/// roslaunch's own `__name:=`/`__log:=` arguments (a refused goal topic exits 1 with the error).
+#[test]
+fn ros_rviz_config_and_launch_file_drive_the_adapter() {
+    require_ros();
+    build_workspace().unwrap();
+    let root = workspace_root();
+    let text = std::fs::read_to_string(root.join("deploy/rviz/vit_astar.rviz")).unwrap();
+    let v: serde_yaml::Value = serde_yaml::from_str(&text).unwrap();
+    let tools = v["Visualization Manager"]["Tools"].as_sequence().unwrap();
+    let goals: Vec<&serde_yaml::Value> = tools
+        .iter()
+        .filter(|t| t["Class"].as_str() == Some("rviz/SetGoal"))
+        .collect();
+    assert_eq!(goals.len(), 1, "{tools:?}");
+    for robot in ["spot", "go1"] {
+        let p = robot_adapter::profile::Profile::builtin(robot).unwrap();
+        assert_eq!(goals[0]["Topic"].as_str(), Some(p.topics.goal.as_str()));
+    }
+    let values = serde_yaml::to_string(&v).unwrap();
+    assert!(!values.contains("move_base_simple"), "{values}");
+    assert_eq!(
+        v["Visualization Manager"]["Global Options"]["Fixed Frame"].as_str(),
+        Some("map")
+    );
+
+    let dir = TempDir::new("ros-launch");
+    let d = dir.path();
+    let launch = root.join("deploy/ros/vit_astar.launch");
+    let envs = [
+        (
+            "ROS_PACKAGE_PATH",
+            root.join("deploy").display().to_string(),
+        ),
+        ("ROS_HOME", d.display().to_string()),
+        (
+            "VITASTAR_ROBOT_ADAPTER",
+            bin_path("robot-adapter").display().to_string(),
+        ),
+    ];
+    let roslaunch = |args: &[&str]| {
+        let out = std::process::Command::new("roslaunch")
+            .arg("--args")
+            .arg("/vitastar_robot_adapter")
+            .arg(&launch)
+            .args(args)
+            .envs(envs.iter().map(|(k, v)| (*k, v.as_str())))
+            .output()
+            .unwrap();
+        assert!(out.status.success(), "{out:?}");
+        String::from_utf8(out.stdout).unwrap().trim().to_string()
+    };
+    let cmd = roslaunch(&["robot:=go1", "router:=tcp/127.0.0.1:7447"]);
+    assert!(
+        cmd.ends_with(
+            "deploy/ros/robot_adapter --robot go1 --mode client --connect tcp/127.0.0.1:7447 \
+             __name:=vitastar_robot_adapter"
+        ),
+        "{cmd}"
+    );
+    let profile = write_profile(d);
+    let goal_flag = "extra_args:=--goal-topic /move_base_simple/goal";
+    let cmd = roslaunch(&[&format!("profile:={}", profile.display()), goal_flag]);
+    assert!(
+        cmd.contains(&format!("--profile {}", profile.display())),
+        "{cmd}"
+    );
+    // Run the node's command line as roslaunch would, with its `__log:=` argument too.
+    let out = std::process::Command::new("sh")
+        .arg("-c")
+        .arg(format!("{cmd} __log:={}/adapter.log", d.display()))
+        .envs(envs.iter().map(|(k, v)| (*k, v.as_str())))
+        .output()
+        .unwrap();
+    let log = format!(
+        "{}{}",
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert_eq!(out.status.code(), Some(1), "{log}");
+    assert!(
+        log.contains("`topics.goal` must not be a topic move_base consumes"),
+        "{log}"
+    );
+}
