@@ -6,7 +6,13 @@
 //! and the mean written above it; a legend names the bars.
 
 /// The colours of the first, second and third bar of every group.
-pub const PALETTE: [[u8; 3]; 3] = [[90, 90, 90], [230, 140, 20], [30, 110, 220]];
+pub const PALETTE: [[u8; 3]; 5] = [
+    [90, 90, 90],
+    [60, 160, 90],
+    [170, 110, 190],
+    [230, 140, 20],
+    [30, 110, 220],
+];
 
 const BLACK: [u8; 3] = [0, 0, 0];
 const GRID_LINE: [u8; 3] = [215, 215, 215];
@@ -28,7 +34,10 @@ pub struct Group {
 /// The chart as PNG bytes: `title` on top, one group per entry of `groups` (a bar whose mean is
 /// not finite is left out), and `legend` naming the bars of a group in order.
 pub fn log_bar_chart(title: &str, groups: &[Group], legend: &[&str]) -> Vec<u8> {
-    let (w, h) = (200 + 230 * groups.len().max(1), 520);
+    // Each group: room for one 50-pixel bar every 60 pixels (at least three), and a 50-pixel gap.
+    let bars = groups.iter().map(|g| g.bars.len()).chain([legend.len(), 3]).max();
+    let group_w = 60 * bars.unwrap_or(3) as i64 + 50;
+    let (w, h) = (200 + group_w as usize * groups.len().max(1), 520);
     let mut cv = Canvas::new(w, h);
     let (left, top, bottom) = (110i64, 60i64, 440i64);
     let right = w as i64 - 30;
@@ -52,7 +61,7 @@ pub fn log_bar_chart(title: &str, groups: &[Group], legend: &[&str]) -> Vec<u8> 
     cv.rect(left, top, left + 2, bottom, BLACK);
     cv.rect(left, bottom, right, bottom + 2, BLACK);
     for (i, g) in groups.iter().enumerate() {
-        let x0 = left + 30 + i as i64 * 230;
+        let x0 = left + 30 + i as i64 * group_w;
         for (k, (bar, color)) in g.bars.iter().zip(PALETTE).enumerate() {
             let x = x0 + k as i64 * 60;
             let m = bar.mean;

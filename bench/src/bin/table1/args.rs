@@ -31,10 +31,14 @@ pub struct Args {
     /// Threads for inference (tract's matrix kernels).
     #[arg(long, default_value_t = 2, value_name = "N")]
     pub threads: usize,
-    /// Weight α of g in the guided key: `auto` (the planners' default: by map size, 0.5 on maps
-    /// of 128 cells a side or more, as all five MRPB maps are) or a number in [0, 1].
+    /// Weight α of g in the guided key: `auto` (the planners' default, by map size: the rule of
+    /// vitastar_core::search::alpha) or a number in [0, 1].
     #[arg(long, default_value = "auto", value_name = "auto|A")]
     pub alpha: Alpha,
+    /// Guidance of the wA* row in every cell, in (0, 1] (as `vitastar plan --wastar-guidance`).
+    #[arg(long, default_value_t = vitastar_core::cost::WASTAR_GUIDANCE,
+          value_parser = vitastar_core::cost::parse_constant, value_name = "C")]
+    pub wastar_guidance: f32,
     /// Lookahead of the path shortening after each search, in path cells (0 = off), as the
     /// planners run it (`vitastar plan --shorten-window`).
     #[arg(long, default_value_t = vitastar_core::path::shorten::DEFAULT_WINDOW, value_name = "CELLS")]

@@ -1,6 +1,8 @@
 //! The paper's Table 1 on our implementation: the five MRPB maps, random start/goal pairs at the
 //! paper's protocol (free cells, Euclidean separation ≥ 0.25 × map diagonal), for A*, N-A* (the
-//! CNN guidance model + guided A*) and ViT-A* (the ViT guidance model + guided A*).
+//! CNN guidance model + guided A*) and ViT-A* (the ViT guidance model + guided A*), and for the
+//! two planners a user would pick instead: JPS (exact) and wA* (the guided search with a
+//! constant guidance, no model).
 //!
 //! Per map and planner it measures the planning time per query (inference + search, mean and
 //! median), the inference and search parts, expansions, path cost against the optimal (A*) cost
@@ -9,7 +11,7 @@
 //!
 //! Timing rules: each map's plans are built once before timing (a service does this at start);
 //! the planners run one after the other on each pair; the search time is the wall time of the
-//! whole `Searcher::search` call (guidance checks and layout included); A* is the project's heap A*.
+//! whole `Searcher::search` call (guidance checks and layout included); A* is the project's heap A*, JPS its jump point search.
 //!
 //! Modules: [`args`] (the command line), [`measure`] (the runs), [`report`] (Markdown, JSON and
 //! the chart); the statistics and the chart drawing are the bench library's.

@@ -10,26 +10,20 @@ use vitastar_core::path::validate_path;
 use vitastar_core::search::{Mode, NoObserver, SearchOutput, SearchParams};
 use vitastar_core::{Grid, GridOptions, PlanningMap, Searcher};
 use vitastar_guidance::GuidanceModel;
+use vitastar_proto::Planner;
 
 use crate::args::Args;
 
-/// The planners of the table, in its column order.
-#[derive(Clone, Copy, PartialEq, Eq)]
-pub enum P {
-    AStar,
-    Cnn,
-    Vit,
-}
-pub const PLANNERS: [P; 3] = [P::AStar, P::Cnn, P::Vit];
-impl P {
-    pub fn label(self) -> &'static str {
-        match self {
-            P::AStar => "A*",
-            P::Cnn => "N-A*",
-            P::Vit => "ViT-A*",
-        }
-    }
-}
+/// The planners of the table, in its row order: the paper's three (A*, N-A*, ViT-A*) and the
+/// two a user would pick instead of a learned planner (JPS for exact paths, the constant-guidance
+/// wA* for the same guided search without a model).
+pub const PLANNERS: [Planner; 5] = [
+    Planner::Astar,
+    Planner::Jps,
+    Planner::Wastar,
+    Planner::Cnn,
+    Planner::Vit,
+];
 
 /// The samples of one planner on one map, one value per query.
 #[derive(Default, Clone)]
@@ -63,7 +57,14 @@ pub struct MapResult {
     pub free: usize,
     /// Building the CNN's and the ViT's plan for this map's size, before timing.
     pub prepare_ms: [f64; 2],
-    pub series: [Series; 3],
+    pub series: [Series; 5],
+}
+
+impl MapResult {
+    /// The samples of planner `p`.
+    pub fn of(&self, p: Planner) -> &Series {
+        &self.series[PLANNERS.iter().position(|&q| q == p).expect("a planner of the table")]
+    }
 }
 
 /// One search, timed as a whole; a found path is checked.
@@ -109,7 +110,8 @@ pub fn run_map(
         cnn.prepare(grid.width, grid.height)?.as_secs_f64() * 1e3,
         vit.prepare(grid.width, grid.height)?.as_secs_f64() * 1e3,
     ];
-    let mut series: [Series; 3] = Default::default();
+    let mut series: [Series; 5] = Default::default();
+    let constant = vec![args.wastar_guidance; grid.len()];
     for (i, &pair) in pairs.iter().enumerate() {
         let (exact, astar_ms) = timed_search(&mut searcher, grid, pair, Mode::AStar)?;
         if !exact.found {
@@ -118,23 +120,29 @@ pub fn run_map(
         for (k, &p) in PLANNERS.iter().enumerate() {
             let s = &mut series[k];
             s.n += 1;
-            let (guidance, infer_ms) = match p {
-                P::AStar => (None, 0.0),
-                P::Cnn | P::Vit => {
-                    let model = if p == P::Cnn { cnn } else { vit };
+            let mut inferred = None;
+            let infer_ms = match p {
+                Planner::Cnn | Planner::Vit => {
+                    let model = if p == Planner::Cnn { cnn } else { vit };
                     let t = Instant::now();
                     let (cost, stats) = model.infer_with_stats(grid, pair.start, pair.goal)?;
                     let infer_ms = t.elapsed().as_secs_f64() * 1e3;
                     s.features_ms.push(stats.features.as_secs_f64() * 1e3);
                     s.network_ms.push(stats.run.as_secs_f64() * 1e3);
-                    (Some(cost), infer_ms)
+                    inferred = Some(cost);
+                    infer_ms
                 }
+                _ => 0.0,
             };
-            let mode = match &guidance {
+            let guidance = match p {
+                Planner::Wastar => Some(&constant[..]),
+                _ => inferred.as_deref(),
+            };
+            let mode = match guidance {
                 Some(cost) => Mode::Guided { cost, alpha },
-                None => Mode::AStar,
+                None => vitastar_proto::convert::exact_mode(p),
             };
-            let (out, search_ms) = if mode.is_exact() {
+            let (out, search_ms) = if p == Planner::Astar {
                 (exact.clone(), astar_ms)
             } else {
                 timed_search(&mut searcher, grid, pair, mode)?

@@ -8,6 +8,7 @@ use vitastar_core::search::Alpha;
 
 use crate::args::Args;
 use crate::measure::{MapResult, PLANNERS};
+use vitastar_proto::Planner;
 
 /// The paper's Table 1 planning times in seconds: (map, ViT-A*, N-A*, A*).
 const PAPER_S: [(&str, f64, f64, f64); 5] = [
@@ -18,12 +19,15 @@ const PAPER_S: [(&str, f64, f64, f64); 5] = [
     ("mall", 12.73, 16.57, 36.24),
 ];
 
-/// The paper's seconds for a map, in [`PLANNERS`] order (A*, N-A*, ViT-A*).
-fn paper(name: &str) -> Option<[f64; 3]> {
-    PAPER_S
-        .iter()
-        .find(|r| r.0 == name)
-        .map(|r| [r.3, r.2, r.1]) // A*, N-A*, ViT-A*
+/// The paper's seconds for a map and planner (the paper has A*, N-A* and ViT-A* only).
+fn paper(name: &str, p: Planner) -> Option<f64> {
+    let row = PAPER_S.iter().find(|r| r.0 == name)?;
+    match p {
+        Planner::Astar => Some(row.3),
+        Planner::Cnn => Some(row.2),
+        Planner::Vit => Some(row.1),
+        _ => None,
+    }
 }
 
 /// The mean of a part of the inference time, or "-" for a planner without inference.
@@ -86,12 +90,11 @@ pub fn markdown(args: &Args, results: &[MapResult]) -> String {
         "|---|---|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"
     );
     for r in results {
-        let paper = paper(&r.name);
-        let a_exp = mean(&r.series[0].expansions);
+        let a_exp = mean(&r.of(Planner::Astar).expansions);
         for (k, p) in PLANNERS.iter().enumerate() {
             let x = &r.series[k];
             let t = mean(&x.total_ms);
-            let ps = paper.map(|v| v[k]);
+            let ps = paper(&r.name, *p);
             let _ = writeln!(
                 s,
                 "| {} | {}² | {} | {}/{} | {:.2} | {:.2} | {:.2} | {} | {} | {:.2} | {:.3} | {:.0} | {:.3} | {:.4} | {}/{} | {:.4}, {}/{} | {} | {} |",
@@ -141,9 +144,9 @@ pub fn markdown(args: &Args, results: &[MapResult]) -> String {
     let _ = writeln!(s, "## Claims\n");
     for r in results {
         let (a, c, v) = (
-            mean(&r.series[0].total_ms),
-            mean(&r.series[1].total_ms),
-            mean(&r.series[2].total_ms),
+            mean(&r.of(Planner::Astar).total_ms),
+            mean(&r.of(Planner::Cnn).total_ms),
+            mean(&r.of(Planner::Vit).total_ms),
         );
         let _ = writeln!(
             s,
@@ -157,12 +160,12 @@ pub fn markdown(args: &Args, results: &[MapResult]) -> String {
                 format!("ViT-A* slower, {:.2}x", v / a)
             },
             c,
-            median(&r.series[2].total_ms),
-            median(&r.series[0].total_ms)
+            median(&r.of(Planner::Vit).total_ms),
+            median(&r.of(Planner::Astar).total_ms)
         );
     }
     if let Some(m) = results.iter().find(|r| r.name == "mall") {
-        let v = mean(&m.series[2].total_ms);
+        let v = mean(&m.of(Planner::Vit).total_ms);
         let _ = writeln!(
             s,
             "- mall: the paper's ViT-A* took 12.73 s per query; ours takes {:.2} ms: {:.0}x less (ratio ours / paper = {:.2e}).",
@@ -192,7 +195,11 @@ pub fn to_json(args: &Args, results: &[MapResult]) -> serde_json::Value {
             "alpha": r.alpha,
             "free_cells": r.free,
             "prepare_ms": {"cnn": r.prepare_ms[0], "vit": r.prepare_ms[1]},
-            "paper_s": paper(&r.name).map(|v| json!({"astar": v[0], "cnn": v[1], "vit": v[2]})),
+            "paper_s": paper(&r.name, Planner::Astar).map(|a| json!({
+                "astar": a,
+                "cnn": paper(&r.name, Planner::Cnn),
+                "vit": paper(&r.name, Planner::Vit),
+            })),
             "planners": PLANNERS.iter().enumerate().map(|(k, p)| {
                 let x = &r.series[k];
                 json!({
