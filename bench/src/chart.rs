@@ -35,7 +35,11 @@ pub struct Group {
 /// not finite is left out), and `legend` naming the bars of a group in order.
 pub fn log_bar_chart(title: &str, groups: &[Group], legend: &[&str]) -> Vec<u8> {
     // Each group: room for one 50-pixel bar every 60 pixels (at least three), and a 50-pixel gap.
-    let bars = groups.iter().map(|g| g.bars.len()).chain([legend.len(), 3]).max();
+    let bars = groups
+        .iter()
+        .map(|g| g.bars.len())
+        .chain([legend.len(), 3])
+        .max();
     let group_w = 60 * bars.unwrap_or(3) as i64 + 50;
     let (w, h) = (200 + group_w as usize * groups.len().max(1), 520);
     let mut cv = Canvas::new(w, h);

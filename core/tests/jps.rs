@@ -5,9 +5,8 @@ use std::path::PathBuf;
 
 use proptest::prelude::*;
 use vitastar_core::geometry::path_steps;
-use vitastar_core::search::{
-    Mode, NoObserver, SearchOutput, SearchParams, Searcher, validate_path,
-};
+use vitastar_core::path::validate_path;
+use vitastar_core::search::{Mode, NoObserver, SearchOutput, SearchParams, Searcher};
 use vitastar_core::{Cell, Grid, GridOptions, PlanError, PlanningMap, mapio, query_pairs};
 
 fn random_grid(w: u32, h: u32, density: f64, seed: u64) -> Grid {

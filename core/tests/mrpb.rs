@@ -3,7 +3,8 @@
 
 use std::path::PathBuf;
 
-use vitastar_core::search::{Mode, NoObserver, SearchParams, Searcher, validate_path};
+use vitastar_core::path::validate_path;
+use vitastar_core::search::{Mode, NoObserver, SearchParams, Searcher};
 use vitastar_core::{GridOptions, PlanningMap, mapio, query_pairs};
 
 fn map_path(id: &str) -> PathBuf {

@@ -2,9 +2,9 @@
 //! expansion counts, and errors.
 
 use proptest::prelude::*;
-use vitastar_core::search::{
-    self, Mode, SearchObserver, SearchParams, Searcher, octile, validate_path,
-};
+use vitastar_core::geometry::{SQRT2, octile};
+use vitastar_core::path::validate_path;
+use vitastar_core::search::{self, Mode, SearchObserver, SearchParams, Searcher};
 use vitastar_core::{Cell, Grid, PlanError};
 
 fn grid_from_rows(rows: &[&str]) -> Grid {
@@ -38,7 +38,7 @@ fn open_map_astar_is_a_straight_octile_line() {
     let g = Grid::from_fn(20, 10, |_| true).unwrap();
     let out = exact(&g, Cell::new(0, 0), Cell::new(19, 9), Mode::AStar);
     assert!(out.found);
-    assert!((out.cost - (10.0 + 9.0 * search::SQRT2)).abs() < 1e-9);
+    assert!((out.cost - (10.0 + 9.0 * SQRT2)).abs() < 1e-9);
     assert_eq!(out.path.len(), 20);
     // Ties go to the node nearer the goal: A* walks straight to it.
     assert_eq!(out.expansions, 20);
@@ -362,7 +362,7 @@ fn reference_distance(g: &Grid, s: Cell, t: Cell) -> Option<f64> {
                 {
                     continue;
                 }
-                let len = if diagonal { search::SQRT2 } else { 1.0 };
+                let len = if diagonal { SQRT2 } else { 1.0 };
                 let vi = g.index(v);
                 if dist[u] + len < dist[vi] {
                     dist[vi] = dist[u] + len;

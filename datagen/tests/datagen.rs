@@ -5,9 +5,9 @@ use std::collections::HashSet;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-use vitastar_core::geometry;
 use vitastar_core::search::{self, Mode, SearchParams, Searcher};
 use vitastar_core::{Cell, Grid};
+use vitastar_core::{geometry, path};
 use vitastar_datagen::dataset::{self, MapRecord, SetSpec, Split};
 use vitastar_datagen::npz::{self, Compression};
 use vitastar_datagen::problems::{self, BANDS, ProblemSpec, StartRule};
@@ -170,8 +170,8 @@ fn check_records(s: &SetSpec, records: &[MapRecord]) {
             .unwrap();
             assert!(dj.found);
             assert_eq!(dj.path, p.path, "stored path differs from a fresh Dijkstra");
-            search::validate_path(grid, &p.path, p.start, p.goal).unwrap();
-            assert!((search::path_cost(grid.width, &p.path) - p.opt_dist).abs() < 1e-9);
+            path::validate_path(grid, &p.path, p.start, p.goal).unwrap();
+            assert!((path::path_cost(grid.width, &p.path) - p.opt_dist).abs() < 1e-9);
             assert_eq!(
                 geometry::path_steps(grid.width, &p.path),
                 (p.straight.into(), p.diagonal.into())

@@ -407,7 +407,8 @@ pub fn shorten_after(grid: &Grid, mode: &Mode, path: &[u32], window: usize) -> S
 mod tests {
     use super::*;
     use crate::geometry::SQRT2;
-    use crate::search::{SearchParams, search, validate_path};
+    use crate::path::validate_path;
+    use crate::search::{SearchParams, search};
 
     fn grid(rows: &[&str]) -> Grid {
         let h = rows.len() as u32;

@@ -44,9 +44,10 @@
 use std::time::{Duration, Instant};
 
 use crate::error::{Endpoint, PlanError, check_on_map};
-use crate::geometry::{MOVES, is_diagonal};
+use crate::geometry::{MOVES, SQRT2, is_diagonal};
 use crate::grid::Grid;
 use crate::map::{Cell, MAX_CELLS};
+use crate::path::path_cost;
 
 pub mod alpha;
 pub mod field;
@@ -54,8 +55,6 @@ pub mod jps;
 mod keys;
 mod open;
 
-pub use crate::geometry::{SQRT2, octile};
-pub use crate::path::{path_cost, shorten, validate_path};
 pub use alpha::Alpha;
 
 use keys::{AStarKeys, DijkstraKeys, GuidedKeys, KeyRule, packed_len};

@@ -63,7 +63,10 @@ pub struct MapResult {
 impl MapResult {
     /// The samples of planner `p`.
     pub fn of(&self, p: Planner) -> &Series {
-        &self.series[PLANNERS.iter().position(|&q| q == p).expect("a planner of the table")]
+        &self.series[PLANNERS
+            .iter()
+            .position(|&q| q == p)
+            .expect("a planner of the table")]
     }
 }
 
