@@ -1336,3 +1336,103 @@ fn ros_rviz_config_and_launch_file_drive_the_adapter() {
         "{log}"
     );
 }
+
+/// `nav_msgs/GetPlan` on `/vit_astar/make_plan`, asked by a rospy ServiceProxy: a path around
+/// the wall planned by astar-search on the ROS /map, in the map frame, from the start to the
+/// goal with forward headings and the goal's heading last; a goal in the wall and a start in
+/// another frame are service errors that say why. The vendored srv has `rossrv md5`'s sum.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn ros_make_plan_service_answers_with_a_vit_astar_path() {
+    let rig = Rig::start("ros-make-plan").await;
+    let map_pub = rig.map_publisher("publish_map", &MAP_ARGS);
+    wait_ready(&map_pub);
+    let adapter = rig.adapter();
+    assert!(
+        fetched_map(&rig.session, 1).await.is_some(),
+        "{}",
+        adapter.log()
+    );
+    expect_line(&adapter, 10, "map stored by map-ingest");
+    for (ty, md5) in robot_adapter::msg::srv_md5_table() {
+        let out = std::process::Command::new("rossrv")
+            .args(["md5", ty])
+            .env("ROS_HOME", rig.ros.home.as_os_str())
+            .output()
+            .unwrap();
+        assert_eq!(String::from_utf8_lossy(&out.stdout).trim(), md5, "{ty}");
+    }
+    let args = [
+        "--request",
+        "1,1,5,1,0.5",
+        "--request",
+        "1,1,3.05,1,0",
+        "--request",
+        "1,1,5,1,0,odom",
+    ];
+    let client = rig.ros_script("make_plan", "make_plan.py", &args);
+    expect_line(&client, 60, "DONE");
+    let log = client.log();
+    let md5 = robot_adapter::msg::srv_md5_table()[0].1.clone();
+    assert!(log.contains(&format!("READY {md5}")), "{log}");
+    // One block per request: `PLAN n frame` and its poses, or `ERROR ...`.
+    let mut blocks: Vec<Vec<&str>> = vec![];
+    for l in log.lines() {
+        if l.starts_with("PLAN") || l.starts_with("ERROR") {
+            blocks.push(vec![l]);
+        } else if l.starts_with("POSE") {
+            blocks.last_mut().unwrap().push(l);
+        }
+    }
+    assert_eq!(blocks.len(), 3, "{log}\n{}", adapter.log());
+    let head: Vec<&str> = blocks[0][0].split_whitespace().collect();
+    assert_eq!(
+        (head[0], head[2]),
+        ("PLAN", "map"),
+        "{log}\n{}",
+        adapter.log()
+    );
+    let path: Vec<(f64, f64, f64)> = blocks[0][1..]
+        .iter()
+        .map(|l| {
+            let w: Vec<f64> = l
+                .split_whitespace()
+                .skip(1)
+                .map(|v| v.parse().unwrap())
+                .collect();
+            (w[0], w[1], w[2])
+        })
+        .collect();
+    assert_eq!(path.len(), head[1].parse::<usize>().unwrap());
+    assert!(path.len() > 10, "{path:?}");
+    let (first, last) = (path[0], *path.last().unwrap());
+    assert!((first.0 - 1.0).hypot(first.1 - 1.0) < 0.1, "{first:?}");
+    assert!((last.0 - 5.0).hypot(last.1 - 1.0) < 0.1, "{last:?}");
+    assert!(angle_diff(last.2, 0.5) < 1e-4, "{last:?}");
+    for i in 0..path.len() - 1 {
+        let (x0, y0, yaw) = path[i];
+        let (x1, y1, _) = path[i + 1];
+        assert!(
+            angle_diff(yaw, (y1 - y0).atan2(x1 - x0)) < 1e-4,
+            "pose {i} does not face the next one: {path:?}"
+        );
+    }
+    let crossing: Vec<_> = path.iter().filter(|p| (3.0..3.1).contains(&p.0)).collect();
+    assert!(
+        !crossing.is_empty() && crossing.iter().all(|p| p.1 > 3.0),
+        "{crossing:?}"
+    );
+    assert!(
+        blocks[1][0].starts_with("ERROR") && blocks[1][0].contains("GOAL_OCCUPIED (206)"),
+        "{:?}",
+        blocks[1]
+    );
+    assert!(
+        blocks[2][0].starts_with("ERROR")
+            && blocks[2][0]
+                .contains("start: TF_ERROR (202): goal frame `odom` is not the map frame"),
+        "{:?}",
+        blocks[2]
+    );
+    expect_line(&adapter, 5, "GetPlan answered");
+    rig.close().await;
+}

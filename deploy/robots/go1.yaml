@@ -26,6 +26,7 @@ topics:
   plan: /vit_astar/global_plan
   map: /map
   pose_out: /vit_astar/robot_pose
+  make_plan: /vit_astar/make_plan
   cmd_vel: /cmd_vel
 localisation:
   # Drivers, units, axes and mount offset: see spot.yaml. Default: PhaseSpace's example node.

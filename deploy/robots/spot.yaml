@@ -34,6 +34,9 @@ topics:
   # The robot pose we publish for the navigation stack (geometry_msgs/PoseWithCovarianceStamped,
   # the message amcl publishes on /amcl_pose); empty: not published.
   pose_out: /vit_astar/robot_pose
+  # nav_msgs/GetPlan answered with ViT-A* plans (start and goal in the map frame), the standard
+  # global-planner service; empty: not served.
+  make_plan: /vit_astar/make_plan
   # Velocity commands go from move_base to the robot, not through the adapter (documented here
   # so the whole wiring is in one place).
   cmd_vel: /spot/cmd_vel

@@ -386,28 +386,8 @@ impl Executor {
         robot: Pose2,
         target: PoseSpec,
     ) -> Result<(), String> {
-        let first = plan.poses.first().ok_or("the plan has no poses")?;
-        let last = plan.poses.last().ok_or("the plan has no poses")?;
-        if let Some((i, p)) = plan
-            .poses
-            .iter()
-            .enumerate()
-            .find(|(_, p)| !(p.x.is_finite() && p.y.is_finite() && p.yaw.is_finite()))
-        {
-            return Err(format!("pose {i} is not finite ({p:?})"));
-        }
-        if !plan.frame_id.is_empty() && plan.frame_id != self.cfg.map_frame {
-            return Err(format!(
-                "the plan is in frame `{}`, not `{}`",
-                plan.frame_id, self.cfg.map_frame
-            ));
-        }
-        if plan.map_id != self.cfg.map_id {
-            return Err(format!(
-                "the plan is on map `{}`, not `{}`",
-                plan.map_id, self.cfg.map_id
-            ));
-        }
+        plan.check_followable(&self.cfg.map_frame, &self.cfg.map_id)?;
+        let (first, last) = (&plan.poses[0], &plan.poses[plan.poses.len() - 1]);
         let d0 = dist(robot, first.x, first.y);
         if d0 > self.cfg.start_tolerance_m {
             return Err(format!(

@@ -11,12 +11,14 @@
 //! - [`executor`]: the goal state machine (pure).
 //! - [`adapter`]: the logic between ROS and Zenoh, behind the [`adapter::RosLink`] trait.
 //! - [`convert`]: ROS messages ↔ the adapter's types.
+//! - [`makeplan`]: `nav_msgs/GetPlan` on `/vit_astar/make_plan`, answered by astar-search.
 //! - [`ros`]: the rosrust node and its supervisor (reconnection after a master restart).
 //! - [`run`]: the service (command line, Zenoh, event loop).
 pub mod adapter;
 pub mod convert;
 pub mod executor;
 pub mod localisation;
+pub mod makeplan;
 pub mod mapconv;
 pub mod msg;
 pub mod profile;

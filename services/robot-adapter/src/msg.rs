@@ -10,6 +10,7 @@ rosrust::rosmsg_include!(
     geometry_msgs / Twist,
     nav_msgs / Path,
     nav_msgs / OccupancyGrid,
+    nav_msgs / GetPlan,
     move_base_msgs / MoveBaseActionGoal,
     move_base_msgs / MoveBaseActionResult,
     move_base_msgs / MoveBaseActionFeedback,
@@ -60,6 +61,13 @@ pub fn md5_table() -> Vec<(&'static str, String)> {
         ),
         ("tf2_msgs/TFMessage", tf2_msgs::TFMessage::md5sum()),
     ]
+}
+
+/// Every ROS service type the adapter serves, with the md5 sum rosrust computed from the
+/// vendored definition (`rossrv md5 <type>`).
+pub fn srv_md5_table() -> Vec<(&'static str, String)> {
+    use rosrust::Message;
+    vec![("nav_msgs/GetPlan", nav_msgs::GetPlan::md5sum())]
 }
 
 /// The md5 sum rosrust computed for one of the adapter's types (those of [`md5_table`] and the
@@ -154,6 +162,13 @@ mod tests {
         for (name, got, want) in cases {
             assert_eq!(got, want, "md5 of {name}");
         }
+        assert_eq!(
+            srv_md5_table(),
+            vec![(
+                "nav_msgs/GetPlan",
+                "421c8ea4d21c6c9db7054b4bbdf1e024".to_string()
+            )]
+        );
     }
 
     /// The PhaseSpace messages have no Debian package. Their sums are pinned against the

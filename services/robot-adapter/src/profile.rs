@@ -57,6 +57,10 @@ pub struct Topics {
     pub map: String,
     /// Empty: the pose is not published to ROS.
     pub pose_out: String,
+    /// The `nav_msgs/GetPlan` service answered with ViT-A* plans (the standard global-planner
+    /// service). Default `/vit_astar/make_plan`; empty: not served.
+    #[serde(default = "default_make_plan")]
+    pub make_plan: String,
     pub cmd_vel: String,
 }
 
@@ -85,6 +89,10 @@ pub fn consumed_by_move_base(topic: &str, move_base: &str) -> Option<String> {
     } else {
         None
     }
+}
+
+fn default_make_plan() -> String {
+    "/vit_astar/make_plan".into()
 }
 
 fn default_true() -> bool {
@@ -454,6 +462,15 @@ impl Profile {
                 ),
             ));
         }
+        if !self.topics.make_plan.is_empty() && !self.topics.make_plan.starts_with('/') {
+            return Err(bad(
+                "topics.make_plan",
+                format!(
+                    "must be an absolute ROS name or empty, got `{}`",
+                    self.topics.make_plan
+                ),
+            ));
+        }
         if !self.topics.pose_out.is_empty() && !self.topics.pose_out.starts_with('/') {
             return Err(bad(
                 "topics.pose_out",
@@ -538,6 +555,7 @@ mod tests {
             let p = Profile::builtin(robot).unwrap();
             assert_eq!(p.topics.goal, "/vit_astar/goal");
             assert!(p.localisation.map_odom_tf);
+            assert_eq!(p.topics.make_plan, "/vit_astar/make_plan");
             assert!(text.contains("  goal: /vit_astar/goal\n"), "{robot}");
         }
         let mut p = Profile::builtin("go1").unwrap();

@@ -17,6 +17,7 @@ use vitastar_core::Pose2;
 use crate::adapter::{Event, RosLink};
 use crate::convert;
 use crate::localisation::Pose3;
+use crate::makeplan::{self, PlanFn};
 use crate::mapconv;
 use crate::msg::{
     actionlib_msgs, geometry_msgs, move_base_msgs, nav_msgs, phasespace, phasespace_msgs, tf2_msgs,
@@ -34,6 +35,8 @@ struct Registrations {
     pose: Option<rosrust::Publisher<geometry_msgs::PoseWithCovarianceStamped>>,
     /// `/tf`, for `map → odom` (absent when `localisation.map_odom_tf` is off).
     tf: Option<rosrust::Publisher<tf2_msgs::TFMessage>>,
+    /// `nav_msgs/GetPlan` on `topics.make_plan`.
+    _make_plan: Option<rosrust::Service>,
     _subs: Vec<rosrust::Subscriber>,
 }
 
@@ -44,11 +47,17 @@ pub const TF_TOPIC: &str = "/tf";
 /// so that tf lookups of the latest odometry find a transform valid at that time.
 pub const MAP_ODOM_POST_DATE_S: f64 = 0.1;
 
+/// This host's wall clock as ROS time (the adapter does not follow `/use_sim_time`).
+fn wall_time() -> rosrust::Time {
+    rosrust::Time::from_nanos(vitastar_proto::now_ns() as i64)
+}
+
 /// A connected rosrust node.
 pub struct RosNode {
     ros: rosrust::api::Ros,
     profile: Profile,
     tx: EventSender,
+    planner: Option<PlanFn>,
     regs: Option<Registrations>,
     last_path: Option<Vec<Pose2>>,
 }
@@ -80,13 +89,20 @@ pub fn master_uri() -> String {
 
 impl RosNode {
     /// Creates the node and registers every topic.
-    pub fn connect(name: &str, profile: &Profile, tx: EventSender) -> Result<Self, String> {
+    /// `planner` answers `nav_msgs/GetPlan` requests (none: the service is not offered).
+    pub fn connect(
+        name: &str,
+        profile: &Profile,
+        tx: EventSender,
+        planner: Option<PlanFn>,
+    ) -> Result<Self, String> {
         let ros =
             rosrust::api::Ros::new(name).map_err(|e| format!("cannot create the ROS node: {e}"))?;
         let mut node = Self {
             ros,
             profile: profile.clone(),
             tx,
+            planner,
             regs: None,
             last_path: None,
         };
@@ -211,12 +227,32 @@ impl RosNode {
             );
         }
         subs.push(self.subscribe_localisation()?);
+        let make_plan = match (&self.planner, p.topics.make_plan.is_empty()) {
+            (Some(planner), false) => {
+                let planner = planner.clone();
+                let profile = p.clone();
+                Some(
+                    self.ros
+                        .service::<nav_msgs::GetPlan, _>(&p.topics.make_plan, move |req| {
+                            let r = makeplan::serve(req, &profile, &planner, wall_time());
+                            match &r {
+                                Ok(res) => info!(poses = res.plan.poses.len(), "GetPlan answered"),
+                                Err(e) => warn!("GetPlan refused: {e}"),
+                            }
+                            r
+                        })
+                        .map_err(error_text)?,
+                )
+            }
+            _ => None,
+        };
         self.regs = Some(Registrations {
             path,
             goal,
             cancel,
             pose,
             tf,
+            _make_plan: make_plan,
             _subs: subs,
         });
         if let Some(last) = self.last_path.clone() {
@@ -403,6 +439,8 @@ pub struct RosSupervisor {
     pub shared: SharedRos,
     pub stop: Arc<AtomicBool>,
     pub period: Duration,
+    /// Answers `nav_msgs/GetPlan` (none: the service is not offered).
+    pub planner: Option<PlanFn>,
 }
 
 impl RosSupervisor {
@@ -432,7 +470,12 @@ impl RosSupervisor {
                 }
                 return;
             }
-            match RosNode::connect(&self.node_name, &self.profile, self.tx.clone()) {
+            match RosNode::connect(
+                &self.node_name,
+                &self.profile,
+                self.tx.clone(),
+                self.planner.clone(),
+            ) {
                 Ok(node) => {
                     info!(%uri, node = node.name(), "connected to the ROS master");
                     *reachable = true;

@@ -207,6 +207,10 @@ async fn serve(args: &Args, profile: &Profile, session: &Session) -> anyhow::Res
         shared: shared.clone(),
         stop: stop.clone(),
         period: Duration::from_millis(args.master_check_ms.max(100)),
+        planner: Some(crate::makeplan::zenoh_plan_fn(
+            session.clone(),
+            Duration::from_secs_f64(profile.execution.plan_timeout_s),
+        )),
     };
     let sup_thread = std::thread::Builder::new()
         .name("ros-supervisor".into())
