@@ -41,21 +41,12 @@ async fn forged_poses_are_not_used_as_a_robots_start() {
     let other_plans = Inbox::<RobotPlan>::subscribe(&s, &keys::robot_plan("other").unwrap()).await;
 
     // The real robot, idle at `start`, publishing its pose at 20 Hz.
-    let mut args = client_args(&stack.router.endpoint());
-    args.extend(
-        [
-            "--robot-id",
-            "mock",
-            "--map",
-            "office01",
-            "--time-scale",
-            "20",
-            "--start",
-            &format!("{},{},0", start.x, start.y),
-        ]
-        .map(String::from),
-    );
-    let robot = Proc::bin("mock-robot", "mock-robot", &args, stack.dir.path()).unwrap();
+    let robot = mock_robot(
+        &stack.router.endpoint(),
+        &["--start", &format!("{},{},0", start.x, start.y)],
+        stack.dir.path(),
+    )
+    .unwrap();
     let seen = wait_for(&mock_poses, Duration::from_secs(20), |p| {
         (p.robot_id == "mock").then_some(())
     })
@@ -157,25 +148,19 @@ async fn forged_plans_are_not_followed() {
     let attacker = stack.client().await.unwrap();
     let statuses = Inbox::<PlanStatus>::subscribe(&s, &keys::robot_status("mock").unwrap()).await;
     let poses = Inbox::<RobotPose>::subscribe(&s, &keys::robot_pose("mock").unwrap()).await;
-    let mut args = client_args(&stack.router.endpoint());
-    args.extend(
-        [
-            "--robot-id",
-            "mock",
-            "--map",
-            "office01",
-            "--time-scale",
-            "20",
+    let robot = mock_robot(
+        &stack.router.endpoint(),
+        &[
             "--plan-timeout-ms",
             "120000",
             "--start",
             "1,1,0",
             "--goal",
             "2,1,0",
-        ]
-        .map(String::from),
-    );
-    let robot = Proc::bin("mock-robot", "mock-robot", &args, stack.dir.path()).unwrap();
+        ],
+        stack.dir.path(),
+    )
+    .unwrap();
     let goal_id = wait_for(&statuses, Duration::from_secs(20), |st| {
         (st.state == PlanState::Planning).then_some(st.goal_id)
     })
@@ -391,17 +376,7 @@ async fn oversized_puts_are_dropped_and_the_service_keeps_serving() {
     );
 
     // Still serving.
-    let plan = query_plan(
-        &s,
-        "office01",
-        start,
-        goal,
-        Planner::Astar,
-        Duration::from_secs(20),
-    )
-    .await
-    .unwrap()
-    .unwrap();
+    let plan = office01_astar_plan(&s, start, goal).await;
     assert_eq!(
         plan.start_cell,
         pm.info.world_to_cell(start.x, start.y).unwrap().into()

@@ -2,7 +2,6 @@
 //! gets the same plan as a Rust client. Fails (does not skip) when the module is missing.
 
 use std::process::Command;
-use std::time::Duration;
 
 use vitastar_e2e::*;
 use vitastar_proto::Planner;
@@ -33,17 +32,7 @@ async fn python_client_gets_a_plan() {
 
     // The same query from Rust; compare the decoded fields the Python side printed.
     let s = stack.client().await.unwrap();
-    let rust = query_plan(
-        &s,
-        "office01",
-        start,
-        goal,
-        Planner::Astar,
-        Duration::from_secs(20),
-    )
-    .await
-    .unwrap()
-    .unwrap();
+    let rust = office01_astar_plan(&s, start, goal).await;
     let v: serde_json::Value = serde_json::from_str(&stdout).unwrap();
     let plan = &v["plan"];
     assert_eq!(plan["map_id"], "office01");

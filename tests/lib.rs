@@ -814,3 +814,41 @@ pub async fn query_plan(
     )
     .await
 }
+
+/// An A* plan on office01 that must come back (20 s deadline).
+pub async fn office01_astar_plan(
+    session: &Session,
+    start: vitastar_proto::PoseSpec,
+    goal: vitastar_proto::PoseSpec,
+) -> vitastar_proto::Plan {
+    let got = query_plan(
+        session,
+        "office01",
+        start,
+        goal,
+        vitastar_proto::Planner::Astar,
+        Duration::from_secs(20),
+    )
+    .await
+    .expect("plan query");
+    got.unwrap()
+}
+
+/// Starts the mock robot `mock` on office01 at 20x speed, connected to `endpoint`, with
+/// `extra` flags, in `dir`.
+pub fn mock_robot(endpoint: &str, extra: &[&str], dir: &std::path::Path) -> anyhow::Result<Proc> {
+    let mut args = client_args(endpoint);
+    args.extend(
+        [
+            "--robot-id",
+            "mock",
+            "--map",
+            "office01",
+            "--time-scale",
+            "20",
+        ]
+        .map(String::from),
+    );
+    args.extend(extra.iter().map(|a| a.to_string()));
+    Proc::bin("mock-robot", "mock-robot", &args, dir)
+}

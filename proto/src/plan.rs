@@ -402,6 +402,38 @@ pub struct Plan {
     pub alpha: Option<f64>,
 }
 
+impl Plan {
+    /// Why a robot cannot follow this plan in frame `frame_id` on map `map_id`: it has no poses,
+    /// a pose that is not finite, another frame (an empty one is taken as the map frame) or
+    /// another map. Every consumer of plans checks this before it moves a robot.
+    pub fn check_followable(&self, frame_id: &str, map_id: &str) -> Result<(), String> {
+        if self.poses.is_empty() {
+            return Err("the plan has no poses".into());
+        }
+        if let Some((i, p)) = self
+            .poses
+            .iter()
+            .enumerate()
+            .find(|(_, p)| !(p.x.is_finite() && p.y.is_finite() && p.yaw.is_finite()))
+        {
+            return Err(format!("pose {i} is not finite ({p:?})"));
+        }
+        if !self.frame_id.is_empty() && self.frame_id != frame_id {
+            return Err(format!(
+                "the plan is in frame `{}`, not `{frame_id}`",
+                quote(&self.frame_id)
+            ));
+        }
+        if self.map_id != map_id {
+            return Err(format!(
+                "the plan is on map `{}`, not `{map_id}`",
+                quote(&self.map_id)
+            ));
+        }
+        Ok(())
+    }
+}
+
 impl Message for Plan {
     const NAME: &'static str = "Plan";
 }

@@ -208,7 +208,7 @@ impl Robot {
     }
 
     /// Takes a plan for the goal being planned. A plan for another robot or another goal is
-    /// ignored, and one that [`check_plan`] refuses is logged and ignored too: the robot keeps
+    /// ignored, and one that [`vitastar_proto::Plan::check_followable`] refuses is logged and ignored too: the robot keeps
     /// waiting for a plan it can follow (and fails the goal at `--plan-timeout-ms`).
     async fn on_plan(&mut self, rp: RobotPlan) {
         if rp.robot_id != self.args.robot_id {
@@ -226,7 +226,7 @@ impl Robot {
             return;
         }
         if let Some(plan) = &rp.plan
-            && let Err(why) = check_plan(plan, &self.args)
+            && let Err(why) = plan.check_followable(&self.args.frame_id, &self.args.map)
         {
             warn!(robot = %self.args.robot_id, goal_id = rp.goal_id, "plan refused: {why}");
             return;
@@ -334,36 +334,6 @@ impl Robot {
     }
 }
 
-/// Why a plan cannot be followed: it has no poses, a pose that is not finite, or it is in
-/// another frame or on another map than the robot's.
-fn check_plan(plan: &vitastar_proto::Plan, args: &Args) -> Result<(), String> {
-    if plan.poses.is_empty() {
-        return Err("the plan has no poses".into());
-    }
-    if let Some((i, p)) = plan
-        .poses
-        .iter()
-        .enumerate()
-        .find(|(_, p)| !(p.x.is_finite() && p.y.is_finite() && p.yaw.is_finite()))
-    {
-        return Err(format!("pose {i} is not finite ({p:?})"));
-    }
-    if plan.frame_id != args.frame_id {
-        return Err(format!(
-            "the plan is in frame `{}`, not `{}`",
-            vitastar_proto::limits::quote(&plan.frame_id),
-            args.frame_id
-        ));
-    }
-    if plan.map_id != args.map {
-        return Err(format!(
-            "the plan is on map `{}`, not `{}`",
-            vitastar_proto::limits::quote(&plan.map_id),
-            args.map
-        ));
-    }
-    Ok(())
-}
 
 /// Runs the mock robot until SIGINT/SIGTERM (or, with `--exit-when-done`, until its goals are done).
 pub async fn run(args: Args) -> anyhow::Result<ExitCode> {
