@@ -334,7 +334,6 @@ impl Robot {
     }
 }
 
-
 /// Runs the mock robot until SIGINT/SIGTERM (or, with `--exit-when-done`, until its goals are done).
 pub async fn run(args: Args) -> anyhow::Result<ExitCode> {
     keys::validate_id("robot id", &args.robot_id)?;
