@@ -231,6 +231,33 @@ fn write_profile(dir: &Path) -> PathBuf {
     p
 }
 
+/// The Spot profile of deploy/robots (frames `map`, `vision`, `body`) with the same test values
+/// as [`write_profile`], and the test's robot id and rigid body, so that the same mocks drive it.
+fn write_spot_profile(dir: &Path) -> PathBuf {
+    let text = std::fs::read_to_string(workspace_root().join("deploy/robots/spot.yaml")).unwrap();
+    let edits = [
+        ("robot_id: spot", format!("robot_id: {ROBOT}")),
+        ("  rigid_id: 1", format!("  rigid_id: {RIGID_ID}")),
+        ("  map_id: spot-map", format!("  map_id: {MAP_ID}")),
+        ("  planner: vit", "  planner: astar".into()),
+        ("footprint_radius_m: 0.60", "footprint_radius_m: 0.1".into()),
+        (
+            "  inflation_margin_m: 0.10",
+            "  inflation_margin_m: 0.0".into(),
+        ),
+        ("  goal_tolerance_m: 0.3", "  goal_tolerance_m: 0.0".into()),
+    ];
+    let mut t = text;
+    for (from, to) in edits {
+        assert!(t.contains(from), "the Spot profile has no `{from}`");
+        t = t.replacen(from, &to, 1);
+    }
+    assert!(t.contains("  waypoint_spacing_m: 1.0"));
+    let p = dir.join("spot-test.yaml");
+    std::fs::write(&p, t).unwrap();
+    p
+}
+
 fn start_adapter(ros: &Ros, router: &Router, dir: &Path) -> Proc {
     let profile = write_profile(dir);
     start_adapter_with(ros, router, dir, &profile, &[])
@@ -1095,17 +1122,66 @@ fn info_section(info: &str, section: &str) -> String {
 /// A goal topic move_base consumes is refused at start.
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn ros_goal_topic_and_map_odom_tf_for_the_navigation_stack() {
-    let rig = Rig::start("ros-nav").await;
+    let rig = nav_scenario("ros-nav", write_profile, ("odom", "base")).await;
+    let d = rig.dir.path();
+    // A goal topic move_base consumes: refused before anything starts, exit code 1.
+    let profile = write_profile(d);
+    let mut args = client_args(&rig.planner.router.endpoint());
+    args.extend([
+        "--profile".to_string(),
+        profile.display().to_string(),
+        "--goal-topic".into(),
+        "/move_base_simple/goal".into(),
+    ]);
+    let envs = rig.ros.env();
+    let envs: Vec<(&str, &str)> = envs.iter().map(|(k, v)| (*k, v.as_str())).collect();
+    let mut refused = Proc::spawn(
+        "robot-adapter-refused",
+        &bin_path("robot-adapter"),
+        &args,
+        &envs,
+        d,
+    )
+    .unwrap();
+    let mut code = None;
+    wait_until(Duration::from_secs(20), || {
+        code = refused.try_exit();
+        code.is_some()
+    });
+    assert_eq!(code, Some(Some(1)), "{}", refused.log());
+    assert!(
+        refused.log().contains(
+            "`topics.goal` must not be a topic move_base consumes: `/move_base_simple/goal` is \
+             move_base's own goal topic"
+        ),
+        "{}",
+        refused.log()
+    );
+    rig.close().await;
+}
+
+/// The scenario of [`ros_goal_topic_and_map_odom_tf_for_the_navigation_stack`] with the profile
+/// `profile` writes, whose odometry frames are `frames` (odom, base); returns the rig.
+async fn nav_scenario(tag: &str, profile: fn(&Path) -> PathBuf, frames: (&str, &str)) -> Rig {
+    let rig = Rig::start(tag).await;
     let d = rig.dir.path();
     let mb = rig.move_base("0.2");
     let ps = rig.phasespace(&[]);
     let map_pub = rig.map_publisher("publish_map", &MAP_ARGS);
-    let peer_args = ["--odom", "odom", "--base", "base", "--odom-base", ODOM_BASE];
+    let peer_args = [
+        "--odom",
+        frames.0,
+        "--base",
+        frames.1,
+        "--odom-base",
+        ODOM_BASE,
+    ];
     let peer = rig.ros_script("nav_peer", "nav_peer.py", &peer_args);
     for p in [&mb, &ps, &map_pub, &peer] {
         wait_ready(p);
     }
-    let adapter = rig.adapter();
+    let profile = profile(d);
+    let adapter = start_adapter_with(&rig.ros, &rig.planner.router, d, &profile, &[]);
     assert!(
         fetched_map(&rig.session, 1).await.is_some(),
         "{}",
@@ -1199,39 +1275,14 @@ async fn ros_goal_topic_and_map_odom_tf_for_the_navigation_stack() {
     assert_eq!(rig.statuses.goal_ids(), vec![g], "{:?}", rig.statuses.all());
     assert_eq!(goal_lines(&mb).len(), sent);
 
-    // A goal topic move_base consumes: refused before anything starts, exit code 1.
-    let profile = write_profile(d);
-    let mut args = client_args(&rig.planner.router.endpoint());
-    args.extend([
-        "--profile".to_string(),
-        profile.display().to_string(),
-        "--goal-topic".into(),
-        "/move_base_simple/goal".into(),
-    ]);
-    let envs = rig.ros.env();
-    let envs: Vec<(&str, &str)> = envs.iter().map(|(k, v)| (*k, v.as_str())).collect();
-    let mut refused = Proc::spawn(
-        "robot-adapter-refused",
-        &bin_path("robot-adapter"),
-        &args,
-        &envs,
-        d,
-    )
-    .unwrap();
-    let mut code = None;
-    wait_until(Duration::from_secs(20), || {
-        code = refused.try_exit();
-        code.is_some()
-    });
-    assert_eq!(code, Some(Some(1)), "{}", refused.log());
-    assert!(
-        refused.log().contains(
-            "`topics.goal` must not be a topic move_base consumes: `/move_base_simple/goal` is \
-             move_base's own goal topic"
-        ),
-        "{}",
-        refused.log()
-    );
+    rig
+}
+
+/// The same scenario with the Spot profile: its odometry is `vision → body`, so the adapter
+/// publishes `map → vision`.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn ros_goal_topic_and_map_odom_tf_with_the_spot_profile() {
+    let rig = nav_scenario("ros-nav-spot", write_spot_profile, ("vision", "body")).await;
     rig.close().await;
 }
 
