@@ -140,28 +140,6 @@ impl GuidanceReply {
                 .to_vec();
         #[cfg(not(target_endian = "little"))]
         let cost = steps.iter().flat_map(|k| k.to_le_bytes()).collect();
-        let no_values = Self::new(
-            map_id,
-            map_revision,
-            model,
-            width,
-            height,
-            &[],
-            inference_ms,
-        );
-        Self { cost, ..no_values }
-    }
-
-    /// A reply carrying `values`, packed as [`Self::pack`] packs them.
-    pub fn new(
-        map_id: impl Into<String>,
-        map_revision: u64,
-        model: impl Into<String>,
-        width: u32,
-        height: u32,
-        values: &[f32],
-        inference_ms: f64,
-    ) -> Self {
         Self {
             version: PROTOCOL_VERSION,
             map_id: map_id.into(),
@@ -169,7 +147,7 @@ impl GuidanceReply {
             model: model.into(),
             width,
             height,
-            cost: Self::pack(values),
+            cost,
             inference_ms,
         }
     }

@@ -112,7 +112,7 @@ fn guidance_messages() {
         ),
     );
     let (half, one) = (vitastar_core::cost::from_u16(0x8000), 1.0);
-    let reply = GuidanceReply::new("maze", 1, "vit", 2, 1, &[half, one], 12.5);
+    let reply = GuidanceReply::from_steps("maze", 1, "vit", 2, 1, &[0x8000, 0xffff], 12.5);
     check("guidance_reply", &reply);
     assert_eq!(
         reply.cost,
@@ -120,9 +120,8 @@ fn guidance_messages() {
         "u16 little-endian grid steps"
     );
     assert_eq!(reply.values().unwrap(), vec![half, one]);
-    // The same reply built from its steps, and read in place (no copy of the cost bytes).
-    let from_steps = GuidanceReply::from_steps("maze", 1, "vit", 2, 1, &[0x8000, 0xffff], 12.5);
-    assert_eq!(from_steps, reply);
+    // Values pack to the same bytes; the golden reply reads in place (no copy of the cost bytes).
+    assert_eq!(GuidanceReply::pack(&[half, one]), reply.cost);
     assert_eq!(reply.steps().unwrap(), vec![0x8000, 0xffff]);
     let golden = std::fs::read(fixture_path("guidance_reply")).unwrap();
     let view = GuidanceReplyRef::decode(&golden).unwrap();
