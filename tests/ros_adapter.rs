@@ -1388,16 +1388,67 @@ fn ros_rviz_config_and_launch_file_drive_the_adapter() {
     );
 }
 
+/// roslaunch of deploy/ros/vit_astar.launch; on drop it gets SIGTERM, on which roslaunch stops
+/// its nodes (SIGINT) before it exits.
+struct Launched(Proc);
+
+impl Drop for Launched {
+    fn drop(&mut self) {
+        self.0.terminate(Duration::from_secs(30));
+    }
+}
+
+/// The adapter started by `roslaunch deploy/ros/vit_astar.launch profile:=PROFILE` on the rig's
+/// master and router, once it is connected to the master.
+fn roslaunch_adapter(rig: &Rig, profile: &Path) -> Launched {
+    build_workspace().unwrap();
+    let root = workspace_root();
+    let mut envs = rig.ros.env();
+    envs.extend([
+        (
+            "ROS_PACKAGE_PATH",
+            root.join("deploy").display().to_string(),
+        ),
+        (
+            "VITASTAR_ROBOT_ADAPTER",
+            bin_path("robot-adapter").display().to_string(),
+        ),
+        ("RUST_LOG", "info".into()),
+    ]);
+    let envs: Vec<(&str, &str)> = envs.iter().map(|(k, v)| (*k, v.as_str())).collect();
+    let args = [
+        root.join("deploy/ros/vit_astar.launch")
+            .display()
+            .to_string(),
+        format!("profile:={}", profile.display()),
+        format!("router:={}", rig.planner.router.endpoint()),
+        "extra_args:=--no-multicast-scouting --master-check-ms 300".into(),
+    ];
+    let p = Proc::spawn(
+        "roslaunch",
+        Path::new("roslaunch"),
+        &args,
+        &envs,
+        rig.dir.path(),
+    )
+    .unwrap();
+    let launched = Launched(p);
+    expect_line(&launched.0, 40, "connected to the ROS master");
+    launched
+}
+
 /// `nav_msgs/GetPlan` on `/vit_astar/make_plan`, asked by a rospy ServiceProxy: a path around
 /// the wall planned by astar-search on the ROS /map, in the map frame, from the start to the
 /// goal with forward headings and the goal's heading last; a goal in the wall and a start in
-/// another frame are service errors that say why. The vendored srv has `rossrv md5`'s sum.
+/// another frame are service errors that say why. The vendored srv has `rossrv md5`'s sum. The
+/// adapter runs under roslaunch (deploy/ros/vit_astar.launch with the test profile).
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn ros_make_plan_service_answers_with_a_vit_astar_path() {
     let rig = Rig::start("ros-make-plan").await;
     let map_pub = rig.map_publisher("publish_map", &MAP_ARGS);
     wait_ready(&map_pub);
-    let adapter = rig.adapter();
+    let launched = roslaunch_adapter(&rig, &write_profile(rig.dir.path()));
+    let adapter = &launched.0;
     assert!(
         fetched_map(&rig.session, 1).await.is_some(),
         "{}",
@@ -1484,6 +1535,7 @@ async fn ros_make_plan_service_answers_with_a_vit_astar_path() {
         "{:?}",
         blocks[2]
     );
-    expect_line(&adapter, 5, "GetPlan answered");
+    expect_line(adapter, 5, "GetPlan answered");
+    drop(launched);
     rig.close().await;
 }
