@@ -1454,7 +1454,7 @@ async fn ros_make_plan_service_answers_with_a_vit_astar_path() {
         "{}",
         adapter.log()
     );
-    expect_line(&adapter, 10, "map stored by map-ingest");
+    expect_line(adapter, 10, "map stored by map-ingest");
     for (ty, md5) in robot_adapter::msg::srv_md5_table() {
         let out = std::process::Command::new("rossrv")
             .args(["md5", ty])
