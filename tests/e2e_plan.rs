@@ -46,32 +46,29 @@ async fn model_free_plans_over_zenoh_equal_in_process_plans_on_the_five_mrpb_map
         let (_, pm) = load_mrpb(map).unwrap();
         for (i, (start, goal)) in world_pairs(&pm, 3, 11).into_iter().enumerate() {
             let local = in_process_plan(&pm, start, goal, None).unwrap();
-            let over = query_plan(
+            // One query over Zenoh, which must be answered with a plan.
+            let ask = async |planner| match query_plan(
                 &s,
                 map,
                 start,
                 goal,
-                Planner::Astar,
+                planner,
                 Duration::from_secs(20),
             )
             .await
-            .unwrap();
-            let over = match over {
+            .unwrap()
+            {
                 Got::Ok(p) => p,
-                other => panic!("{map} pair {i}: {other:?}\n{}", stack.logs()),
+                other => panic!("{map} pair {i}, {planner}: {other:?}\n{}", stack.logs()),
             };
+            let over = ask(Planner::Astar).await;
             assert_same(map, &over, &local);
             assert_eq!(over.planner, Planner::Astar);
             assert_eq!(over.alpha, None, "{map}: A* runs no guided search");
             assert!(over.poses.len() > 10, "{map}: trivial path");
             assert_eq!(over.timings.guidance_ms, 0.0);
             // Jump point search over Zenoh: A*'s optimal length from far fewer expansions.
-            let jps = query_plan(&s, map, start, goal, Planner::Jps, Duration::from_secs(20))
-                .await
-                .unwrap();
-            let Got::Ok(jps) = jps else {
-                panic!("{map} pair {i}: {jps:?}\n{}", stack.logs());
-            };
+            let jps = ask(Planner::Jps).await;
             assert_eq!(jps.planner, Planner::Jps);
             assert!(
                 (jps.cost - local.cost).abs() < 1e-9,
@@ -93,19 +90,7 @@ async fn model_free_plans_over_zenoh_equal_in_process_plans_on_the_five_mrpb_map
             // The constant-guidance baseline: the guided search with 0.5 in every cell.
             let constant = vec![vitastar_core::cost::snap(0.5); pm.grid.len()];
             let local = in_process_plan(&pm, start, goal, Some(&constant)).unwrap();
-            let wastar = query_plan(
-                &s,
-                map,
-                start,
-                goal,
-                Planner::Wastar,
-                Duration::from_secs(20),
-            )
-            .await
-            .unwrap();
-            let Got::Ok(wastar) = wastar else {
-                panic!("{map} pair {i}: {wastar:?}\n{}", stack.logs());
-            };
+            let wastar = ask(Planner::Wastar).await;
             assert_same(map, &wastar, &local);
             assert_eq!(wastar.planner, Planner::Wastar);
             assert!(

@@ -21,6 +21,18 @@ fn random_grid(w: u32, h: u32, density: f64, seed: u64) -> Grid {
     Grid::from_fn(w, h, |_| !rng.chance(density)).unwrap()
 }
 
+/// The error of an A* query.
+fn astar_err(s: &mut Searcher, start: Cell, goal: Cell) -> PlanError {
+    s.search(
+        start,
+        goal,
+        Mode::AStar,
+        &SearchParams::default(),
+        &mut search::NoObserver,
+    )
+    .unwrap_err()
+}
+
 /// One exact search (A* or Dijkstra) that must succeed.
 fn exact(g: &Grid, start: Cell, goal: Cell, mode: Mode) -> search::SearchOutput {
     search::search(g, start, goal, mode, &SearchParams::default()).unwrap()
@@ -245,26 +257,10 @@ fn errors_are_typed() {
     let g = grid_from_rows(&["..#..", "..#..", "..#.."]);
     let mut s = Searcher::new(&g);
     let p = SearchParams::default();
-    let e = s
-        .search(
-            Cell::new(9, 0),
-            Cell::new(0, 0),
-            Mode::AStar,
-            &p,
-            &mut search::NoObserver,
-        )
-        .unwrap_err();
+    let e = astar_err(&mut s, Cell::new(9, 0), Cell::new(0, 0));
     assert!(matches!(e, PlanError::CellOutsideMap { .. }), "{e}");
     assert!(e.to_string().contains("outside the 5 x 3 map"), "{e}");
-    let e = s
-        .search(
-            Cell::new(0, 0),
-            Cell::new(2, 1),
-            Mode::AStar,
-            &p,
-            &mut search::NoObserver,
-        )
-        .unwrap_err();
+    let e = astar_err(&mut s, Cell::new(0, 0), Cell::new(2, 1));
     assert_eq!(e.to_string(), "goal cell (2, 1) is inside an obstacle");
     let out = s
         .search(

@@ -410,6 +410,11 @@ mod tests {
     use crate::path::validate_path;
     use crate::search::{SearchParams, search};
 
+    /// A* between two cells of `g`, which must find a path.
+    fn astar(g: &Grid, a: Cell, b: Cell) -> crate::search::SearchOutput {
+        search(g, a, b, Mode::AStar, &SearchParams::default()).unwrap()
+    }
+
     fn grid(rows: &[&str]) -> Grid {
         let h = rows.len() as u32;
         let w = rows[0].len() as u32;
@@ -450,14 +455,7 @@ mod tests {
         let p = at(&g, &[(0, 1), (0, 0), (1, 0), (2, 0), (3, 0), (3, 1)]);
         let s = shorten(&g, &p, DEFAULT_WINDOW, DEFAULT_PASSES);
         // (0,1) → (1,0) would cut the corner of (1,1): only the straight start is allowed.
-        let opt = search(
-            &g,
-            Cell::new(0, 1),
-            Cell::new(3, 1),
-            Mode::AStar,
-            &SearchParams::default(),
-        )
-        .unwrap();
+        let opt = astar(&g, Cell::new(0, 1), Cell::new(3, 1));
         assert!(
             (s.cost - opt.cost).abs() < 1e-9,
             "{} vs {}",
@@ -535,14 +533,7 @@ mod tests {
     #[test]
     fn optimal_paths_are_left_alone_and_bad_input_is_returned_as_is() {
         let g = grid(&["..........", "...####...", "..........", ".........."]);
-        let opt = search(
-            &g,
-            Cell::new(0, 0),
-            Cell::new(9, 3),
-            Mode::AStar,
-            &SearchParams::default(),
-        )
-        .unwrap();
+        let opt = astar(&g, Cell::new(0, 0), Cell::new(9, 3));
         let s = shorten(&g, &opt.path, DEFAULT_WINDOW, DEFAULT_PASSES);
         assert_eq!(s.path, opt.path);
         assert_eq!(s.passes, 1);
