@@ -113,8 +113,8 @@ pub struct Adapter {
     tracker: PoseTracker,
     /// Publish `map → odom` (the profile's `localisation.map_odom_tf`).
     map_odom_tf: bool,
-    /// The latest `odom → base` from `/tf`.
-    odom_base: Option<Pose3>,
+    /// The latest `odom → base` from `/tf` and when it arrived.
+    odom_base: Option<(Pose3, Instant)>,
     /// A missing `odom → base` has been logged.
     odom_missing_logged: bool,
     executor: Executor,
@@ -204,7 +204,7 @@ impl Adapter {
             }
             Event::OdomBase(p) => {
                 if self.map_odom_tf {
-                    self.odom_base = Some(p);
+                    self.odom_base = Some((p, now));
                 }
                 None
             }
@@ -306,20 +306,27 @@ impl Adapter {
             debug!("cannot publish the pose to ROS: {e}");
         }
         if self.map_odom_tf {
-            self.publish_map_odom(pose, ros);
+            self.publish_map_odom(pose, now, ros);
         }
     }
 
     /// `map → odom` from the fresh mocap pose and the latest odometry; nothing (so the
-    /// navigation stack's transform goes stale) while either is missing.
-    fn publish_map_odom(&mut self, pose: Pose2, ros: &mut dyn RosLink) {
-        let Some(odom_base) = self.odom_base else {
+    /// navigation stack's transform goes stale) while either is missing or older than
+    /// `localisation.stale_after_s`.
+    fn publish_map_odom(&mut self, pose: Pose2, now: Instant, ros: &mut dyn RosLink) {
+        let fresh = self
+            .odom_base
+            .filter(|(_, at)| now.saturating_duration_since(*at) <= self.tracker.stale_after());
+        let Some((odom_base, _)) = fresh else {
             if !self.odom_missing_logged {
                 self.odom_missing_logged = true;
-                warn!("no odom → base transform on /tf yet: map → odom is not published");
+                warn!(
+                    "no fresh odom → base transform on /tf: map → odom is not published until one arrives"
+                );
             }
             return;
         };
+        self.odom_missing_logged = false;
         match crate::localisation::map_to_odom(pose, odom_base) {
             Some(t) => match ros.publish_map_odom(t) {
                 Ok(()) => self.counters.map_odom_published += 1,
@@ -654,6 +661,10 @@ mod tests {
         a.handle(odom, t, &mut ros);
         a.handle(rigid(2, 2.0, 1.0), t + Duration::from_millis(200), &mut ros);
         assert_eq!(ros.calls[1..], ["pose 2.0 0.0", "map_odom 1.50 0.00 0.00"]);
+        assert_eq!(a.counters.map_odom_published, 1);
+        // Odometry older than stale_after_s (0.5 s): no map → odom until it is fresh again.
+        a.handle(rigid(2, 2.5, 1.0), t + Duration::from_millis(800), &mut ros);
+        assert_eq!(ros.calls[3..], ["pose 2.5 0.0"]);
         assert_eq!(a.counters.map_odom_published, 1);
 
         let mut p = profile();
