@@ -1539,3 +1539,47 @@ async fn ros_make_plan_service_answers_with_a_vit_astar_path() {
     drop(launched);
     rig.close().await;
 }
+
+/// `--no-map-odom-tf` (labs with their own localisation): with a fresh mocap pose and the
+/// robot's odometry on /tf, the adapter reports the pose on Zenoh but is no publisher of /tf and
+/// no `map → odom` reaches a tf reader.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn ros_no_map_odom_tf_leaves_tf_alone() {
+    let rig = Rig::start("ros-no-tf").await;
+    let d = rig.dir.path();
+    let ps = rig.phasespace(&[]);
+    let peer_args = ["--odom-base", ODOM_BASE];
+    let peer = rig.ros_script("nav_peer", "nav_peer.py", &peer_args);
+    for p in [&ps, &peer] {
+        wait_ready(p);
+    }
+    let poses: Inbox<RobotPose> =
+        Inbox::subscribe(&rig.session, &keys::robot_pose(ROBOT).unwrap()).await;
+    let profile = write_profile(d);
+    let adapter = start_adapter_with(
+        &rig.ros,
+        &rig.planner.router,
+        d,
+        &profile,
+        &["--no-map-odom-tf"],
+    );
+    assert!(
+        wait_until(Duration::from_secs(15), || poses.all().len() > 20),
+        "no pose on Zenoh:\n{}",
+        adapter.log()
+    );
+    let info = rig.ros.run(
+        "rostopic-info-tf",
+        "rostopic",
+        &["info", "/tf"],
+        d,
+        Duration::from_secs(20),
+    );
+    let publishers = info_section(&info, "Publishers:");
+    assert!(publishers.contains("/nav_peer"), "{info}");
+    assert!(!publishers.contains("/vitastar_robot_adapter"), "{info}");
+    let after = peer.log().lines().count();
+    expect_line_after(&peer, after, "WATCH_COUNT");
+    assert!(!peer.log().contains("MAP_BASE"), "{}", peer.log());
+    rig.close().await;
+}
