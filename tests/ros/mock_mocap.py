@@ -26,29 +26,7 @@ from tf2_msgs.msg import TFMessage
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import phasespace_defs  # noqa: E402
-
-
-def qmul(a, b):
-    aw, ax, ay, az = a
-    bw, bx, by, bz = b
-    return (aw * bw - ax * bx - ay * by - az * bz,
-            aw * bx + ax * bw + ay * bz - az * by,
-            aw * by - ax * bz + ay * bw + az * bx,
-            aw * bz + ax * by - ay * bx + az * bw)
-
-
-def qconj(q):
-    return (q[0], -q[1], -q[2], -q[3])
-
-
-def qrot(q, v):
-    r = qmul(qmul(q, (0.0, v[0], v[1], v[2])), qconj(q))
-    return r[1:]
-
-
-def axis_angle(axis, angle):
-    s, c = math.sin(angle / 2), math.cos(angle / 2)
-    return (c, axis[0] * s, axis[1] * s, axis[2] * s)
+from quat import axis_angle, qconj, qmul, qrot  # noqa: E402
 
 
 def rpy(roll, pitch, yaw):

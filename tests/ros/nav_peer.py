@@ -14,6 +14,7 @@ Prints `READY` once registered.
 """
 import argparse
 import math
+import os
 import sys
 import threading
 
@@ -21,23 +22,12 @@ import rospy
 from geometry_msgs.msg import PoseStamped, TransformStamped
 from tf2_msgs.msg import TFMessage
 
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from quat import qmul, qrot, yaw_of  # noqa: E402
+
 
 def say(*words):
     print(' '.join(str(w) for w in words), flush=True)
-
-
-def qmul(a, b):
-    aw, ax, ay, az = a
-    bw, bx, by, bz = b
-    return (aw * bw - ax * bx - ay * by - az * bz,
-            aw * bx + ax * bw + ay * bz - az * by,
-            aw * by - ax * bz + ay * bw + az * bx,
-            aw * bz + ax * by - ay * bx + az * bw)
-
-
-def qrot(q, v):
-    r = qmul(qmul(q, (0.0, v[0], v[1], v[2])), (q[0], -q[1], -q[2], -q[3]))
-    return r[1:]
 
 
 def compose(a, b):
@@ -45,11 +35,6 @@ def compose(a, b):
     (pa, qa), (pb, qb) = a, b
     d = qrot(qa, pb)
     return (pa[0] + d[0], pa[1] + d[1], pa[2] + d[2]), qmul(qa, qb)
-
-
-def yaw_of(q):
-    w, x, y, z = q
-    return math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
 
 
 def main():

@@ -459,7 +459,7 @@ impl Adapter {
 mod tests {
     use super::*;
     use crate::localisation::Quat;
-    use vitastar_proto::{CellMsg, Plan, PlanTimings, Planner};
+    use vitastar_proto::Planner;
 
     #[derive(Default)]
     struct FakeRos {
@@ -523,28 +523,8 @@ mod tests {
     }
 
     fn plan(goal_id: u64) -> RobotPlan {
-        RobotPlan::ok(
-            "go1",
-            goal_id,
-            Plan {
-                version: 1,
-                map_id: "m".into(),
-                map_revision: 1,
-                frame_id: "map".into(),
-                planner: Planner::Vit,
-                poses: (0..=4)
-                    .map(|i| PoseMsg::new(i as f64 * 0.5, 0.0, 0.0))
-                    .collect(),
-                cost: 4.0,
-                length_m: 2.0,
-                expansions: 5,
-                start_cell: CellMsg::default(),
-                goal_cell: CellMsg::default(),
-                timings: PlanTimings::default(),
-                search_cost: 4.0,
-                alpha: None,
-            },
-        )
+        let pts: Vec<(f64, f64)> = (0..=4).map(|i| (i as f64 * 0.5, 0.0)).collect();
+        crate::executor::tests::plan_for("go1", goal_id, &pts)
     }
 
     /// A stamped sample counts from its stamp: one older than `stale_after_s` gives no pose, one

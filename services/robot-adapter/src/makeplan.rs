@@ -8,7 +8,7 @@ use std::sync::Arc;
 use std::time::Duration;
 
 use vitastar_core::Pose2;
-use vitastar_proto::{ErrorReply, Plan, PlanRequest, decode, encode, keys};
+use vitastar_proto::{Plan, PlanRequest, keys};
 use vitastar_svc::reply;
 use vitastar_svc::zenoh::Session;
 
@@ -28,27 +28,14 @@ pub fn zenoh_plan_fn(session: Session, timeout: Duration) -> PlanFn {
 }
 
 async fn ask_plan(session: &Session, req: &PlanRequest, timeout: Duration) -> Result<Plan, String> {
-    let bytes = encode(req).map_err(|e| e.to_string())?;
-    let replies = session
-        .get(keys::PLAN)
-        .payload(bytes)
-        .encoding(reply::msgpack())
-        .timeout(timeout)
-        .await
-        .map_err(|e| e.to_string())?;
-    match replies.recv_async().await {
-        Err(_) => Err(format!(
-            "no planner answered on {} within {timeout:?} (is astar-search running?)",
-            keys::PLAN
-        )),
-        Ok(r) => match r.result() {
-            Ok(s) => decode::<Plan>(&s.payload().to_bytes()).map_err(|e| e.to_string()),
-            Err(e) => Err(match decode::<ErrorReply>(&e.payload().to_bytes()) {
-                Ok(er) => er.to_string(),
-                Err(_) => String::from_utf8_lossy(&e.payload().to_bytes()).into_owned(),
-            }),
-        },
-    }
+    reply::ask(session, keys::PLAN, req, timeout)
+        .await?
+        .ok_or_else(|| {
+            format!(
+                "no planner answered on {} within {timeout:?} (is astar-search running?)",
+                keys::PLAN
+            )
+        })
 }
 
 /// The planner request for a `GetPlan` request: start and goal in the map frame (an empty

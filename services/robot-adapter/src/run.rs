@@ -8,7 +8,7 @@ use std::time::{Duration, Instant};
 use anyhow::Context;
 use tokio::sync::mpsc;
 use tracing::info;
-use vitastar_proto::{ErrorReply, MapAck, MapChanged, RobotGoal, RobotPlan, decode, encode, keys};
+use vitastar_proto::{MapAck, MapChanged, RobotGoal, RobotPlan, keys};
 use vitastar_svc::zenoh::{Session, sample::Locality};
 use vitastar_svc::{reply, subscribe};
 
@@ -128,24 +128,9 @@ async fn upload_map(
 ) {
     let result = async {
         let key = keys::map_update(&msg.id).map_err(|e| e.to_string())?;
-        let bytes = encode(&msg).map_err(|e| e.to_string())?;
-        let replies = session
-            .get(&key)
-            .payload(bytes)
-            .encoding(reply::msgpack())
-            .timeout(timeout)
-            .await
-            .map_err(|e| e.to_string())?;
-        match replies.recv_async().await {
-            Err(_) => Err(format!("no map-ingest answered on {key} (is it running?)")),
-            Ok(r) => match r.result() {
-                Ok(s) => decode::<MapAck>(&s.payload().to_bytes()).map_err(|e| e.to_string()),
-                Err(e) => Err(match decode::<ErrorReply>(&e.payload().to_bytes()) {
-                    Ok(er) => er.to_string(),
-                    Err(_) => String::from_utf8_lossy(&e.payload().to_bytes()).into_owned(),
-                }),
-            },
-        }
+        reply::ask::<_, MapAck>(&session, &key, &msg, timeout)
+            .await?
+            .ok_or_else(|| format!("no map-ingest answered on {key} (is it running?)"))
     }
     .await;
     let _ = tx.send((Event::MapStored(result), Instant::now()));

@@ -85,6 +85,34 @@ pub fn payload_of<T: Message>(query: &Query) -> Result<Option<Vec<u8>>, ErrorRep
     Ok(Some(p.to_bytes().into_owned()))
 }
 
+/// Asks `key` with `request` as the payload and decodes the first reply as an `R`: `Ok(None)`
+/// when nothing answered within `timeout`; `Err` with the answering service's error (as
+/// [`error_reply`] reads it), or why the request could not be sent or the reply not decoded.
+pub async fn ask<Q: Message, R: Message>(
+    session: &Session,
+    key: &str,
+    request: &Q,
+    timeout: std::time::Duration,
+) -> Result<Option<R>, String> {
+    let bytes = encode(request).map_err(|e| e.to_string())?;
+    let replies = session
+        .get(key)
+        .payload(bytes)
+        .encoding(msgpack())
+        .timeout(timeout)
+        .await
+        .map_err(|e| e.to_string())?;
+    let Ok(reply) = replies.recv_async().await else {
+        return Ok(None);
+    };
+    match reply.result() {
+        Ok(s) => decode::<R>(&s.payload().to_bytes())
+            .map(Some)
+            .map_err(|e| e.to_string()),
+        Err(e) => Err(error_reply(&e.payload().to_bytes()).to_string()),
+    }
+}
+
 /// The [`ErrorReply`] of an error reply's payload: the encoded message a service sent with
 /// [`error`], or, for an error Zenoh made itself (a query timeout), its text with code `TIMEOUT`.
 pub fn error_reply(payload: &[u8]) -> ErrorReply {

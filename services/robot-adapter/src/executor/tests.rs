@@ -20,8 +20,13 @@ fn cfg() -> ExecConfig {
 }
 
 fn plan(goal_id: u64, pts: &[(f64, f64)]) -> RobotPlan {
+    plan_for("r1", goal_id, pts)
+}
+
+/// A successful plan for `robot` through `pts` on map `m` (the adapter's tests use it too).
+pub(crate) fn plan_for(robot: &str, goal_id: u64, pts: &[(f64, f64)]) -> RobotPlan {
     RobotPlan::ok(
-        "r1",
+        robot,
         goal_id,
         Plan {
             version: 1,
