@@ -720,14 +720,7 @@ async fn ros_rviz_goal_through_zenoh_planner_to_move_base_succeeds() {
     let (frame, path) = path_from_echo(&out);
     assert_eq!(frame, "map");
     assert!(path.len() > 40, "{path:?}");
-    for i in 0..path.len() - 1 {
-        let (x0, y0, yaw) = path[i];
-        let (x1, y1, _) = path[i + 1];
-        assert!(
-            angle_diff(yaw, (y1 - y0).atan2(x1 - x0)) < 1e-6,
-            "pose {i}: yaw {yaw} does not face the next pose"
-        );
-    }
+    assert_faces_along(&path, 1e-6);
     assert!(path.last().unwrap().2.abs() < 1e-6);
     // The detour crosses the wall's column (x = 3.0..3.1 m) only in the gap above it (y > 3 m).
     let crossing: Vec<_> = path.iter().filter(|p| (3.0..3.1).contains(&p.0)).collect();
@@ -915,13 +908,7 @@ async fn ros_master_restart_is_survived_and_registrations_are_renewed() {
         info.contains("/vitastar_robot_adapter"),
         "the new master does not list the adapter:\n{info}"
     );
-    let info = rig.ros.run(
-        "rostopic-info-goal",
-        "rostopic",
-        &["info", GOAL_TOPIC],
-        d,
-        Duration::from_secs(20),
-    );
+    let info = topic_info(&rig, "rostopic-info-goal", GOAL_TOPIC, d);
     assert!(info.contains("/vitastar_robot_adapter"), "{info}");
 
     // The robot's nodes come back too; the whole loop works again.
@@ -1105,6 +1092,28 @@ fn expect_map_base(peer: &Proc, after: usize, want: (f64, f64, f64), adapter: &P
     );
 }
 
+/// Every pose of a path `(x, y, yaw)` faces the next one, to `tol` radians.
+fn assert_faces_along(path: &[(f64, f64, f64)], tol: f64) {
+    for (i, w) in path.windows(2).enumerate() {
+        let ((x0, y0, yaw), (x1, y1, _)) = (w[0], w[1]);
+        assert!(
+            angle_diff(yaw, (y1 - y0).atan2(x1 - x0)) < tol,
+            "pose {i}: yaw {yaw} does not face the next pose: {path:?}"
+        );
+    }
+}
+
+/// What `rostopic info TOPIC` prints (run as `name`, 20 s at most).
+fn topic_info(rig: &Rig, name: &str, topic: &str, dir: &Path) -> String {
+    rig.ros.run(
+        name,
+        "rostopic",
+        &["info", topic],
+        dir,
+        Duration::from_secs(20),
+    )
+}
+
 /// The lines of `rostopic info` under `section` (`Publishers:` or `Subscribers:`).
 fn info_section(info: &str, section: &str) -> String {
     let mut lines = info.lines().skip_while(|l| !l.starts_with(section));
@@ -1191,13 +1200,7 @@ async fn nav_scenario(tag: &str, profile: fn(&Path) -> PathBuf, frames: (&str, &
 
     // The master lists the watcher of move_base_simple/goal and no publisher of it; the adapter
     // subscribes to its own goal topic.
-    let info = rig.ros.run(
-        "rostopic-info-simple",
-        "rostopic",
-        &["info", "/move_base_simple/goal"],
-        d,
-        Duration::from_secs(20),
-    );
+    let info = topic_info(&rig, "rostopic-info-simple", "/move_base_simple/goal", d);
     assert!(
         info_section(&info, "Subscribers:").contains("/nav_peer"),
         "{info}"
@@ -1207,24 +1210,12 @@ async fn nav_scenario(tag: &str, profile: fn(&Path) -> PathBuf, frames: (&str, &
         "Publishers: None",
         "{info}"
     );
-    let info = rig.ros.run(
-        "rostopic-info-goal",
-        "rostopic",
-        &["info", GOAL_TOPIC],
-        d,
-        Duration::from_secs(20),
-    );
+    let info = topic_info(&rig, "rostopic-info-goal", GOAL_TOPIC, d);
     assert!(
         info_section(&info, "Subscribers:").contains("/vitastar_robot_adapter"),
         "{info}"
     );
-    let info = rig.ros.run(
-        "rostopic-info-tf",
-        "rostopic",
-        &["info", "/tf"],
-        d,
-        Duration::from_secs(20),
-    );
+    let info = topic_info(&rig, "rostopic-info-tf", "/tf", d);
     assert!(
         info_section(&info, "Publishers:").contains("/vitastar_robot_adapter"),
         "{info}"
@@ -1510,14 +1501,7 @@ async fn ros_make_plan_service_answers_with_a_vit_astar_path() {
     assert!((first.0 - 1.0).hypot(first.1 - 1.0) < 0.1, "{first:?}");
     assert!((last.0 - 5.0).hypot(last.1 - 1.0) < 0.1, "{last:?}");
     assert!(angle_diff(last.2, 0.5) < 1e-4, "{last:?}");
-    for i in 0..path.len() - 1 {
-        let (x0, y0, yaw) = path[i];
-        let (x1, y1, _) = path[i + 1];
-        assert!(
-            angle_diff(yaw, (y1 - y0).atan2(x1 - x0)) < 1e-4,
-            "pose {i} does not face the next one: {path:?}"
-        );
-    }
+    assert_faces_along(&path, 1e-4);
     let crossing: Vec<_> = path.iter().filter(|p| (3.0..3.1).contains(&p.0)).collect();
     assert!(
         !crossing.is_empty() && crossing.iter().all(|p| p.1 > 3.0),
@@ -1568,13 +1552,7 @@ async fn ros_no_map_odom_tf_leaves_tf_alone() {
         "no pose on Zenoh:\n{}",
         adapter.log()
     );
-    let info = rig.ros.run(
-        "rostopic-info-tf",
-        "rostopic",
-        &["info", "/tf"],
-        d,
-        Duration::from_secs(20),
-    );
+    let info = topic_info(&rig, "rostopic-info-tf", "/tf", d);
     let publishers = info_section(&info, "Publishers:");
     assert!(publishers.contains("/nav_peer"), "{info}");
     assert!(!publishers.contains("/vitastar_robot_adapter"), "{info}");
