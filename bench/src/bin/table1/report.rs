@@ -31,7 +31,7 @@ fn paper(name: &str, p: Planner) -> Option<f64> {
 }
 
 /// The mean of a part of the inference time, or "-" for a planner without inference.
-fn part(v: &[f64]) -> String {
+fn mean_or_dash(v: &[f64]) -> String {
     if v.is_empty() {
         "-".into()
     } else {
@@ -106,8 +106,8 @@ pub fn markdown(args: &Args, results: &[MapResult]) -> String {
                 t,
                 median(&x.total_ms),
                 mean(&x.infer_ms),
-                part(&x.features_ms),
-                part(&x.network_ms),
+                mean_or_dash(&x.features_ms),
+                mean_or_dash(&x.network_ms),
                 mean(&x.search_ms),
                 mean(&x.shorten_ms),
                 mean(&x.expansions),
