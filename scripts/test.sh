@@ -44,6 +44,8 @@ fi
 cargo build --workspace --all-targets --locked
 step "lint: clippy, warnings as errors (Cargo.toml [workspace.lints])"
 cargo clippy --workspace --all-targets --locked -- -D warnings
+step "build check: guidance's cuda feature (tract's CUDA runtime; compiles without CUDA or a GPU)"
+cargo check -p vitastar-guidance --features cuda --locked
 step "test: Rust workspace"
 cargo test --workspace --locked -- --test-threads=2
 step "lint: Python (ruff, ruff.toml)"
