@@ -8,8 +8,8 @@ use std::time::Duration;
 
 use vitastar_e2e::*;
 use vitastar_proto::{
-    CellMsg, ErrorCode, Plan, PlanState, PlanStatus, PlanTimings, Planner, PoseMsg, RobotGoal,
-    RobotPlan, RobotPose, keys,
+    CellMsg, ErrorCode, GridOptionsMsg, GuidanceReply, GuidanceRequest, Plan, PlanState,
+    PlanStatus, PlanTimings, Planner, PoseMsg, RobotGoal, RobotPlan, RobotPose, keys,
 };
 use vitastar_svc::reply::publish;
 
@@ -381,4 +381,41 @@ async fn oversized_puts_are_dropped_and_the_service_keeps_serving() {
         plan.start_cell,
         pm.info.world_to_cell(start.x, start.y).unwrap().into()
     );
+}
+
+/// guidance-inference bounds what a peer asks of it: an inflation radius past the limit and a
+/// payload larger than a `GuidanceRequest` may be get coded errors, and a well-formed request
+/// is still answered.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn guidance_requests_out_of_bounds_get_coded_errors() {
+    let (_stack, s) = Stack::with_client(StackOptions {
+        guidance: vec!["vit".into()],
+        ..Default::default()
+    })
+    .await;
+    let key = keys::guidance("vit").unwrap();
+    let t = Duration::from_secs(60);
+    let (start, goal) = (
+        CellMsg { col: 27, row: 264 },
+        CellMsg { col: 136, row: 166 },
+    );
+    let ask = async |req: &GuidanceRequest, extra: usize| {
+        let mut payload = vitastar_proto::encode(req).unwrap();
+        payload.resize(payload.len() + extra, 0);
+        get_one::<GuidanceReply>(&s, &key, Some(payload), t)
+            .await
+            .unwrap()
+    };
+    let grid = GridOptionsMsg::from(vitastar_core::GridOptions::default());
+    let ok = GuidanceRequest::new("office01", 1, grid, start, goal);
+    let mut wide = ok.clone();
+    wide.grid.inflation_radius_m = 1e308;
+    let e = ask(&wide, 0).await.unwrap_err();
+    assert_eq!(e.code, ErrorCode::BadRequest, "{e}");
+    assert!(e.message.contains("inflation radius"), "{e}");
+    let e = ask(&ok, 1 << 20).await.unwrap_err();
+    assert_eq!(e.code, ErrorCode::BadRequest, "{e}");
+    assert!(e.message.contains("GuidanceRequest"), "{e}");
+    let reply = ask(&ok, 0).await.unwrap();
+    assert_eq!((reply.width, reply.height), (280, 280));
 }

@@ -242,13 +242,15 @@ async fn answer(
     model: &Arc<GuidanceModel>,
     q: &Query,
 ) -> Result<GuidanceReply, ErrorReply> {
-    let payload = reply::payload(q).ok_or_else(|| {
+    let payload = reply::payload_of::<GuidanceRequest>(q)?.ok_or_else(|| {
         ErrorReply::new(
             ErrorCode::BadRequest,
             "a guidance query needs a GuidanceRequest payload",
         )
     })?;
     let req: GuidanceRequest = decode(&payload)?;
+    // The same bounds astar-search applies: no unbounded inflation from a peer.
+    vitastar_proto::limits::check_grid_options(&req.grid)?;
     let grid = get_grid(state, &req).await?;
     let _slot = state
         .slots

@@ -216,14 +216,19 @@ pub async fn serve(
             }
             q = update_q.recv_async() => {
                 let Ok(q) = q else { break };
-                let result = match reply::payload(&q) {
-                    None => Err(ErrorReply::new(ErrorCode::BadRequest, "a map update needs the map as payload")),
-                    Some(p) => accept(session, &store, q.key_expr().as_str(), &p).await,
+                let result = match reply::payload_of::<MapMsg>(&q) {
+                    Err(e) => Err(e),
+                    Ok(None) => Err(ErrorReply::new(ErrorCode::BadRequest, "a map update needs the map as payload")),
+                    Ok(Some(p)) => accept(session, &store, q.key_expr().as_str(), &p).await,
                 };
                 reply::result(&q, &result).await;
             }
             s = update_sub.recv_async() => {
                 let Ok(s) = s else { break };
+                if let Err(e) = vitastar_proto::limits::check_payload_len::<MapMsg>(s.payload().len()) {
+                    warn!(key = %s.key_expr(), "map update refused: {}", e.message);
+                    continue;
+                }
                 let bytes = s.payload().to_bytes();
                 if let Err(e) = accept(session, &store, s.key_expr().as_str(), &bytes).await {
                     warn!(key = %s.key_expr(), "map update refused: {e}");

@@ -66,11 +66,6 @@ pub async fn publish<T: Message>(session: &Session, key: &str, msg: &T) {
     }
 }
 
-/// The payload of a query, if any.
-pub fn payload(query: &Query) -> Option<Vec<u8>> {
-    query.payload().map(|p| p.to_bytes().into_owned())
-}
-
 /// The payload of a query that carries a `T`, if any, checked against `T`'s payload limit
 /// (`vitastar_proto::limits::max_payload_bytes`) before it is copied: a larger one is a
 /// `BAD_REQUEST` error, logged.
