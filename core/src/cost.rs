@@ -38,6 +38,7 @@ pub fn from_u16(k: u16) -> f32 {
 /// Default guidance of the `wastar` planner: the guided search with the same guidance in every
 /// cell, which makes it a weighted A* (keys `α·C·g + (1 − α)·h0` plus a constant), with the
 /// learned planners' α and path shortening. It is the baseline the learned guidance must beat.
+/// The validation sweep behind the value: `training/eval/wastar_val.txt`.
 pub const WASTAR_GUIDANCE: f32 = 0.5;
 
 /// Parses a constant guidance value: a number in (0, 1], snapped to the grid ([`snap`]) so the
