@@ -320,7 +320,7 @@ async fn malformed_payloads_and_wrong_versions_get_errors_and_never_crash_a_serv
 }
 
 /// guidance-inference bounds the queries it holds (`--max-pending`): past the bound, a query is
-/// refused at once with SERVICE_UNAVAILABLE instead of queueing; once the queue drains, queries
+/// refused at once with BUSY instead of queueing; once the queue drains, queries
 /// are answered again.
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn guidance_inference_refuses_queries_past_its_bound() {
@@ -364,7 +364,7 @@ async fn guidance_inference_refuses_queries_past_its_bound() {
                 ok += 1;
             }
             Got::Err(e) => {
-                assert_eq!(e.code, ErrorCode::ServiceUnavailable, "{e}");
+                assert_eq!(e.code, ErrorCode::Busy, "{e}");
                 assert_eq!(
                     e.message,
                     "guidance-inference is busy (1 queries waiting or running)"
@@ -380,4 +380,140 @@ async fn guidance_inference_refuses_queries_past_its_bound() {
         .await
         .unwrap();
     assert!(matches!(rep, Got::Ok(_)), "{rep:?}");
+}
+
+/// `--fallback-astar`: with no guidance-inference running, a ViT-A* query is answered by plain
+/// A* (the in-process A* plan), and the plan says so and why; without the flag the same query
+/// fails with SERVICE_UNAVAILABLE.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn guidance_down_falls_back_to_astar_when_asked_to() {
+    let (stack, s) = Stack::with_client(StackOptions {
+        astar_args: ["--fallback-astar"].map(String::from).to_vec(),
+        ..Default::default()
+    })
+    .await;
+    let (_, pm) = load_mrpb("office01").unwrap();
+    let (a, b) = world_pairs(&pm, 1, 31)[0];
+    let plan = match timed_query(&s, "office01", a, b, Planner::Vit).await {
+        Got::Ok(p) => p,
+        other => panic!("{other:?}\n{}", stack.logs()),
+    };
+    assert_eq!(plan.planner, Planner::Astar);
+    assert_eq!(plan.alpha, None);
+    let why = plan
+        .fallback
+        .as_deref()
+        .expect("the plan says it fell back");
+    assert!(
+        why.starts_with(
+            "vit guidance failed: SERVICE_UNAVAILABLE (252): no guidance-inference (vit) answered"
+        ),
+        "{why}"
+    );
+    let local = in_process_plan(&pm, a, b, None).unwrap();
+    let poses: Vec<vitastar_proto::PoseMsg> = local.poses.iter().map(|&p| p.into()).collect();
+    assert_eq!(plan.poses, poses);
+    assert!(
+        stack
+            .astar
+            .as_ref()
+            .unwrap()
+            .log()
+            .contains("planning with plain A* instead (--fallback-astar)")
+    );
+    // A plain A* query carries no fallback.
+    let plain = timed_query(&s, "office01", a, b, Planner::Astar)
+        .await
+        .unwrap();
+    assert_eq!(plain.fallback, None);
+
+    let (_plain_stack, s2) = Stack::with_client(StackOptions::default()).await;
+    match timed_query(&s2, "office01", a, b, Planner::Vit).await {
+        Got::Err(e) => assert_eq!(e.code, ErrorCode::ServiceUnavailable, "{e}"),
+        other => panic!("{other:?}"),
+    }
+}
+
+/// Deadlines: a plan query with a 1 ms budget on a map not yet fetched (mall: its transfer and
+/// conversion alone take longer) is answered TIMEOUT at once, and the next query is planned;
+/// guidance-inference drops a query whose budget runs out while it waits for its one worker
+/// (TIMEOUT, counted in its log) and answers the one it was busy with.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn spent_budgets_are_answered_timeout() {
+    let (stack, s) = Stack::with_client(StackOptions {
+        maps: vec!["mall".into(), "office01".into()],
+        guidance: vec!["vit".into()],
+        guidance_args: ["--workers", "1"].map(String::from).to_vec(),
+        ..Default::default()
+    })
+    .await;
+    let (_, mall) = load_mrpb("mall").unwrap();
+    let (a, b) = world_pairs(&mall, 1, 5)[0];
+    let mut req = vitastar_proto::PlanRequest::new("mall", a, b, Planner::Astar);
+    req.timeout_ms = Some(1);
+    let sel = format!("{}?{}", keys::PLAN, req.to_params());
+    let t0 = std::time::Instant::now();
+    let e = get_one::<vitastar_proto::Plan>(&s, &sel, None, QUERY_TIMEOUT)
+        .await
+        .unwrap()
+        .unwrap_err();
+    assert_eq!(e.code, ErrorCode::Timeout, "{e}");
+    assert!(t0.elapsed() < Duration::from_secs(5), "{:?}", t0.elapsed());
+    req.timeout_ms = Some(30_000);
+    let plan = get_one::<vitastar_proto::Plan>(
+        &s,
+        &format!("{}?{}", keys::PLAN, req.to_params()),
+        None,
+        QUERY_TIMEOUT,
+    )
+    .await
+    .unwrap()
+    .unwrap();
+    assert_eq!(
+        plan.expansions,
+        in_process_plan(&mall, a, b, None).unwrap().expansions as u64
+    );
+
+    let (_, pm) = load_mrpb("office01").unwrap();
+    let key = keys::guidance("vit").unwrap();
+    let request = |i: usize, timeout_ms: Option<u32>| {
+        let (a, b) = world_pairs(&pm, 2, 60)[i];
+        let mut r = vitastar_proto::GuidanceRequest::new(
+            "office01",
+            1,
+            vitastar_core::GridOptions::default().into(),
+            pm.info.world_to_cell(a.x, a.y).unwrap().into(),
+            pm.info.world_to_cell(b.x, b.y).unwrap().into(),
+        );
+        r.timeout_ms = timeout_ms;
+        encode(&r).unwrap()
+    };
+    // The first takes the only worker (after fetching the map); the second, with 100 ms to
+    // live, cannot get it in time.
+    let first = {
+        let (s, key, payload) = (s.clone(), key.clone(), request(0, None));
+        tokio::spawn(async move {
+            get_one::<vitastar_proto::GuidanceReply>(&s, &key, Some(payload), QUERY_TIMEOUT).await
+        })
+    };
+    tokio::time::sleep(Duration::from_millis(20)).await;
+    let e = get_one::<vitastar_proto::GuidanceReply>(
+        &s,
+        &key,
+        Some(request(1, Some(100))),
+        QUERY_TIMEOUT,
+    )
+    .await
+    .unwrap()
+    .unwrap_err();
+    assert_eq!(e.code, ErrorCode::Timeout, "{e}");
+    assert!(
+        e.message
+            .starts_with("the requester's budget of 100 ms ran out"),
+        "{e}"
+    );
+    let rep = first.await.unwrap().unwrap().unwrap();
+    assert_eq!((rep.width, rep.height), (pm.info.width, pm.info.height));
+    let log = stack.guidance.as_ref().unwrap().log();
+    assert!(log.contains("(1 dropped so far)"), "{log}");
 }

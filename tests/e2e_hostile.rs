@@ -129,13 +129,15 @@ fn plan_for(robot: &str, goal_id: u64, poses: Vec<PoseMsg>) -> RobotPlan {
         timings: PlanTimings::default(),
         search_cost: 1.0,
         alpha: None,
+        fallback: None,
         poses,
     };
     RobotPlan::ok(robot, goal_id, plan)
 }
 
 /// Forged plans on `vitastar/robot/mock/plan` (for another robot id, with a NaN pose, in
-/// another frame, with no poses) are not followed: the robot stays `planning`, then a valid
+/// another frame, with no poses, starting far from the robot, on a map revision older than the
+/// newest announced) are not followed: the robot stays `planning`, then a valid
 /// plan for it is followed.
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn forged_plans_are_not_followed() {
@@ -177,6 +179,23 @@ async fn forged_plans_are_not_followed() {
     wrong_frame.plan.as_mut().unwrap().frame_id = "odom".into();
     let mut wrong_map = plan_for("mock", goal_id, good.clone());
     wrong_map.plan.as_mut().unwrap().map_id = "room02".into();
+    // Starts 3 m from the robot (at 1,1): past its 1 m start tolerance.
+    let far_start = plan_for(
+        "mock",
+        goal_id,
+        vec![PoseMsg::new(4.0, 1.0, 0.0), PoseMsg::new(2.0, 1.0, 0.0)],
+    );
+    // Revision 5 of office01 is announced below: a plan on revision 1 is stale.
+    publish(
+        &attacker,
+        &keys::map_changed("office01").unwrap(),
+        &vitastar_proto::MapChanged::new("office01", 5),
+    )
+    .await;
+    wait_until(Duration::from_secs(10), || {
+        robot.log().contains("map changed")
+    });
+    let stale = plan_for("mock", goal_id, good.clone());
     let forged = [
         plan_for("other", goal_id, far),
         plan_for(
@@ -190,6 +209,8 @@ async fn forged_plans_are_not_followed() {
         wrong_frame,
         wrong_map,
         plan_for("mock", goal_id, vec![]),
+        far_start,
+        stale,
     ];
     for p in &forged {
         publish(&attacker, &key, p).await;
@@ -222,12 +243,17 @@ async fn forged_plans_are_not_followed() {
         "plan refused: the plan is in frame `odom`, not `map`",
         "plan refused: the plan is on map `room02`, not `office01`",
         "plan refused: the plan has no poses",
+        "plan refused: the plan starts 3.000 m from the robot (limit 1.000 m)",
+        "plan refused: the plan is on revision 1 of map `office01`, revision 5 is out",
     ] {
         assert!(log.contains(why), "no `{why}` in\n{log}");
     }
 
-    // The robot was listening all along: a valid plan for it is followed to its end.
-    publish(&attacker, &key, &plan_for("mock", goal_id, good)).await;
+    // The robot was listening all along: a valid plan for it (on the newest revision) is
+    // followed to its end.
+    let mut valid = plan_for("mock", goal_id, good);
+    valid.plan.as_mut().unwrap().map_revision = 5;
+    publish(&attacker, &key, &valid).await;
     let done = wait_for(&statuses, Duration::from_secs(20), |st| {
         (st.goal_id == goal_id && st.state.is_terminal()).then_some(st.state)
     })
@@ -418,4 +444,143 @@ async fn guidance_requests_out_of_bounds_get_coded_errors() {
     assert!(e.message.contains("GuidanceRequest"), "{e}");
     let reply = ask(&ok, 0).await.unwrap();
     assert_eq!((reply.width, reply.height), (280, 280));
+}
+
+/// A payload of `depth` nested one-element arrays under one key of a map, then nil.
+fn nested(depth: usize) -> Vec<u8> {
+    let mut p = vec![0x81, 0xa7];
+    p.extend_from_slice(b"version");
+    p.extend(std::iter::repeat_n(0x91, depth));
+    p.push(0xc0);
+    p
+}
+
+/// Deeply nested payloads (1000 and 100000 levels) get coded errors from astar-search and
+/// guidance-inference (debug builds: a recursive decoder would overflow its stack), and both
+/// answer a well-formed query afterwards. 1000 levels are refused by the depth scan
+/// (`MALFORMED_PAYLOAD`); 100000 levels (100 KB) already by the 64 KiB request size bound
+/// (`BAD_REQUEST`).
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn deeply_nested_payloads_get_coded_errors() {
+    let (stack, s) = Stack::with_client(StackOptions {
+        guidance: vec!["vit".into()],
+        ..Default::default()
+    })
+    .await;
+    let t = Duration::from_secs(60);
+    let gkey = keys::guidance("vit").unwrap();
+    for (depth, code, says) in [
+        (
+            1000,
+            ErrorCode::MalformedPayload,
+            "nests arrays or maps more than 32 deep",
+        ),
+        (100_000, ErrorCode::BadRequest, "at most 65536 are accepted"),
+    ] {
+        let e = get_one::<Plan>(&s, keys::PLAN, Some(nested(depth)), t)
+            .await
+            .unwrap()
+            .unwrap_err();
+        assert_eq!(e.code, code, "plan, depth {depth}: {e}");
+        assert!(e.message.contains(says), "plan, depth {depth}: {e}");
+        let e = get_one::<GuidanceReply>(&s, &gkey, Some(nested(depth)), t)
+            .await
+            .unwrap()
+            .unwrap_err();
+        assert_eq!(e.code, code, "guidance, depth {depth}: {e}");
+        assert!(e.message.contains(says), "guidance, depth {depth}: {e}");
+    }
+    // Both still alive and answering.
+    let (_, pm) = load_mrpb("office01").unwrap();
+    let (start, goal) = world_pairs(&pm, 1, 11)[0];
+    let plan = office01_astar_plan(&s, start, goal).await;
+    assert_eq!(
+        plan.start_cell,
+        pm.info.world_to_cell(start.x, start.y).unwrap().into()
+    );
+    let grid = GridOptionsMsg::from(vitastar_core::GridOptions::default());
+    let req = GuidanceRequest::new(
+        "office01",
+        1,
+        grid,
+        CellMsg { col: 27, row: 264 },
+        CellMsg { col: 136, row: 166 },
+    );
+    let reply = get_one::<GuidanceReply>(&s, &gkey, Some(vitastar_proto::encode(&req).unwrap()), t)
+        .await
+        .unwrap()
+        .unwrap();
+    assert_eq!((reply.width, reply.height), (280, 280));
+    for p in [&stack.astar, &stack.guidance] {
+        let p = p.as_ref().unwrap();
+        assert!(!p.log().contains("overflow"), "{}", p.log());
+    }
+}
+
+/// 200 concurrent plan queries on mall against `--max-concurrent 4`: each gets a plan or a
+/// coded `BUSY` at once (no timeouts, no lost queries), some of each, and astar-search answers
+/// normally afterwards.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_burst_past_the_concurrency_bound_gets_plans_or_busy() {
+    let (stack, s) = Stack::with_client(StackOptions {
+        maps: vec!["mall".into()],
+        astar_args: ["--max-concurrent", "4", "--search-threads", "1"]
+            .map(String::from)
+            .to_vec(),
+        ..Default::default()
+    })
+    .await;
+    let (_, pm) = load_mrpb("mall").unwrap();
+    let pairs = world_pairs(&pm, 200, 77);
+    let t = Duration::from_secs(120);
+    // The map is fetched once first, so the burst is about the searches.
+    query_plan(&s, "mall", pairs[0].0, pairs[0].1, Planner::Astar, t)
+        .await
+        .unwrap()
+        .unwrap();
+    let tasks: Vec<_> = pairs
+        .iter()
+        .map(|&(a, b)| {
+            let s = s.clone();
+            tokio::spawn(async move { query_plan(&s, "mall", a, b, Planner::Astar, t).await })
+        })
+        .collect();
+    let (mut plans, mut busy) = (0, 0);
+    for (i, task) in tasks.into_iter().enumerate() {
+        match task.await.unwrap().unwrap() {
+            Got::Ok(p) => {
+                assert!(p.poses.len() >= 2, "query {i}: {p:?}");
+                plans += 1;
+            }
+            Got::Err(e) if e.code == ErrorCode::Busy => {
+                assert!(
+                    e.message
+                        .starts_with("astar-search is busy: 4 queries in flight"),
+                    "{e}"
+                );
+                busy += 1;
+            }
+            other => panic!("query {i}: {other:?}\n{}", stack.logs()),
+        }
+    }
+    println!("burst of 200 on mall, --max-concurrent 4: {plans} plans, {busy} busy");
+    assert_eq!(plans + busy, 200);
+    assert!(plans >= 4, "{plans} plans");
+    assert!(busy > 0, "no query was refused BUSY");
+    // Alive and answering.
+    let (a, b) = pairs[1];
+    let plan = query_plan(&s, "mall", a, b, Planner::Astar, t)
+        .await
+        .unwrap()
+        .unwrap();
+    let local = in_process_plan(&pm, a, b, None).unwrap();
+    assert_eq!(plan.expansions, local.expansions as u64);
+    assert!(
+        stack
+            .astar
+            .as_ref()
+            .unwrap()
+            .log()
+            .contains("one refused BUSY")
+    );
 }

@@ -10,6 +10,8 @@ use vitastar_proto::Planner;
 async fn hundred_concurrent_queries_on_mall() {
     let (_stack, s) = Stack::with_client(StackOptions {
         maps: vec!["mall".into()],
+        // All 100 in flight at once (the default bound is 4 per core).
+        astar_args: ["--max-concurrent", "100"].map(String::from).to_vec(),
         ..Default::default()
     })
     .await;

@@ -188,5 +188,6 @@ pub fn plan_to_msg(
         timings,
         search_cost: plan.search_cost,
         alpha,
+        fallback: None,
     }
 }

@@ -44,11 +44,15 @@ pub enum ErrorCode {
     MalformedPayload = 254,
     /// The guidance model failed.
     InferenceFailed = 255,
+    /// The service is at its bound of queries in flight (astar-search `--max-concurrent`,
+    /// guidance-inference `--max-pending`): the query was refused at once, before any work;
+    /// ask again later.
+    Busy = 256,
 }
 
 impl ErrorCode {
     /// All codes, for documentation and tests.
-    pub const ALL: [ErrorCode; 16] = [
+    pub const ALL: [ErrorCode; 17] = [
         ErrorCode::None,
         ErrorCode::Unknown,
         ErrorCode::InvalidPlanner,
@@ -65,6 +69,7 @@ impl ErrorCode {
         ErrorCode::UnsupportedVersion,
         ErrorCode::MalformedPayload,
         ErrorCode::InferenceFailed,
+        ErrorCode::Busy,
     ];
 
     /// The number on the wire.
@@ -91,6 +96,7 @@ impl ErrorCode {
             ErrorCode::UnsupportedVersion => "UNSUPPORTED_VERSION",
             ErrorCode::MalformedPayload => "MALFORMED_PAYLOAD",
             ErrorCode::InferenceFailed => "INFERENCE_FAILED",
+            ErrorCode::Busy => "BUSY",
         }
     }
 }

@@ -18,6 +18,12 @@ pub struct GuidanceRequest {
     pub grid: GridOptionsMsg,
     pub start: CellMsg,
     pub goal: CellMsg,
+    /// What is left of the requester's budget, milliseconds from when guidance-inference
+    /// receives the request, in 1..=[`crate::limits::MAX_TIMEOUT_MS`]: once it is spent the
+    /// work is dropped (`TIMEOUT`) instead of run for a requester that has given up. `None`:
+    /// no deadline. Absent in requests from versions before it.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub timeout_ms: Option<u32>,
 }
 
 /// The wire form of `vitastar_core::GridOptions`.
@@ -46,6 +52,7 @@ impl GuidanceRequest {
             grid,
             start,
             goal,
+            timeout_ms: None,
         }
     }
 }

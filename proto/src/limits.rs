@@ -13,6 +13,25 @@
 //! | message of an [`crate::ErrorReply`] | [`MAX_ERROR_MESSAGE_BYTES`] = 1024 | bytes |
 //! | payload of each message type | [`max_payload_bytes`] (64 KiB to 128 MiB + 64 KiB) | bytes |
 //! | Zenoh message (`transport/link/rx/max_message_size`) | [`ZENOH_MAX_MESSAGE_SIZE`] = 134,348,800 | bytes |
+//! | `timeout_ms` of a plan, guidance or goal request | 1..=[`MAX_TIMEOUT_MS`] = 600,000 | milliseconds |
+//!
+//! ## Deadlines
+//!
+//! Every request may carry its budget (`timeout_ms`, relative: clocks of two hosts need not
+//! agree), and each service passes on what is left of it. The chain, in one place:
+//!
+//! - astar-search gives a plan request at most `--plan-timeout-ms`
+//!   ([`DEFAULT_PLAN_BUDGET_MS`] = 8 s) or the request's own `timeout_ms`, whichever is less:
+//!   the map fetch (at most `--map-timeout-ms`, [`DEFAULT_MAP_TIMEOUT_MS`]), the guidance (at
+//!   most `--guidance-timeout-ms`, [`DEFAULT_GUIDANCE_TIMEOUT_MS`]) and the search share it,
+//!   and the query is answered `TIMEOUT` when it runs out;
+//! - guidance-inference gets what is left in its request and drops the work when it is gone
+//!   before the network starts (`TIMEOUT`);
+//! - a robot (the ROS adapter, the mock robot) waits for a plan at least
+//!   [`MIN_ROBOT_PLAN_TIMEOUT_MS`] = the plan budget and [`PLAN_REPLY_MARGIN_MS`] for the
+//!   answer to travel back, so the planner always answers (a plan or a coded error) before
+//!   the robot gives up. The adapter sends its own timeout less that margin as its goal's
+//!   `timeout_ms`.
 
 use crate::error::{ErrorCode, ErrorReply};
 use crate::guidance::GridOptionsMsg;
@@ -75,6 +94,43 @@ pub const MAX_MAP_LIST_PAYLOAD_BYTES: usize = 4 << 20;
 /// own headers and an attachment. Zenoh drops a larger message before reassembling it (its
 /// default is 1 GiB).
 pub const ZENOH_MAX_MESSAGE_SIZE: usize = MAX_GUIDANCE_PAYLOAD_BYTES + (64 << 10);
+
+/// Largest `timeout_ms` a request may carry, milliseconds (10 minutes): longer budgets are
+/// refused with `BAD_REQUEST`.
+pub const MAX_TIMEOUT_MS: u32 = 600_000;
+
+/// astar-search's default wait for map-ingest (`--map-timeout-ms`), milliseconds.
+pub const DEFAULT_MAP_TIMEOUT_MS: u32 = 3_000;
+
+/// astar-search's default wait for guidance-inference (`--guidance-timeout-ms`), milliseconds.
+pub const DEFAULT_GUIDANCE_TIMEOUT_MS: u32 = 10_000;
+
+/// astar-search's default budget of one plan request, all steps together
+/// (`--plan-timeout-ms`), milliseconds: the map fetch and the guidance each get at most what
+/// is left of it.
+pub const DEFAULT_PLAN_BUDGET_MS: u32 = 8_000;
+
+/// Time allowed for a plan to travel back to a robot after the planner's budget, milliseconds.
+pub const PLAN_REPLY_MARGIN_MS: u32 = 1_000;
+
+/// The shortest time a robot may wait for a plan, milliseconds: [`DEFAULT_PLAN_BUDGET_MS`] +
+/// [`PLAN_REPLY_MARGIN_MS`] (9 s). A robot waiting less would give up on plans the planner is
+/// still allowed to make.
+pub const MIN_ROBOT_PLAN_TIMEOUT_MS: u32 = DEFAULT_PLAN_BUDGET_MS + PLAN_REPLY_MARGIN_MS;
+
+// The chain holds by construction: checked when the crate compiles.
+const _: () = assert!(DEFAULT_MAP_TIMEOUT_MS < DEFAULT_PLAN_BUDGET_MS);
+const _: () = assert!(MIN_ROBOT_PLAN_TIMEOUT_MS <= MAX_TIMEOUT_MS);
+
+/// Checks an optional `timeout_ms` (`what` names the field): absent, or 1..=[`MAX_TIMEOUT_MS`].
+pub fn check_timeout_ms(what: &str, t: Option<u32>) -> Result<(), ErrorReply> {
+    match t {
+        Some(ms) if !(1..=MAX_TIMEOUT_MS).contains(&ms) => Err(bad(format!(
+            "{what} must be milliseconds in 1..={MAX_TIMEOUT_MS}, got {ms}"
+        ))),
+        _ => Ok(()),
+    }
+}
 
 /// The largest payload accepted for the message type named `message` ([`crate::Message::NAME`]),
 /// bytes; checked before the payload is copied or decoded. Unknown names get the small limit.
@@ -333,6 +389,42 @@ mod tests {
         ] {
             let line = format!("max_message_size: {ZENOH_MAX_MESSAGE_SIZE}");
             assert!(text.contains(&line), "{name}.json5 lacks `{line}`");
+        }
+    }
+
+    #[test]
+    fn timeout_parameters_are_bounded_milliseconds() {
+        let r = PlanRequest::from_params(&format!("{BASE};timeout=2500")).unwrap();
+        assert_eq!(r.timeout_ms, Some(2500));
+        assert_eq!(PlanRequest::from_params(&r.to_params()).unwrap(), r);
+        r.validate().unwrap();
+        for t in ["0", "600001", "-5", "1e3", "x"] {
+            let e = ErrorReply::from(
+                PlanRequest::from_params(&format!("{BASE};timeout={t}")).unwrap_err(),
+            );
+            assert_eq!(e.code, ErrorCode::BadRequest, "{t}");
+            assert_eq!(
+                e.message,
+                format!("parameter `timeout`: expected milliseconds in 1..=600000, got `{t}`")
+            );
+        }
+        let mut req = request();
+        req.timeout_ms = Some(0);
+        assert_eq!(req.validate().unwrap_err().code, ErrorCode::BadRequest);
+    }
+
+    #[test]
+    fn timeouts_are_bounded() {
+        for t in [None, Some(1), Some(MAX_TIMEOUT_MS)] {
+            check_timeout_ms("timeout_ms", t).unwrap();
+        }
+        for t in [0, MAX_TIMEOUT_MS + 1, u32::MAX] {
+            let e = check_timeout_ms("timeout_ms", Some(t)).unwrap_err();
+            assert_eq!(e.code, ErrorCode::BadRequest);
+            assert_eq!(
+                e.message,
+                format!("timeout_ms must be milliseconds in 1..=600000, got {t}")
+            );
         }
     }
 

@@ -150,7 +150,9 @@ pub enum ParamError {
     BadPlanner(String),
     #[error("parameter `tolerance`: expected metres in 0..={}, got `{}`", crate::limits::MAX_TOLERANCE_M, quote(.0))]
     BadTolerance(String),
-    #[error("unknown parameter `{}` (known: map, start, goal, planner, tolerance, frame)", quote(.0))]
+    #[error("parameter `timeout`: expected milliseconds in 1..={}, got `{}`", crate::limits::MAX_TIMEOUT_MS, quote(.0))]
+    BadTimeout(String),
+    #[error("unknown parameter `{}` (known: map, start, goal, planner, tolerance, frame, timeout)", quote(.0))]
     Unknown(String),
     #[error("parameter `{}` given twice", quote(.0))]
     Duplicate(String),
@@ -195,6 +197,12 @@ pub struct PlanRequest {
     /// Frame of start and goal; `None` means the map's frame. At most
     /// [`crate::limits::MAX_FRAME_ID_LEN`] bytes.
     pub frame_id: Option<String>,
+    /// The requester's budget, milliseconds from when the service receives the request, in
+    /// 1..=[`crate::limits::MAX_TIMEOUT_MS`]: the service answers `TIMEOUT` once it is spent
+    /// and gives the services it asks only what is left. `None`: the service's own budget
+    /// (astar-search `--plan-timeout-ms`). Absent in requests from versions before it.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub timeout_ms: Option<u32>,
 }
 
 impl Message for PlanRequest {
@@ -240,15 +248,17 @@ impl PlanRequest {
             planner,
             tolerance_m: None,
             frame_id: None,
+            timeout_ms: None,
         }
     }
 
     /// Parses selector parameters: `map=<id>;start=x,y[,yaw];goal=x,y[,yaw]` and optionally
-    /// `planner=vit|cnn|astar|dijkstra` (default vit), `tolerance=<metres>`, `frame=<frame id>`.
+    /// `planner=vit|cnn|astar|dijkstra` (default vit), `tolerance=<metres>`, `frame=<frame id>`,
+    /// `timeout=<milliseconds>` (the request's budget, [`PlanRequest::timeout_ms`]).
     /// Parameters starting with `_` are Zenoh's own and ignored. Unknown ones are an error.
     pub fn from_params(params: &str) -> Result<Self, ParamError> {
-        let (mut map, mut start, mut goal, mut planner, mut tol, mut frame) =
-            (None, None, None, None, None, None);
+        let (mut map, mut start, mut goal, mut planner, mut tol, mut frame, mut timeout) =
+            (None, None, None, None, None, None, None);
         for kv in params.split(';').filter(|s| !s.is_empty()) {
             let (k, v) = kv.split_once('=').unwrap_or((kv, ""));
             if k.starts_with('_') {
@@ -285,6 +295,14 @@ impl PlanRequest {
                     });
                 }
                 "frame" => set(&mut frame, k, v.to_string())?,
+                "timeout" => {
+                    let t: u32 = v
+                        .parse()
+                        .ok()
+                        .filter(|t| (1..=crate::limits::MAX_TIMEOUT_MS).contains(t))
+                        .ok_or_else(|| ParamError::BadTimeout(v.into()))?;
+                    set(&mut timeout, k, t)?
+                }
                 other => return Err(ParamError::Unknown(other.into())),
             }
         }
@@ -296,6 +314,7 @@ impl PlanRequest {
             planner: planner.unwrap_or_default(),
             tolerance_m: tol,
             frame_id: frame,
+            timeout_ms: timeout,
         })
     }
 
@@ -320,6 +339,9 @@ impl PlanRequest {
         if let Some(f) = &self.frame_id {
             s.push_str(&format!(";frame={f}"));
         }
+        if let Some(t) = self.timeout_ms {
+            s.push_str(&format!(";timeout={t}"));
+        }
         s
     }
 
@@ -343,6 +365,7 @@ impl PlanRequest {
         if let Some(f) = &self.frame_id {
             crate::limits::check_frame_id("frame_id", f)?;
         }
+        crate::limits::check_timeout_ms("timeout_ms", self.timeout_ms)?;
         Ok(())
     }
 }
@@ -400,6 +423,11 @@ pub struct Plan {
     /// map's size); absent for A*, and in plans from versions before it was reported.
     #[serde(default)]
     pub alpha: Option<f64>,
+    /// Set when a learned planner was asked for and the plan was made with plain A* instead
+    /// (astar-search `--fallback-astar`): why the guidance was not had (the guidance service's
+    /// error). `planner` is then `astar`. Absent otherwise, and in plans from versions before it.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub fallback: Option<String>,
 }
 
 impl Plan {

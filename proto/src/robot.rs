@@ -63,6 +63,12 @@ pub struct RobotGoal {
     pub planner: Planner,
     /// Goal tolerance in metres; `None`: the planner's default.
     pub tolerance_m: Option<f64>,
+    /// How long the robot waits for the plan, less the time the answer needs to travel back
+    /// (milliseconds, 1..=[`crate::limits::MAX_TIMEOUT_MS`]): astar-search plans within it (or
+    /// its own `--plan-timeout-ms`, whichever is less) and answers `TIMEOUT` otherwise. `None`:
+    /// the planner's budget. Absent in goals from versions before it.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub timeout_ms: Option<u32>,
 }
 
 impl RobotGoal {
@@ -84,6 +90,7 @@ impl RobotGoal {
             goal,
             planner,
             tolerance_m: None,
+            timeout_ms: None,
         }
     }
 }

@@ -64,6 +64,7 @@ fn plan() -> Plan {
         },
         search_cost: 1.25,
         alpha: Some(0.5),
+        fallback: None,
     }
 }
 
@@ -88,6 +89,7 @@ fn map_messages() {
             frame_id: "map".into(),
             info: info(),
             source: "maps/mrpb/room02/map.yaml".into(),
+            hash: String::new(),
         }]),
     );
     check("map_changed", &MapChanged::new("room02", 4));
@@ -101,16 +103,17 @@ fn guidance_messages() {
         allow_unknown: false,
         inflation_radius_m: 0.0,
     };
-    check(
-        "guidance_request",
-        &GuidanceRequest::new(
-            "maze",
-            1,
-            grid,
-            CellMsg { col: 1, row: 2 },
-            CellMsg { col: 30, row: 40 },
-        ),
+    let greq = GuidanceRequest::new(
+        "maze",
+        1,
+        grid,
+        CellMsg { col: 1, row: 2 },
+        CellMsg { col: 30, row: 40 },
     );
+    check("guidance_request", &greq);
+    let mut timed = greq.clone();
+    timed.timeout_ms = Some(7000);
+    check("guidance_request_timeout", &timed);
     let (half, one) = (vitastar_core::cost::from_u16(0x8000), 1.0);
     let reply = GuidanceReply::from_steps("maze", 1, "vit", 2, 1, &[0x8000, 0xffff], 12.5);
     check("guidance_reply", &reply);
@@ -209,7 +212,21 @@ fn plan_messages() {
     );
     req.tolerance_m = Some(0.5);
     check("plan_request", &req);
+    // With its budget; `plan_request` (written before `timeout_ms` existed) is the same
+    // request without one, byte for byte.
+    let mut timed = req.clone();
+    timed.timeout_ms = Some(2500);
+    check("plan_request_timeout", &timed);
     check("plan", &plan());
+    // A learned planner's query answered by plain A* (`--fallback-astar`).
+    let mut fell = plan();
+    fell.planner = Planner::Astar;
+    fell.alpha = None;
+    fell.fallback = Some(
+        "vit guidance failed: SERVICE_UNAVAILABLE (252): no guidance-inference (vit) answered"
+            .into(),
+    );
+    check("plan_fallback", &fell);
     // A plan as encoded before `search_cost` and `timings.shorten_ms` existed (the golden file
     // of that version) still decodes, with both at 0.
     let old = std::fs::read(fixture_path("plan_without_search_cost")).unwrap();
@@ -252,6 +269,9 @@ fn robot_messages() {
     goal.stamp_ns = 1_700_000_000_000_000_001;
     goal.start = Some(PoseSpec::new(1.0, -2.0, None));
     check("robot_goal", &goal);
+    let mut timed = goal.clone();
+    timed.timeout_ms = Some(9000);
+    check("robot_goal_timeout", &timed);
     check("robot_plan_ok", &RobotPlan::ok("go1", 7, plan()));
     check(
         "robot_plan_err",

@@ -9,20 +9,31 @@
 //! parameter, unknown map, start or goal outside the map or occupied, no valid path, a service
 //! down, a timeout.
 //!
-//! - Maps are fetched from map-ingest once per id and revision and cached; a
+//! - Maps are fetched from map-ingest once per id and revision and cached (the `--map-cache`
+//!   least recently used ones; an evicted map is fetched again when next asked for); a
 //!   `vitastar/map/<id>/changed` announcement drops the cached copy and fetches the new one.
 //! - Guided planners (`vit`, `cnn`) get their guidance from guidance-inference
 //!   (`vitastar/guidance/<model>`); the map itself is never sent there (it travels by id and
-//!   revision). The last guidance maps are cached, so a repeated query costs no transfer.
-//! - Searches run on the blocking thread pool, each with a [`Searcher`] taken from a per-map
-//!   pool, so concurrent queries run in parallel.
-//! - Robots: the latest `vitastar/robot/<id>/pose` of every robot is kept, under the `<id>`
-//!   of its key; a `vitastar/robot/<id>/goal` is planned from the goal's start (or that pose)
-//!   and answered with a [`RobotPlan`] on `vitastar/robot/<id>/plan`. A pose or goal whose
-//!   payload names another robot than its key is logged and dropped.
+//!   revision). The last `--guidance-cache` guidance maps are kept, so a repeated query costs
+//!   no transfer. With `--fallback-astar`, a query whose guidance cannot be had is planned with
+//!   plain A* and its plan says why (`Plan::fallback`).
+//! - Bounded work: at most `--max-concurrent` queries and goals are in flight; more are
+//!   answered `BUSY` at once. The planning work (map conversion and inflation, the goal
+//!   tolerance search, the search) runs on the blocking pool, at most `--search-threads` at a
+//!   time, each search with a [`Searcher`] from a per-map pool of at most that many. Once a
+//!   burst is over (`--trim-after-ms` idle) the freed heap goes back to the system.
+//! - Deadlines: a query has `--plan-timeout-ms`, or its own `timeout_ms` when shorter; the map
+//!   fetch and the guidance get what is left of it (guidance-inference is told it too), and a
+//!   query that runs out is answered `TIMEOUT` (`vitastar_proto::limits`, "Deadlines").
+//! - Robots: the latest `vitastar/robot/<id>/pose` of every robot (at most [`MAX_ROBOTS`]) is
+//!   kept, under the `<id>` of its key; a `vitastar/robot/<id>/goal` is planned from the
+//!   goal's start (or that pose) and answered with a [`RobotPlan`] on
+//!   `vitastar/robot/<id>/plan`. A pose or goal whose payload names another robot than its key
+//!   is logged and dropped.
 
-use std::collections::{HashMap, VecDeque};
+use std::collections::HashMap;
 use std::future::Future;
+use std::sync::atomic::{AtomicU64, AtomicUsize, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
@@ -30,6 +41,9 @@ use tracing::{debug, info, warn};
 use vitastar_core::plan::{PlanOptions, locate, plan_cells, resolve_goal};
 use vitastar_core::{Cell, Endpoint, GridOptions, Mode, PlanningMap, Pose2, Searcher};
 use vitastar_proto::convert::plan_to_msg;
+use vitastar_proto::limits::{
+    DEFAULT_GUIDANCE_TIMEOUT_MS, DEFAULT_MAP_TIMEOUT_MS, DEFAULT_PLAN_BUDGET_MS, MAX_TIMEOUT_MS,
+};
 use vitastar_proto::{
     CellMsg, ErrorCode, ErrorReply, GuidanceReplyRef, GuidanceRequest, MapChanged, MapMsg, Plan,
     PlanRequest, PlanTimings, Planner, PoseSpec, RobotGoal, RobotPlan, RobotPose, decode, encode,
@@ -39,6 +53,24 @@ use vitastar_svc::args::SearchArgs;
 use vitastar_svc::zenoh::{Session, bytes::ZBytes, query::Query};
 use vitastar_svc::{reply, subscribe};
 
+pub mod lru;
+
+use lru::Lru;
+
+/// Cores of this machine (1 when unknown): the default of `--search-threads`.
+pub fn default_search_threads() -> usize {
+    std::thread::available_parallelism().map_or(1, |n| n.get())
+}
+
+/// The default of `--max-concurrent`: four queries in flight per core (a query waits for its
+/// map and guidance most of its time), at least 8 and at most 256.
+pub fn default_max_concurrent() -> usize {
+    (4 * default_search_threads()).clamp(8, 256)
+}
+
+/// Most robots whose last pose is kept; the least recently heard one is forgotten first.
+pub const MAX_ROBOTS: usize = 1024;
+
 /// astar-search: answers `vitastar/plan` queries and plans for robots' goals.
 #[derive(clap::Parser, Debug, Clone)]
 #[command(name = "astar-search", version, about)]
@@ -47,15 +79,62 @@ pub struct Args {
     pub zenoh: vitastar_svc::ZenohArgs,
     #[command(flatten)]
     pub search: SearchArgs,
-    /// How long to wait for map-ingest, milliseconds.
-    #[arg(long, default_value_t = 3000, env = "VITASTAR_MAP_TIMEOUT_MS")]
+    /// Longest wait for map-ingest, milliseconds (also bounded by what is left of the plan's
+    /// budget, --plan-timeout-ms).
+    #[arg(long, default_value_t = DEFAULT_MAP_TIMEOUT_MS as u64, value_name = "MS", env = "VITASTAR_MAP_TIMEOUT_MS")]
     pub map_timeout_ms: u64,
-    /// How long to wait for guidance-inference, milliseconds.
-    #[arg(long, default_value_t = 10000, env = "VITASTAR_GUIDANCE_TIMEOUT_MS")]
+    /// Longest wait for guidance-inference, milliseconds (also bounded by what is left of the
+    /// plan's budget, --plan-timeout-ms).
+    #[arg(long, default_value_t = DEFAULT_GUIDANCE_TIMEOUT_MS as u64, value_name = "MS", env = "VITASTAR_GUIDANCE_TIMEOUT_MS")]
     pub guidance_timeout_ms: u64,
-    /// Number of guidance maps kept for repeated queries (each 2 bytes a cell: 1.2 MB at 760²).
-    #[arg(long, default_value_t = 8, env = "VITASTAR_GUIDANCE_CACHE")]
+    /// Budget of one plan query, milliseconds: map, guidance and search together; a query
+    /// still unanswered then gets TIMEOUT. A request's own `timeout_ms` (or a robot goal's)
+    /// lowers it. Robots must wait longer (vitastar_proto::limits, "Deadlines").
+    #[arg(long, default_value_t = DEFAULT_PLAN_BUDGET_MS, value_name = "MS",
+          value_parser = clap::value_parser!(u32).range(1..=MAX_TIMEOUT_MS as i64),
+          env = "VITASTAR_PLAN_TIMEOUT_MS")]
+    pub plan_timeout_ms: u32,
+    /// Most plan queries and robot goals in flight at once (received, not yet answered); more
+    /// are answered BUSY (256) at once, before any work. Default: 4 per core, 8..=256.
+    #[arg(long, default_value_t = default_max_concurrent(), value_name = "N",
+          value_parser = clap::builder::RangedU64ValueParser::<usize>::new().range(1..),
+          env = "VITASTAR_MAX_CONCURRENT")]
+    pub max_concurrent: usize,
+    /// Threads for the planning work (map conversion and inflation, goal tolerance, search),
+    /// off the async workers; also the most searchers kept per cached map. Default: the cores.
+    #[arg(long, default_value_t = default_search_threads(), value_name = "N",
+          value_parser = clap::builder::RangedU64ValueParser::<usize>::new().range(1..),
+          env = "VITASTAR_SEARCH_THREADS")]
+    pub search_threads: usize,
+    /// Maps kept ready for planning (least recently used evicted first, fetched again when
+    /// next asked for); each costs about 10 bytes a cell with its searchers (6 MB at 760²).
+    #[arg(long, default_value_t = 8, value_name = "N",
+          value_parser = clap::builder::RangedU64ValueParser::<usize>::new().range(1..),
+          env = "VITASTAR_MAP_CACHE")]
+    pub map_cache: usize,
+    /// Number of guidance maps kept for repeated queries (least recently used evicted first;
+    /// each 2 bytes a cell: 1.2 MB at 760²; 0 = none).
+    #[arg(
+        long,
+        default_value_t = 8,
+        value_name = "N",
+        env = "VITASTAR_GUIDANCE_CACHE"
+    )]
     pub guidance_cache: usize,
+    /// When the guidance of a learned planner (vit, cnn) cannot be had (guidance-inference
+    /// down, timed out, failed), plan with plain A* instead of failing: the plan's `planner`
+    /// is then `astar` and its `fallback` says why. Off by default: such queries fail.
+    #[arg(long, env = "VITASTAR_FALLBACK_ASTAR")]
+    pub fallback_astar: bool,
+    /// Give freed heap memory back to the system once no query has been in flight for this
+    /// long after a burst, milliseconds (glibc `malloc_trim`; 0 = never).
+    #[arg(
+        long,
+        default_value_t = 1000,
+        value_name = "MS",
+        env = "VITASTAR_TRIM_AFTER_MS"
+    )]
+    pub trim_after_ms: u64,
 }
 
 impl Default for Args {
@@ -71,6 +150,7 @@ struct CachedMap {
     revision: u64,
     frame_id: String,
     map: PlanningMap,
+    /// At most `--search-threads` searchers, reused across queries.
     searchers: Mutex<Vec<Searcher>>,
 }
 
@@ -80,11 +160,21 @@ struct State {
     session: Session,
     args: Args,
     grid: GridOptions,
-    maps: Mutex<HashMap<String, Arc<CachedMap>>>,
-    /// One fetch at a time per map id.
+    /// At most `--map-cache` maps.
+    maps: Mutex<Lru<String, Arc<CachedMap>>>,
+    /// One fetch at a time per map id; an entry lives while a fetch of its map is running or
+    /// waited for, so there are at most `--max-concurrent` (plus map changes being fetched).
     fetch_locks: Mutex<HashMap<String, Arc<tokio::sync::Mutex<()>>>>,
-    guidance: Mutex<VecDeque<(GuidanceKey, Arc<Vec<u16>>)>>,
-    poses: Mutex<HashMap<String, RobotPose>>,
+    /// At most `--guidance-cache` guidance maps.
+    guidance: Mutex<Lru<GuidanceKey, Arc<Vec<u16>>>>,
+    /// The last pose of at most [`MAX_ROBOTS`] robots.
+    poses: Mutex<Lru<String, RobotPose>>,
+    /// Queries and goals admitted and not yet answered (at most `--max-concurrent`).
+    in_flight: AtomicUsize,
+    /// Counts admissions, so an idle trim knows whether a query came in meanwhile.
+    admitted: AtomicU64,
+    /// One permit per `--search-threads`: planning work holds one while it runs.
+    cpu: Arc<tokio::sync::Semaphore>,
 }
 
 /// Runs the service until SIGINT/SIGTERM.
@@ -117,12 +207,23 @@ pub async fn serve(
     let state = Arc::new(State {
         session: session.clone(),
         grid: args.search.grid.options(),
-        args,
-        maps: Mutex::default(),
+        maps: Mutex::new(Lru::new(args.map_cache.max(1))),
         fetch_locks: Mutex::default(),
-        guidance: Mutex::default(),
-        poses: Mutex::default(),
+        guidance: Mutex::new(Lru::new(args.guidance_cache)),
+        poses: Mutex::new(Lru::new(MAX_ROBOTS)),
+        in_flight: AtomicUsize::new(0),
+        admitted: AtomicU64::new(0),
+        cpu: Arc::new(tokio::sync::Semaphore::new(args.search_threads.max(1))),
+        args,
     });
+    info!(
+        max_concurrent = state.args.max_concurrent,
+        search_threads = state.args.search_threads,
+        map_cache = state.args.map_cache,
+        plan_timeout_ms = state.args.plan_timeout_ms,
+        fallback_astar = state.args.fallback_astar,
+        "astar-search limits"
+    );
     // Queries, map changes and goals are each handled in a task of their own, spawned from the
     // callback (on Zenoh's receiving thread): no hand-over through a loop on their way in.
     let rt = tokio::runtime::Handle::current();
@@ -131,8 +232,18 @@ pub async fn serve(
         session
             .declare_queryable(keys::PLAN)
             .callback(move |q| {
+                let received = Instant::now();
                 let state = state.clone();
-                rt.spawn(async move { answer(&state, q).await });
+                // Past the bound a query is answered BUSY at once: no work, no queueing.
+                let Some(admitted) = admit(&state) else {
+                    let e = busy(&state);
+                    rt.spawn(async move { reply::error(&q, &e).await });
+                    return;
+                };
+                rt.spawn(async move {
+                    answer(&state, q, received).await;
+                    drop(admitted);
+                });
             })
             .await
             .map_err(zerr)?
@@ -157,8 +268,9 @@ pub async fn serve(
     let goals = {
         let state = state.clone();
         subscribe::subscribe(&session, keys::ROBOT_GOAL_ANY, move |key, g: RobotGoal| {
+            let received = Instant::now();
             let (state, key) = (state.clone(), key.to_string());
-            rt.spawn(async move { on_goal(&state, &key, g).await });
+            rt.spawn(async move { on_goal(&state, &key, g, received).await });
         })
         .await?
     };
@@ -170,7 +282,146 @@ pub async fn serve(
     Ok(())
 }
 
-async fn answer(state: &State, q: Query) {
+/// A query counted as in flight until dropped; the last one out of a burst schedules the
+/// idle trim.
+struct Admitted(Arc<State>);
+
+/// Admits one more query, or `None` when `--max-concurrent` are in flight.
+fn admit(state: &Arc<State>) -> Option<Admitted> {
+    let max = state.args.max_concurrent;
+    if state.in_flight.fetch_add(1, Ordering::SeqCst) >= max {
+        state.in_flight.fetch_sub(1, Ordering::SeqCst);
+        return None;
+    }
+    state.admitted.fetch_add(1, Ordering::SeqCst);
+    Some(Admitted(state.clone()))
+}
+
+impl Drop for Admitted {
+    fn drop(&mut self) {
+        if self.0.in_flight.fetch_sub(1, Ordering::SeqCst) == 1 {
+            schedule_trim(&self.0);
+        }
+    }
+}
+
+fn busy(state: &State) -> ErrorReply {
+    let max = state.args.max_concurrent;
+    warn!("{max} queries in flight, one refused BUSY");
+    ErrorReply::new(
+        ErrorCode::Busy,
+        format!(
+            "astar-search is busy: {max} queries in flight (--max-concurrent), try again later"
+        ),
+    )
+}
+
+/// After `--trim-after-ms` with no query in flight and none admitted meanwhile, hands the
+/// heap memory freed by the burst back to the system (the memory policy of main.rs keeps it
+/// otherwise: `vitastar_svc::alloc::keep_heap_memory`).
+fn schedule_trim(state: &Arc<State>) {
+    let after = state.args.trim_after_ms;
+    let Ok(rt) = tokio::runtime::Handle::try_current() else {
+        return;
+    };
+    if after == 0 {
+        return;
+    }
+    let (state, seen) = (state.clone(), state.admitted.load(Ordering::SeqCst));
+    rt.spawn(async move {
+        tokio::time::sleep(Duration::from_millis(after)).await;
+        if state.in_flight.load(Ordering::SeqCst) == 0
+            && state.admitted.load(Ordering::SeqCst) == seen
+        {
+            let t = Instant::now();
+            let released = tokio::task::spawn_blocking(trim_heap)
+                .await
+                .unwrap_or(false);
+            debug!(
+                released,
+                ms = t.elapsed().as_secs_f64() * 1e3,
+                "idle: heap trimmed"
+            );
+        }
+    });
+}
+
+/// glibc `malloc_trim(0)`: frees the unused memory of every arena; false where there is no
+/// glibc or nothing was released.
+fn trim_heap() -> bool {
+    #[cfg(all(target_os = "linux", target_env = "gnu"))]
+    {
+        // SAFETY: malloc_trim only returns free heap pages to the system; it takes no pointers.
+        unsafe { libc::malloc_trim(0) == 1 }
+    }
+    #[cfg(not(all(target_os = "linux", target_env = "gnu")))]
+    {
+        false
+    }
+}
+
+/// When a plan must be answered by: its budget from the moment it was received.
+#[derive(Clone, Copy, Debug)]
+struct Deadline {
+    at: Instant,
+    budget_ms: u32,
+}
+
+impl Deadline {
+    /// `--plan-timeout-ms`, or the request's own budget when that is shorter.
+    fn new(state: &State, received: Instant, requested_ms: Option<u32>) -> Self {
+        let budget_ms = requested_ms.map_or(state.args.plan_timeout_ms, |r| {
+            r.min(state.args.plan_timeout_ms)
+        });
+        Self {
+            at: received + Duration::from_millis(budget_ms as u64),
+            budget_ms,
+        }
+    }
+
+    /// What is left, or TIMEOUT naming the step that found it spent.
+    fn left(&self, step: &str) -> Result<Duration, ErrorReply> {
+        let left = self.at.saturating_duration_since(Instant::now());
+        if left.is_zero() {
+            return Err(ErrorReply::new(
+                ErrorCode::Timeout,
+                format!("the plan's budget of {} ms ran out {step}", self.budget_ms),
+            ));
+        }
+        Ok(left)
+    }
+}
+
+/// Runs planning work on the blocking pool, holding one of the `--search-threads` permits
+/// (waited for until the deadline): never on the async workers.
+async fn cpu<R: Send + 'static>(
+    state: &State,
+    deadline: Deadline,
+    what: &str,
+    work: impl FnOnce() -> R + Send + 'static,
+) -> Result<R, ErrorReply> {
+    let wait = deadline.left(&format!("before the {what}"))?;
+    let permit = tokio::time::timeout(wait, state.cpu.clone().acquire_owned())
+        .await
+        .map_err(|_| {
+            ErrorReply::new(
+                ErrorCode::Timeout,
+                format!(
+                    "the plan's budget of {} ms ran out waiting for a search thread",
+                    deadline.budget_ms
+                ),
+            )
+        })?
+        .map_err(|_| ErrorReply::new(ErrorCode::Unknown, "shutting down"))?;
+    tokio::task::spawn_blocking(move || {
+        let _permit = permit;
+        work()
+    })
+    .await
+    .map_err(|e| ErrorReply::new(ErrorCode::Unknown, format!("{what} task failed: {e}")))
+}
+
+async fn answer(state: &State, q: Query, received: Instant) {
     let req = match reply::payload_of::<PlanRequest>(&q) {
         Err(e) => Err(e),
         Ok(Some(p)) if !p.is_empty() => decode::<PlanRequest>(&p)
@@ -182,16 +433,19 @@ async fn answer(state: &State, q: Query) {
         Ok(_) => PlanRequest::from_params(q.parameters().as_str()).map_err(ErrorReply::from),
     };
     let result = match req {
-        Ok(req) => plan(state, &req).await,
+        Ok(req) => {
+            let deadline = Deadline::new(state, received, req.timeout_ms);
+            plan(state, &req, deadline).await
+        }
         Err(e) => Err(e),
     };
     reply::result(&q, &result).await;
 }
 
-/// Plans one request: map (cached), guidance (for guided planners), search.
-async fn plan(state: &State, req: &PlanRequest) -> Result<Plan, ErrorReply> {
+/// Plans one request: map (cached), guidance (for guided planners), search, within `deadline`.
+async fn plan(state: &State, req: &PlanRequest, deadline: Deadline) -> Result<Plan, ErrorReply> {
     let t0 = Instant::now();
-    let map = get_map(state, &req.map_id).await?;
+    let map = get_map(state, &req.map_id, deadline).await?;
     let map_ms = ms(t0.elapsed());
     if let Some(frame) = &req.frame_id
         && frame != &map.frame_id
@@ -214,23 +468,37 @@ async fn plan(state: &State, req: &PlanRequest) -> Result<Plan, ErrorReply> {
         ..state.args.search.plan_options()
     };
     // Check the ends before asking for guidance: a blocked start or goal costs no inference.
-    map.map
-        .grid
-        .check_endpoint(Endpoint::Start, start)
-        .map_err(ErrorReply::from)?;
-    let (goal_cell, _) =
-        resolve_goal(&map.map, goal, opts.tolerance_m).map_err(ErrorReply::from)?;
+    // The goal's tolerance search (up to 5 m of cells) runs off the async workers too.
+    let checked = map.clone();
+    let goal_cell = cpu(state, deadline, "end check", move || {
+        checked.map.grid.check_endpoint(Endpoint::Start, start)?;
+        resolve_goal(&checked.map, goal, opts.tolerance_m).map(|(c, _)| c)
+    })
+    .await?
+    .map_err(ErrorReply::from)?;
     let t1 = Instant::now();
+    let mut planner = req.planner;
+    let mut fallback = None;
     let (guidance, inference_ms) = if req.planner.is_guided() {
-        let (g, inference_ms) = get_guidance(state, &map, req.planner, start, goal_cell).await?;
-        (Some(g), inference_ms)
-    } else if req.planner == Planner::Wastar {
-        let step = vitastar_core::cost::to_u16(state.args.search.wastar_guidance);
-        (Some(Arc::new(vec![step; map.map.grid.len()])), 0.0)
+        match get_guidance(state, &map, req.planner, start, goal_cell, deadline).await {
+            Ok((g, inference_ms)) => (Some(g), inference_ms),
+            // The requester's budget is spent: no plan of any kind is still wanted.
+            Err(e) if state.args.fallback_astar && deadline.left("").is_ok() => {
+                warn!(
+                    map = %map.id,
+                    "{} guidance failed: {e}; planning with plain A* instead (--fallback-astar)",
+                    req.planner
+                );
+                fallback = Some(format!("{} guidance failed: {e}", req.planner));
+                planner = Planner::Astar;
+                (None, 0.0)
+            }
+            Err(e) => return Err(e),
+        }
     } else {
         (None, 0.0)
     };
-    let guidance_ms = if guidance.is_some() {
+    let guidance_ms = if guidance.is_some() || fallback.is_some() {
         ms(t1.elapsed())
     } else {
         0.0
@@ -240,30 +508,43 @@ async fn plan(state: &State, req: &PlanRequest) -> Result<Plan, ErrorReply> {
         .search
         .alpha
         .resolve(map.map.grid.width, map.map.grid.height);
-    let guided_alpha = guidance.as_ref().map(|_| alpha);
-    let (goal_spec, planner) = (req.goal, req.planner);
+    let guided = guidance.is_some() || planner == Planner::Wastar;
+    let guided_alpha = guided.then_some(alpha);
+    let wastar_step = vitastar_core::cost::to_u16(state.args.search.wastar_guidance);
+    let pool_max = state.args.search_threads.max(1);
+    let goal_spec = req.goal;
     let searched = map.clone();
-    let out = vitastar_svc::run_blocking(move || {
+    let out = cpu(state, deadline, "search", move || {
         let mut searcher = searched
             .searchers
             .lock()
             .unwrap()
             .pop()
             .unwrap_or_else(|| Searcher::new(&searched.map.grid));
+        let constant;
         let mode = match (&guidance, planner) {
             (Some(c), _) => Mode::GuidedSteps {
                 steps: c.as_slice(),
                 alpha,
             },
+            (None, Planner::Wastar) => {
+                constant = vec![wastar_step; searched.map.grid.len()];
+                Mode::GuidedSteps {
+                    steps: constant.as_slice(),
+                    alpha,
+                }
+            }
             (None, _) => vitastar_proto::convert::exact_mode(planner),
         };
         let gp = goal_spec.yaw.map(|_| goal_pose);
         let r = plan_cells(&searched.map, &mut searcher, start, goal, gp, mode, &opts);
-        searched.searchers.lock().unwrap().push(searcher);
+        let mut pool = searched.searchers.lock().unwrap();
+        if pool.len() < pool_max {
+            pool.push(searcher);
+        }
         r
     })
-    .await
-    .map_err(|e| ErrorReply::new(ErrorCode::Unknown, format!("search task failed: {e}")))?
+    .await?
     .map_err(ErrorReply::from)?;
     let timings = PlanTimings {
         total_ms: ms(t0.elapsed()),
@@ -273,26 +554,53 @@ async fn plan(state: &State, req: &PlanRequest) -> Result<Plan, ErrorReply> {
         search_ms: ms(out.search_time),
         shorten_ms: ms(out.shorten_time),
     };
-    debug!(map = %map.id, planner = %req.planner, alpha = guided_alpha, expansions = out.expansions, ?timings, "planned");
-    Ok(plan_to_msg(
+    debug!(map = %map.id, %planner, alpha = guided_alpha, expansions = out.expansions, ?timings, "planned");
+    let mut plan = plan_to_msg(
         &out,
         &map.id,
         map.revision,
         &map.frame_id,
-        req.planner,
+        planner,
         start,
         timings,
         guided_alpha,
-    ))
+    );
+    plan.fallback = fallback;
+    Ok(plan)
 }
 
 fn ms(d: Duration) -> f64 {
     d.as_secs_f64() * 1e3
 }
 
-/// The map `id`, from the cache or fetched from map-ingest.
-async fn get_map(state: &State, id: &str) -> Result<Arc<CachedMap>, ErrorReply> {
-    if let Some(m) = state.maps.lock().unwrap().get(id) {
+/// Holds a map's fetch lock; when dropped, removes the lock from the table if no other query
+/// holds or waits for it (so the table never grows with the distinct ids asked for).
+struct FetchLock<'a> {
+    state: &'a State,
+    id: &'a str,
+    lock: Option<Arc<tokio::sync::Mutex<()>>>,
+}
+
+impl Drop for FetchLock<'_> {
+    fn drop(&mut self) {
+        drop(self.lock.take());
+        let mut locks = self.state.fetch_locks.lock().unwrap();
+        if locks
+            .get(self.id)
+            .is_some_and(|l| Arc::strong_count(l) == 1)
+        {
+            locks.remove(self.id);
+        }
+    }
+}
+
+/// The map `id`, from the cache or fetched from map-ingest within `deadline`.
+async fn get_map(
+    state: &State,
+    id: &str,
+    deadline: Deadline,
+) -> Result<Arc<CachedMap>, ErrorReply> {
+    if let Some(m) = state.maps.lock().unwrap().get(&id.to_string()) {
         return Ok(m.clone());
     }
     let lock = state
@@ -302,30 +610,54 @@ async fn get_map(state: &State, id: &str) -> Result<Arc<CachedMap>, ErrorReply> 
         .entry(id.to_string())
         .or_default()
         .clone();
-    let _guard = lock.lock().await;
-    if let Some(m) = state.maps.lock().unwrap().get(id) {
+    let held = FetchLock {
+        state,
+        id,
+        lock: Some(lock.clone()),
+    };
+    let wait = deadline.left("before the map fetch")?;
+    let guard = tokio::time::timeout(wait, lock.lock_owned())
+        .await
+        .map_err(|_| {
+            ErrorReply::new(
+                ErrorCode::Timeout,
+                format!(
+                    "the plan's budget of {} ms ran out waiting for map `{id}` to be fetched",
+                    deadline.budget_ms
+                ),
+            )
+        })?;
+    if let Some(m) = state.maps.lock().unwrap().get(&id.to_string()) {
         return Ok(m.clone());
     }
-    let m = Arc::new(fetch_map(state, id).await?);
+    let m = Arc::new(fetch_map(state, id, deadline).await?);
     info!(map = %id, revision = m.revision, width = m.map.info.width, height = m.map.info.height, "map cached");
-    state.maps.lock().unwrap().insert(id.to_string(), m.clone());
+    let evicted = state.maps.lock().unwrap().insert(id.to_string(), m.clone());
+    for e in evicted {
+        if e.id != id {
+            info!(map = %e.id, cache = state.args.map_cache, "map evicted from the cache (least recently used)");
+        }
+    }
+    drop(guard);
+    drop(held);
     Ok(m)
 }
 
-async fn fetch_map(state: &State, id: &str) -> Result<CachedMap, ErrorReply> {
+async fn fetch_map(state: &State, id: &str, deadline: Deadline) -> Result<CachedMap, ErrorReply> {
     let key = keys::map(id).map_err(|e| ErrorReply::new(ErrorCode::BadRequest, e.to_string()))?;
-    let timeout = Duration::from_millis(state.args.map_timeout_ms);
+    let timeout = Duration::from_millis(state.args.map_timeout_ms)
+        .min(deadline.left("before the map fetch")?);
     let bytes = query_once(&state.session, &key, None, timeout, "map-ingest").await?;
     let msg: MapMsg = decode(&bytes.to_bytes()).map_err(ErrorReply::from)?;
     let grid_opts = state.grid;
-    let (map, msg) = tokio::task::spawn_blocking(move || {
+    // Thresholding, inflation (up to 5 m) and the searcher's tables: off the async workers.
+    let (map, searcher, msg) = cpu(state, deadline, "map conversion", move || {
         let occ = msg.to_occupancy().map_err(|e| ErrorReply::from(&e))?;
         let pm = PlanningMap::from_occupancy(&occ, &grid_opts).map_err(|e| ErrorReply::from(&e))?;
-        Ok::<_, ErrorReply>((pm, msg))
+        let searcher = Searcher::new(&pm.grid);
+        Ok::<_, ErrorReply>((pm, searcher, msg))
     })
-    .await
-    .map_err(|e| ErrorReply::new(ErrorCode::Unknown, format!("map task failed: {e}")))??;
-    let searcher = Searcher::new(&map.grid);
+    .await??;
     Ok(CachedMap {
         id: id.to_string(),
         revision: msg.revision,
@@ -334,7 +666,6 @@ async fn fetch_map(state: &State, id: &str) -> Result<CachedMap, ErrorReply> {
         searchers: Mutex::new(vec![searcher]),
     })
 }
-
 /// One get with one expected reply. No reply at all means the service is down; that is retried
 /// once after a short pause (a just-reconnected queryable can miss the first query).
 async fn query_once(
@@ -388,6 +719,12 @@ async fn query_once(
             tokio::time::sleep(Duration::from_millis(250)).await;
         }
     }
+    if Instant::now() >= deadline {
+        return Err(ErrorReply::new(
+            ErrorCode::Timeout,
+            format!("{service} did not answer {key} within {timeout:?}"),
+        ));
+    }
     Err(ErrorReply::new(
         ErrorCode::ServiceUnavailable,
         format!("no {service} answered {key} (is it running?)"),
@@ -400,6 +737,7 @@ async fn get_guidance(
     planner: Planner,
     start: Cell,
     goal: Cell,
+    deadline: Deadline,
 ) -> Result<(Arc<Vec<u16>>, f64), ErrorReply> {
     let k: GuidanceKey = (
         map.id.clone(),
@@ -408,26 +746,23 @@ async fn get_guidance(
         start.into(),
         goal.into(),
     );
-    if let Some((_, v)) = state
-        .guidance
-        .lock()
-        .unwrap()
-        .iter()
-        .find(|(key, _)| key == &k)
-    {
+    if let Some(v) = state.guidance.lock().unwrap().get(&k) {
         return Ok((v.clone(), 0.0));
     }
     let key = keys::guidance(planner.as_str())
         .map_err(|e| ErrorReply::new(ErrorCode::InvalidPlanner, e.to_string()))?;
-    let req = GuidanceRequest::new(
+    let left = deadline.left("before asking for guidance")?;
+    let mut req = GuidanceRequest::new(
         map.id.clone(),
         map.revision,
         state.grid.into(),
         start.into(),
         goal.into(),
     );
+    // guidance-inference gets what is left of the budget, and drops the work past it.
+    req.timeout_ms = Some((left.as_millis() as u32).clamp(1, MAX_TIMEOUT_MS));
     let payload = encode(&req).map_err(ErrorReply::from)?;
-    let timeout = Duration::from_millis(state.args.guidance_timeout_ms);
+    let timeout = Duration::from_millis(state.args.guidance_timeout_ms).min(left);
     let t0 = std::time::Instant::now();
     let bytes = query_once(
         &state.session,
@@ -470,11 +805,7 @@ async fn get_guidance(
         round_trip_ms = t0.elapsed().as_secs_f64() * 1e3,
         "guidance received"
     );
-    if state.args.guidance_cache > 0 {
-        let mut cache = state.guidance.lock().unwrap();
-        cache.push_front((k, values.clone()));
-        cache.truncate(state.args.guidance_cache);
-    }
+    state.guidance.lock().unwrap().insert(k, values.clone());
     Ok((values, rep.inference_ms))
 }
 
@@ -483,15 +814,16 @@ async fn on_map_changed(state: &State, c: MapChanged) {
         .maps
         .lock()
         .unwrap()
-        .get(&c.id)
+        .peek(&c.id)
         .is_some_and(|m| m.revision != c.revision);
     if !stale {
         return;
     }
     info!(map = %c.id, revision = c.revision, "map changed, fetching the new revision");
     state.maps.lock().unwrap().remove(&c.id);
-    state.guidance.lock().unwrap().retain(|(k, _)| k.0 != c.id);
-    if let Err(e) = get_map(state, &c.id).await {
+    state.guidance.lock().unwrap().retain(|k, _| k.0 != c.id);
+    let deadline = Deadline::new(state, Instant::now(), None);
+    if let Err(e) = get_map(state, &c.id, deadline).await {
         warn!(map = %c.id, "cannot fetch the changed map: {e}");
     }
 }
@@ -520,7 +852,7 @@ fn pose_robot(key: &str, p: &RobotPose) -> Option<String> {
     Some(robot.to_string())
 }
 
-async fn on_goal(state: &State, key: &str, g: RobotGoal) {
+async fn on_goal(state: &Arc<State>, key: &str, g: RobotGoal, received: Instant) {
     let robot = match keys::parse_robot_key(key) {
         Ok((id, _)) => id.to_string(),
         Err(e) => {
@@ -540,7 +872,11 @@ async fn on_goal(state: &State, key: &str, g: RobotGoal) {
         return;
     }
     info!(%robot, goal_id = g.goal_id, map = %g.map_id, "robot goal");
+    let admitted = admit(state);
     let result = async {
+        if admitted.is_none() {
+            return Err(busy(state));
+        }
         let start = match g.start {
             Some(s) => s,
             None => {
@@ -557,8 +893,9 @@ async fn on_goal(state: &State, key: &str, g: RobotGoal) {
         let mut req = PlanRequest::new(g.map_id.clone(), start, g.goal, g.planner);
         req.tolerance_m = g.tolerance_m;
         req.frame_id = Some(g.frame_id.clone());
+        req.timeout_ms = g.timeout_ms;
         req.validate()?;
-        plan(state, &req).await
+        plan(state, &req, Deadline::new(state, received, g.timeout_ms)).await
     }
     .await;
     let msg = match result {
@@ -571,6 +908,7 @@ async fn on_goal(state: &State, key: &str, g: RobotGoal) {
     if let Ok(key) = keys::robot_plan(&robot) {
         reply::publish(&state.session, &key, &msg).await;
     }
+    drop(admitted);
 }
 
 #[cfg(test)]

@@ -9,12 +9,17 @@
 //! Replies: a [`GuidanceReply`] (16-bit cost-grid steps, image order), or an [`ErrorReply`]:
 //! unknown map, revision mismatch, start/goal off the map, inference failure, malformed request.
 //! At most `--workers` inferences run at a time; up to `--max-pending` queries (256) wait or
-//! run at once, and more are refused with `SERVICE_UNAVAILABLE`.
+//! run at once, and more are refused with `BUSY` (256). The grids of the last
+//! `--grid-cache` (map, revision, grid options) are kept (least recently used evicted first,
+//! fetched again when next asked for).
+//!
+//! Deadlines: a request's `timeout_ms` is what is left of its requester's budget. The map
+//! fetch gets at most that, and a query whose budget is spent before its inference starts is
+//! answered `TIMEOUT` without running the network (counted, and logged with the count).
 
-use std::collections::HashMap;
 use std::future::Future;
 use std::path::PathBuf;
-use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::atomic::{AtomicU64, AtomicUsize, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
@@ -26,6 +31,10 @@ use vitastar_proto::guidance::GridOptionsMsg;
 use vitastar_proto::{ErrorCode, ErrorReply, GuidanceReply, GuidanceRequest, MapMsg, decode, keys};
 use vitastar_svc::reply;
 use vitastar_svc::zenoh::{Session, query::Query};
+
+pub mod lru;
+
+use lru::Lru;
 
 /// Where the model runs.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
@@ -62,9 +71,15 @@ pub struct Args {
     /// How long to wait for map-ingest, milliseconds.
     #[arg(long, default_value_t = 3000, env = "VITASTAR_MAP_TIMEOUT_MS")]
     pub map_timeout_ms: u64,
-    /// Most queries waiting or running at once; more are answered SERVICE_UNAVAILABLE at once.
+    /// Most queries waiting or running at once; more are answered BUSY (256) at once.
     #[arg(long, default_value_t = 256, value_parser = clap::value_parser!(u32).range(1..), env = "VITASTAR_MAX_PENDING")]
     pub max_pending: u32,
+    /// Thresholded map grids kept (one per map, revision and grid options; least recently used
+    /// evicted first, fetched again when next asked for); each 1 byte a cell (0.6 MB at 760²).
+    #[arg(long, default_value_t = 8, value_name = "N",
+          value_parser = clap::builder::RangedU64ValueParser::<usize>::new().range(1..),
+          env = "VITASTAR_GRID_CACHE")]
+    pub grid_cache: usize,
 }
 
 type GridKey = (String, u64, [u64; 3]);
@@ -72,11 +87,14 @@ type GridKey = (String, u64, [u64; 3]);
 struct State {
     session: Session,
     args: Args,
-    grids: Mutex<HashMap<GridKey, Arc<Grid>>>,
+    /// At most `--grid-cache` grids.
+    grids: Mutex<Lru<GridKey, Arc<Grid>>>,
     fetch: tokio::sync::Mutex<()>,
     slots: Arc<tokio::sync::Semaphore>,
     /// Queries received and not yet answered.
     pending: AtomicUsize,
+    /// Queries dropped because their requester's budget ran out before the inference.
+    expired: AtomicU64,
 }
 
 /// Loads the models named by the arguments, keyed by kind.
@@ -136,10 +154,11 @@ pub async fn serve(
     let state = Arc::new(State {
         session: session.clone(),
         slots: Arc::new(tokio::sync::Semaphore::new(args.workers.max(1))),
+        grids: Mutex::new(Lru::new(args.grid_cache.max(1))),
         args,
-        grids: Mutex::default(),
         fetch: tokio::sync::Mutex::new(()),
         pending: AtomicUsize::new(0),
+        expired: AtomicU64::new(0),
     });
     let rt = tokio::runtime::Handle::current();
     let mut queryables = Vec::new();
@@ -151,6 +170,7 @@ pub async fn serve(
         let q = session
             .declare_queryable(key.clone())
             .callback(move |q| {
+                let received = Instant::now();
                 let (state, model) = (state.clone(), model.clone());
                 // Queries past the bound are refused at once instead of queueing without end.
                 let max = state.args.max_pending as usize;
@@ -159,7 +179,7 @@ pub async fn serve(
                     warn!("{max} guidance queries waiting or running, one refused");
                     rt.spawn(async move {
                         let e = ErrorReply::new(
-                            ErrorCode::ServiceUnavailable,
+                            ErrorCode::Busy,
                             format!(
                                 "guidance-inference is busy ({max} queries waiting or running)"
                             ),
@@ -170,7 +190,7 @@ pub async fn serve(
                 }
                 rt.spawn(async move {
                     let _pending = Pending(&state.pending);
-                    respond(&state, &model, q).await;
+                    respond(&state, &model, q, received).await;
                 });
             })
             .await
@@ -183,7 +203,7 @@ pub async fn serve(
         let state = state.clone();
         vitastar_svc::subscribe::watch_map_changes(&session, move |c| {
             let mut grids = state.grids.lock().unwrap();
-            grids.retain(|k, _| k.0 != c.id || k.1 == c.revision);
+            grids.retain(|k: &GridKey, _| k.0 != c.id || k.1 == c.revision);
         })
         .await?
     };
@@ -205,9 +225,9 @@ impl Drop for Pending<'_> {
 }
 
 /// Answers one guidance query: the guidance, or an error reply.
-async fn respond(state: &State, model: &Arc<GuidanceModel>, q: Query) {
+async fn respond(state: &State, model: &Arc<GuidanceModel>, q: Query, received: Instant) {
     let t0 = Instant::now();
-    match answer(state, model, &q).await {
+    match answer(state, model, &q, received).await {
         Ok(rep) => {
             let t1 = Instant::now();
             reply::ok(&q, &rep).await;
@@ -237,10 +257,27 @@ fn grid_key(map_id: &str, revision: u64, g: &GridOptionsMsg) -> GridKey {
     )
 }
 
+/// The TIMEOUT answer to a query whose requester's budget ran out `step`; counted and logged.
+fn expired(state: &State, budget_ms: u32, step: &str) -> ErrorReply {
+    let n = state.expired.fetch_add(1, Ordering::SeqCst) + 1;
+    warn!(
+        budget_ms,
+        dropped = n,
+        "guidance query dropped: its requester's budget ran out {step} ({n} dropped so far)"
+    );
+    ErrorReply::new(
+        ErrorCode::Timeout,
+        format!(
+            "the requester's budget of {budget_ms} ms ran out {step}; the guidance was not computed"
+        ),
+    )
+}
+
 async fn answer(
     state: &State,
     model: &Arc<GuidanceModel>,
     q: &Query,
+    received: Instant,
 ) -> Result<GuidanceReply, ErrorReply> {
     let payload = reply::payload_of::<GuidanceRequest>(q)?.ok_or_else(|| {
         ErrorReply::new(
@@ -251,13 +288,36 @@ async fn answer(
     let req: GuidanceRequest = decode(&payload)?;
     // The same bounds astar-search applies: no unbounded inflation from a peer.
     vitastar_proto::limits::check_grid_options(&req.grid)?;
-    let grid = get_grid(state, &req).await?;
-    let _slot = state
-        .slots
-        .clone()
-        .acquire_owned()
-        .await
-        .map_err(|_| ErrorReply::new(ErrorCode::Unknown, "shutting down"))?;
+    vitastar_proto::limits::check_timeout_ms("timeout_ms", req.timeout_ms)?;
+    let deadline = req
+        .timeout_ms
+        .map(|ms| (received + Duration::from_millis(ms as u64), ms));
+    let left = |step: &str| match deadline {
+        Some((at, ms)) => {
+            let left = at.saturating_duration_since(Instant::now());
+            if left.is_zero() {
+                Err(expired(state, ms, step))
+            } else {
+                Ok(Some(left))
+            }
+        }
+        None => Ok(None),
+    };
+    let grid = match get_grid(state, &req, left("before the map fetch")?).await {
+        Ok(g) => g,
+        // A fetch cut short by the budget is the budget's doing, whatever the transport said.
+        Err(e) => return Err(left("during the map fetch").err().unwrap_or(e)),
+    };
+    let acquire = state.slots.clone().acquire_owned();
+    let slot = match (left("before the inference")?, deadline) {
+        (Some(wait), Some((_, ms))) => tokio::time::timeout(wait, acquire)
+            .await
+            .map_err(|_| expired(state, ms, "waiting for a worker"))?,
+        _ => acquire.await,
+    };
+    let _slot = slot.map_err(|_| ErrorReply::new(ErrorCode::Unknown, "shutting down"))?;
+    // The last check: past here the network runs to the end.
+    left("before the inference")?;
     let inferring = model.clone();
     let (w, h) = (grid.width, grid.height);
     let (start, goal) = (req.start.into(), req.goal.into());
@@ -289,18 +349,35 @@ async fn answer(
     ))
 }
 
-async fn get_grid(state: &State, req: &GuidanceRequest) -> Result<Arc<Grid>, ErrorReply> {
+/// The grid of a request, from the cache or fetched from map-ingest; `left`: what is left of
+/// the requester's budget (the fetch gets at most that).
+async fn get_grid(
+    state: &State,
+    req: &GuidanceRequest,
+    left: Option<Duration>,
+) -> Result<Arc<Grid>, ErrorReply> {
     let key = grid_key(&req.map_id, req.map_revision, &req.grid);
     if let Some(g) = state.grids.lock().unwrap().get(&key) {
         return Ok(g.clone());
     }
-    let _guard = state.fetch.lock().await;
+    let _guard = match left {
+        Some(wait) => tokio::time::timeout(wait, state.fetch.lock())
+            .await
+            .map_err(|_| {
+                ErrorReply::new(
+                    ErrorCode::Timeout,
+                    "the requester's budget ran out waiting for another map fetch",
+                )
+            })?,
+        None => state.fetch.lock().await,
+    };
     if let Some(g) = state.grids.lock().unwrap().get(&key) {
         return Ok(g.clone());
     }
     let map_key = keys::map(&req.map_id)
         .map_err(|e| ErrorReply::new(ErrorCode::BadRequest, e.to_string()))?;
-    let timeout = Duration::from_millis(state.args.map_timeout_ms);
+    let timeout =
+        Duration::from_millis(state.args.map_timeout_ms).min(left.unwrap_or(Duration::MAX));
     let replies = state
         .session
         .get(&map_key)
@@ -344,6 +421,12 @@ async fn get_grid(state: &State, req: &GuidanceRequest) -> Result<Arc<Grid>, Err
     .map_err(|e| ErrorReply::new(ErrorCode::Unknown, format!("map task failed: {e}")))??;
     let grid = Arc::new(grid);
     info!(map = %req.map_id, revision = req.map_revision, "grid cached");
-    state.grids.lock().unwrap().insert(key, grid.clone());
+    let evicted = state.grids.lock().unwrap().insert(key, grid.clone()).len();
+    if evicted > 0 {
+        debug!(
+            cache = state.args.grid_cache,
+            "grid evicted (least recently used)"
+        );
+    }
     Ok(grid)
 }

@@ -12,10 +12,14 @@
 //! - follows the [`RobotPlan`] received on `vitastar/robot/<id>/plan` at the profile's speed
 //!   (`--speed` m/s, times `--time-scale` to run faster than real time in tests). A plan
 //!   whose `robot_id` is not the robot's is ignored; one with no poses, a pose that is not
-//!   finite, or another frame or map than the robot's is refused with a logged reason.
+//!   finite, another frame or map than the robot's, a map revision older than the newest
+//!   `vitastar/map/<map>/changed` the robot has seen, or a start farther than
+//!   `--start-tolerance` (1 m) from the robot's pose is refused with a logged reason.
 //!
 //! While planning, the goal is re-published every `--replan-ms` until a plan arrives or
 //! `--plan-timeout-ms` passes (then `failed`), so a planner that starts later still gets it.
+//! Each goal tells the planner that timeout (less the reply margin) as its `timeout_ms`; the
+//! timeout must be at least `vitastar_proto::limits::MIN_ROBOT_PLAN_TIMEOUT_MS` (9 s).
 
 use std::collections::VecDeque;
 use std::process::ExitCode;
@@ -23,7 +27,8 @@ use std::time::{Duration, Instant};
 
 use tracing::{info, warn};
 use vitastar_proto::{
-    PlanState, PlanStatus, Planner, PoseMsg, PoseSpec, RobotGoal, RobotPlan, RobotPose, keys,
+    MapChanged, PlanState, PlanStatus, Planner, PoseMsg, PoseSpec, RobotGoal, RobotPlan, RobotPose,
+    keys,
 };
 use vitastar_svc::reply;
 use vitastar_svc::subscribe::decode_sample;
@@ -105,9 +110,14 @@ pub struct Args {
     /// Re-publish a goal that has no plan yet this often, milliseconds.
     #[arg(long = "replan-ms", default_value_t = 1000)]
     pub replan_ms: u64,
-    /// Give up on a goal with no plan after this long, milliseconds (status `failed`).
+    /// Give up on a goal with no plan after this long, milliseconds (status `failed`); at
+    /// least 9000 (the planner's budget and the reply margin, vitastar_proto::limits).
     #[arg(long = "plan-timeout-ms", default_value_t = 30000)]
     pub plan_timeout_ms: u64,
+    /// A plan must start within this distance of the robot's pose when it arrives, metres
+    /// (the planner starts it in the cell of the pose the goal gave: within a cell of it).
+    #[arg(long = "start-tolerance", default_value_t = 1.0, value_name = "METRES")]
+    pub start_tolerance_m: f64,
     /// Exit once every --goal is finished: code 0 if all succeeded, 1 otherwise.
     #[arg(long = "exit-when-done")]
     pub exit_when_done: bool,
@@ -137,6 +147,8 @@ struct Robot {
     next_goal_id: u64,
     pending: VecDeque<PoseSpec>,
     failures: usize,
+    /// The newest revision of the robot's map announced on `vitastar/map/<map>/changed`.
+    newest_revision: Option<u64>,
 }
 
 impl Robot {
@@ -203,8 +215,40 @@ impl Robot {
         );
         goal.frame_id = self.args.frame_id.clone();
         goal.start = Some(PoseSpec::new(self.pose.x, self.pose.y, Some(self.pose.yaw)));
+        goal.timeout_ms = Some(self.planner_budget_ms());
         reply::publish(&self.session, &self.key(keys::robot_goal), &goal).await;
         self.adopt(goal).await;
+    }
+
+    /// What the goals tell the planner: `--plan-timeout-ms` less the reply margin.
+    fn planner_budget_ms(&self) -> u32 {
+        let ms = self.args.plan_timeout_ms.min(u32::MAX as u64) as u32;
+        ms.saturating_sub(vitastar_proto::limits::PLAN_REPLY_MARGIN_MS)
+            .clamp(1, vitastar_proto::limits::MAX_TIMEOUT_MS)
+    }
+
+    /// Why the robot will not follow `plan`, beyond [`vitastar_proto::Plan::check_followable`]:
+    /// made on an older revision of the map than the newest announced, or starting too far
+    /// from where the robot is.
+    fn check_plan(&self, plan: &vitastar_proto::Plan) -> Result<(), String> {
+        plan.check_followable(&self.args.frame_id, &self.args.map)?;
+        if let Some(newest) = self.newest_revision
+            && plan.map_revision < newest
+        {
+            return Err(format!(
+                "the plan is on revision {} of map `{}`, revision {newest} is out",
+                plan.map_revision, self.args.map
+            ));
+        }
+        let first = plan.poses[0];
+        let d = (first.x - self.pose.x).hypot(first.y - self.pose.y);
+        if d > self.args.start_tolerance_m {
+            return Err(format!(
+                "the plan starts {d:.3} m from the robot (limit {:.3} m)",
+                self.args.start_tolerance_m
+            ));
+        }
+        Ok(())
     }
 
     /// Takes a plan for the goal being planned. A plan for another robot or another goal is
@@ -226,7 +270,7 @@ impl Robot {
             return;
         }
         if let Some(plan) = &rp.plan
-            && let Err(why) = plan.check_followable(&self.args.frame_id, &self.args.map)
+            && let Err(why) = self.check_plan(plan)
         {
             warn!(robot = %self.args.robot_id, goal_id = rp.goal_id, "plan refused: {why}");
             return;
@@ -347,6 +391,15 @@ pub async fn run(args: Args) -> anyhow::Result<ExitCode> {
     if args.speed.is_some_and(|s| !(s > 0.0 && s.is_finite())) {
         anyhow::bail!("--speed must be > 0 m/s");
     }
+    if !(args.start_tolerance_m >= 0.0 && args.start_tolerance_m.is_finite()) {
+        anyhow::bail!("--start-tolerance must be metres >= 0");
+    }
+    let min = vitastar_proto::limits::MIN_ROBOT_PLAN_TIMEOUT_MS as u64;
+    if args.plan_timeout_ms < min {
+        anyhow::bail!(
+            "--plan-timeout-ms must be at least {min} (the planner's budget and the reply margin)"
+        );
+    }
     let Some(session) = args.zenoh.open(vitastar_svc::shutdown_signal()).await? else {
         return Ok(ExitCode::SUCCESS);
     };
@@ -370,6 +423,10 @@ pub async fn serve(
         .declare_subscriber(keys::robot_goal(&args.robot_id)?)
         .await
         .map_err(zerr)?;
+    let changes = session
+        .declare_subscriber(keys::map_changed(&args.map)?)
+        .await
+        .map_err(zerr)?;
     let _token = vitastar_svc::declare_alive(&session, keys::service::MOCK_ROBOT).await?;
     let start = args.start;
     let mut robot = Robot {
@@ -380,6 +437,7 @@ pub async fn serve(
         next_goal_id: vitastar_proto::now_ns() / 1_000_000,
         pending: args.goals.iter().copied().collect(),
         failures: 0,
+        newest_revision: None,
         args,
     };
     let period = Duration::from_secs_f64(1.0 / robot.args.rate);
@@ -413,6 +471,18 @@ pub async fn serve(
                 match decode_sample::<RobotPlan>(&s) {
                     Ok(p) => robot.on_plan(p).await,
                     Err(e) => warn!("bad robot plan: {e}"),
+                }
+            }
+            s = changes.recv_async() => {
+                let Ok(s) = s else { break };
+                match decode_sample::<MapChanged>(&s) {
+                    Ok(c) if c.id == robot.args.map => {
+                        info!(map = %c.id, revision = c.revision, "map changed");
+                        robot.newest_revision =
+                            Some(robot.newest_revision.map_or(c.revision, |r| r.max(c.revision)));
+                    }
+                    Ok(c) => warn!(map = %vitastar_proto::limits::quote(&c.id), "change of another map on my map's key, ignored"),
+                    Err(e) => warn!("bad map change: {e}"),
                 }
             }
             s = goals.recv_async() => {

@@ -232,7 +232,9 @@ impl Adapter {
             }
             Event::MapChanged(c) => (c.id == self.map_id).then(|| {
                 info!(map = %c.id, revision = c.revision, "map changed");
-                Input::MapChanged
+                Input::MapChanged {
+                    revision: c.revision,
+                }
             }),
             Event::MapStored(Ok(ack)) => {
                 self.map_retry_at = None;

@@ -8,7 +8,10 @@
 //!   continues (re-planned from the fresh pose) when localisation is back. A running goal whose
 //!   pose turns stale is paused: its move_base goal is cancelled.
 //! - A plan is checked before anything is sent: an error reply, no poses, non-finite poses, the
-//!   wrong frame, a start far from the robot or an end far from the goal fail the goal.
+//!   wrong frame or map, a map revision older than the newest `vitastar/map/<id>/changed` seen,
+//!   a start farther than [`ExecConfig::start_tolerance_m`] from the robot (the adapter sets
+//!   twice the waypoint spacing, at least 0.5 m) or an end far from the goal fail the goal.
+//!   Plans for another robot id never reach the executor (the adapter drops them).
 //! - move_base ABORTED or REJECTED, or no progress towards the current waypoint for a while,
 //!   means blocked: the goal is re-planned from where the robot is (a bounded number of times).
 //!   A change of the map re-plans a running goal too.
@@ -70,6 +73,17 @@ pub struct ExecConfig {
     pub start_tolerance_m: f64,
 }
 
+impl ExecConfig {
+    /// What the robot tells the planner its budget is (`RobotGoal::timeout_ms`): its own plan
+    /// timeout less the time the answer needs to travel back
+    /// (`vitastar_proto::limits::PLAN_REPLY_MARGIN_MS`), at least 1 ms.
+    pub fn planner_budget_ms(&self) -> u32 {
+        let ms = self.plan_timeout.as_millis().min(u32::MAX as u128) as u32;
+        ms.saturating_sub(vitastar_proto::limits::PLAN_REPLY_MARGIN_MS)
+            .clamp(1, vitastar_proto::limits::MAX_TIMEOUT_MS)
+    }
+}
+
 /// Where a goal came from.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum GoalOrigin {
@@ -97,8 +111,8 @@ pub enum Input {
     },
     /// The geometry of the current map (to refuse goals off the map before planning).
     MapInfo(MapInfo),
-    /// The map was replaced.
-    MapChanged,
+    /// The map was replaced: map-ingest announced this revision.
+    MapChanged { revision: u64 },
     /// Time passes.
     Tick,
 }
@@ -156,6 +170,9 @@ pub struct Executor {
     active: Option<Active>,
     phase: Phase,
     map_info: Option<MapInfo>,
+    /// The newest revision of the map announced (`vitastar/map/<id>/changed`): plans on an
+    /// older one are refused.
+    newest_revision: Option<u64>,
 }
 
 fn dist(a: Pose2, x: f64, y: f64) -> f64 {
@@ -171,6 +188,7 @@ impl Executor {
             active: None,
             phase: Phase::Idle,
             map_info: None,
+            newest_revision: None,
         }
     }
 
@@ -204,7 +222,9 @@ impl Executor {
                 self.on_result(&id, status, &text, &pose, now, &mut out)
             }
             Input::MapInfo(info) => self.map_info = Some(info),
-            Input::MapChanged => {
+            Input::MapChanged { revision } => {
+                self.newest_revision =
+                    Some(self.newest_revision.map_or(revision, |r| r.max(revision)));
                 if matches!(self.phase, Phase::Planning { .. } | Phase::Executing { .. }) {
                     self.replan("the map changed", false, &pose, now, &mut out);
                 }
@@ -344,6 +364,7 @@ impl Executor {
                     g.frame_id = self.cfg.map_frame.clone();
                     g.start = Some(PoseSpec::new(p.x, p.y, Some(p.yaw)));
                     g.tolerance_m = Some(self.cfg.goal_tolerance_m);
+                    g.timeout_ms = Some(self.cfg.planner_budget_ms());
                     out.push(Output::RequestPlan(g));
                 }
                 a.requested = false;
@@ -387,6 +408,14 @@ impl Executor {
         target: PoseSpec,
     ) -> Result<(), String> {
         plan.check_followable(&self.cfg.map_frame, &self.cfg.map_id)?;
+        if let Some(newest) = self.newest_revision
+            && plan.map_revision < newest
+        {
+            return Err(format!(
+                "the plan is on revision {} of map `{}`, revision {newest} is out",
+                plan.map_revision, self.cfg.map_id
+            ));
+        }
         let (first, last) = (&plan.poses[0], &plan.poses[plan.poses.len() - 1]);
         let d0 = dist(robot, first.x, first.y);
         if d0 > self.cfg.start_tolerance_m {

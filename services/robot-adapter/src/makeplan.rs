@@ -137,6 +137,7 @@ mod tests {
             timings: PlanTimings::default(),
             search_cost: 2.0,
             alpha: None,
+            fallback: None,
         }
     }
 

@@ -377,6 +377,20 @@ impl Profile {
                 return Err(bad(field, format!("must be a finite number > 0, got {v}")));
             }
         }
+        // The robot waits for a plan longer than the planner may take (proto::limits,
+        // "Deadlines"), so it never gives up on a plan still on its way.
+        let min_s = vitastar_proto::limits::MIN_ROBOT_PLAN_TIMEOUT_MS as f64 / 1e3;
+        if self.execution.plan_timeout_s < min_s {
+            return Err(bad(
+                "execution.plan_timeout_s",
+                format!(
+                    "must be at least {min_s} s (astar-search's plan budget of {} s and {} s for the answer to come back), got {}",
+                    vitastar_proto::limits::DEFAULT_PLAN_BUDGET_MS as f64 / 1e3,
+                    vitastar_proto::limits::PLAN_REPLY_MARGIN_MS as f64 / 1e3,
+                    self.execution.plan_timeout_s
+                ),
+            ));
+        }
         let non_negative: [(&'static str, f64); 5] = [
             (
                 "localisation.max_clock_skew_s",

@@ -43,6 +43,7 @@ pub(crate) fn plan_for(robot: &str, goal_id: u64, pts: &[(f64, f64)]) -> RobotPl
             timings: PlanTimings::default(),
             search_cost: 0.0,
             alpha: None,
+            fallback: None,
         },
     )
 }
@@ -110,6 +111,8 @@ fn goal_to_plan_to_waypoints_in_order_to_success() {
     );
     assert_eq!(g.start, Some(PoseSpec::new(0.0, 0.0, Some(0.0))));
     assert_eq!(g.tolerance_m, Some(0.2));
+    // The planner is told the robot's budget: its 3 s plan timeout less the reply margin.
+    assert_eq!(g.timeout_ms, Some(2000));
 
     let out = ex.handle(Input::Plan(Box::new(plan(7, &line()))), fresh(), t);
     let Output::PublishPath(path) = &out[0] else {
@@ -393,7 +396,7 @@ fn map_change_replans_and_planner_silence_times_out() {
     let mut ex = Executor::new(cfg(), 1);
     ex.handle(goal(3.0, 0.0), fresh(), t);
     ex.handle(Input::Plan(Box::new(plan(1, &line()))), fresh(), t);
-    let out = ex.handle(Input::MapChanged, fresh(), t);
+    let out = ex.handle(Input::MapChanged { revision: 2 }, fresh(), t);
     assert_eq!(
         out[0],
         Output::Cancel {
@@ -436,4 +439,50 @@ fn zenoh_goals_are_not_requested_twice_and_preemption_cancels() {
     // Later ROS goals are numbered after the Zenoh one.
     let out = ex.handle(goal(1.0, 0.0), fresh(), t);
     assert!(matches!(&out[1], Output::RequestPlan(g) if g.goal_id == 41));
+}
+
+/// A plan made on a map revision older than the newest announced is refused (the goal fails
+/// with the reason); one on that revision is followed.
+#[test]
+fn plans_on_an_older_map_revision_are_refused() {
+    let t = Instant::now();
+    let mut ex = Executor::new(cfg(), 1);
+    ex.handle(Input::MapChanged { revision: 3 }, fresh(), t);
+    ex.handle(goal(3.0, 0.0), fresh(), t);
+    // `plan` makes plans on revision 1.
+    let out = ex.handle(Input::Plan(Box::new(plan(1, &line()))), fresh(), t);
+    let Output::Status(s) = &out[0] else {
+        panic!("{out:?}")
+    };
+    assert_eq!(s.state, PlanState::Failed);
+    assert_eq!(
+        s.message,
+        "invalid plan: the plan is on revision 1 of map `m`, revision 3 is out"
+    );
+    // An older announcement arriving late does not lower the bar.
+    ex.handle(Input::MapChanged { revision: 2 }, fresh(), t);
+    ex.handle(goal(3.0, 0.0), fresh(), t);
+    let mut fresh_plan = plan(2, &line());
+    fresh_plan.plan.as_mut().unwrap().map_revision = 3;
+    let out = ex.handle(Input::Plan(Box::new(fresh_plan)), fresh(), t);
+    assert_eq!(states(&out), vec![PlanState::Executing], "{out:?}");
+}
+
+/// The robot's plan timeout exceeds the planner's whole chain (vitastar_proto::limits,
+/// "Deadlines") in every built-in profile, and a profile waiting less is refused.
+#[test]
+fn robots_wait_longer_than_the_planner_may_take() {
+    use vitastar_proto::limits::{DEFAULT_PLAN_BUDGET_MS, MIN_ROBOT_PLAN_TIMEOUT_MS};
+    for robot in ["spot", "go1"] {
+        let p = crate::profile::Profile::builtin(robot).unwrap();
+        let ms = p.execution.plan_timeout_s * 1e3;
+        assert!(ms >= MIN_ROBOT_PLAN_TIMEOUT_MS as f64, "{robot}: {ms} ms");
+        // What it tells the planner still covers the planner's default budget.
+        let budget = (ms as u32).saturating_sub(vitastar_proto::limits::PLAN_REPLY_MARGIN_MS);
+        assert!(budget >= DEFAULT_PLAN_BUDGET_MS, "{robot}: {budget} ms");
+    }
+    let text = include_str!("../../../../deploy/robots/go1.yaml")
+        .replace("plan_timeout_s: 10.0", "plan_timeout_s: 5.0");
+    let e = crate::profile::Profile::parse(&text, "short").unwrap_err();
+    assert!(e.to_string().contains("execution.plan_timeout_s"), "{e}");
 }
