@@ -7,6 +7,7 @@
 //! | `vitastar/map/<id>` | queryable | map-ingest | → [`crate::MapMsg`] |
 //! | `vitastar/map/<id>/update` | subscriber + queryable | map-ingest | [`crate::MapMsg`] (put, or get with payload → [`crate::MapAck`]) |
 //! | `vitastar/map/<id>/changed` | publication | map-ingest | [`crate::MapChanged`] |
+//! | `vitastar/map/<id>/delete` | queryable | map-ingest | no payload → [`crate::MapAck`] (`deleted: true`) / [`crate::ErrorReply`] |
 //! | `vitastar/guidance/<model>` | queryable | guidance-inference | [`crate::GuidanceRequest`] → [`crate::GuidanceReply`] |
 //! | `vitastar/robot/<id>/pose` | publication | robot adapter / mock robot | [`crate::RobotPose`] |
 //! | `vitastar/robot/<id>/goal` | publication | robot adapter / mock robot | [`crate::RobotGoal`] |
@@ -30,6 +31,8 @@ pub const MAP_ANY: &str = "vitastar/map/*";
 pub const MAP_UPDATE_ANY: &str = "vitastar/map/*/update";
 /// Every map change announcement.
 pub const MAP_CHANGED_ANY: &str = "vitastar/map/*/changed";
+/// Every map delete key.
+pub const MAP_DELETE_ANY: &str = "vitastar/map/*/delete";
 /// Every guidance model.
 pub const GUIDANCE_ANY: &str = "vitastar/guidance/*";
 /// Every robot's poses.
@@ -110,6 +113,12 @@ pub fn map_update(id: &str) -> Result<String, KeyError> {
 pub fn map_changed(id: &str) -> Result<String, KeyError> {
     validate_id("map id", id)?;
     Ok(format!("{PREFIX}/map/{id}/changed"))
+}
+
+/// `vitastar/map/<id>/delete`: a get here deletes the map (answered with a [`crate::MapAck`]).
+pub fn map_delete(id: &str) -> Result<String, KeyError> {
+    validate_id("map id", id)?;
+    Ok(format!("{PREFIX}/map/{id}/delete"))
 }
 
 /// The map id of a key `vitastar/map/<id>` or `vitastar/map/<id>/<anything>`.
@@ -219,6 +228,9 @@ mod tests {
         assert_eq!(map("mall").unwrap(), "vitastar/map/mall");
         assert_eq!(map_update("mall").unwrap(), "vitastar/map/mall/update");
         assert_eq!(map_changed("mall").unwrap(), "vitastar/map/mall/changed");
+        assert_eq!(map_delete("mall").unwrap(), "vitastar/map/mall/delete");
+        assert_eq!(parse_map_key("vitastar/map/mall/delete").unwrap(), "mall");
+        assert!(map_delete("a/b").is_err());
         assert_eq!(guidance("vit").unwrap(), "vitastar/guidance/vit");
         assert_eq!(robot_pose("spot-1").unwrap(), "vitastar/robot/spot-1/pose");
         assert_eq!(robot_goal("spot-1").unwrap(), "vitastar/robot/spot-1/goal");

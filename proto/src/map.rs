@@ -1,4 +1,29 @@
 //! Maps: the occupancy map itself, the list of served maps, change announcements.
+//!
+//! ## Revisions and content hashes
+//!
+//! map-ingest gives every stored version of a map a **revision** that is unique for the life of
+//! its state (see the `map_ingest` crate docs): revisions only grow, also across restarts, and a
+//! revision is never given twice, so a consumer that cached `(id, revision)` can never hold other
+//! content under that name. A revision reads as `E * 1000 + n`: `E` is the start time of the
+//! map-ingest run that gave it (milliseconds since the Unix epoch, raised above every revision
+//! it gave before when it keeps a state directory) and `n` counts the revisions of that run from
+//! 1. Compare revisions for equality (or order); do not compute with them.
+//!
+//! Next to it, [`MapSummary::hash`], [`MapChanged::hash`] and [`MapAck::hash`] carry the
+//! **content hash** of the map: lower-case hex SHA3-256 (FIPS 202) of
+//!
+//! | bytes | what |
+//! |---|---|
+//! | 8 | length of `frame_id` in bytes, u64 little-endian |
+//! | n | `frame_id`, UTF-8 |
+//! | 4 + 4 | `info.width`, `info.height`, u32 little-endian |
+//! | 8 x 4 | `info.resolution`, `origin.x`, `origin.y`, `origin.yaw`, f64 little-endian (IEEE 754 bits) |
+//! | w x h | `data` as in [`MapMsg`] |
+//!
+//! The id and the revision are not part of it: the same content stored twice has the same hash
+//! under two revisions. The hash is absent (empty) in messages of peers that predate it and in
+//! [`MapChanged`] and [`MapAck`] of a deletion.
 
 use serde::{Deserialize, Serialize};
 
@@ -28,8 +53,8 @@ pub struct MapMsg {
     pub version: u16,
     /// Map id (one key chunk, see [`crate::keys::validate_id`]).
     pub id: String,
-    /// Revision, chosen by map-ingest: 1 for the first version, +1 on every update. A sender of
-    /// an update may leave it 0.
+    /// Revision, chosen by map-ingest (unique and growing, see the module docs). A sender of an
+    /// update may leave it 0; map-ingest ignores it.
     pub revision: u64,
     /// Frame of the origin, normally `map`.
     pub frame_id: String,
@@ -51,6 +76,9 @@ pub struct MapSummary {
     pub info: MapInfoMsg,
     /// Where the map came from: a file path, or `put` for maps received over Zenoh.
     pub source: String,
+    /// Content hash (see the module docs); empty from a peer that predates it.
+    #[serde(default, skip_serializing_if = "String::is_empty")]
+    pub hash: String,
 }
 
 /// Reply of the `vitastar/maps` queryable, sorted by id.
@@ -73,21 +101,51 @@ impl Message for MapList {
     const NAME: &'static str = "MapList";
 }
 
-/// Published by map-ingest on `vitastar/map/<id>/changed` when a map is added or replaced.
+fn is_false(b: &bool) -> bool {
+    !*b
+}
+
+/// Published by map-ingest on `vitastar/map/<id>/changed` when a map is added, replaced or
+/// deleted. A deletion carries a new revision of its own, `deleted: true` and no hash: a cache
+/// drops the map, and a later map under the same id has a higher revision still.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct MapChanged {
     pub version: u16,
     pub id: String,
     pub revision: u64,
+    /// Content hash of this revision (see the module docs); empty for a deletion and from a
+    /// peer that predates it.
+    #[serde(default, skip_serializing_if = "String::is_empty")]
+    pub hash: String,
+    /// The map was deleted (absent, i.e. false, in older messages).
+    #[serde(default, skip_serializing_if = "is_false")]
+    pub deleted: bool,
 }
 
 impl MapChanged {
+    /// A new or replaced map (no hash: add it with [`MapChanged::with_hash`]).
     pub fn new(id: impl Into<String>, revision: u64) -> Self {
         Self {
             version: PROTOCOL_VERSION,
             id: id.into(),
             revision,
+            hash: String::new(),
+            deleted: false,
         }
+    }
+
+    /// The deletion of map `id`, as revision `revision`.
+    pub fn deleted(id: impl Into<String>, revision: u64) -> Self {
+        Self {
+            deleted: true,
+            ..Self::new(id, revision)
+        }
+    }
+
+    /// The same announcement with the content hash `hash`.
+    pub fn with_hash(mut self, hash: impl Into<String>) -> Self {
+        self.hash = hash.into();
+        self
     }
 }
 
@@ -95,22 +153,48 @@ impl Message for MapChanged {
     const NAME: &'static str = "MapChanged";
 }
 
-/// Reply to an upload (a get on `vitastar/map/<id>/update` with a [`MapMsg`] payload).
+/// Reply to an upload (a get on `vitastar/map/<id>/update` with a [`MapMsg`] payload) and to a
+/// deletion (a get on `vitastar/map/<id>/delete`). map-ingest sends it only once the map (or
+/// its removal) is on disk, when it keeps a state directory.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct MapAck {
     pub version: u16,
     pub id: String,
-    /// The revision the map was stored under.
+    /// The revision the map was stored under (for a deletion: the revision of the deletion).
     pub revision: u64,
+    /// Content hash of the stored map (see the module docs); empty for a deletion and from a
+    /// peer that predates it.
+    #[serde(default, skip_serializing_if = "String::is_empty")]
+    pub hash: String,
+    /// The map was deleted (absent, i.e. false, in older messages).
+    #[serde(default, skip_serializing_if = "is_false")]
+    pub deleted: bool,
 }
 
 impl MapAck {
+    /// A stored map (no hash: add it with [`MapAck::with_hash`]).
     pub fn new(id: impl Into<String>, revision: u64) -> Self {
         Self {
             version: PROTOCOL_VERSION,
             id: id.into(),
             revision,
+            hash: String::new(),
+            deleted: false,
         }
+    }
+
+    /// The deletion of map `id`, as revision `revision`.
+    pub fn deleted(id: impl Into<String>, revision: u64) -> Self {
+        Self {
+            deleted: true,
+            ..Self::new(id, revision)
+        }
+    }
+
+    /// The same reply with the content hash `hash`.
+    pub fn with_hash(mut self, hash: impl Into<String>) -> Self {
+        self.hash = hash.into();
+        self
     }
 }
 

@@ -1,4 +1,4 @@
-//! `vitastar query plan|maps|alive` and `vitastar maps add`.
+//! `vitastar query plan|maps|alive` and `vitastar maps add|delete`.
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -109,8 +109,21 @@ pub struct MapsArgs {
 #[derive(clap::Subcommand, Debug)]
 pub enum MapsCommand {
     /// Upload a ROS map_server YAML map to map-ingest under an id (a new map, or a new revision
-    /// of an existing one). Prints the stored revision.
+    /// of an existing one). Prints the stored revision and content hash. Exit code 1 when
+    /// map-ingest refuses it (e.g. its --max-maps quota is full) or does not answer.
     Add(AddArgs),
+    /// Delete a map from map-ingest (and from its state directory). Services that cached it
+    /// drop it. Exit code 1 when no such map is served (UNKNOWN_MAP) or map-ingest does not
+    /// answer.
+    Delete(DeleteArgs),
+}
+
+#[derive(clap::Args, Debug)]
+pub struct DeleteArgs {
+    /// Map id (see `vitastar query maps`).
+    pub id: String,
+    #[command(flatten)]
+    pub common: CommonArgs,
 }
 
 #[derive(clap::Args, Debug)]
@@ -277,12 +290,12 @@ async fn list_maps(c: CommonArgs) -> anyhow::Result<ExitCode> {
     let reply = ask::<MapList>(&c, keys::MAPS, None, "map-ingest").await?;
     print_reply(reply, c.json, |list| {
         println!(
-            "{:<16} {:>4} {:>11} {:>8}  {:<18} source",
+            "{:<16} {:>16} {:>11} {:>8}  {:<18} source",
             "id", "rev", "cells", "m/cell", "origin (m)"
         );
         for m in &list.maps {
             println!(
-                "{:<16} {:>4} {:>11} {:>8.3}  {:<18} {}",
+                "{:<16} {:>16} {:>11} {:>8.3}  {:<18} {}",
                 m.id,
                 m.revision,
                 format!("{}x{}", m.info.width, m.info.height),
@@ -334,7 +347,21 @@ async fn alive(a: AliveArgs) -> anyhow::Result<ExitCode> {
 }
 
 pub async fn run_maps(args: MapsArgs) -> anyhow::Result<ExitCode> {
-    let MapsCommand::Add(a) = args.what;
+    match args.what {
+        MapsCommand::Add(a) => add_map(a).await,
+        MapsCommand::Delete(d) => delete_map(d).await,
+    }
+}
+
+async fn delete_map(d: DeleteArgs) -> anyhow::Result<ExitCode> {
+    let key = keys::map_delete(&d.id)?;
+    let reply = ask::<MapAck>(&d.common, &key, None, "map-ingest").await?;
+    print_reply(reply, d.common.json, |ack| {
+        println!("map {} deleted (revision {})", ack.id, ack.revision);
+    })
+}
+
+async fn add_map(a: AddArgs) -> anyhow::Result<ExitCode> {
     keys::validate_id("map id", &a.id)?;
     let occ = vitastar_core::mapio::load_map_yaml(&a.map)
         .with_context(|| format!("cannot load {}", a.map.display()))?;
@@ -344,8 +371,16 @@ pub async fn run_maps(args: MapsArgs) -> anyhow::Result<ExitCode> {
     let reply = ask::<MapAck>(&a.common, &key, Some(payload), "map-ingest").await?;
     print_reply(reply, a.common.json, |ack| {
         println!(
-            "map {} stored as revision {} ({}x{} cells)",
-            ack.id, ack.revision, occ.info.width, occ.info.height
+            "map {} stored as revision {} ({}x{} cells){}",
+            ack.id,
+            ack.revision,
+            occ.info.width,
+            occ.info.height,
+            if ack.hash.is_empty() {
+                String::new()
+            } else {
+                format!(", hash {}", ack.hash)
+            }
         );
     })
 }
