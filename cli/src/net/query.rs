@@ -269,6 +269,9 @@ async fn plan(q: PlanQuery) -> anyhow::Result<ExitCode> {
             p.expansions,
             p.alpha.map(|a| format!(" (alpha {a})")).unwrap_or_default()
         );
+        if let Some(why) = &p.fallback {
+            println!("fallback: planned with plain A* instead (--fallback-astar): {why}");
+        }
         println!(
             "time: total {:.2} ms (map {:.2}, guidance {:.2} of which inference {:.2}, search {:.2}, shortening {:.2})",
             p.timings.total_ms,
