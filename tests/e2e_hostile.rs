@@ -179,12 +179,14 @@ async fn forged_plans_are_not_followed() {
     wrong_frame.plan.as_mut().unwrap().frame_id = "odom".into();
     let mut wrong_map = plan_for("mock", goal_id, good.clone());
     wrong_map.plan.as_mut().unwrap().map_id = "room02".into();
-    // Starts 3 m from the robot (at 1,1): past its 1 m start tolerance.
-    let far_start = plan_for(
+    // Starts 3 m from the robot (at 1,1): past its 1 m start tolerance (on the newest revision,
+    // announced below).
+    let mut far_start = plan_for(
         "mock",
         goal_id,
         vec![PoseMsg::new(4.0, 1.0, 0.0), PoseMsg::new(2.0, 1.0, 0.0)],
     );
+    far_start.plan.as_mut().unwrap().map_revision = 5;
     // Revision 5 of office01 is announced below: a plan on revision 1 is stale.
     publish(
         &attacker,
@@ -433,7 +435,8 @@ async fn guidance_requests_out_of_bounds_get_coded_errors() {
             .unwrap()
     };
     let grid = GridOptionsMsg::from(vitastar_core::GridOptions::default());
-    let ok = GuidanceRequest::new("office01", 1, grid, start, goal);
+    let rev = map_revision(&s, "office01").await;
+    let ok = GuidanceRequest::new("office01", rev, grid, start, goal);
     let mut wide = ok.clone();
     wide.grid.inflation_radius_m = 1e308;
     let e = ask(&wide, 0).await.unwrap_err();
@@ -501,7 +504,7 @@ async fn deeply_nested_payloads_get_coded_errors() {
     let grid = GridOptionsMsg::from(vitastar_core::GridOptions::default());
     let req = GuidanceRequest::new(
         "office01",
-        1,
+        map_revision(&s, "office01").await,
         grid,
         CellMsg { col: 27, row: 264 },
         CellMsg { col: 136, row: 166 },
@@ -583,4 +586,13 @@ async fn a_burst_past_the_concurrency_bound_gets_plans_or_busy() {
             .log()
             .contains("one refused BUSY")
     );
+}
+
+/// The revision map-ingest serves map `id` at (revisions are not numbered from 1).
+async fn map_revision(s: &zenoh::Session, id: &str) -> u64 {
+    get_one::<vitastar_proto::MapMsg>(s, &keys::map(id).unwrap(), None, Duration::from_secs(20))
+        .await
+        .unwrap()
+        .unwrap()
+        .revision
 }
