@@ -336,11 +336,12 @@ async fn guidance_inference_refuses_queries_past_its_bound() {
     .await;
     let (_, pm) = load_mrpb("office01").unwrap();
     let key = keys::guidance("vit").unwrap();
+    let rev = map_revision(&s, "office01").await;
     let request = |i: usize| {
         let (a, b) = world_pairs(&pm, 4, 40 + i as u64)[i];
         encode(&vitastar_proto::GuidanceRequest::new(
             "office01",
-            1,
+            rev,
             vitastar_core::GridOptions::default().into(),
             pm.info.world_to_cell(a.x, a.y).unwrap().into(),
             pm.info.world_to_cell(b.x, b.y).unwrap().into(),
@@ -476,11 +477,12 @@ async fn spent_budgets_are_answered_timeout() {
 
     let (_, pm) = load_mrpb("office01").unwrap();
     let key = keys::guidance("vit").unwrap();
+    let rev = map_revision(&s, "office01").await;
     let request = |i: usize, timeout_ms: Option<u32>| {
         let (a, b) = world_pairs(&pm, 2, 60)[i];
         let mut r = vitastar_proto::GuidanceRequest::new(
             "office01",
-            1,
+            rev,
             vitastar_core::GridOptions::default().into(),
             pm.info.world_to_cell(a.x, a.y).unwrap().into(),
             pm.info.world_to_cell(b.x, b.y).unwrap().into(),
@@ -516,4 +518,13 @@ async fn spent_budgets_are_answered_timeout() {
     assert_eq!((rep.width, rep.height), (pm.info.width, pm.info.height));
     let log = stack.guidance.as_ref().unwrap().log();
     assert!(log.contains("(1 dropped so far)"), "{log}");
+}
+
+/// The revision map-ingest serves map `id` at (revisions are not numbered from 1).
+async fn map_revision(s: &zenoh::Session, id: &str) -> u64 {
+    get_one::<vitastar_proto::MapMsg>(s, &keys::map(id).unwrap(), None, Duration::from_secs(20))
+        .await
+        .unwrap()
+        .unwrap()
+        .revision
 }
