@@ -29,7 +29,8 @@
 //! temporary files of writes that a crash interrupted are removed. `kill -9` at any moment
 //! therefore leaves every map as it was acknowledged last, or as the upload in flight would
 //! have stored it (stored but not yet acknowledged), never half of one. One state directory
-//! belongs to one map-ingest at a time.
+//! belongs to one map-ingest at a time: it is locked (`DIR/lock`), and a second map-ingest on
+//! it refuses to start.
 //!
 //! Without `--state-dir` maps live in memory only: uploads and deletions are lost when the
 //! process ends, and the service says so in a log line at start.
@@ -121,8 +122,9 @@ pub struct Args {
     /// at exit.
     #[arg(long = "state-dir", value_name = "DIR", env = "VITASTAR_STATE_DIR")]
     pub state_dir: Option<PathBuf>,
-    /// Most maps served at once (maps, file maps included); an upload of a new id beyond it
-    /// is refused with BAD_REQUEST.
+    /// Most map ids served at once, file maps included; an upload of a new id beyond it is
+    /// refused with BAD_REQUEST (updates of served ids are not). Map files and stored maps
+    /// load at start even beyond it.
     #[arg(
         long = "max-maps",
         value_name = "N",

@@ -6,6 +6,7 @@
 //! | `<id>.map` | one stored map: [`MAGIC`], the SHA3-256 of the body (32 bytes), the body (a msgpack [`StoredMap`]) |
 //! | `revision` | decimal text: every revision given so far is below this number (see [`crate::Revisions`]) |
 //! | `*.tmp` | a write in progress; never read, removed at start |
+//! | `lock` | locked (`flock`) by the map-ingest using the directory; a second one refuses to start |
 //!
 //! A file is written as `<name>.<pid>.<n>.tmp` in the same directory, flushed to disk
 //! (`fsync`), renamed over `<name>` and the directory is flushed too, so after a crash at any
@@ -33,6 +34,8 @@ pub const MAP_SUFFIX: &str = ".map";
 pub const TMP_SUFFIX: &str = ".tmp";
 /// Name of the revision reservation file.
 pub const REVISION_FILE: &str = "revision";
+/// Name of the lock file.
+pub const LOCK_FILE: &str = "lock";
 /// Largest map file read, bytes: the largest map payload and room for the header.
 pub const MAX_FILE_BYTES: u64 = (vitastar_proto::limits::MAX_MAP_PAYLOAD_BYTES + (64 << 10)) as u64;
 
@@ -159,17 +162,35 @@ pub struct Loaded {
     pub skipped: Vec<(PathBuf, String)>,
 }
 
-/// An open state directory.
+/// An open state directory, locked for this process while any clone of it lives.
 #[derive(Clone, Debug)]
 pub struct StateDir {
     dir: PathBuf,
+    _lock: std::sync::Arc<File>,
 }
 
 impl StateDir {
-    /// Opens (creates) `dir` and removes the temporary files of interrupted writes; returns
-    /// how many it removed too.
+    /// Opens (creates) `dir`, locks it (an error when another process holds it) and removes
+    /// the temporary files of interrupted writes; returns how many it removed too.
     pub fn open(dir: &Path) -> Result<(StateDir, usize), StateError> {
         fs::create_dir_all(dir).map_err(io_err(dir))?;
+        let lock_path = dir.join(LOCK_FILE);
+        let lock = OpenOptions::new()
+            .create(true)
+            .truncate(false)
+            .write(true)
+            .open(&lock_path)
+            .map_err(io_err(&lock_path))?;
+        match lock.try_lock() {
+            Ok(()) => {}
+            Err(fs::TryLockError::WouldBlock) => {
+                return Err(StateError::Bad {
+                    path: dir.display().to_string(),
+                    why: "another map-ingest uses this state dir".into(),
+                });
+            }
+            Err(fs::TryLockError::Error(e)) => return Err(io_err(&lock_path)(e)),
+        }
         let mut removed = 0;
         for e in fs::read_dir(dir).map_err(io_err(dir))? {
             let p = e.map_err(io_err(dir))?.path();
@@ -185,6 +206,7 @@ impl StateDir {
         Ok((
             StateDir {
                 dir: dir.to_path_buf(),
+                _lock: std::sync::Arc::new(lock),
             },
             removed,
         ))

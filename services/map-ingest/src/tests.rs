@@ -166,7 +166,7 @@ fn stored_maps_come_back_after_a_restart_with_their_revision_and_hash() {
     let b = upload(&mut s, map("b", 2));
     let a2 = upload(&mut s, map("a", 3));
     assert!(a.revision < b.revision && b.revision < a2.revision);
-    assert_eq!(files_in(dir.path()), ["a.map", "b.map", "revision"]);
+    assert_eq!(files_in(dir.path()), ["a.map", "b.map", "lock", "revision"]);
     let before = s.list();
     let bytes_a = s.bytes("a").unwrap().to_bytes().into_owned();
     drop(s);
@@ -199,7 +199,7 @@ fn a_deletion_removes_the_file_and_its_revision_is_never_given_again() {
     let del = s.delete("a").unwrap();
     assert!(del.deleted && del.hash.is_empty() && del.revision > a.revision);
     assert!(s.summary("a").is_none() && s.bytes("a").is_none());
-    assert_eq!(files_in(dir.path()), ["b.map", "revision"]);
+    assert_eq!(files_in(dir.path()), ["b.map", "lock", "revision"]);
     let e = s.delete("a").unwrap_err();
     assert_eq!(e.code, ErrorCode::UnknownMap, "{e}");
     assert_eq!(e.message, "no map `a` is served");
@@ -261,6 +261,15 @@ fn damaged_and_half_written_files_are_skipped_and_temp_files_removed() {
         files.contains(&"cut.map".to_string()),
         "left for inspection"
     );
+    // The directory is this store's while it lives.
+    let Err(e) = load_store(&args_with(Some(dir.path()), &[])) else {
+        panic!("a second store opened the locked state dir");
+    };
+    assert!(
+        format!("{e:#}").ends_with("another map-ingest uses this state dir"),
+        "{e:#}"
+    );
+    drop(s);
     // Each reason, as the warning says it.
     let (st, _) = StateDir::open(dir.path()).unwrap();
     let skipped = st.load_maps().unwrap().skipped;
