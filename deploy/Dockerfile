@@ -1,6 +1,7 @@
 # syntax=docker/dockerfile:1
 # One image for every ViT-A* service; the compose file picks the binary by `command`.
 #   docker build -f deploy/Dockerfile -t vitastar:latest .
+# Every binary has the TCP and TLS links (mutual TLS: docker-compose.tls.yml).
 # GPU box image (tract CUDA runtime for guidance-inference):
 #   docker build -f deploy/Dockerfile --build-arg FEATURES=guidance-inference/cuda -t vitastar:cuda .
 
@@ -26,4 +27,5 @@ ENV RUST_LOG=info
 EXPOSE 7447/tcp
 USER vitastar
 # Services stop cleanly on SIGTERM (docker stop): they undeclare their liveliness token first.
-CMD ["vitastar-router", "-c", "/etc/vitastar/zenoh/router.json5"]
+# The secure router: it reads /etc/vitastar/credentials/users.txt (see docker-compose.yml).
+CMD ["vitastar-router", "-c", "/etc/vitastar/zenoh/router-acl.json5"]

@@ -1,20 +1,29 @@
 # ViT-A* as containers. Validate with `docker-compose -f deploy/docker-compose.yml config`.
 #
+# Secure by default: the router (zenoh/router-acl.json5) refuses sessions without credentials
+# and gives each identity only what its role needs (the roles are listed in that file). Make the
+# credentials once, before the first `up` (they stay valid across restarts):
+#
+#   vitastar credentials --out deploy/secrets            # passwords and client configs, 0600
+#
+# Every service connects with its own identity (-c /etc/vitastar/credentials/<identity>.json5);
+# tools and Python use deploy/secrets/credentials/user.json5 or operator.json5 (with
+# `-e tcp/<host>:7447` from another machine). Mutual TLS instead of passwords: see
+# docker-compose.tls.yml.
+#
 # Profiles:
-#   onboard  - the robot's computer: map-ingest, astar-search, guidance on CPU and a mock robot
-#              (the ROS robot adapter replaces the mock on a real robot)
-#   gpu-box  - an offboard GPU machine: guidance-inference on CUDA
-# The router runs in every profile. Every service connects to its router explicitly
-# (tcp/router:7447); there is no multicast in Docker networks. On the robot, astar-search and
-# guidance-cpu are peers (zenoh/peer.json5) that link to each other directly for the guidance
-# maps, which cross in shared memory (the two share one IPC namespace); the other services are
-# clients (zenoh/client.json5).
+#   onboard  - the robot's computer: router, map-ingest, astar-search, guidance on CPU and a mock
+#              robot (the ROS robot adapter replaces the mock on a real robot)
+#   gpu-box  - an offboard GPU machine: guidance-inference on CUDA, connected to the robot's
+#              router at VITASTAR_ROUTER (default tcp/router:7447, the router of this file)
+# Every service connects to its router explicitly; there is no multicast in Docker networks, and
+# every message goes through the router, where the access control sees it.
 #
 #   docker compose -f deploy/docker-compose.yml --profile onboard up          # one machine, CPU
-#   docker compose -f deploy/docker-compose.yml --profile gpu-box up          # on the GPU box
-#   VITASTAR_UPLINK='["tcp/gpu-box.local:7447"]' \
-#     docker compose -f deploy/docker-compose.yml --profile onboard up        # robot, using the GPU box
-# The router links to the routers named in VITASTAR_UPLINK (a JSON list of endpoints).
+#   docker compose -f deploy/docker-compose.yml --profile onboard --profile gpu-box up   # + GPU
+#   VITASTAR_ROUTER=tcp/robot.local:7447 \
+#     docker compose -f deploy/docker-compose.yml --profile gpu-box up        # on the GPU box
+# The GPU box needs guidance-inference.json5 and user.json5 of the robot's deploy/secrets/credentials.
 
 x-service: &service
   image: ${VITASTAR_IMAGE:-vitastar:latest}
@@ -22,6 +31,8 @@ x-service: &service
     context: ..
     dockerfile: deploy/Dockerfile
   restart: unless-stopped
+  # The owner of deploy/secrets and deploy/tls (the credentials are 0600): uid:gid.
+  user: ${VITASTAR_USER:-1000:1000}
   init: true
   stop_signal: SIGTERM
   stop_grace_period: 10s
@@ -30,21 +41,18 @@ x-service: &service
       condition: service_healthy
   volumes:
     - ./zenoh:/etc/vitastar/zenoh:ro
+    - ./secrets/credentials:/etc/vitastar/credentials:ro
 
 services:
   router:
     <<: *service
+    profiles: ["onboard"]
     depends_on: {}
-    command:
-      - vitastar-router
-      - -c
-      - /etc/vitastar/zenoh/router.json5
-      - --cfg
-      - "connect/endpoints:${VITASTAR_UPLINK:-[]}"
+    command: ["vitastar-router", "-c", "/etc/vitastar/zenoh/router-acl.json5"]
     ports:
       - "7447:7447"
     healthcheck:
-      test: ["CMD", "vitastar", "query", "alive", "router", "-e", "tcp/127.0.0.1:7447"]
+      test: ["CMD", "vitastar", "query", "alive", "router", "-c", "/etc/vitastar/credentials/user.json5", "-e", "tcp/127.0.0.1:7447"]
       interval: 10s
       timeout: 5s
       retries: 3
@@ -53,10 +61,10 @@ services:
   map-ingest:
     <<: *service
     profiles: ["onboard"]
-    command: ["map-ingest", "-c", "/etc/vitastar/zenoh/client.json5"]
+    command: ["map-ingest", "-c", "/etc/vitastar/credentials/map-ingest.json5"]
     env_file: config/map-ingest.env
     healthcheck:
-      test: ["CMD", "vitastar", "query", "alive", "map-ingest", "-e", "tcp/router:7447"]
+      test: ["CMD", "vitastar", "query", "alive", "map-ingest", "-c", "/etc/vitastar/credentials/user.json5"]
       interval: 10s
       timeout: 5s
       retries: 3
@@ -64,13 +72,10 @@ services:
   astar-search:
     <<: *service
     profiles: ["onboard"]
-    command: ["astar-search", "-c", "/etc/vitastar/zenoh/peer.json5"]
+    command: ["astar-search", "-c", "/etc/vitastar/credentials/astar-search.json5"]
     env_file: config/astar-search.env
-    # Its /dev/shm is shared with guidance-cpu: Zenoh hands the guidance maps over in shared
-    # memory (without it, they go over the TCP link, same results, a few ms slower).
-    ipc: shareable
     healthcheck:
-      test: ["CMD", "vitastar", "query", "alive", "astar-search", "-e", "tcp/router:7447"]
+      test: ["CMD", "vitastar", "query", "alive", "astar-search", "-c", "/etc/vitastar/credentials/user.json5"]
       interval: 10s
       timeout: 5s
       retries: 3
@@ -78,16 +83,10 @@ services:
   guidance-cpu:
     <<: *service
     profiles: ["onboard"]
-    command: ["guidance-inference", "-c", "/etc/vitastar/zenoh/peer.json5"]
+    command: ["guidance-inference", "-c", "/etc/vitastar/credentials/guidance-inference.json5"]
     env_file: config/guidance-inference.env
-    ipc: "service:astar-search"
-    depends_on:
-      router:
-        condition: service_healthy
-      astar-search:
-        condition: service_started
     healthcheck:
-      test: ["CMD", "vitastar", "query", "alive", "guidance-inference", "-e", "tcp/router:7447"]
+      test: ["CMD", "vitastar", "query", "alive", "guidance-inference", "-c", "/etc/vitastar/credentials/user.json5"]
       interval: 10s
       timeout: 5s
       retries: 3
@@ -99,7 +98,7 @@ services:
     command:
       - mock-robot
       - -c
-      - /etc/vitastar/zenoh/client.json5
+      - /etc/vitastar/credentials/mock.json5
       - --robot-id
       - mock
       - --map
@@ -109,7 +108,7 @@ services:
       astar-search:
         condition: service_healthy
     healthcheck:
-      test: ["CMD", "vitastar", "query", "alive", "mock-robot", "-e", "tcp/router:7447"]
+      test: ["CMD", "vitastar", "query", "alive", "mock-robot", "-c", "/etc/vitastar/credentials/user.json5"]
       interval: 10s
       timeout: 5s
       retries: 3
@@ -123,7 +122,13 @@ services:
       args:
         FEATURES: guidance-inference/cuda
     profiles: ["gpu-box"]
-    command: ["guidance-inference", "-c", "/etc/vitastar/zenoh/client.json5"]
+    depends_on: {}
+    command:
+      - guidance-inference
+      - -c
+      - /etc/vitastar/credentials/guidance-inference.json5
+      - -e
+      - ${VITASTAR_ROUTER:-tcp/router:7447}
     env_file: config/guidance-inference.env
     environment:
       VITASTAR_DEVICE: cuda
@@ -135,7 +140,7 @@ services:
               count: 1
               capabilities: [gpu]
     healthcheck:
-      test: ["CMD", "vitastar", "query", "alive", "guidance-inference", "-e", "tcp/router:7447"]
+      test: ["CMD", "vitastar", "query", "alive", "guidance-inference", "-c", "/etc/vitastar/credentials/user.json5", "-e", "${VITASTAR_ROUTER:-tcp/router:7447}"]
       interval: 10s
       timeout: 5s
       retries: 3

@@ -3,7 +3,7 @@
 #   - Debian packages: the ROS 1 master and clients (scripts/install-ros.sh), CPU PyTorch and a
 #     Python environment with onnx/onnxruntime plus the search extension (scripts/install-train.sh),
 #     docker-compose for validating the compose file and the Python Zenoh client
-#     (scripts/install-zenoh.sh);
+#     (scripts/install-zenoh.sh), openssl for the TLS certificates of the secure deploy;
 #   - then the gates: `cargo fmt --check`, clippy over every target with warnings as errors
 #     (the allowed lints are stated once, in Cargo.toml's [workspace.lints]) and ruff over the
 #     Python code (ruff.toml);
@@ -31,6 +31,8 @@ step "install: Zenoh Python client, docker-compose"
 scripts/install-zenoh.sh
 python3 -c 'import numpy' 2>/dev/null || python3 -m pip install --quiet --disable-pip-version-check numpy
 command -v g++ >/dev/null || { apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq g++; }
+# deploy/make-certs.sh (the TLS test of tests/e2e_acl.rs).
+command -v openssl >/dev/null || { apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq openssl; }
 
 # Downloaded package files are not needed once installed.
 if [ "$(id -u)" = 0 ]; then apt-get clean || true; fi

@@ -44,6 +44,8 @@ enum Command {
     Maps(net::MapsArgs),
     /// Start the whole stack locally (router, services, mock robot) until Ctrl-C or SIGTERM.
     Up(net::UpArgs),
+    /// Make the secure deploy's passwords and per-identity Zenoh client configurations.
+    Credentials(net::CredentialsArgs),
 }
 
 fn main() -> ExitCode {
@@ -63,6 +65,7 @@ fn main() -> ExitCode {
         Command::Query(args) => net::query(args),
         Command::Maps(args) => net::maps(args),
         Command::Up(args) => net::up(args),
+        Command::Credentials(args) => net::credentials(args),
     };
     match result {
         Ok(code) => code,

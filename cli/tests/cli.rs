@@ -301,3 +301,20 @@ fn bench_reads_and_writes_pairs_files() {
     let t = String::from_utf8_lossy(&table.stdout);
     assert!(t.contains("planner") && t.contains("astar"), "{t}");
 }
+
+#[test]
+fn the_open_stack_refuses_to_listen_beyond_loopback() {
+    // Refused before anything starts: no router, no service.
+    for ep in ["tcp/0.0.0.0:17447", "tcp/192.168.1.10:7447", "tcp/[::]:7447"] {
+        let out = run(&["up", "--listen", ep, "--no-guidance", "--no-mock-robot"]);
+        let err = failed_with(&out, 2);
+        assert!(err.contains("loopback only") && err.contains("--secure"), "{err}");
+        assert!(
+            !String::from_utf8_lossy(&out.stdout).contains("router listening"),
+            "{ep}: a router was started"
+        );
+    }
+    // --secure and a router config of one's own are two ways to run one's own access control.
+    let out = run(&["up", "--secure", "--router-config", "x.json5"]);
+    assert!(failed_with(&out, 2).contains("cannot be used with"));
+}

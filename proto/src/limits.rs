@@ -376,19 +376,11 @@ mod tests {
                 "router-acl",
                 include_str!("../../deploy/zenoh/router-acl.json5"),
             ),
-            (
-                "router-tls",
-                include_str!("../../deploy/zenoh/router-tls.json5"),
-            ),
             ("client", include_str!("../../deploy/zenoh/client.json5")),
-            (
-                "client-tls",
-                include_str!("../../deploy/zenoh/client-tls.json5"),
-            ),
-            ("peer", include_str!("../../deploy/zenoh/peer.json5")),
+            ("make-certs.sh", include_str!("../../deploy/make-certs.sh")),
         ] {
             let line = format!("max_message_size: {ZENOH_MAX_MESSAGE_SIZE}");
-            assert!(text.contains(&line), "{name}.json5 lacks `{line}`");
+            assert!(text.contains(&line), "{name} lacks `{line}`");
         }
     }
 

@@ -1,13 +1,16 @@
-//! The networked subcommands: `vitastar query plan|maps|alive`, `vitastar maps add` and
-//! `vitastar up` (the whole stack as local processes). They talk Zenoh to a running stack; the
+//! The networked subcommands: `vitastar query plan|maps|alive`, `vitastar maps add`,
+//! `vitastar up` (the whole stack as local processes) and `vitastar credentials` (the secure
+//! deploy's passwords and client configurations). They talk Zenoh to a running stack; the
 //! Zenoh flags are the services' (`-c`, `-m`, `-e`, `-l`, `--no-multicast-scouting`, `--cfg`),
 //! and with none given they connect as a client to `tcp/127.0.0.1:7447`, multicast off.
 
+pub mod credentials;
 mod query;
 mod up;
 
 use std::process::ExitCode;
 
+pub use credentials::CredentialsArgs;
 pub use query::{MapsArgs, QueryArgs};
 pub use up::UpArgs;
 use vitastar_svc::{ZenohArgs, ZenohMode};
@@ -52,4 +55,9 @@ pub fn maps(args: MapsArgs) -> anyhow::Result<ExitCode> {
 /// `vitastar up`.
 pub fn up(args: UpArgs) -> anyhow::Result<ExitCode> {
     block_on(up::run(args))
+}
+
+/// `vitastar credentials`.
+pub fn credentials(args: CredentialsArgs) -> anyhow::Result<ExitCode> {
+    credentials::run(args)
 }

@@ -1,5 +1,11 @@
 //! `vitastar up`: a Zenoh router (in this process) and the services and the mock robot as
 //! separate processes, all on this machine, until Ctrl-C or SIGTERM.
+//!
+//! With `--secure` the router runs the deploy's access-control file
+//! (`deploy/zenoh/router-acl.json5`, the compose deploy's), every session must authenticate, and
+//! each service and the mock robot connects with its own identity from the state directory's
+//! credentials (see [`vitastar_svc::credentials`]). Without it the stack is open (no authentication, no
+//! access control) and may listen on loopback only.
 
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, ExitCode, Stdio};
@@ -13,13 +19,31 @@ use vitastar_svc::{ZenohArgs, ZenohMode};
 /// Start the whole stack locally: router, map-ingest (the bundled MRPB maps office01, room02,
 /// office02, maze, mall), guidance-inference (when models are found), astar-search and a mock
 /// robot. Prints `vitastar up: ready` once every service is up; stops everything on
-/// Ctrl-C/SIGTERM. A service that dies is restarted (at most 5 times).
+/// Ctrl-C/SIGTERM. A service that dies is restarted (at most 5 times). Without --secure the
+/// stack is open and listens on loopback only.
 #[derive(clap::Args, Debug)]
 pub struct UpArgs {
-    /// Endpoint the router listens on (clients, the CLI and Python connect here).
+    /// Endpoint the router listens on (clients, the CLI and Python connect here). A non-loopback
+    /// address needs --secure (or a --router-config with access control).
     #[arg(short = 'l', long, default_value = super::DEFAULT_ENDPOINT)]
     pub listen: String,
-    /// Zenoh JSON5 config of the router (e.g. deploy/zenoh/router-acl.json5). --listen still applies.
+    /// Authenticate every session and enforce the deploy's per-role access control (the
+    /// router's config is the --acl file); the credentials are made in --state-dir and
+    /// `<state-dir>/credentials/<identity>.json5` is the client config of each identity (use
+    /// `-c <state-dir>/credentials/user.json5` with `vitastar query`).
+    #[arg(long, conflicts_with = "router_config")]
+    pub secure: bool,
+    /// State directory: the credentials of --secure (`<DIR>/credentials`) and the maps
+    /// map-ingest keeps across restarts (`<DIR>/maps`). Default with --secure:
+    /// $XDG_STATE_HOME/vitastar, else ~/.local/state/vitastar; without it, no state is kept
+    /// unless this is given.
+    #[arg(long, value_name = "DIR")]
+    pub state_dir: Option<PathBuf>,
+    /// Access-control file of --secure. Default: deploy/zenoh/router-acl.json5 (found via
+    /// $VITASTAR_ACL, ./deploy/zenoh, or the source tree).
+    #[arg(long, value_name = "FILE")]
+    pub acl: Option<PathBuf>,
+    /// Zenoh JSON5 config of the router (e.g. your own access control). --listen still applies.
     #[arg(long, value_name = "FILE")]
     pub router_config: Option<PathBuf>,
     /// Extra Zenoh config of the services and the mock robot as KEY:VALUE (e.g. credentials). Repeatable.
@@ -129,7 +153,36 @@ fn connect_endpoint(listen: &str) -> String {
         .replace("[::]", "[::1]")
 }
 
+/// Whether a listen endpoint is on a loopback address (`tcp/127.0.0.1:7447`, `tcp/[::1]:7447`,
+/// `tcp/localhost:7447`).
+fn is_loopback(endpoint: &str) -> bool {
+    let addr = endpoint.split_once('/').map_or(endpoint, |(_, a)| a);
+    let host = addr.rsplit_once(':').map_or(addr, |(h, _)| h);
+    let host = host.trim_start_matches('[').trim_end_matches(']');
+    host == "localhost"
+        || host
+            .parse::<std::net::IpAddr>()
+            .is_ok_and(|ip| ip.is_loopback())
+}
+
+/// `$XDG_STATE_HOME/vitastar`, else `~/.local/state/vitastar`.
+fn default_state_dir() -> anyhow::Result<PathBuf> {
+    if let Some(d) = std::env::var_os("XDG_STATE_HOME").filter(|d| !d.is_empty()) {
+        return Ok(PathBuf::from(d).join("vitastar"));
+    }
+    let home = std::env::var_os("HOME")
+        .context("neither XDG_STATE_HOME nor HOME is set (pass --state-dir)")?;
+    Ok(PathBuf::from(home).join(".local/state/vitastar"))
+}
+
 pub async fn run(args: UpArgs) -> anyhow::Result<ExitCode> {
+    if !args.secure && args.router_config.is_none() && !is_loopback(&args.listen) {
+        eprintln!(
+            "error: the open stack (no authentication) listens on loopback only, not on {}: use --secure",
+            args.listen
+        );
+        return Ok(ExitCode::from(crate::exit::USAGE));
+    }
     let bin_dir = match &args.bin_dir {
         Some(d) => d.clone(),
         None => std::env::current_exe()?
@@ -169,22 +222,73 @@ pub async fn run(args: UpArgs) -> anyhow::Result<ExitCode> {
     let endpoint = connect_endpoint(&args.listen);
     let mut common = ZenohArgs::client(&endpoint);
     common.cfg = args.service_cfg.clone();
-    let zargs = common.to_cli_args();
-    // The guidance hot path: guidance-inference and astar-search as peers (see --no-guidance-link).
-    let hot_args = if args.no_guidance_link {
-        zargs.clone()
+    let state_dir = match (&args.state_dir, args.secure) {
+        (Some(d), _) => Some(d.clone()),
+        (None, true) => Some(default_state_dir()?),
+        (None, false) => None,
+    };
+    // --secure: the credentials, and each process's own client config.
+    let secure = if let (true, Some(state)) = (args.secure, &state_dir) {
+        let acl = vitastar_svc::credentials::find_acl(args.acl.as_deref())?;
+        let creds = vitastar_svc::credentials::write(state, &endpoint, &acl)?;
+        println!(
+            "vitastar up: secure: access control {}; client configs in {} ({})",
+            acl.display(),
+            creds.dir.display(),
+            creds
+                .identities
+                .iter()
+                .map(|i| format!("{i}.json5"))
+                .collect::<Vec<_>>()
+                .join(", ")
+        );
+        Some((acl, creds))
     } else {
+        println!(
+            "vitastar up: open stack on {} (no authentication, no access control): anyone who can reach it may plan, change maps and command the robot; use --secure on a network",
+            args.listen
+        );
+        None
+    };
+    // The arguments of one process: its identity's config file under --secure, else the
+    // common client flags.
+    let zargs_of = |identity: &str| -> anyhow::Result<Vec<String>> {
+        Ok(match &secure {
+            Some((_, creds)) => {
+                let mut z = ZenohArgs {
+                    config: Some(creds.config_of(identity)?),
+                    cfg: args.service_cfg.clone(),
+                    ..Default::default()
+                };
+                z.no_multicast_scouting = true;
+                z.to_cli_args()
+            }
+            None => common.to_cli_args(),
+        })
+    };
+    // The guidance hot path: guidance-inference and astar-search as peers (see
+    // --no-guidance-link). Under --secure every message goes through the router, where the
+    // access control sees it.
+    let direct_link = !args.no_guidance_link && secure.is_none();
+    let hot_args = |identity: &str| -> anyhow::Result<Vec<String>> {
+        if !direct_link {
+            return zargs_of(identity);
+        }
         let mut peer = common.clone();
         peer.mode = Some(ZenohMode::Peer);
         peer.listen = vec!["tcp/127.0.0.1:0".into()];
-        peer.to_cli_args()
+        Ok(peer.to_cli_args())
     };
     let mut services = vec![Service {
         name: "map-ingest",
         program: bin("map-ingest")?,
         args: [
-            zargs.clone(),
+            zargs_of(keys::service::MAP_INGEST)?,
             vec!["--maps-dir".into(), maps_dir.display().to_string()],
+            state_dir
+                .iter()
+                .flat_map(|d| ["--state-dir".into(), d.join("maps").display().to_string()])
+                .collect(),
         ]
         .concat(),
         child: None,
@@ -197,7 +301,7 @@ pub async fn run(args: UpArgs) -> anyhow::Result<ExitCode> {
             );
         }
     } else {
-        let mut a = hot_args.clone();
+        let mut a = hot_args(keys::service::GUIDANCE_INFERENCE)?;
         for m in &models {
             a.push("--model".into());
             a.push(m.display().to_string());
@@ -213,12 +317,12 @@ pub async fn run(args: UpArgs) -> anyhow::Result<ExitCode> {
     services.push(Service {
         name: "astar-search",
         program: bin("astar-search")?,
-        args: hot_args,
+        args: hot_args(keys::service::ASTAR_SEARCH)?,
         child: None,
         restarts: 0,
     });
     if !args.no_mock_robot {
-        let mut a = zargs.clone();
+        let mut a = zargs_of(&args.robot_id)?;
         a.extend([
             "--robot-id".into(),
             args.robot_id.clone(),
@@ -236,13 +340,20 @@ pub async fn run(args: UpArgs) -> anyhow::Result<ExitCode> {
     }
 
     // The router, in this process.
-    let router_args = ZenohArgs {
+    let mut router_args = ZenohArgs {
         config: args.router_config.clone(),
         mode: Some(ZenohMode::Router),
         listen: vec![args.listen.clone()],
         no_multicast_scouting: true,
         ..Default::default()
     };
+    if let Some((acl, creds)) = &secure {
+        router_args.config = Some(acl.clone());
+        router_args.cfg.push(format!(
+            "transport/auth/usrpwd/dictionary_file:{:?}",
+            creds.users_file().display().to_string()
+        ));
+    }
     let router = vitastar_svc::zenoh::open(router_args.to_config()?)
         .await
         .map_err(|e| anyhow::anyhow!("cannot start the router on {}: {e}", args.listen))?;

@@ -17,6 +17,7 @@
 //! - [`subscribe`]: subscriptions handing decoded messages to a handler, and the map-changed
 //!   watch of the services that cache maps.
 //! - [`alloc`]: the process memory policy of the binaries that plan.
+//! - [`credentials`]: the secure deploy's passwords and per-identity client configurations.
 //!
 //! The crate also ships the binary `vitastar-router` (`src/bin/vitastar-router.rs`, its loop in
 //! [`router`]): a Zenoh router, that is a session in router mode configured with the services'
@@ -32,6 +33,7 @@ use zenoh::Session;
 
 pub mod alloc;
 pub mod args;
+pub mod credentials;
 pub mod reply;
 pub mod router;
 pub mod subscribe;
