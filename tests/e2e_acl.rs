@@ -298,6 +298,69 @@ async fn secure_stack_lets_each_identity_do_only_its_part() {
     .unwrap();
     assert_eq!(ack.id, "lab");
     assert!(map_revisions(&user).await.iter().any(|(id, _)| id == "lab"));
+    let (_, room) = load_mrpb("room02").unwrap();
+    let (ls, lg) = world_pairs(&room, 1, 5)[0];
+    let lab_plan = astar(&user, "lab", ls, lg).await.unwrap();
+    assert_eq!(lab_plan.cost, true_cost("room02", ls, lg));
+
+    // Nothing lost: map-ingest killed (SIGKILL) while the operator uploads a second version of
+    // the map; `up` restarts it on the same state directory.
+    let pid_of = |log: &str| -> Vec<u32> {
+        log.lines()
+            .filter_map(|l| l.strip_prefix("vitastar up: map-ingest pid "))
+            .map(|p| p.trim().parse().unwrap())
+            .collect()
+    };
+    let pid = *pid_of(&up.log()).last().unwrap();
+    let mut lab2 = lab.clone();
+    lab2.data.iter_mut().take(1000).for_each(|c| *c = 100);
+    let upload = {
+        let operator = operator.clone();
+        tokio::spawn(async move {
+            get_one::<MapAck>(
+                &operator,
+                &keys::map_update("lab").unwrap(),
+                Some(encode(&lab2).unwrap()),
+                Duration::from_secs(5),
+            )
+            .await
+        })
+    };
+    std::thread::sleep(Duration::from_millis(2));
+    run_ok(
+        Command::new("kill").args(["-KILL", &pid.to_string()]),
+        "kill missing",
+        "kill failed",
+    );
+    let _ = upload.await;
+    assert!(
+        wait_until(Duration::from_secs(30), || pid_of(&up.log()).len() == 2),
+        "map-ingest was not restarted:\n{}",
+        up.log()
+    );
+    let lab_after = wait_until_async(Duration::from_secs(30), || async {
+        let list: MapList = match get_one(&user, keys::MAPS, None, Duration::from_secs(2)).await {
+            Ok(Got::Ok(l)) => l,
+            _ => return None,
+        };
+        list.maps.into_iter().find(|m| m.id == "lab")
+    })
+    .await
+    .expect("the uploaded map was lost in the restart");
+    // Either version, never the first revision with other content.
+    if lab_after.revision == ack.revision {
+        assert_eq!(
+            lab_after.hash, ack.hash,
+            "revision reused with other content"
+        );
+        assert_eq!(
+            astar(&user, "lab", ls, lg).await.unwrap().poses,
+            lab_plan.poses
+        );
+    } else {
+        assert!(lab_after.revision > ack.revision);
+        assert_ne!(lab_after.hash, ack.hash);
+    }
 
     // A Python client with the user's file (as `vitastar up` wrote it) plans too.
     let py = python_plan(
