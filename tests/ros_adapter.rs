@@ -373,7 +373,8 @@ async fn fetched_map(session: &vitastar_svc::zenoh::Session, min_revision: u64) 
 /// Router, map-ingest (no maps: the ROS /map arrives over Zenoh) and astar-search.
 struct Planner {
     router: Router,
-    _map_ingest: Proc,
+    /// Restarted by a test (behind a lock: the rig is shared by reference).
+    map_ingest: std::sync::Mutex<Proc>,
     _astar: Proc,
 }
 
@@ -394,7 +395,7 @@ impl Planner {
         let _ = s.close().await;
         Planner {
             router,
-            _map_ingest: map_ingest,
+            map_ingest: std::sync::Mutex::new(map_ingest),
             _astar: astar,
         }
     }
@@ -788,13 +789,10 @@ async fn ros_bad_goals_and_bad_maps_are_clear_errors_and_nothing_crashes() {
     }
     let session = &rig.session;
     let mut adapter = rig.adapter();
-    assert_eq!(
-        fetched_map(session, 1)
-            .await
-            .expect("map never reached map-ingest")
-            .revision,
-        1
-    );
+    let first = fetched_map(session, 1)
+        .await
+        .expect("map never reached map-ingest")
+        .revision;
     expect_line(&adapter, 10, "map stored by map-ingest");
 
     let mut known = vec![];
@@ -859,7 +857,16 @@ async fn ros_bad_goals_and_bad_maps_are_clear_errors_and_nothing_crashes() {
         adapter.log()
     );
     let m = fetched_map(session, 1).await.unwrap();
-    assert_eq!(m.revision, 1, "the malformed grid replaced the map");
+    assert_eq!(m.revision, first, "the malformed grid replaced the map");
+    // map-ingest restarts and has lost the map (no state directory): when its liveliness
+    // token reappears, the adapter uploads the map again.
+    rig.planner.map_ingest.lock().unwrap().restart().unwrap();
+    let again = fetched_map(session, first + 1)
+        .await
+        .expect("the adapter did not upload its map again after map-ingest came back");
+    assert_eq!(again.data, m.data);
+    assert_eq!(again.info, m.info);
+    expect_line(&adapter, 20, "map-ingest is back: uploading the map again");
     let g = rig.send_goal(&known, "map", 2.0, 1.0);
     let s = rig.succeeded(g, Duration::from_secs(30), &adapter);
     assert_eq!(goal_lines(&mb).len(), s.waypoints as usize);

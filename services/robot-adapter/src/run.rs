@@ -9,7 +9,8 @@ use anyhow::Context;
 use tokio::sync::mpsc;
 use tracing::info;
 use vitastar_proto::{MapAck, MapChanged, RobotGoal, RobotPlan, keys};
-use vitastar_svc::zenoh::{Session, sample::Locality};
+use vitastar_svc::zenoh::Session;
+use vitastar_svc::zenoh::sample::{Locality, SampleKind};
 use vitastar_svc::{reply, subscribe};
 
 use crate::adapter::{Adapter, Event, ZenohOut};
@@ -182,6 +183,14 @@ async fn serve(args: &Args, profile: &Profile, session: &Session) -> anyhow::Res
         .await?
     };
     let _token = vitastar_svc::declare_alive(session, keys::service::ROBOT_ADAPTER).await?;
+    // map-ingest's liveliness token appearing (a start or a restart, which may have lost the
+    // maps it held in memory): the map this robot last uploaded is uploaded again.
+    let map_ingest_alive = session
+        .liveliness()
+        .declare_subscriber(keys::alive_any(keys::service::MAP_INGEST)?)
+        .await
+        .map_err(zerr)?;
+    let mut last_map: Option<vitastar_proto::MapMsg> = None;
 
     let stop = Arc::new(AtomicBool::new(false));
     let shared = SharedRos::default();
@@ -222,6 +231,21 @@ async fn serve(args: &Args, profile: &Profile, session: &Session) -> anyhow::Res
                 Ok(s) => (Event::ZenohPlan(subscribe::decode_sample::<RobotPlan>(&s)), Instant::now()),
                 Err(_) => break,
             },
+            s = map_ingest_alive.recv_async() => {
+                let Ok(s) = s else { break };
+                if s.kind() == SampleKind::Put
+                    && let Some(m) = &last_map
+                {
+                    info!(map = %m.id, token = %s.key_expr(), "map-ingest is back: uploading the map again");
+                    tokio::spawn(upload_map(
+                        session.clone(),
+                        m.clone(),
+                        Duration::from_millis(args.map_upload_timeout_ms),
+                        tx.clone(),
+                    ));
+                }
+                continue;
+            }
         };
         // Pose samples are judged by when they arrived, not by when the loop got to them.
         let outs = adapter.handle(ev, at, &mut ros);
@@ -231,6 +255,7 @@ async fn serve(args: &Args, profile: &Profile, session: &Session) -> anyhow::Res
                 ZenohOut::Goal(g) => reply::publish(session, &goal_key, &g).await,
                 ZenohOut::Status(s) => reply::publish(session, &status_key, &s).await,
                 ZenohOut::MapUpdate(m) => {
+                    last_map = Some(m.clone());
                     tokio::spawn(upload_map(
                         session.clone(),
                         m,
