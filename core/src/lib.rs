@@ -17,6 +17,7 @@
 //! - [`rng`]: a small deterministic random generator shared by the benchmark and the dataset generator.
 
 pub mod cost;
+pub mod costmap;
 pub mod error;
 pub mod features;
 pub mod geometry;
