@@ -166,7 +166,10 @@ impl Grid {
             return self.clone();
         }
         let r = radius_cells.min((self.width.max(self.height)) as f64);
-        let ri = r.floor() as i64;
+        // The disk's extent with the same tolerance as its membership test below: a radius of
+        // 0.3 m at 0.05 m cells is 5.999999999999999 cells and still reaches 6 cells along the
+        // axes.
+        let ri = (r * r + 1e-9).sqrt().floor() as i64;
         let mut disk = Vec::new();
         for dy in -ri..=ri {
             for dx in -ri..=ri {

@@ -5,6 +5,8 @@
 //! - [`map`]: map metadata, occupancy maps, world ↔ cell conversion (conventions documented there).
 //! - [`mapio`]: ROS `map_server` YAML + PGM/PNG loading and saving, with its exact semantics.
 //! - [`grid`]: binary grids (thresholding, unknown cells, inflation).
+//! - [`costmap`]: ROS costmap_2d cost values, exact inflation of a binary map, OccupancyGrid and
+//!   raw-image costmaps (not yet used by the planners).
 //! - [`geometry`]: the 8 moves, step lengths, octile distance and exact step counts (the one copy).
 //! - [`search`]: the one search definition: Dijkstra, exact A*, guided A*; distance and
 //!   excess-length fields under its moves ([`search::field`], the training target).

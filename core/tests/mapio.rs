@@ -248,6 +248,32 @@ fn inflation_grows_obstacles_by_the_radius() {
 }
 
 #[test]
+fn inflation_reaches_the_radius_when_metres_over_resolution_round_below_it() {
+    // 0.3 / 0.05 = 5.999999999999999, 0.35 / 0.05 = 6.999999999999999 in floating point: the
+    // cells exactly 6 and 7 cells away along the axes are within the radius and get blocked.
+    for (radius, cells) in [(0.3, 6u32), (0.35, 7), (0.15, 3)] {
+        let info = MapInfo::new(21, 21, 0.05, Pose2::default()).unwrap();
+        let mut data = vec![0i8; 21 * 21];
+        data[10 * 21 + 10] = 100;
+        let m = OccupancyMap::new(info, data).unwrap();
+        let opts = GridOptions {
+            inflation_radius_m: radius,
+            ..Default::default()
+        };
+        let g = Grid::from_occupancy(&m, &opts).unwrap();
+        for c in [
+            Cell::new(10 + cells, 10),
+            Cell::new(10 - cells, 10),
+            Cell::new(10, 10 + cells),
+            Cell::new(10, 10 - cells),
+        ] {
+            assert!(!g.is_free(c), "{radius} m: {c:?} is free");
+        }
+        assert!(g.is_free(Cell::new(10 + cells + 1, 10)), "{radius} m");
+    }
+}
+
+#[test]
 fn bad_yaml_is_a_clear_error() {
     let img = pgm_p5();
     let cases: &[(&str, &str)] = &[
