@@ -128,18 +128,27 @@ fn vitastar_up_query_and_maps_add() {
         "-e",
         &ep,
     ];
-    let out = vitastar_ok(&add_lab);
-    assert_eq!(
-        String::from_utf8_lossy(&out.stdout).trim(),
-        "map lab stored as revision 1 (360x360 cells)"
-    );
-    let out = vitastar(&add_lab);
-    assert!(String::from_utf8_lossy(&out.stdout).contains("revision 2"));
+    // "map lab stored as revision R (360x360 cells), hash H": R and H.
+    let stored = |out: &std::process::Output| -> (u64, String) {
+        let text = String::from_utf8_lossy(&out.stdout).trim().to_string();
+        let rest = text
+            .strip_prefix("map lab stored as revision ")
+            .unwrap_or_else(|| panic!("{text}"));
+        let (rev, rest) = rest.split_once(" (360x360 cells), hash ").unwrap();
+        assert_eq!(rest.len(), 64, "{text}");
+        (rev.parse().unwrap(), rest.to_string())
+    };
+    let (r1, h1) = stored(&vitastar_ok(&add_lab));
+    let (r2, h2) = stored(&vitastar_ok(&add_lab));
+    assert!(r2 > r1, "revisions {r1} then {r2}");
+    assert_eq!(h1, h2, "the same content, the same hash");
     let out = vitastar(&["query", "maps", "-e", &ep]);
     assert!(
         String::from_utf8_lossy(&out.stdout)
             .lines()
-            .any(|l| l.starts_with("lab ") && l.contains(" 2 "))
+            .any(|l| l.starts_with("lab ") && l.contains(&format!(" {r2} "))),
+        "{}",
+        String::from_utf8_lossy(&out.stdout)
     );
 
     // SIGTERM stops everything, children included.

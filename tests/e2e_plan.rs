@@ -6,7 +6,12 @@ use std::time::Duration;
 use vitastar_e2e::*;
 use vitastar_proto::{ErrorCode, Planner};
 
-fn assert_same(map: &str, over: &vitastar_proto::Plan, local: &vitastar_core::plan::PathPlan) {
+async fn assert_same(
+    s: &zenoh::Session,
+    map: &str,
+    over: &vitastar_proto::Plan,
+    local: &vitastar_core::plan::PathPlan,
+) {
     let poses: Vec<vitastar_proto::PoseMsg> = local.poses.iter().map(|&p| p.into()).collect();
     assert_eq!(over.poses, poses, "{map}: poses differ");
     assert_eq!(over.cost, local.cost, "{map}: cost differs");
@@ -31,7 +36,7 @@ fn assert_same(map: &str, over: &vitastar_proto::Plan, local: &vitastar_core::pl
         "{map}: goal cell differs"
     );
     assert_eq!(over.map_id, map);
-    assert_eq!(over.map_revision, 1);
+    assert_eq!(over.map_revision, map_revision(s, map).await);
     assert_eq!(over.frame_id, "map");
 }
 
@@ -62,7 +67,7 @@ async fn model_free_plans_over_zenoh_equal_in_process_plans_on_the_five_mrpb_map
                 other => panic!("{map} pair {i}, {planner}: {other:?}\n{}", stack.logs()),
             };
             let over = ask(Planner::Astar).await;
-            assert_same(map, &over, &local);
+            assert_same(&s, map, &over, &local).await;
             assert_eq!(over.planner, Planner::Astar);
             assert_eq!(over.alpha, None, "{map}: A* runs no guided search");
             assert!(over.poses.len() > 10, "{map}: trivial path");
@@ -91,7 +96,7 @@ async fn model_free_plans_over_zenoh_equal_in_process_plans_on_the_five_mrpb_map
             let constant = vec![vitastar_core::cost::snap(0.5); pm.grid.len()];
             let local = in_process_plan(&pm, start, goal, Some(&constant)).unwrap();
             let wastar = ask(Planner::Wastar).await;
-            assert_same(map, &wastar, &local);
+            assert_same(&s, map, &wastar, &local).await;
             assert_eq!(wastar.planner, Planner::Wastar);
             assert!(
                 wastar.alpha.is_some(),
@@ -131,12 +136,18 @@ async fn guided_plans_equal_in_process_plans(guidance_link: bool, shm: bool) {
     .unwrap();
     if let Some(e) = &stack.guidance_endpoint {
         // guidance-inference answers on its own listener, the one astar-search links to.
+        let revision = {
+            let s = stack.client().await.unwrap();
+            let r = map_revision(&s, "office01").await;
+            let _ = s.close().await;
+            r
+        };
         let direct = client(e, &[]).await.unwrap();
         let (_, pm) = load_mrpb("office01").unwrap();
         let (start, goal) = world_pairs(&pm, 1, 5)[0];
         let req = vitastar_proto::GuidanceRequest::new(
             "office01",
-            1,
+            revision,
             vitastar_core::GridOptions::default().into(),
             pm.info.world_to_cell(start.x, start.y).unwrap().into(),
             pm.info.world_to_cell(goal.x, goal.y).unwrap().into(),
@@ -247,7 +258,7 @@ async fn guided_query_equals_local(
         Got::Ok(p) => p,
         other => panic!("{map}, {planner}: {other:?}\n{}", stack.logs()),
     };
-    assert_same(map, &over, &local);
+    assert_same(s, map, &over, &local).await;
     assert_eq!(over.planner, planner);
     (over, local, guidance)
 }

@@ -852,3 +852,13 @@ pub fn mock_robot(endpoint: &str, extra: &[&str], dir: &std::path::Path) -> anyh
     args.extend(extra.iter().map(|a| a.to_string()));
     Proc::bin("mock-robot", "mock-robot", &args, dir)
 }
+
+/// The revision map-ingest serves map `id` at (revisions are unique across restarts, not
+/// numbered from 1: see map-ingest).
+pub async fn map_revision(s: &Session, id: &str) -> u64 {
+    get_one::<vitastar_proto::MapMsg>(s, &keys::map(id).unwrap(), None, Duration::from_secs(20))
+        .await
+        .unwrap()
+        .unwrap()
+        .revision
+}
