@@ -519,12 +519,3 @@ async fn spent_budgets_are_answered_timeout() {
     let log = stack.guidance.as_ref().unwrap().log();
     assert!(log.contains("(1 dropped so far)"), "{log}");
 }
-
-/// The revision map-ingest serves map `id` at (revisions are not numbered from 1).
-async fn map_revision(s: &zenoh::Session, id: &str) -> u64 {
-    get_one::<vitastar_proto::MapMsg>(s, &keys::map(id).unwrap(), None, Duration::from_secs(20))
-        .await
-        .unwrap()
-        .unwrap()
-        .revision
-}

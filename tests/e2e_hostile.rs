@@ -587,12 +587,3 @@ async fn a_burst_past_the_concurrency_bound_gets_plans_or_busy() {
             .contains("one refused BUSY")
     );
 }
-
-/// The revision map-ingest serves map `id` at (revisions are not numbered from 1).
-async fn map_revision(s: &zenoh::Session, id: &str) -> u64 {
-    get_one::<vitastar_proto::MapMsg>(s, &keys::map(id).unwrap(), None, Duration::from_secs(20))
-        .await
-        .unwrap()
-        .unwrap()
-        .revision
-}

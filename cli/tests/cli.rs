@@ -305,10 +305,17 @@ fn bench_reads_and_writes_pairs_files() {
 #[test]
 fn the_open_stack_refuses_to_listen_beyond_loopback() {
     // Refused before anything starts: no router, no service.
-    for ep in ["tcp/0.0.0.0:17447", "tcp/192.168.1.10:7447", "tcp/[::]:7447"] {
+    for ep in [
+        "tcp/0.0.0.0:17447",
+        "tcp/192.168.1.10:7447",
+        "tcp/[::]:7447",
+    ] {
         let out = run(&["up", "--listen", ep, "--no-guidance", "--no-mock-robot"]);
         let err = failed_with(&out, 2);
-        assert!(err.contains("loopback only") && err.contains("--secure"), "{err}");
+        assert!(
+            err.contains("loopback only") && err.contains("--secure"),
+            "{err}"
+        );
         assert!(
             !String::from_utf8_lossy(&out.stdout).contains("router listening"),
             "{ep}: a router was started"

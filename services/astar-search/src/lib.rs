@@ -53,9 +53,7 @@ use vitastar_svc::args::SearchArgs;
 use vitastar_svc::zenoh::{Session, bytes::ZBytes, query::Query};
 use vitastar_svc::{reply, subscribe};
 
-pub mod lru;
-
-use lru::Lru;
+use vitastar_svc::lru::Lru;
 
 /// Cores of this machine (1 when unknown): the default of `--search-threads`.
 pub fn default_search_threads() -> usize {

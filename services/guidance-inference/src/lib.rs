@@ -32,9 +32,7 @@ use vitastar_proto::{ErrorCode, ErrorReply, GuidanceReply, GuidanceRequest, MapM
 use vitastar_svc::reply;
 use vitastar_svc::zenoh::{Session, query::Query};
 
-pub mod lru;
-
-use lru::Lru;
+use vitastar_svc::lru::Lru;
 
 /// Where the model runs.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]

@@ -18,6 +18,7 @@
 //!   watch of the services that cache maps.
 //! - [`alloc`]: the process memory policy of the binaries that plan.
 //! - [`credentials`]: the secure deploy's passwords and per-identity client configurations.
+//! - [`lru`]: the small least-recently-used cache that bounds the services' caches.
 //!
 //! The crate also ships the binary `vitastar-router` (`src/bin/vitastar-router.rs`, its loop in
 //! [`router`]): a Zenoh router, that is a session in router mode configured with the services'
@@ -34,6 +35,7 @@ use zenoh::Session;
 pub mod alloc;
 pub mod args;
 pub mod credentials;
+pub mod lru;
 pub mod reply;
 pub mod router;
 pub mod subscribe;
