@@ -362,6 +362,20 @@ async fn secure_stack_lets_each_identity_do_only_its_part() {
         assert_ne!(lab_after.hash, ack.hash);
     }
 
+    // Deleting a map: the user's attempt has no effect, the operator's works.
+    let delete = keys::map_delete("lab").unwrap();
+    let got = get_one::<MapAck>(&user, &delete, None, Duration::from_secs(3))
+        .await
+        .unwrap();
+    assert!(matches!(got, Got::NoReply), "a user's delete got {got:?}");
+    assert!(map_revisions(&user).await.iter().any(|(id, _)| id == "lab"));
+    let gone: MapAck = get_one(&operator, &delete, None, Duration::from_secs(5))
+        .await
+        .unwrap()
+        .unwrap();
+    assert!(gone.deleted, "{gone:?}");
+    assert!(!map_revisions(&user).await.iter().any(|(id, _)| id == "lab"));
+
     // A Python client with the user's file (as `vitastar up` wrote it) plans too.
     let py = python_plan(
         &creds.join("user.json5"),
