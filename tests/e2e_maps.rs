@@ -49,8 +49,17 @@ async fn update_room(s: &zenoh::Session, payload: Vec<u8>) -> Got<MapAck> {
     update(s, "room", payload).await
 }
 
+/// The map list, waiting up to a minute for map-ingest to answer (after a restart it answers
+/// once it has reloaded and checked its state directory).
 async fn list(s: &zenoh::Session) -> MapList {
-    get_one(s, keys::MAPS, None, T).await.unwrap().unwrap()
+    wait_until_async(Duration::from_secs(60), || async {
+        match get_one(s, keys::MAPS, None, T).await.ok()? {
+            Got::Ok(l) => Some(l),
+            _ => None,
+        }
+    })
+    .await
+    .expect("map-ingest did not answer the map list within 60 s")
 }
 
 async fn fetch(s: &zenoh::Session, id: &str) -> Got<MapMsg> {
