@@ -48,6 +48,23 @@ fn forged(like: &MapMsg) -> MapMsg {
     m
 }
 
+/// A get on `map`'s update key with a forged copy of it, from a session the ACL forbids it:
+/// the router drops the query, so no reply comes at all.
+async fn assert_update_unanswered(s: &zenoh::Session, map: &MapMsg) {
+    let got = get_one::<MapAck>(
+        s,
+        &keys::map_update(&map.id).unwrap(),
+        Some(encode(&forged(map)).unwrap()),
+        Duration::from_secs(3),
+    )
+    .await
+    .unwrap();
+    assert!(
+        matches!(got, Got::NoReply),
+        "a forbidden map update got {got:?}"
+    );
+}
+
 async fn fetch_map(s: &zenoh::Session, id: &str) -> MapMsg {
     get_one(s, &keys::map(id).unwrap(), None, Duration::from_secs(5))
         .await
@@ -189,18 +206,7 @@ async fn secure_stack_lets_each_identity_do_only_its_part() {
 
     // 1. The user replaces a map, by get and by put: no effect.
     let update = keys::map_update("room02").unwrap();
-    let got = get_one::<MapAck>(
-        &user,
-        &update,
-        Some(encode(&forged(&room02)).unwrap()),
-        Duration::from_secs(3),
-    )
-    .await
-    .unwrap();
-    assert!(
-        matches!(got, Got::NoReply),
-        "a user's map update got {got:?}"
-    );
+    assert_update_unanswered(&user, &room02).await;
     user.put(&update, encode(&forged(&room02)).unwrap())
         .await
         .unwrap();
@@ -414,11 +420,7 @@ with zenoh.open(conf) as s:
         .lines()
         .find_map(|l| l.strip_prefix("OK "))
         .unwrap_or_else(|| panic!("Python got no plan: {text}"));
-    let bytes: Vec<u8> = (0..hex.len())
-        .step_by(2)
-        .map(|i| u8::from_str_radix(&hex[i..i + 2], 16).unwrap())
-        .collect();
-    vitastar_proto::decode::<Plan>(&bytes).unwrap().cost
+    vitastar_proto::decode::<Plan>(&from_hex(hex)).unwrap().cost
 }
 
 /// `deploy/make-certs.sh DIR`, certificates for `localhost`.
@@ -546,18 +548,7 @@ async fn tls_router_names_identities_by_certificate() {
         encode(&forged(&room02)).unwrap(),
     )
     .await;
-    let got = get_one::<MapAck>(
-        &user,
-        &keys::map_update("room02").unwrap(),
-        Some(encode(&forged(&room02)).unwrap()),
-        Duration::from_secs(3),
-    )
-    .await
-    .unwrap();
-    assert!(
-        matches!(got, Got::NoReply),
-        "a user's map update got {got:?}"
-    );
+    assert_update_unanswered(&user, &room02).await;
     tokio::time::sleep(Duration::from_millis(500)).await;
     let (_, pm) = load_mrpb("room02").unwrap();
     let (s, g) = world_pairs(&pm, 1, 3)[0];

@@ -65,9 +65,5 @@ async fn python_client_gets_a_plan() {
 }
 
 fn plan_hex(v: &serde_json::Value) -> Vec<u8> {
-    let h = v["payload_hex"].as_str().unwrap();
-    (0..h.len())
-        .step_by(2)
-        .map(|i| u8::from_str_radix(&h[i..i + 2], 16).unwrap())
-        .collect()
+    from_hex(v["payload_hex"].as_str().unwrap())
 }

@@ -862,3 +862,11 @@ pub async fn map_revision(s: &Session, id: &str) -> u64 {
         .unwrap()
         .revision
 }
+
+/// The bytes of a hex string (two digits a byte), as the Python test clients print payloads.
+pub fn from_hex(hex: &str) -> Vec<u8> {
+    (0..hex.len())
+        .step_by(2)
+        .map(|i| u8::from_str_radix(&hex[i..i + 2], 16).unwrap())
+        .collect()
+}
