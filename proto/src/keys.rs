@@ -13,6 +13,7 @@
 //! | `vitastar/robot/<id>/goal` | publication | robot adapter / mock robot | [`crate::RobotGoal`] |
 //! | `vitastar/robot/<id>/plan` | publication | astar-search | [`crate::RobotPlan`] |
 //! | `vitastar/robot/<id>/status` | publication | robot adapter / mock robot | [`crate::PlanStatus`] |
+//! | `vitastar/robot/<id>/cancel` | publication | operators (`vitastar robot cancel`) | [`crate::RobotCancel`] |
 //! | `vitastar/alive/<service>/<instance>` | liveliness token | every service | — |
 //!
 //! Ids (map ids, robot ids, model names, service and instance names) must be one key chunk:
@@ -144,6 +145,7 @@ pub enum RobotTopic {
     Goal,
     Plan,
     Status,
+    Cancel,
 }
 
 impl RobotTopic {
@@ -153,6 +155,7 @@ impl RobotTopic {
             RobotTopic::Goal => "goal",
             RobotTopic::Plan => "plan",
             RobotTopic::Status => "status",
+            RobotTopic::Cancel => "cancel",
         }
     }
 }
@@ -180,6 +183,11 @@ pub fn robot_status(id: &str) -> Result<String, KeyError> {
     robot(id, RobotTopic::Status)
 }
 
+/// `vitastar/robot/<id>/cancel`.
+pub fn robot_cancel(id: &str) -> Result<String, KeyError> {
+    robot(id, RobotTopic::Cancel)
+}
+
 /// Splits `vitastar/robot/<id>/<topic>` into the robot id and the topic.
 pub fn parse_robot_key(key: &str) -> Result<(&str, RobotTopic), KeyError> {
     let bad = || KeyError::NotRobotKey(key.into());
@@ -191,6 +199,7 @@ pub fn parse_robot_key(key: &str) -> Result<(&str, RobotTopic), KeyError> {
         "goal" => RobotTopic::Goal,
         "plan" => RobotTopic::Plan,
         "status" => RobotTopic::Status,
+        "cancel" => RobotTopic::Cancel,
         _ => return Err(bad()),
     };
     Ok((id, topic))
@@ -234,6 +243,14 @@ mod tests {
         assert_eq!(guidance("vit").unwrap(), "vitastar/guidance/vit");
         assert_eq!(robot_pose("spot-1").unwrap(), "vitastar/robot/spot-1/pose");
         assert_eq!(robot_goal("spot-1").unwrap(), "vitastar/robot/spot-1/goal");
+        assert_eq!(
+            robot_cancel("spot-1").unwrap(),
+            "vitastar/robot/spot-1/cancel"
+        );
+        assert_eq!(
+            parse_robot_key("vitastar/robot/spot-1/cancel").unwrap(),
+            ("spot-1", RobotTopic::Cancel)
+        );
         assert_eq!(robot_plan("spot-1").unwrap(), "vitastar/robot/spot-1/plan");
         assert_eq!(
             robot_status("spot-1").unwrap(),

@@ -41,7 +41,7 @@ pub use guidance::{GuidanceReply, GuidanceReplyRef, GuidanceRequest};
 pub use keys::KeyError;
 pub use map::{MapAck, MapChanged, MapInfoMsg, MapList, MapMsg, MapSummary};
 pub use plan::{CellMsg, ParamError, Plan, PlanRequest, PlanTimings, Planner, PoseMsg, PoseSpec};
-pub use robot::{PlanState, PlanStatus, RobotGoal, RobotPlan, RobotPose};
+pub use robot::{PlanState, PlanStatus, RobotCancel, RobotGoal, RobotPlan, RobotPose};
 
 /// The protocol version every message of this crate carries in its `version` field.
 /// Version 2: guidance travels as 16-bit steps of the cost grid ([`GuidanceReply`]).

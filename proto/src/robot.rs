@@ -1,11 +1,12 @@
 //! What a robot (its ROS adapter, or the mock robot) and the planner say to each other:
-//! `vitastar/robot/<id>/{pose,goal,plan,status}`.
+//! `vitastar/robot/<id>/{pose,goal,plan,status,cancel}`.
 //!
 //! The exchange: the adapter publishes its pose continuously; when a goal arrives on the robot
 //! side (RViz, a mission) the adapter publishes a [`RobotGoal`] and a [`PlanStatus`]
 //! `accepted`; astar-search plans from the goal's `start` (or the last pose it saw) and
 //! publishes a [`RobotPlan`]; the adapter executes it and reports `executing`, then
-//! `succeeded`, `failed` or `cancelled`, with waypoint progress.
+//! `succeeded`, `failed` or `cancelled`, with waypoint progress. A [`RobotCancel`] stops the
+//! robot: the adapter cancels its move_base goal and reports the goal `cancelled`.
 
 use serde::{Deserialize, Serialize};
 
@@ -132,6 +133,39 @@ impl RobotPlan {
 
 impl Message for RobotPlan {
     const NAME: &'static str = "RobotPlan";
+}
+
+/// A stop for one robot, on `vitastar/robot/<id>/cancel` (operators, by the ACL): the robot
+/// adapter cancels the goal it executes (its move_base goal too) and stops the robot.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct RobotCancel {
+    pub version: u16,
+    pub robot_id: String,
+    /// The goal to stop; `None`: whatever goal the robot is working on.
+    pub goal_id: Option<u64>,
+    /// Why, for the robot's log and the goal's final status.
+    pub reason: String,
+    pub stamp_ns: u64,
+}
+
+impl RobotCancel {
+    pub fn new(
+        robot_id: impl Into<String>,
+        goal_id: Option<u64>,
+        reason: impl Into<String>,
+    ) -> Self {
+        Self {
+            version: PROTOCOL_VERSION,
+            robot_id: robot_id.into(),
+            goal_id,
+            reason: reason.into(),
+            stamp_ns: crate::now_ns(),
+        }
+    }
+}
+
+impl Message for RobotCancel {
+    const NAME: &'static str = "RobotCancel";
 }
 
 /// Where a goal stands. Travels as a lower-case string.

@@ -288,6 +288,12 @@ fn robot_messages() {
         PlanStatus::new("go1", 7, PlanState::Executing, "following").with_progress(3, 10);
     status.stamp_ns = 1_700_000_000_000_000_002;
     check("plan_status", &status);
+    let mut cancel = RobotCancel::new("go1", Some(7), "operator stop");
+    cancel.stamp_ns = 1_700_000_000_000_000_003;
+    check("robot_cancel", &cancel);
+    let mut cancel_any = RobotCancel::new("go1", None, "");
+    cancel_any.stamp_ns = 1_700_000_000_000_000_004;
+    check("robot_cancel_any", &cancel_any);
 }
 
 /// The exact bytes of a small message, written out by hand from the MessagePack spec, so the
