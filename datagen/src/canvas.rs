@@ -1,30 +1,42 @@
-//! A square binary canvas with the drawing primitives the map generators use.
-//! Cells are `(x, y)` = `(col, row)`, row 0 at the top; `1` = free, `0` = blocked.
+//! A binary canvas (square or `width × height`) with the drawing primitives the map generators
+//! use. Cells are `(x, y)` = `(col, row)`, row 0 at the top; `1` = free, `0` = blocked.
 //! Every primitive clips to the canvas, so generators may draw partly outside it.
 
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct Canvas {
-    pub size: u32,
+    pub width: u32,
+    pub height: u32,
     pub cells: Vec<u8>,
     /// Number of free cells, kept up to date by every primitive.
     free: usize,
 }
 
 impl Canvas {
-    /// A canvas filled with `free` (1) or blocked (0) cells.
+    /// A square canvas filled with `free` (1) or blocked (0) cells.
     pub fn new(size: u32, free: bool) -> Self {
-        let n = size as usize * size as usize;
+        Self::with_shape(size, size, free)
+    }
+
+    /// A `width × height` canvas filled with `free` (1) or blocked (0) cells.
+    pub fn with_shape(width: u32, height: u32, free: bool) -> Self {
+        let n = width as usize * height as usize;
         Self {
-            size,
+            width,
+            height,
             cells: vec![free as u8; n],
             free: if free { n } else { 0 },
         }
     }
 
+    /// The side of a square canvas (the width).
+    pub fn size(&self) -> u32 {
+        self.width
+    }
+
     #[inline]
     pub fn get(&self, x: i64, y: i64) -> bool {
-        let s = self.size as i64;
-        x >= 0 && y >= 0 && x < s && y < s && self.cells[(y * s + x) as usize] != 0
+        let (w, h) = (self.width as i64, self.height as i64);
+        x >= 0 && y >= 0 && x < w && y < h && self.cells[(y * w + x) as usize] != 0
     }
 
     #[inline]
@@ -36,20 +48,20 @@ impl Canvas {
 
     #[inline]
     pub fn set(&mut self, x: i64, y: i64, free: bool) {
-        let s = self.size as i64;
-        if x >= 0 && y >= 0 && x < s && y < s {
-            self.put((y * s + x) as usize, free);
+        let (w, h) = (self.width as i64, self.height as i64);
+        if x >= 0 && y >= 0 && x < w && y < h {
+            self.put((y * w + x) as usize, free);
         }
     }
 
     /// Sets the half-open rectangle `[x0, x1) × [y0, y1)`.
     pub fn rect(&mut self, x0: i64, y0: i64, x1: i64, y1: i64, free: bool) {
-        let s = self.size as i64;
-        let (x0, x1) = (x0.max(0), x1.min(s));
-        let (y0, y1) = (y0.max(0), y1.min(s));
+        let (w, h) = (self.width as i64, self.height as i64);
+        let (x0, x1) = (x0.max(0), x1.min(w));
+        let (y0, y1) = (y0.max(0), y1.min(h));
         for y in y0..y1 {
             for x in x0..x1 {
-                self.put((y * s + x) as usize, free);
+                self.put((y * w + x) as usize, free);
             }
         }
     }
@@ -84,26 +96,41 @@ impl Canvas {
     }
 
     /// Applies one of the 8 symmetries of the square (`k` in 0..8: `k & 3` quarter turns, then a
-    /// mirror when `k & 4`).
+    /// mirror when `k & 4`). An odd number of quarter turns swaps the width and the height.
     pub fn dihedral(&self, k: u8) -> Canvas {
-        let s = self.size as usize;
-        let mut out = vec![0u8; s * s];
-        for y in 0..s {
-            for x in 0..s {
-                let (mut nx, mut ny) = (x, y);
-                for _ in 0..(k & 3) {
-                    (nx, ny) = (s - 1 - ny, nx);
+        let (w, h) = (self.width as usize, self.height as usize);
+        let turns = k & 3;
+        let (ow, oh) = if turns % 2 == 1 { (h, w) } else { (w, h) };
+        let mut out = vec![0u8; w * h];
+        for y in 0..h {
+            for x in 0..w {
+                // One quarter turn maps (x, y) on a cw × ch canvas to (ch - 1 - y, x).
+                let (mut nx, mut ny, mut dims) = (x, y, (w, h));
+                for _ in 0..turns {
+                    (nx, ny) = (dims.1 - 1 - ny, nx);
+                    dims = (dims.1, dims.0);
                 }
                 if k & 4 != 0 {
-                    nx = s - 1 - nx;
+                    nx = ow - 1 - nx;
                 }
-                out[ny * s + nx] = self.cells[y * s + x];
+                out[ny * ow + nx] = self.cells[y * w + x];
             }
         }
         Canvas {
-            size: self.size,
+            width: ow as u32,
+            height: oh as u32,
             cells: out,
             free: self.free,
+        }
+    }
+
+    /// One of the symmetries that keep the canvas's shape, drawn from `k` in 0..8: any of the
+    /// 8 on a square canvas, else the identity, the half turn and the two mirrors.
+    pub fn same_shape_symmetry(&self, k: u8) -> Canvas {
+        if self.width == self.height {
+            self.dihedral(k)
+        } else {
+            self.dihedral(k & 6)
         }
     }
 }
@@ -137,5 +164,28 @@ mod tests {
         }
         assert_eq!(c.dihedral(1).dihedral(1).dihedral(1).dihedral(1), c);
         assert_eq!(c.dihedral(4).dihedral(4), c);
+    }
+
+    #[test]
+    fn rectangular_symmetries() {
+        let mut c = Canvas::with_shape(6, 3, true);
+        c.set(0, 0, false);
+        c.set(5, 1, false);
+        assert!(!c.get(5, 1) && c.get(5, 2) && !c.get(6, 0) && !c.get(0, 3));
+        let t = c.dihedral(1);
+        assert_eq!((t.width, t.height), (3, 6));
+        assert_eq!(t.dihedral(1).dihedral(1).dihedral(1), c);
+        // A quarter turn takes (x, y) to (h - 1 - y, x).
+        assert!(!t.get(2, 0) && !t.get(1, 5));
+        let mut images = Vec::new();
+        for k in 0..8 {
+            let s = c.same_shape_symmetry(k);
+            assert_eq!((s.width, s.height), (6, 3), "k {k}");
+            assert_eq!(s.free_fraction(), c.free_fraction());
+            if !images.contains(&s) {
+                images.push(s);
+            }
+        }
+        assert_eq!(images.len(), 4, "identity, half turn and two mirrors");
     }
 }

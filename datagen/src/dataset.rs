@@ -1,4 +1,4 @@
-//! One dataset file: the maps and problems of one (family, size, split), generated in parallel
+//! One dataset file: the maps and problems of one (family, shape, split), generated in parallel
 //! and written as `.npz`. See `datagen/README.md` for the exact on-disk format.
 
 use std::sync::Mutex;
@@ -11,6 +11,7 @@ use crate::maps::Family;
 use crate::npy::Array;
 use crate::problems::{self, Problem, ProblemSpec, StartRule};
 use crate::rng::{Rng, stream_seed};
+use crate::shape::Shape;
 
 /// Attempts per map before giving up (a rejected map is redrawn from the same stream).
 pub const MAX_ATTEMPTS: u32 = 500;
@@ -48,7 +49,7 @@ impl Split {
 #[derive(Clone, Copy, Debug)]
 pub struct SetSpec {
     pub family: Family,
-    pub size: u32,
+    pub shape: Shape,
     pub split: Split,
     pub maps: usize,
     pub problems: ProblemSpec,
@@ -56,12 +57,13 @@ pub struct SetSpec {
 }
 
 impl SetSpec {
-    /// `<family>_<size, 3 digits>_<split>.npz`, e.g. `forest_032_train.npz`.
+    /// `<family>_<shape>_<split>.npz` with the shape as [`Shape::label`] writes it, e.g.
+    /// `forest_032_train.npz`, `warehouse_064x192_val.npz`.
     pub fn file_name(&self) -> String {
         format!(
-            "{}_{:03}_{}.npz",
+            "{}_{}_{}.npz",
             self.family.name(),
-            self.size,
+            self.shape.label(),
             self.split.name()
         )
     }
@@ -73,7 +75,7 @@ impl SetSpec {
             &[
                 self.split.tag(),
                 self.family.id(),
-                self.size as u64,
+                self.shape.seed_word(),
                 index as u64,
             ],
         )
@@ -87,6 +89,8 @@ pub struct MapRecord {
     /// Draws needed (1 = the first map drawn was usable).
     pub attempts: u32,
     pub grid: Grid,
+    /// Metres per cell (the sites families; none for the classic ones).
+    pub resolution: Option<f64>,
     pub problems: Vec<Problem>,
 }
 
@@ -95,21 +99,28 @@ pub fn generate_map(spec: &SetSpec, index: usize) -> Result<MapRecord, DataError
     let seed = spec.map_seed(index);
     let mut rng = Rng::new(seed);
     for attempt in 1..=MAX_ATTEMPTS {
-        let canvas = spec.family.generate(spec.size, &mut rng);
-        let grid = Grid::from_free(spec.size, spec.size, canvas.cells)
+        let (canvas, resolution) = spec.family.generate(spec.shape, &mut rng);
+        if (canvas.width, canvas.height) != (spec.shape.width, spec.shape.height) {
+            return Err(DataError::Inconsistent(format!(
+                "{} drew a {}x{} map for shape {}",
+                spec.family, canvas.height, canvas.width, spec.shape
+            )));
+        }
+        let grid = Grid::from_free(spec.shape.width, spec.shape.height, canvas.cells)
             .map_err(|e| DataError::BadParameter(e.to_string()))?;
         if let Some(problems) = problems::sample(&grid, &spec.problems, &mut rng)? {
             return Ok(MapRecord {
                 seed,
                 attempts: attempt,
                 grid,
+                resolution,
                 problems,
             });
         }
     }
     Err(DataError::Degenerate {
         family: spec.family.name(),
-        size: spec.size,
+        shape: spec.shape,
         attempts: MAX_ATTEMPTS,
         seed,
     })
@@ -117,10 +128,11 @@ pub fn generate_map(spec: &SetSpec, index: usize) -> Result<MapRecord, DataError
 
 /// Generates all maps of a set on `threads` threads (the result does not depend on it).
 pub fn generate_set(spec: &SetSpec, threads: usize) -> Result<Vec<MapRecord>, DataError> {
-    if spec.size < 16 {
+    spec.shape.check()?;
+    if spec.family.square_only() && !spec.shape.is_square() {
         return Err(DataError::BadParameter(format!(
-            "map size must be at least 16 cells, got {}",
-            spec.size
+            "family {} draws square maps only, not {}",
+            spec.family, spec.shape
         )));
     }
     if !(spec.problems.corner_frac > 0.0 && spec.problems.corner_frac <= 0.5) {
@@ -184,6 +196,10 @@ pub struct SetStats {
     pub mean_opt_dist: f64,
     pub mean_astar_expansions: f64,
     pub mean_attempts: f64,
+    /// Mean, smallest and largest metres per cell over the maps (the sites families only).
+    pub mean_resolution: Option<f64>,
+    pub min_resolution: Option<f64>,
+    pub max_resolution: Option<f64>,
 }
 
 pub fn stats(records: &[MapRecord]) -> SetStats {
@@ -192,6 +208,8 @@ pub fn stats(records: &[MapRecord]) -> SetStats {
         .map(|r| r.grid.count_free() as f64 / r.grid.len() as f64)
         .collect();
     let probs: Vec<&Problem> = records.iter().flat_map(|r| &r.problems).collect();
+    let res: Vec<f64> = records.iter().filter_map(|r| r.resolution).collect();
+    let some = |v: f64| (!res.is_empty()).then_some(v);
     let n = probs.len().max(1) as f64;
     SetStats {
         maps: records.len(),
@@ -203,12 +221,15 @@ pub fn stats(records: &[MapRecord]) -> SetStats {
         mean_astar_expansions: probs.iter().map(|p| p.astar_expansions as f64).sum::<f64>() / n,
         mean_attempts: records.iter().map(|r| r.attempts as f64).sum::<f64>()
             / records.len().max(1) as f64,
+        mean_resolution: some(res.iter().sum::<f64>() / res.len().max(1) as f64),
+        min_resolution: some(res.iter().copied().fold(f64::INFINITY, f64::min)),
+        max_resolution: some(res.iter().copied().fold(f64::NEG_INFINITY, f64::max)),
     }
 }
 
 /// The arrays of a set, one row per problem, in the order documented in the README.
 pub fn arrays(spec: &SetSpec, records: &[MapRecord]) -> Vec<(&'static str, Array)> {
-    let (h, w) = (spec.size as usize, spec.size as usize);
+    let (h, w) = (spec.shape.height as usize, spec.shape.width as usize);
     let n: usize = records.iter().map(|r| r.problems.len()).sum();
     let mut maps = Vec::with_capacity(n * h * w);
     let mut path_maps = vec![0u8; n * h * w];
@@ -222,6 +243,7 @@ pub fn arrays(spec: &SetSpec, records: &[MapRecord]) -> Vec<(&'static str, Array
     let mut map_id = Vec::with_capacity(n);
     let mut band = Vec::with_capacity(n);
     let mut map_seed = Vec::with_capacity(n);
+    let mut resolution = Vec::with_capacity(n);
     let mut row = 0;
     for (m, rec) in records.iter().enumerate() {
         for p in &rec.problems {
@@ -239,6 +261,7 @@ pub fn arrays(spec: &SetSpec, records: &[MapRecord]) -> Vec<(&'static str, Array
             map_id.push(m as i32);
             band.push(p.band);
             map_seed.push(rec.seed);
+            resolution.push(rec.resolution.unwrap_or(f64::NAN));
             row += 1;
         }
     }
@@ -255,6 +278,7 @@ pub fn arrays(spec: &SetSpec, records: &[MapRecord]) -> Vec<(&'static str, Array
         ("band", Array::from_u8(vec![n], band)),
         ("map_id", Array::from_i32(vec![n], &map_id)),
         ("map_seed", Array::from_u64(vec![n], &map_seed)),
+        ("resolution", Array::from_f64(vec![n], &resolution)),
     ]
 }
 

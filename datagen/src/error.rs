@@ -24,11 +24,11 @@ pub enum DataError {
     #[error("unknown family `{0}` (known: {known})", known = crate::maps::Family::ALL.iter().map(|f| f.name()).collect::<Vec<_>>().join(", "))]
     UnknownFamily(String),
     #[error(
-        "no usable {family} map of size {size} after {attempts} attempts (seed stream {seed:#018x}): maps were too blocked or too small for the start bands"
+        "no usable {family} map of shape {shape} after {attempts} attempts (seed stream {seed:#018x}): maps were too blocked or too small for the start bands"
     )]
     Degenerate {
         family: &'static str,
-        size: u32,
+        shape: crate::shape::Shape,
         attempts: u32,
         seed: u64,
     },

@@ -10,7 +10,7 @@ use anyhow::{Context, Result, bail};
 use clap::Parser;
 use vitastar_datagen::dataset::{self, SetSpec, Split};
 use vitastar_datagen::npz::{self, Compression};
-use vitastar_datagen::{Family, ProblemSpec, preview};
+use vitastar_datagen::{Family, ProblemSpec, Shape, preview};
 
 /// The default output directory: `data/` at the repository root.
 const DEFAULT_OUT: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../data");
@@ -19,30 +19,36 @@ const DEFAULT_OUT: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../data");
 #[command(
     name = "vitastar-datagen",
     version,
-    about = "Generate the ViT-A* guidance datasets: MP-like maps and indoor floor plans with start/goal problems and optimal paths, as .npz files",
+    about = "Generate the ViT-A* guidance datasets: MP-like maps, indoor floor plans and robot sites with start/goal problems and optimal paths, as .npz files",
     long_about = "Generate the ViT-A* guidance datasets: MP-like maps (the eight Neural A* classes) and indoor \
-floor plans, with start/goal problems in Neural A*'s distance bands and ground truth from the project's own \
-search (Dijkstra optimal paths, plain A* expansion counts). One .npz per (family, size, split) is written to \
---out as <family>_<size:03>_<split>.npz, plus manifest.json. Output is bit-identical for a given seed and \
-parameters, whatever the thread count. The format is documented in datagen/README.md.\n\n\
+floor plans (the classic families, square), and the sites robots are run in (warehouses, open halls, long \
+corridors, small arenas, scanned maps; drawn in metres at 0.025-0.1 m a cell, square or rectangular), with \
+start/goal problems in Neural A*'s distance bands and ground truth from the project's own search (Dijkstra \
+optimal paths, plain A* expansion counts). One .npz per (family, shape, split) is written to --out as \
+<family>_<shape>_<split>.npz (shape 064 or 064x192, height x width), plus manifest.json. Output is \
+bit-identical for a given seed and parameters, whatever the thread count. The format is documented in \
+datagen/README.md.\n\n\
 Exit codes: 0 success, 1 generation or I/O error, 2 invalid command line."
 )]
 struct Args {
     /// Output directory (created if missing). Default: data/ at the repository root.
     #[arg(long, default_value = DEFAULT_OUT)]
     out: PathBuf,
-    /// Base seed; every map gets its own stream derived from (seed, split, family, size, index).
+    /// Base seed; every map gets its own stream derived from (seed, split, family, shape, index).
     #[arg(long, default_value_t = 1993)]
     seed: u64,
-    /// Families to generate, comma-separated, or `all` (alternating_gaps, bugtrap_forest, forest,
-    /// gaps_and_forest, mazes, multiple_bugtraps, shifting_gaps, single_bugtrap, indoor), or `mp`
-    /// for the eight MP classes.
-    #[arg(long, default_value = "all", value_delimiter = ',')]
+    /// Families to generate, comma-separated, or the groups `classic` (alternating_gaps,
+    /// bugtrap_forest, forest, gaps_and_forest, mazes, multiple_bugtraps, shifting_gaps,
+    /// single_bugtrap, indoor), `mp` (the eight MP classes), `sites` (warehouse, open_hall,
+    /// corridors, arena, scanned) or `all` (both).
+    #[arg(long, default_value = "classic", value_delimiter = ',')]
     families: Vec<String>,
-    /// Map sides in cells (square maps, each ≥ 16), comma-separated.
+    /// Map shapes in cells, comma-separated: SIDE for a square, HEIGHTxWIDTH otherwise (each side
+    /// ≥ 16, aspect ratio up to 1:3). The classic families draw squares only and are skipped for
+    /// the other shapes.
     #[arg(long, default_value = "32,64,128,256", value_delimiter = ',')]
-    sizes: Vec<u32>,
-    /// Maps per family for each size as SIZE=TRAIN/VAL/TEST, comma-separated; every size in
+    sizes: Vec<String>,
+    /// Maps per family for each shape as SHAPE=TRAIN/VAL/TEST, comma-separated; every shape in
     /// --sizes needs an entry.
     #[arg(
         long,
@@ -78,16 +84,14 @@ struct Args {
     preview: bool,
 }
 
-fn parse_counts(entries: &[String]) -> Result<BTreeMap<u32, [usize; 3]>> {
+fn parse_counts(entries: &[String]) -> Result<BTreeMap<Shape, [usize; 3]>> {
     let mut out = BTreeMap::new();
     for e in entries {
         let (size, rest) = e
             .split_once('=')
             .with_context(|| format!("--counts entry {e:?} is not SIZE=TRAIN/VAL/TEST"))?;
-        let size: u32 = size
-            .trim()
-            .parse()
-            .with_context(|| format!("--counts entry {e:?}: bad size"))?;
+        let size =
+            Shape::parse(size).with_context(|| format!("--counts entry {e:?}: bad shape"))?;
         let parts: Vec<&str> = rest.split('/').collect();
         if parts.len() != 3 {
             bail!("--counts entry {e:?} is not SIZE=TRAIN/VAL/TEST");
@@ -110,7 +114,9 @@ fn parse_families(names: &[String]) -> Result<Vec<Family>> {
         let n = n.trim();
         match n {
             "all" => out.extend(Family::ALL),
+            "classic" => out.extend(Family::CLASSIC),
             "mp" => out.extend(Family::MP),
+            "sites" => out.extend(Family::SITES),
             _ => out.push(
                 Family::from_name(n)
                     .ok_or_else(|| vitastar_datagen::DataError::UnknownFamily(n.to_string()))?,
@@ -141,7 +147,10 @@ fn parse_splits(names: &[String]) -> Result<Vec<Split>> {
 struct FileEntry {
     file: String,
     family: &'static str,
-    size: u32,
+    /// The shape's label (`064`, `064x192`).
+    shape: String,
+    height: u32,
+    width: u32,
     split: &'static str,
     bytes: u64,
     seconds: f64,
@@ -184,14 +193,14 @@ fn run(args: Args) -> Result<()> {
     let families = parse_families(&args.families)?;
     let splits = parse_splits(&args.splits)?;
     let counts = parse_counts(&args.counts)?;
-    let mut sizes = args.sizes.clone();
-    sizes.sort_unstable();
+    let mut sizes = Vec::new();
+    for s in &args.sizes {
+        sizes.push(Shape::parse(s)?);
+    }
+    sizes.sort_unstable_by_key(|s| (s.cells(), *s));
     sizes.dedup();
-    for &s in &sizes {
-        if s < 16 {
-            bail!("map size {s} is below the minimum of 16 cells");
-        }
-        if !counts.contains_key(&s) {
+    for s in &sizes {
+        if !counts.contains_key(s) {
             bail!("--counts has no entry for size {s}");
         }
     }
@@ -224,6 +233,10 @@ fn run(args: Args) -> Result<()> {
     let mut total_problems = 0usize;
     for &size in &sizes {
         for &family in &families {
+            if family.square_only() && !size.is_square() {
+                println!("{family}: draws square maps only, skipped for {size}");
+                continue;
+            }
             for &split in &splits {
                 let maps = counts[&size][match split {
                     Split::Train => 0,
@@ -235,7 +248,7 @@ fn run(args: Args) -> Result<()> {
                 }
                 let spec = SetSpec {
                     family,
-                    size,
+                    shape: size,
                     split,
                     maps,
                     problems: ProblemSpec {
@@ -259,13 +272,17 @@ fn run(args: Args) -> Result<()> {
                     let p = out
                         .join("preview")
                         .join(spec.file_name().replace(".npz", ".png"));
-                    let scale = (256 / size as usize).clamp(1, 4);
+                    let scale = (256 / size.long_side() as usize).clamp(1, 4);
                     preview::write_mosaic(&p, &records, 4, scale)?;
                 }
                 let secs = t0.elapsed().as_secs_f64();
                 let st = dataset::stats(&records);
+                let res = match (st.min_resolution, st.max_resolution) {
+                    (Some(lo), Some(hi)) => format!("  {lo:.3}-{hi:.3} m/cell"),
+                    _ => String::new(),
+                };
                 println!(
-                    "{:<36} {:>5} maps {:>6} problems  free {:.2} [{:.2}, {:.2}]  d* {:>6.1}  A* exp {:>7.0}  {:>9} bytes  {:>6.2} s",
+                    "{:<36} {:>5} maps {:>6} problems  free {:.2} [{:.2}, {:.2}]  d* {:>6.1}  A* exp {:>7.0}  {:>9} bytes  {:>6.2} s{res}",
                     spec.file_name(),
                     st.maps,
                     st.problems,
@@ -282,7 +299,9 @@ fn run(args: Args) -> Result<()> {
                 files.push(FileEntry {
                     file: spec.file_name(),
                     family: family.name(),
-                    size,
+                    shape: size.label(),
+                    height: size.height,
+                    width: size.width,
                     split: split.name(),
                     bytes,
                     seconds: secs,

@@ -1,5 +1,7 @@
 //! Procedural map families: the eight classes of the motion-planning (MP) dataset that Neural A*
-//! trains on, re-created from their descriptions, and indoor floor plans.
+//! trains on, re-created from their descriptions, and indoor floor plans (the classic families,
+//! square maps without a physical scale), and the places robots are run in, drawn in metres at a
+//! resolution and on square or rectangular maps ([`crate::sites`]).
 //!
 //! Every generator draws an obstacle layout on a square canvas of side `size` from its own
 //! random stream; all lengths are proportions of the side (`u = size / 32` is one "MP pixel"), so
@@ -10,6 +12,8 @@
 
 use crate::canvas::Canvas;
 use crate::rng::Rng;
+use crate::shape::Shape;
+use crate::sites;
 
 /// A map family.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
@@ -32,6 +36,16 @@ pub enum Family {
     SingleBugtrap,
     /// Indoor floor plans: rooms, corridors, doors, clutter, thick walls.
     Indoor,
+    /// Warehouses: rows of shelf racks with aisles, cross-aisles and a main aisle.
+    Warehouse,
+    /// Open halls: pillars, scattered obstacles, a few partitions.
+    OpenHall,
+    /// Long corridors with branches, dead ends and rooms through doors.
+    Corridors,
+    /// Small walled arenas with a few large obstacles.
+    Arena,
+    /// One of the four above with scan artefacts: speckle, broken walls, unknown borders.
+    Scanned,
 }
 
 impl Family {
@@ -47,12 +61,37 @@ impl Family {
         Family::SingleBugtrap,
     ];
 
-    /// Every family: the MP classes, then indoor plans.
-    pub const ALL: [Family; 9] = {
+    /// The classic families: the MP classes, then indoor plans (square maps, no physical scale).
+    pub const CLASSIC: [Family; 9] = {
         let mut all = [Family::Indoor; 9];
         let mut i = 0;
         while i < Family::MP.len() {
             all[i] = Family::MP[i];
+            i += 1;
+        }
+        all
+    };
+
+    /// The places robots are run in ([`crate::sites`]): drawn in metres at 0.025–0.1 m a cell,
+    /// on square or rectangular maps.
+    pub const SITES: [Family; 5] = [
+        Family::Warehouse,
+        Family::OpenHall,
+        Family::Corridors,
+        Family::Arena,
+        Family::Scanned,
+    ];
+
+    /// Every family: the classic ones, then the sites (a family's position here is its id).
+    pub const ALL: [Family; 14] = {
+        let mut all = [Family::Indoor; 14];
+        let mut i = 0;
+        while i < Family::CLASSIC.len() {
+            all[i] = Family::CLASSIC[i];
+            i += 1;
+        }
+        while i < all.len() {
+            all[i] = Family::SITES[i - Family::CLASSIC.len()];
             i += 1;
         }
         all
@@ -70,7 +109,17 @@ impl Family {
             Family::ShiftingGaps => "shifting_gaps",
             Family::SingleBugtrap => "single_bugtrap",
             Family::Indoor => "indoor",
+            Family::Warehouse => "warehouse",
+            Family::OpenHall => "open_hall",
+            Family::Corridors => "corridors",
+            Family::Arena => "arena",
+            Family::Scanned => "scanned",
         }
+    }
+
+    /// True for the families that draw square maps only (the classic ones).
+    pub fn square_only(self) -> bool {
+        !Family::SITES.contains(&self)
     }
 
     /// A stable number of the family (part of every map's seed stream).
@@ -82,8 +131,11 @@ impl Family {
         Family::ALL.iter().copied().find(|f| f.name() == s)
     }
 
-    /// Draws one map. `size` ≥ 16.
-    pub fn generate(self, size: u32, rng: &mut Rng) -> Canvas {
+    /// Draws one map of `shape` (square for a [`Family::square_only`] family, sides ≥ 16) and
+    /// its resolution in metres per cell (none for the classic families).
+    pub fn generate(self, shape: Shape, rng: &mut Rng) -> (Canvas, Option<f64>) {
+        let size = shape.width;
+        let site = |s: sites::Site| (s.canvas, Some(s.resolution));
         let c = match self {
             Family::AlternatingGaps => gaps(size, rng, GapStyle::Alternating),
             Family::ShiftingGaps => gaps(size, rng, GapStyle::Shifting),
@@ -98,10 +150,15 @@ impl Family {
             Family::SingleBugtrap => single_bugtrap(size, rng),
             Family::MultipleBugtraps => multiple_bugtraps(size, rng),
             Family::BugtrapForest => bugtrap_forest(size, rng),
-            Family::Indoor => return crate::indoor::floor_plan(size, rng),
+            Family::Indoor => return (crate::indoor::floor_plan(size, rng), None),
+            Family::Warehouse => return site(sites::warehouse(shape, rng)),
+            Family::OpenHall => return site(sites::open_hall(shape, rng)),
+            Family::Corridors => return site(sites::corridors(shape, rng)),
+            Family::Arena => return site(sites::arena(shape, rng)),
+            Family::Scanned => return site(sites::scanned(shape, rng)),
         };
         let k = rng.below(8) as u8;
-        c.dihedral(k)
+        (c.dihedral(k), None)
     }
 }
 
@@ -165,8 +222,8 @@ fn gaps(size: u32, rng: &mut Rng, style: GapStyle) -> Canvas {
 
 /// Scatters disks and rectangles of 1 to 6 MP pixels until about `density` of the map is blocked.
 fn forest(c: &mut Canvas, rng: &mut Rng, density: f64) {
-    let s = c.size as f64;
-    let u = unit(c.size);
+    let s = c.size() as f64;
+    let u = unit(c.size());
     let start_blocked = 1.0 - c.free_fraction();
     let target = (start_blocked + density).min(0.95);
     for _ in 0..10_000 {

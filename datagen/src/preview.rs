@@ -16,16 +16,16 @@ pub fn write_mosaic(
     let Some(first) = records.first() else {
         return Ok(());
     };
-    let side = first.grid.width as usize;
+    let (mw, mh) = (first.grid.width as usize, first.grid.height as usize);
     let n = records.len().min(cols * cols);
     let rows = n.div_ceil(cols);
     let gap = 2;
-    let tile = side * scale + gap;
-    let (iw, ih) = (cols * tile, rows * tile);
+    let (tw, th) = (mw * scale + gap, mh * scale + gap);
+    let (iw, ih) = (cols * tw, rows * th);
     let mut img = vec![96u8; iw * ih * 3];
     for (k, rec) in records.iter().take(n).enumerate() {
-        let (ox, oy) = ((k % cols) * tile, (k / cols) * tile);
-        let mut colour = vec![[0u8; 3]; side * side];
+        let (ox, oy) = ((k % cols) * tw, (k / cols) * th);
+        let mut colour = vec![[0u8; 3]; mw * mh];
         for (i, &f) in rec.grid.free_cells().iter().enumerate() {
             colour[i] = if f != 0 { [255, 255, 255] } else { [0, 0, 0] };
         }
@@ -36,9 +36,9 @@ pub fn write_mosaic(
             colour[rec.grid.index(p.start)] = [0, 180, 0];
             colour[rec.grid.index(p.goal)] = [30, 60, 255];
         }
-        for y in 0..side * scale {
-            for x in 0..side * scale {
-                let c = colour[(y / scale) * side + x / scale];
+        for y in 0..mh * scale {
+            for x in 0..mw * scale {
+                let c = colour[(y / scale) * mw + x / scale];
                 let o = ((oy + y) * iw + ox + x) * 3;
                 img[o..o + 3].copy_from_slice(&c);
             }

@@ -7,7 +7,7 @@ import numpy as np
 EXPECTED = {
     "maps": "|u1", "starts": "<i4", "goals": "<i4", "opt_dist": "<f8", "path_maps": "|u1",
     "opt_steps": "<i4", "path_len": "<i4", "astar_expansions": "<i4", "max_dist": "<f8",
-    "band": "|u1", "map_id": "<i4", "map_seed": "<u8",
+    "band": "|u1", "map_id": "<i4", "map_seed": "<u8", "resolution": "<f8",
 }
 BANDS = [(0.55, 0.70), (0.70, 0.85), (0.85, 1.00)]
 
@@ -33,4 +33,6 @@ for path in sys.argv[1:]:
         sel = d["band"] == k
         assert (r[sel] >= lo).all() and ((r[sel] < hi).all() or (k == 2 and (r[sel] <= hi).all())), k
     assert (d["astar_expansions"] >= d["path_len"]).all()
+    res = d["resolution"]
+    assert np.isnan(res).all() or ((res >= 0.025) & (res <= 0.1)).all(), res
     print(path.split("/")[-1], "ok", n)

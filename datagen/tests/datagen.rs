@@ -11,12 +11,16 @@ use vitastar_core::{geometry, path};
 use vitastar_datagen::dataset::{self, MapRecord, SetSpec, Split};
 use vitastar_datagen::npz::{self, Compression};
 use vitastar_datagen::problems::{self, BANDS, ProblemSpec, StartRule};
-use vitastar_datagen::{DataError, Family};
+use vitastar_datagen::{DataError, Family, Shape};
 
 fn spec(family: Family, size: u32, split: Split, maps: usize) -> SetSpec {
+    shaped(family, Shape::square(size), split, maps)
+}
+
+fn shaped(family: Family, shape: Shape, split: Split, maps: usize) -> SetSpec {
     SetSpec {
         family,
-        size,
+        shape,
         split,
         maps,
         problems: ProblemSpec {
@@ -91,7 +95,17 @@ fn generated_maps_are_pinned() {
     let mut got = Vec::new();
     for family in Family::ALL {
         let r = dataset::generate_map(&spec(family, 32, Split::Test, 1), 0).unwrap();
-        got.push((family.name(), r.grid.count_free(), fnv(r.grid.free_cells())));
+        got.push((
+            family.name().to_string(),
+            r.grid.count_free(),
+            fnv(r.grid.free_cells()),
+        ));
+    }
+    for family in Family::SITES {
+        let s = shaped(family, Shape::new(32, 96), Split::Test, 1);
+        let r = dataset::generate_map(&s, 0).unwrap();
+        let name = format!("{}_032x096 {:.3}", family.name(), r.resolution.unwrap());
+        got.push((name, r.grid.count_free(), fnv(r.grid.free_cells())));
     }
     let text: Vec<String> = got
         .iter()
@@ -108,14 +122,14 @@ fn generated_maps_are_pinned() {
 
 /// Checks every problem of a set against fresh searches and the protocol.
 fn check_records(s: &SetSpec, records: &[MapRecord]) {
-    let size = s.size as usize;
-    let q = (0.25 * size as f64).round() as usize;
+    let (w, h) = (s.shape.width as usize, s.shape.height as usize);
+    let q = (0.25 * w.min(h) as f64).round() as usize;
     for (m, rec) in records.iter().enumerate() {
         let grid = &rec.grid;
-        let (comp, comp_n) = problems::largest_component(grid.free_cells(), size, size);
-        assert!(comp_n as f64 >= 0.15 * (size * size) as f64);
-        let corner_exists =
-            (0..size * size).any(|i| comp[i] && problems::in_corner(i, size, size, q));
+        assert_eq!((grid.width as usize, grid.height as usize), (w, h));
+        let (comp, comp_n) = problems::largest_component(grid.free_cells(), w, h);
+        assert!(comp_n as f64 >= 0.15 * (w * h) as f64);
+        let corner_exists = (0..w * h).any(|i| comp[i] && problems::in_corner(i, w, h, q));
         match s.problems.starts {
             StartRule::RandomBand { count } => assert_eq!(rec.problems.len(), count),
             StartRule::PerBand { per_band } => {
@@ -146,7 +160,7 @@ fn check_records(s: &SetSpec, records: &[MapRecord]) {
             );
             if corner_exists {
                 assert!(
-                    problems::in_corner(gi, size, size, q),
+                    problems::in_corner(gi, w, h, q),
                     "map {m}: goal {goal} not in a corner square"
                 );
             }
@@ -194,6 +208,80 @@ fn problems_are_valid_for_every_family() {
                 check_records(&s, &records);
             }
         }
+    }
+}
+
+/// The sites families on square, landscape and portrait maps up to 1:3: the maps have the
+/// requested shape, a resolution in [0.025, 0.1] m a cell, and valid problems whose start and
+/// goal lie in one free component (`check_records`).
+#[test]
+fn sites_have_their_shapes_resolutions_and_valid_problems() {
+    for family in Family::SITES {
+        for shape in [Shape::square(32), Shape::new(32, 96), Shape::new(96, 64)] {
+            for split in [Split::Train, Split::Test] {
+                let s = shaped(family, shape, split, 3);
+                let records = dataset::generate_set(&s, 2).unwrap();
+                check_records(&s, &records);
+                for r in &records {
+                    let res = r.resolution.expect("a site has a resolution");
+                    assert!((0.025..=0.1).contains(&res), "{family} {shape}: {res}");
+                }
+                let arrays = dataset::arrays(&s, &records);
+                let get = |n: &str| &arrays.iter().find(|(k, _)| *k == n).unwrap().1;
+                let n = records.iter().map(|r| r.problems.len()).sum::<usize>();
+                let (h, w) = (shape.height as usize, shape.width as usize);
+                assert_eq!(get("maps").shape, [n, h, w]);
+                assert_eq!(get("path_maps").shape, [n, h, w]);
+                let res = get("resolution").to_f64().unwrap();
+                assert_eq!(res[0], records[0].resolution.unwrap());
+            }
+        }
+    }
+    // The classic families carry no physical scale.
+    let s = spec(Family::Mazes, 32, Split::Test, 1);
+    let records = dataset::generate_set(&s, 1).unwrap();
+    assert_eq!(records[0].resolution, None);
+    let arrays = dataset::arrays(&s, &records);
+    let res = &arrays.iter().find(|(k, _)| *k == "resolution").unwrap().1;
+    assert!(res.to_f64().unwrap().iter().all(|v| v.is_nan()));
+}
+
+/// The resolutions spread over the range on maps large enough for it, and a map too small
+/// for a family's extent takes the coarsest one.
+#[test]
+fn resolutions_cover_the_range() {
+    let s = shaped(Family::OpenHall, Shape::new(128, 256), Split::Train, 24);
+    let res: Vec<f64> = dataset::generate_set(&s, 2)
+        .unwrap()
+        .iter()
+        .map(|r| r.resolution.unwrap())
+        .collect();
+    let (lo, hi) = res
+        .iter()
+        .fold((f64::INFINITY, 0.0f64), |(a, b), &r| (a.min(r), b.max(r)));
+    assert!(lo < 0.06 && hi > 0.08, "{lo} {hi}");
+    let small = shaped(Family::Warehouse, Shape::square(32), Split::Train, 4);
+    for r in dataset::generate_set(&small, 1).unwrap() {
+        assert_eq!(r.resolution, Some(0.1), "32 cells are 3.2 m at most");
+    }
+}
+
+/// Rectangular sets are deterministic too: identical bytes for any thread count and run.
+#[test]
+fn rectangular_sets_give_identical_bytes() {
+    for family in [Family::Scanned, Family::Corridors] {
+        let s = shaped(family, Shape::new(32, 96), Split::Val, 6);
+        let a = dataset::generate_set(&s, 1).unwrap();
+        let b = dataset::generate_set(&s, 2).unwrap();
+        assert_eq!(a, b);
+        let ba = npz::encode(&dataset::arrays(&s, &a), Compression::Deflate).unwrap();
+        let bb = npz::encode(&dataset::arrays(&s, &b), Compression::Deflate).unwrap();
+        assert_eq!(ba, bb, "{family}: bytes differ between runs");
+        // Landscape and portrait are different streams, not one map turned.
+        let p = shaped(family, Shape::new(96, 32), Split::Val, 6);
+        let c = dataset::generate_set(&p, 2).unwrap();
+        assert_eq!((c[0].grid.width, c[0].grid.height), (32, 96));
+        assert_ne!(s.map_seed(0), p.map_seed(0));
     }
 }
 
@@ -250,7 +338,8 @@ fn files_round_trip_with_documented_arrays() {
             "max_dist",
             "band",
             "map_id",
-            "map_seed"
+            "map_seed",
+            "resolution"
         ]
     );
     let get = |n: &str| &back.iter().find(|(k, _)| k == n).unwrap().1;
@@ -316,6 +405,11 @@ fn families_are_not_degenerate() {
         (Family::ShiftingGaps, 0.80, 0.95),
         (Family::SingleBugtrap, 0.85, 0.98),
         (Family::Indoor, 0.40, 0.75),
+        (Family::Warehouse, 0.55, 0.90),
+        (Family::OpenHall, 0.50, 0.85),
+        (Family::Corridors, 0.25, 0.60),
+        (Family::Arena, 0.40, 0.85),
+        (Family::Scanned, 0.40, 0.80),
     ];
     for (family, lo, hi) in ranges {
         for (size, maps) in [(32, 40), (64, 12)] {
@@ -326,18 +420,25 @@ fn families_are_not_degenerate() {
                 "{family} at {size}: mean free fraction {} outside [{lo}, {hi}]",
                 st.mean_free_fraction
             );
+            // Corridor maps are mostly wall by design, and the sites' walls and obstacles have
+            // a size in metres, a large part of a 32-cell (3.2 m) map.
+            let floor = if family.square_only() { 0.25 } else { 0.15 };
             assert!(
-                st.min_free_fraction > 0.25 && st.max_free_fraction < 0.995,
+                st.min_free_fraction > floor && st.max_free_fraction < 0.995,
                 "{family} at {size}: {st:?}"
             );
             // Problems are non-trivial: optimal paths are long compared with the map side.
             assert!(
-                st.mean_opt_dist > 0.6 * size as f64,
+                st.mean_opt_dist > if family.square_only() { 0.6 } else { 0.5 } * size as f64,
                 "{family} at {size}: {st:?}"
             );
             let distinct: HashSet<Vec<u8>> =
                 r.iter().map(|m| m.grid.free_cells().to_vec()).collect();
-            assert_eq!(distinct.len(), maps, "{family} at {size}: repeated maps");
+            // A 32-cell site is 3.2 m across: a warehouse that small has room for one rack and
+            // repeats itself; the sites are meant for 64 cells and more.
+            if family.square_only() || size >= 64 {
+                assert_eq!(distinct.len(), maps, "{family} at {size}: repeated maps");
+            }
         }
     }
 }
@@ -348,7 +449,18 @@ fn bad_parameters_are_errors() {
     assert!(
         matches!(dataset::generate_set(&s, 1), Err(DataError::BadParameter(m)) if m.contains("at least 16"))
     );
-    s.size = 32;
+    let square_only = shaped(Family::Forest, Shape::new(32, 64), Split::Train, 1);
+    let err = dataset::generate_set(&square_only, 1)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        err.contains("family forest draws square maps only, not 32x64"),
+        "{err}"
+    );
+    let wide = shaped(Family::Warehouse, Shape::new(32, 100), Split::Train, 1);
+    let err = dataset::generate_set(&wide, 1).unwrap_err().to_string();
+    assert!(err.contains("aspect ratio above 1:3"), "{err}");
+    s.shape = Shape::square(32);
     s.problems.corner_frac = 0.0;
     assert!(
         matches!(dataset::generate_set(&s, 1), Err(DataError::BadParameter(m)) if m.contains("corner fraction"))
@@ -361,7 +473,10 @@ fn bad_parameters_are_errors() {
             err,
             DataError::Degenerate {
                 family: "forest",
-                size: 32,
+                shape: Shape {
+                    height: 32,
+                    width: 32
+                },
                 ..
             }
         ),
@@ -445,11 +560,74 @@ fn cli_writes_the_files_and_manifest() {
     let _ = std::fs::remove_dir_all(dir);
 }
 
+/// A rectangular shape on the command line: the classic families are skipped for it, the
+/// sites are written as `<family>_<H>x<W>_<split>.npz` with their shape in the manifest.
+#[test]
+fn cli_writes_rectangular_sites() {
+    let dir = tmpdir("cli-rect");
+    let out = bin()
+        .arg("--out")
+        .arg(&dir)
+        .args(["--families", "forest,arena", "--sizes", "32,32x64"])
+        .args(["--counts", "32=2/1/1,32x64=2/1/1", "--splits", "val"])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        stdout.contains("forest: draws square maps only, skipped for 32x64"),
+        "{stdout}"
+    );
+    let mut files: Vec<String> = std::fs::read_dir(&dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().into_string().unwrap())
+        .collect();
+    files.sort();
+    assert_eq!(
+        files,
+        [
+            "arena_032_val.npz",
+            "arena_032x064_val.npz",
+            "forest_032_val.npz",
+            "manifest.json"
+        ]
+    );
+    let back = npz::read_file(&dir.join("arena_032x064_val.npz")).unwrap();
+    let maps = &back.iter().find(|(k, _)| k == "maps").unwrap().1;
+    assert_eq!(maps.shape, [15, 32, 64]);
+    let manifest: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("manifest.json")).unwrap()).unwrap();
+    let e = manifest["files"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|e| e["file"] == "arena_032x064_val.npz")
+        .unwrap()
+        .clone();
+    assert_eq!(
+        (
+            e["shape"].as_str(),
+            e["height"].as_u64(),
+            e["width"].as_u64()
+        ),
+        (Some("032x064"), Some(32), Some(64))
+    );
+    let res = e["mean_resolution"].as_f64().unwrap();
+    assert!((0.025..=0.1).contains(&res), "{res}");
+    let _ = std::fs::remove_dir_all(dir);
+}
+
 #[test]
 fn cli_rejects_bad_input_with_clear_errors() {
     let dir = tmpdir("clibad");
     let d = dir.to_str().unwrap();
-    let cases: [(&[&str], i32, &str); 5] = [
+    let cases: [(&[&str], i32, &str); 7] = [
+        (&["--sizes", "32x100"], 1, "aspect ratio above 1:3"),
+        (&["--sizes", "32by64"], 1, "is not SIDE or HEIGHTxWIDTH"),
         (&["--families", "jungle"], 1, "unknown family `jungle`"),
         (&["--sizes", "48"], 1, "--counts has no entry for size 48"),
         (&["--counts", "32=1/2"], 1, "is not SIZE=TRAIN/VAL/TEST"),
@@ -513,11 +691,27 @@ fn numpy_reads_the_files() {
     }
     let dir = tmpdir("numpy");
     let mut paths = Vec::new();
-    for (family, split, compression) in [
-        (Family::Mazes, Split::Train, Compression::Deflate),
-        (Family::Indoor, Split::Test, Compression::Stored),
+    for (family, shape, split, compression) in [
+        (
+            Family::Mazes,
+            Shape::square(32),
+            Split::Train,
+            Compression::Deflate,
+        ),
+        (
+            Family::Indoor,
+            Shape::square(32),
+            Split::Test,
+            Compression::Stored,
+        ),
+        (
+            Family::Scanned,
+            Shape::new(32, 64),
+            Split::Test,
+            Compression::Deflate,
+        ),
     ] {
-        let s = spec(family, 32, split, 4);
+        let s = shaped(family, shape, split, 4);
         let records = dataset::generate_set(&s, 2).unwrap();
         let path = dir.join(s.file_name());
         npz::write_file(&path, &dataset::arrays(&s, &records), compression).unwrap();
@@ -539,7 +733,8 @@ fn numpy_reads_the_files() {
     let stdout = String::from_utf8_lossy(&out.stdout);
     assert!(
         stdout.contains("mazes_032_train.npz ok 12")
-            && stdout.contains("indoor_032_test.npz ok 24"),
+            && stdout.contains("indoor_032_test.npz ok 24")
+            && stdout.contains("scanned_032x064_test.npz ok 24"),
         "{stdout}"
     );
     let _ = std::fs::remove_dir_all(Path::new(&dir));
