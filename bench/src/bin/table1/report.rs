@@ -39,6 +39,47 @@ fn mean_or_dash(v: &[f64]) -> String {
     }
 }
 
+/// Neural A*'s metrics of one planner on one map, ×100: `opt` the share of its queries whose
+/// path is optimal, `exp` the mean over its queries of max(1 − E/E_A*, 0) (E its expansions,
+/// E_A* plain A*'s on the same query), `hmean` the harmonic mean of the two.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct NeuralAstarScores {
+    pub opt: f64,
+    pub exp: f64,
+    pub hmean: f64,
+}
+
+/// The scores of `optimal` optimal paths out of `expansions.len()` queries, whose expansions
+/// are `expansions` against A*'s `astar` (same queries, same order).
+pub fn neural_astar_scores(optimal: usize, expansions: &[f64], astar: &[f64]) -> NeuralAstarScores {
+    let n = expansions.len().max(1) as f64;
+    let opt = optimal as f64 / n;
+    let exp = expansions
+        .iter()
+        .zip(astar)
+        .map(|(&e, &a)| (1.0 - e / a.max(1.0)).max(0.0))
+        .sum::<f64>()
+        / n;
+    // Neural A*'s harmonic mean, with its guard against a zero term.
+    let eps = 1e-10;
+    let hmean = 2.0 / (1.0 / (opt + eps) + 1.0 / (exp + eps));
+    NeuralAstarScores {
+        opt: opt * 100.0,
+        exp: exp * 100.0,
+        hmean: hmean * 100.0,
+    }
+}
+
+/// Neural A*'s scores of a planner on a map: the search's own paths, then the shortened ones
+/// (the same Exp: the shortening expands nothing).
+fn scores_of(r: &MapResult, x: &crate::measure::Series) -> (NeuralAstarScores, NeuralAstarScores) {
+    let a = &r.of(Planner::Astar).expansions;
+    (
+        neural_astar_scores(x.search_optimal, &x.expansions, a),
+        neural_astar_scores(x.optimal, &x.expansions, a),
+    )
+}
+
 /// The command line of this run, as the report states it.
 fn command_line() -> String {
     std::env::args().collect::<Vec<_>>().join(" ")
@@ -127,6 +168,34 @@ pub fn markdown(args: &Args, results: &[MapResult]) -> String {
     let _ = writeln!(s);
     let _ = writeln!(
         s,
+        "Neural A*'s metrics on each map (x100 over its queries; Opt: optimal paths, Exp: mean of max(1 - E/E_A*, 0), \
+         Hmean: their harmonic mean), on the search's own paths (Neural A*'s protocol, no shortening) beside the shortened ones \
+         (the same Exp):\n"
+    );
+    let _ = writeln!(
+        s,
+        "| map | planner | Exp | search path: Opt | search path: Hmean | shortened: Opt | shortened: Hmean |"
+    );
+    let _ = writeln!(s, "|---|---|---:|---:|---:|---:|---:|");
+    for r in results {
+        for (k, p) in PLANNERS.iter().enumerate() {
+            let (raw, short) = scores_of(r, &r.series[k]);
+            let _ = writeln!(
+                s,
+                "| {} | {} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} |",
+                r.name,
+                p.label(),
+                raw.exp,
+                raw.opt,
+                raw.hmean,
+                short.opt,
+                short.hmean
+            );
+        }
+    }
+    let _ = writeln!(s);
+    let _ = writeln!(
+        s,
         "Plan preparation per map (once per size, not in the times above): {}\n",
         {
             results
@@ -202,6 +271,7 @@ pub fn to_json(args: &Args, results: &[MapResult]) -> serde_json::Value {
             })),
             "planners": PLANNERS.iter().enumerate().map(|(k, p)| {
                 let x = &r.series[k];
+                let (raw, short) = scores_of(r, x);
                 json!({
                     "planner": p.label(),
                     "queries": x.n,
@@ -218,6 +288,11 @@ pub fn to_json(args: &Args, results: &[MapResult]) -> serde_json::Value {
                     "mean_expansions": mean(&x.expansions),
                     "mean_cost_ratio": mean(&x.cost_ratio),
                     "mean_search_cost_ratio": mean(&x.search_cost_ratio),
+                    "neural_astar": {
+                        "exp": raw.exp,
+                        "search_path": {"opt": raw.opt, "hmean": raw.hmean},
+                        "shortened": {"opt": short.opt, "hmean": short.hmean},
+                    },
                     "total_ms": x.total_ms,
                     "expansions": x.expansions,
                 })
@@ -248,4 +323,24 @@ pub fn figure(results: &[MapResult]) -> Vec<u8> {
         &groups,
         &legend,
     )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn neural_astar_scores_follow_the_paper_definitions() {
+        // Two of four paths optimal; expansions 50, 100, 150, 25 against A*'s 100 each:
+        // reductions 0.5, 0, 0 (clipped from -0.5), 0.75 -> Exp 0.3125.
+        let s = neural_astar_scores(2, &[50.0, 100.0, 150.0, 25.0], &[100.0; 4]);
+        assert!((s.opt - 50.0).abs() < 1e-9, "{s:?}");
+        assert!((s.exp - 31.25).abs() < 1e-9, "{s:?}");
+        let h = 2.0 / (1.0 / 0.5 + 1.0 / 0.3125) * 100.0;
+        assert!((s.hmean - h).abs() < 1e-6, "{s:?}");
+        // Plain A* itself: every path optimal, no reduction, Hmean 0.
+        let a = neural_astar_scores(3, &[7.0, 9.0, 4.0], &[7.0, 9.0, 4.0]);
+        assert_eq!((a.opt, a.exp), (100.0, 0.0));
+        assert!(a.hmean < 1e-6, "{a:?}");
+    }
 }
