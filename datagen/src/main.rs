@@ -78,6 +78,10 @@ struct Args {
     /// Storage of the .npy entries in each .npz.
     #[arg(long, value_enum, default_value_t = Compression::Deflate)]
     compression: Compression,
+    /// File name of the manifest in --out (another name lets two runs with different families
+    /// or shapes share one output directory).
+    #[arg(long, default_value = "manifest.json")]
+    manifest: String,
     /// Also write PNG mosaics of the first 16 maps of each file to <out>/preview/ (free white,
     /// blocked black, optimal path red, start green, goal blue).
     #[arg(long)]
@@ -190,6 +194,15 @@ fn main() -> std::process::ExitCode {
 }
 
 fn run(args: Args) -> Result<()> {
+    if args.manifest.is_empty()
+        || args.manifest.contains(['/', '\\'])
+        || !args.manifest.ends_with(".json")
+    {
+        bail!(
+            "--manifest must be a file name ending in .json, got {:?}",
+            args.manifest
+        );
+    }
     let families = parse_families(&args.families)?;
     let splits = parse_splits(&args.splits)?;
     let counts = parse_counts(&args.counts)?;
@@ -322,7 +335,7 @@ fn run(args: Args) -> Result<()> {
         compression: args.compression,
         files,
     };
-    let mpath = out.join("manifest.json");
+    let mpath = out.join(&args.manifest);
     std::fs::write(&mpath, serde_json::to_string_pretty(&manifest)? + "\n")
         .with_context(|| format!("cannot write {}", mpath.display()))?;
     println!(

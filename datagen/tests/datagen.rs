@@ -570,6 +570,7 @@ fn cli_writes_rectangular_sites() {
         .arg(&dir)
         .args(["--families", "forest,arena", "--sizes", "32,32x64"])
         .args(["--counts", "32=2/1/1,32x64=2/1/1", "--splits", "val"])
+        .args(["--manifest", "manifest-sites.json"])
         .output()
         .unwrap();
     assert!(
@@ -593,14 +594,15 @@ fn cli_writes_rectangular_sites() {
             "arena_032_val.npz",
             "arena_032x064_val.npz",
             "forest_032_val.npz",
-            "manifest.json"
+            "manifest-sites.json"
         ]
     );
     let back = npz::read_file(&dir.join("arena_032x064_val.npz")).unwrap();
     let maps = &back.iter().find(|(k, _)| k == "maps").unwrap().1;
     assert_eq!(maps.shape, [15, 32, 64]);
     let manifest: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(dir.join("manifest.json")).unwrap()).unwrap();
+        serde_json::from_str(&std::fs::read_to_string(dir.join("manifest-sites.json")).unwrap())
+            .unwrap();
     let e = manifest["files"]
         .as_array()
         .unwrap()
@@ -625,7 +627,12 @@ fn cli_writes_rectangular_sites() {
 fn cli_rejects_bad_input_with_clear_errors() {
     let dir = tmpdir("clibad");
     let d = dir.to_str().unwrap();
-    let cases: [(&[&str], i32, &str); 7] = [
+    let cases: [(&[&str], i32, &str); 8] = [
+        (
+            &["--manifest", "../m.json"],
+            1,
+            "--manifest must be a file name ending in .json",
+        ),
         (&["--sizes", "32x100"], 1, "aspect ratio above 1:3"),
         (&["--sizes", "32by64"], 1, "is not SIDE or HEIGHTxWIDTH"),
         (&["--families", "jungle"], 1, "unknown family `jungle`"),
@@ -657,6 +664,7 @@ fn cli_rejects_bad_input_with_clear_errors() {
         "--threads",
         "--compression",
         "--preview",
+        "--manifest",
         "Exit codes",
     ];
     let missing: Vec<&str> = documented
