@@ -1,8 +1,12 @@
 """Loading the generated datasets (``vitastar-datagen``, layout in datagen/README.md).
 
-Files ``<family>_<size:03>_<split>.npz``; one row per problem. Starts and goals are stored as
-[col, row]; here they are turned into (row, col) once, which is what the search binding and the
-features take.
+Files ``<family>_<shape>_<split>.npz``, the shape ``032`` for a square map and ``064x192``
+(height x width) otherwise; one row per problem. Starts and goals are stored as [col, row]; here
+they are turned into (row, col) once, which is what the search binding and the features take.
+
+Problems are bucketed by map shape (a batch holds maps of one shape): the key of a bucket is the
+side (int) of a square shape and the pair (height, width) of any other (:func:`shape_key`), so
+square data is keyed as it always was.
 """
 
 from __future__ import annotations
@@ -23,15 +27,47 @@ MP_FAMILIES = [
     "shifting_gaps",
     "single_bugtrap",
 ]
-FAMILIES = MP_FAMILIES + ["indoor"]
-_NAME = re.compile(r"^(?P<family>[a-z_]+)_(?P<size>\d{3})_(?P<split>train|val|test)\.npz$")
+# The sites (datagen/src/sites.rs): drawn in metres, square or rectangular.
+SITE_FAMILIES = ["warehouse", "open_hall", "corridors", "arena", "scanned"]
+# In the order of vitastar_datagen::Family::ALL (a family's index is its id there too).
+FAMILIES = MP_FAMILIES + ["indoor"] + SITE_FAMILIES
+_NAME = re.compile(
+    r"^(?P<family>[a-z_]+)_(?P<h>\d{3})(?:x(?P<w>\d{3}))?_(?P<split>train|val|test)\.npz$"
+)
+
+
+def shape_key(height: int, width: int):
+    """The bucket key of a map shape: the side of a square, else (height, width)."""
+    return height if height == width else (height, width)
+
+
+def shape_of(key) -> tuple[int, int]:
+    """(height, width) of a bucket key."""
+    return (key, key) if isinstance(key, int) else (int(key[0]), int(key[1]))
+
+
+def shape_label(key) -> str:
+    """A key as the file names write it: ``032``, ``064x192``."""
+    h, w = shape_of(key)
+    return f"{h:03d}" if h == w else f"{h:03d}x{w:03d}"
+
+
+def parse_shape(s: str):
+    """``64`` or ``64x192`` (height x width) to a bucket key."""
+    h, _, w = s.strip().partition("x")
+    return shape_key(int(h), int(w or h))
+
+
+def _order(key):
+    h, w = shape_of(key)
+    return (h * w, h, w)
 
 
 @dataclass
 class Bucket:
     """All problems of one map size (any families)."""
 
-    size: int
+    size: int | tuple  # the bucket key: the side of a square, (height, width) otherwise
     free: np.ndarray  # uint8 (N, H, W)
     starts: np.ndarray  # int64 (N, 2) (row, col)
     goals: np.ndarray  # int64 (N, 2) (row, col)
@@ -43,6 +79,14 @@ class Bucket:
 
     def __len__(self) -> int:
         return len(self.free)
+
+    @property
+    def height(self) -> int:
+        return shape_of(self.size)[0]
+
+    @property
+    def width(self) -> int:
+        return shape_of(self.size)[1]
 
     def take(self, idx: np.ndarray) -> Bucket:
         return Bucket(
@@ -63,15 +107,15 @@ def list_files(data_dir: Path, split: str):
     for p in sorted(Path(data_dir).glob(f"*_{split}.npz")):
         m = _NAME.match(p.name)
         if m and m["family"] in FAMILIES:
-            out.append((m["family"], int(m["size"]), p))
+            out.append((m["family"], shape_key(int(m["h"]), int(m["w"] or m["h"])), p))
     return out
 
 
 def load_split(
     data_dir: Path, split: str, sizes=None, families=None, max_maps_per_file: int | None = None
 ) -> dict[int, Bucket]:
-    """Buckets by size of every file of `split` (optionally only some sizes/families, and only the
-    first `max_maps_per_file` maps of each file)."""
+    """Buckets by shape of every file of `split` (optionally only some shapes, as bucket keys, or
+    families, and only the first `max_maps_per_file` maps of each file)."""
     parts: dict[int, list] = {}
     files = list_files(data_dir, split)
     if not files:
@@ -99,7 +143,7 @@ def load_split(
             )
         )
     out = {}
-    for size, ps in sorted(parts.items()):
+    for size, ps in sorted(parts.items(), key=lambda kv: _order(kv[0])):
         cat = {k: np.concatenate([p[k] for p in ps]) for k in ps[0]}
         out[size] = Bucket(size=size, **{k: np.ascontiguousarray(v) for k, v in cat.items()})
     return out

@@ -3,9 +3,16 @@
     python -m vitastar_train.evaluate --data data --split test --model cnn=runs/cnn/best.pt \
         --model vit=runs/vit/best.pt --out eval.json
 
-For every (family, size) file, every size (all families pooled) and the 32x32 MP classes pooled
+For every (family, shape) file, every shape (all families pooled) and the 32x32 MP classes pooled
 (Neural A*'s MP table: all eight classes, 15 problems per test map), prints Opt / Exp / Hmean
 (mean over maps, ×100, bootstrap 95% interval) and the mean expansions, and writes them as JSON.
+Shapes are squares (``032``) or rectangles (``064x192``, height x width; groups ``all_064x192``,
+``warehouse_064x192``); ``--sizes`` and ``--families`` pick some of them.
+Neural A*'s protocol scores the search's own paths; the planners shorten them (below), so both are
+reported, side by side: ``search_path`` in the JSON (Opt, Exp, Hmean, cost ratio; with
+``--shorten 0`` the same as the main figures). ``--baseline NAME`` adds, per group and model, the
+expansions (summed over the problems both solved) and the mean cost ratio relative to that model's
+(``vs_baseline``), e.g. ``--model wastar=const:0.5 --baseline wastar``.
 Models may be checkpoints (.pt), exported ONNX files (.onnx, run with onnxruntime), ``const:V``
 (the same guidance V everywhere: a weighted A*, the untrained baseline) or ``oracle:V`` (V on the
 ground-truth optimal path, 1 elsewhere: not a planner, the ceiling of the paper's training target;
@@ -34,7 +41,7 @@ import torch
 
 import vitastar_search
 
-from .data import FAMILIES, MP_FAMILIES, load_split
+from .data import FAMILIES, MP_FAMILIES, load_split, parse_shape, shape_label, shape_of
 from .metrics import per_problem, run_planner, summary
 from .search import ALPHA, SHORTEN_WINDOW
 
@@ -170,9 +177,16 @@ def parse_alpha(s: str):
     return a
 
 
-def alpha_for(alpha, size: int) -> float:
-    """The alpha of the guided searches on size x size maps (``alpha`` None: the planners' auto)."""
-    return vitastar_search.alpha_for_size(size, size) if alpha is None else alpha
+def alpha_for(alpha, size) -> float:
+    """The alpha of the guided searches on maps of a bucket's shape (``alpha`` None: the planners'
+    auto, by the larger side)."""
+    h, w = shape_of(size)
+    return vitastar_search.alpha_for_size(w, h) if alpha is None else alpha
+
+
+def size_name(size) -> str:
+    """A bucket key in the JSON: ``32`` for a square, ``064x192`` otherwise."""
+    return str(size) if isinstance(size, int) else shape_label(size)
 
 
 def main(argv=None) -> int:
@@ -186,10 +200,13 @@ def main(argv=None) -> int:
                          "path and W (default V) on its 8 neighbours, or oracle-excess:T for the target of train "
                          "--loss excess with length scale T cells, or oracle-excess-blur:T,K for it blurred by a KxK "
                          "box, K odd); repeatable")
-    ap.add_argument("--sizes", default=None, help="only these map sizes, comma-separated (default: all)")
+    ap.add_argument("--sizes", default=None,
+                    help="only these map shapes, SIDE or HEIGHTxWIDTH, comma-separated (default: all)")
+    ap.add_argument("--families", default=None, help="only these families, comma-separated (default: all)")
     ap.add_argument("--max-maps", type=int, default=None, help="only the first N maps of each file (default: all)")
-    ap.add_argument("--max-maps-per-size", default="", metavar="SIZE:N,...",
-                    help="only the first N maps of each file of these sizes (e.g. 128:10,256:5; default none)")
+    ap.add_argument("--max-maps-per-size", default="", metavar="SHAPE:N,...",
+                    help="only the first N maps of each file of these shapes (e.g. 128:10,256:5,64x192:8; "
+                         "default none)")
     ap.add_argument("--threads", type=int, default=2, help="search threads (default 2)")
     ap.add_argument("--alpha", type=parse_alpha, default="auto", metavar="auto|A",
                     help="weight of g in the guided key: auto (the planners' default, by map size: "
@@ -199,6 +216,9 @@ def main(argv=None) -> int:
                          "core/src/path/shorten.rs; 0 = off); Opt, Hmean and the cost ratio are then those of the "
                          "shortened paths, and the search's own paths are scored beside them "
                          f"(default {SHORTEN_WINDOW})")
+    ap.add_argument("--baseline", default=None, metavar="NAME",
+                    help="a --model (or astar) to compare every other against: per group, each model's expansions "
+                         "and mean cost ratio relative to it (e.g. wastar=const:0.5 and --baseline wastar)")
     ap.add_argument("--out", type=Path, help="write the results as JSON here")
     args = ap.parse_args(argv)
     torch.set_num_threads(1)
@@ -208,11 +228,19 @@ def main(argv=None) -> int:
         if not path:
             ap.error(f"--model wants NAME=PATH, got {spec!r}")
         models[name] = load_any(Path(path))
-    results: dict = {"split": args.split, "data": str(args.data), "models": list(models), "groups": {}}
-    sizes = None if args.sizes is None else [int(s) for s in args.sizes.split(",")]
-    buckets = load_split(args.data, args.split, sizes=sizes, max_maps_per_file=args.max_maps)
+    if args.baseline is not None and args.baseline not in models:
+        ap.error(f"--baseline {args.baseline!r} is not one of the models ({', '.join(models)})")
+    results: dict = {"split": args.split, "data": str(args.data), "models": list(models), "groups": {},
+                     "command": "python -m vitastar_train.evaluate " + " ".join(sys.argv[1:] if argv is None else argv)}
+    sizes = None if args.sizes is None else [parse_shape(s) for s in args.sizes.split(",")]
+    families = None if args.families is None else args.families.split(",")
+    for f in families or []:
+        if f not in FAMILIES:
+            ap.error(f"unknown family {f!r} (known: {', '.join(FAMILIES)})")
+    buckets = load_split(args.data, args.split, sizes=sizes, families=families, max_maps_per_file=args.max_maps)
     for part in filter(None, args.max_maps_per_size.split(",")):
-        size, n = (int(v) for v in part.split(":"))
+        shape, _, n = part.partition(":")
+        size, n = parse_shape(shape), int(n)
         if size in buckets:
             b = buckets[size]
             buckets[size] = b.take(np.flatnonzero((b.map_key % 1_000_000) < n))
@@ -220,7 +248,7 @@ def main(argv=None) -> int:
     results["shorten"] = args.shorten
     results["alpha"] = "auto" if args.alpha is None else args.alpha
     alphas = {size: alpha_for(args.alpha, size) for size in buckets}
-    results["alpha_by_size"] = {str(size): a for size, a in alphas.items()}
+    results["alpha_by_size"] = {size_name(size): a for size, a in alphas.items()}
 
     per = {}  # (model, size) -> arrays over the bucket
     for name, model in models.items():
@@ -234,7 +262,8 @@ def main(argv=None) -> int:
             ratio_raw = np.where(f, c_raw / np.maximum(b.opt_dist, 1e-12), np.nan)
             per[(name, size)] = dict(exp_count=e, opt=o, exp=x, found=f, ratio=ratio, seconds=time.time() - t0,
                                      opt_raw=o_raw, ratio_raw=ratio_raw)
-            print(f"{name} {size}: {len(b)} problems in {time.time() - t0:.1f} s", file=sys.stderr, flush=True)
+            print(f"{name} {size_name(size)}: {len(b)} problems in {time.time() - t0:.1f} s", file=sys.stderr,
+                  flush=True)
 
     def group(label, size, mask_fn):
         b = buckets[size]
@@ -249,19 +278,34 @@ def main(argv=None) -> int:
             s["expansions_vs_astar"] = round(float(r["exp_count"][m].sum() / b.astar_exp[m].sum()), 4)
             s["mean_cost_ratio"] = round(float(np.nanmean(r["ratio"][m])), 5)
             s["seconds"] = round(r["seconds"], 1)
-            if args.shorten > 0:
-                raw = summary(b.map_key[m], r["opt_raw"][m], r["exp"][m], r["found"][m])
-                s["search_path"] = {"opt": raw["opt"], "opt_ci": raw["opt_ci"], "hmean": raw["hmean"],
-                                    "hmean_ci": raw["hmean_ci"],
-                                    "mean_cost_ratio": round(float(np.nanmean(r["ratio_raw"][m])), 5)}
+            # Neural A*'s own protocol: the search's paths, no shortening (with --shorten 0 the
+            # same figures as above). Exp is the search's whatever the shortening.
+            raw = summary(b.map_key[m], r["opt_raw"][m], r["exp"][m], r["found"][m])
+            s["search_path"] = {"opt": raw["opt"], "opt_ci": raw["opt_ci"], "exp": raw["exp"],
+                                "exp_ci": raw["exp_ci"], "hmean": raw["hmean"], "hmean_ci": raw["hmean_ci"],
+                                "mean_cost_ratio": round(float(np.nanmean(r["ratio_raw"][m])), 5)}
             g[name] = s
+        if args.baseline is not None:
+            base = per[(args.baseline, size)]
+            for name in models:
+                r = per[(name, size)]
+                both = m & r["found"] & base["found"]
+                g[name]["vs_baseline"] = {
+                    "baseline": args.baseline,
+                    "expansions": round(float(r["exp_count"][both].sum() / max(base["exp_count"][both].sum(), 1)), 4),
+                    "mean_cost_ratio": round(float(np.nanmean(r["ratio"][both]) / np.nanmean(base["ratio"][both])), 5),
+                    "search_path_mean_cost_ratio": round(
+                        float(np.nanmean(r["ratio_raw"][both]) / np.nanmean(base["ratio_raw"][both])), 5),
+                    "problems": int(both.sum()),
+                }
 
     for size, b in buckets.items():
         if size == 32:
             group("mp_032", size, lambda b: np.isin(b.family, [FAMILIES.index(f) for f in MP_FAMILIES]))
-        group(f"all_{size:03d}", size, lambda b: np.ones(len(b), bool))
+        label = shape_label(size)
+        group(f"all_{label}", size, lambda b: np.ones(len(b), bool))
         for fam in FAMILIES:
-            group(f"{fam}_{size:03d}", size, lambda b, fam=fam: b.family == FAMILIES.index(fam))
+            group(f"{fam}_{label}", size, lambda b, fam=fam: b.family == FAMILIES.index(fam))
 
     print(f"{'group':28s} " + " ".join(f"{n:>33s}" for n in models))
     for label, g in results["groups"].items():
@@ -269,16 +313,29 @@ def main(argv=None) -> int:
                  f"{g[n]['mean_cost_ratio']:6.3f}" for n in models]
         print(f"{label:28s} " + " ".join(f"{c:>33s}" for c in cells))
     print("(each cell: Opt Exp Hmean mean-expansions mean-cost/optimal"
-          + (f"; paths shortened, lookahead {args.shorten} path cells)" if args.shorten > 0 else ")"))
+          + (f"; paths shortened, lookahead {args.shorten} path cells)" if args.shorten > 0 else
+             "; the search's own paths)"))
     if args.shorten > 0:
         print()
-        print("the search's own paths, before shortening (Exp and expansions as above):")
-        print(f"{'group':28s} " + " ".join(f"{n:>20s}" for n in models))
+        print("Neural A*'s protocol, the search's own paths, beside the shortened ones "
+              "(Exp is the search's either way):")
+        print(f"{'group':28s} " + " ".join(f"{n:>40s}" for n in models))
         for label, g in results["groups"].items():
-            cells = [f"{g[n]['search_path']['opt']:6.1f} {g[n]['search_path']['hmean']:6.1f} "
-                     f"{g[n]['search_path']['mean_cost_ratio']:6.3f}" for n in models]
-            print(f"{label:28s} " + " ".join(f"{c:>20s}" for c in cells))
-        print("(each cell: Opt Hmean mean-cost/optimal)")
+            cells = [f"{g[n]['search_path']['opt']:5.1f} {g[n]['search_path']['exp']:5.1f} "
+                     f"{g[n]['search_path']['hmean']:5.1f} {g[n]['search_path']['mean_cost_ratio']:6.3f} | "
+                     f"{g[n]['opt']:5.1f} {g[n]['hmean']:5.1f} {g[n]['mean_cost_ratio']:6.3f}" for n in models]
+            print(f"{label:28s} " + " ".join(f"{c:>40s}" for c in cells))
+        print("(each cell: search path Opt Exp Hmean mean-cost/optimal | shortened Opt Hmean mean-cost/optimal)")
+    if args.baseline is not None:
+        print()
+        print(f"against {args.baseline} (problems both solved): expansions ratio (sums), mean cost ratio "
+              f"(shortened, search path), success % of each:")
+        print(f"{'group':28s} " + " ".join(f"{n:>26s}" for n in models))
+        for label, g in results["groups"].items():
+            cells = [f"{g[n]['vs_baseline']['expansions']:6.3f} {g[n]['vs_baseline']['mean_cost_ratio']:6.3f} "
+                     f"{g[n]['vs_baseline']['search_path_mean_cost_ratio']:6.3f} {g[n]['success']:5.1f}"
+                     for n in models]
+            print(f"{label:28s} " + " ".join(f"{c:>26s}" for c in cells))
     if args.out:
         args.out.write_text(json.dumps(results, indent=1) + "\n")
     return 0

@@ -30,7 +30,7 @@ def predict(model: torch.nn.Module, b: Bucket, idx: np.ndarray) -> np.ndarray:
         return np.ascontiguousarray(model.guidance_for(b, idx), dtype=np.float32)
     x = build_batch(model.features, b.free[idx], b.starts[idx], b.goals[idx], model.size_multiple)
     with torch.no_grad():
-        y = model(torch.from_numpy(x))[:, 0, : b.size, : b.size]
+        y = model(torch.from_numpy(x))[:, 0, : b.height, : b.width]
     return vitastar_search.snap_guidance(np.ascontiguousarray(y.numpy(), dtype=np.float32))
 
 

@@ -30,18 +30,24 @@ import torch
 
 import vitastar_search
 
-from .data import load_split
+from .data import load_split, parse_shape, shape_label
 from .features import build_batch
 from .metrics import per_problem, run_planner, summary
 from .models import build_model, count_parameters
 from .search import ALPHA, default_tau, guided_search
 
 
-def parse_map(s: str, cast=float) -> dict[int, float]:
+def size_name(key) -> str:
+    """A bucket key in logs: the side of a square (``32``), else ``064x192``."""
+    return str(key) if isinstance(key, int) else shape_label(key)
+
+
+def parse_map(s: str, cast=float) -> dict:
+    """``SHAPE:V,...`` (a shape ``32`` or ``64x192``) to {bucket key: V}."""
     out = {}
     for part in s.split(","):
         k, v = part.split(":")
-        out[int(k)] = cast(v)
+        out[parse_shape(k)] = cast(v)
     return out
 
 
@@ -107,10 +113,10 @@ def excess_loss(cost: torch.Tensor, target: torch.Tensor, free: np.ndarray) -> t
 def validate(model, val, threads):
     model.eval()
     keys, opt, exp, found = [], [], [], []
-    for size, b in val.items():
+    for b in val.values():
         e, c, f, _ = run_planner(model, b, batch=32, threads=threads)
         o, x, f = per_problem(b, np.arange(len(b)), e, c, f)
-        keys.append(b.map_key + size * 10_000_000)
+        keys.append(b.map_key + len(keys) * 10_000_000)
         opt.append(o)
         exp.append(x)
         found.append(f)
@@ -128,7 +134,8 @@ def main(argv=None) -> int:
                     help="also stop after this much CPU time of this process, in minutes (0: no limit; default 0). "
                          "On a shared machine this is the budget that transfers to a quiet one")
     ap.add_argument("--max-steps", type=int, default=0, help="stop after this many steps (0: no limit; default 0)")
-    ap.add_argument("--sizes", default="32,64,128,256", help="map sizes to train on (default 32,64,128,256)")
+    ap.add_argument("--sizes", default="32,64,128,256",
+                    help="map shapes to train on: SIDE or HEIGHTxWIDTH, comma-separated (default 32,64,128,256)")
     ap.add_argument("--size-weights", default="32:0.4,64:0.25,128:0.2,256:0.15",
                     help="probability of drawing a batch of each size (renormalised over the sizes present)")
     ap.add_argument("--batch", default="32:48,64:24,128:8,256:3", help="batch size per map size")
@@ -183,7 +190,7 @@ def main(argv=None) -> int:
     torch.set_num_threads(1)
     torch.manual_seed(args.seed)
     rng = np.random.default_rng(args.seed)
-    sizes = [int(s) for s in args.sizes.split(",")]
+    sizes = [parse_shape(s) for s in args.sizes.split(",")]
     train = load_split(args.data, "train", sizes=sizes)
     val = load_split(args.data, "val", sizes=sizes, max_maps_per_file=args.val_maps)
     for s_, vb in list(val.items()):
@@ -219,7 +226,7 @@ def main(argv=None) -> int:
     seen = 0
     search_time = 0.0
     losses = []
-    per_size_time: dict[int, list] = {}
+    per_size_time: dict = {}
 
     def do_validate(final=False, baseline=False):
         nonlocal best, last_val
@@ -257,12 +264,13 @@ def main(argv=None) -> int:
             break
         if now - last_val >= args.val_every:
             do_validate()
-        size = int(rng.choice(present, p=p))
+        size = present[int(rng.choice(len(present), p=p))]
         b = train[size]
+        h, w = b.height, b.width
         idx = rng.choice(len(b), size=min(batch.get(size, 8), len(b)), replace=False)
         t0 = time.time()
         x = torch.from_numpy(build_batch(spec, b.free[idx], b.starts[idx], b.goals[idx], model.size_multiple))
-        cost = model(x)[:, 0, :size, :size]
+        cost = model(x)[:, 0, :h, :w]
         target = torch.from_numpy(b.paths[idx].astype(np.float32))
         if args.loss == "quantile":
             loss = quantile_loss(cost, target, b.free[idx], args.quantile)
@@ -274,7 +282,7 @@ def main(argv=None) -> int:
         else:
             ts = time.time()
             closed = guided_search(cost, b.free[idx], b.starts[idx], b.goals[idx], alpha=ALPHA,
-                                   tau=default_tau(size), max_expansions=max(1, int(args.tmax * size * size)),
+                                   tau=default_tau(w), max_expansions=max(1, int(args.tmax * h * w)),
                                    threads=args.threads)
             search_time += time.time() - ts
             if args.dilate_gt:
@@ -305,8 +313,8 @@ def main(argv=None) -> int:
         cpu_minutes=round((time.process_time() - cpu_start) / 60, 2),
         best_val_hmean=best,
         initial_val_hmean=(initial_val or {}).get("hmean"),
-        mean_step_seconds={str(s): round(float(np.mean(v)), 4) for s, v in per_size_time.items()},
-        steps_per_size={str(s): len(v) for s, v in per_size_time.items()},
+        mean_step_seconds={size_name(s): round(float(np.mean(v)), 4) for s, v in per_size_time.items()},
+        steps_per_size={size_name(s): len(v) for s, v in per_size_time.items()},
         search_seconds_total=round(search_time, 1),
         peak_rss_mb=round(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024, 1),
         args={k: (str(v) if isinstance(v, Path) else v) for k, v in vars(args).items()},

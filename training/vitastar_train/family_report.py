@@ -1,0 +1,87 @@
+"""The per-family validation table of one learned guidance against the constant-guidance weighted
+A* and plain A*, from the JSON of ``evaluate --baseline``:
+
+    python -m vitastar_train.evaluate --data DATA --split val --model vit=../models/vit.onnx \
+        --model wastar=const:0.5 --baseline wastar --out eval/families_val.json
+    python -m vitastar_train.family_report eval/families_val.json --model vit --baseline wastar \
+        --out eval/families_val.txt
+
+One row per (family, shape) group: problems, success of each planner, expansions relative to plain
+A* (summed over the problems), the model's expansions relative to the baseline's (problems both
+solved), the mean cost / optimal of the shortened paths and of the search's own paths, and whether
+the model meets the target: at most ``--target`` (0.8) of the baseline's expansions at an equal or
+lower mean cost. Exit codes: 0 done, 1 bad input.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+
+def rows(res: dict, model: str, baseline: str, target: float) -> list[dict]:
+    out = []
+    for label, g in res["groups"].items():
+        if label.startswith(("all_", "mp_")):
+            continue
+        m, b, a = g[model], g[baseline], g["astar"]
+        vs = m["vs_baseline"]
+        out.append(dict(
+            group=label, problems=m["problems"], maps=m["maps"],
+            success=(m["success"], b["success"], a["success"]),
+            exp_vs_astar=(m["expansions_vs_astar"], b["expansions_vs_astar"]),
+            exp_vs_baseline=vs["expansions"],
+            cost=(m["mean_cost_ratio"], b["mean_cost_ratio"]),
+            search_cost=(m["search_path"]["mean_cost_ratio"], b["search_path"]["mean_cost_ratio"]),
+            meets=bool(vs["expansions"] <= target and vs["mean_cost_ratio"] <= 1.0 + 1e-9),
+        ))
+    return out
+
+
+def table(rs: list[dict], model: str, baseline: str, target: float) -> str:
+    head = (f"| group | maps | problems | success % {model} / {baseline} / A* | expansions vs A*: {model}, {baseline} "
+            f"| {model} / {baseline} expansions | cost / optimal: {model}, {baseline} "
+            f"| search path cost / optimal: {model}, {baseline} | <= {target} x at <= cost |")
+    lines = [head, "|---|---:|---:|---|---|---:|---|---|---|"]
+    for r in rs:
+        lines.append(
+            f"| {r['group']} | {r['maps']} | {r['problems']} | {r['success'][0]:.0f} / {r['success'][1]:.0f} / "
+            f"{r['success'][2]:.0f} | {r['exp_vs_astar'][0]:.3f}, {r['exp_vs_astar'][1]:.3f} | "
+            f"{r['exp_vs_baseline']:.3f} | {r['cost'][0]:.4f}, {r['cost'][1]:.4f} | "
+            f"{r['search_cost'][0]:.4f}, {r['search_cost'][1]:.4f} | {'yes' if r['meets'] else 'no'} |")
+    met = sum(r["meets"] for r in rs)
+    lines.append("")
+    lines.append(f"{model} meets the target on {met} of {len(rs)} groups.")
+    return "\n".join(lines) + "\n"
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("results", type=Path, help="JSON written by evaluate --baseline")
+    ap.add_argument("--model", default="vit", help="the learned planner's name in the JSON (default vit)")
+    ap.add_argument("--baseline", default="wastar", help="the baseline's name (default wastar)")
+    ap.add_argument("--target", type=float, default=0.8,
+                    help="most expansions relative to the baseline that meet the target (default 0.8)")
+    ap.add_argument("--out", type=Path, help="write the table here too")
+    args = ap.parse_args(argv)
+    res = json.loads(args.results.read_text())
+    for name in (args.model, args.baseline):
+        if name not in res["models"]:
+            print(f"error: {name!r} is not a model of {args.results} ({', '.join(res['models'])})", file=sys.stderr)
+            return 1
+    first = next(iter(res["groups"].values()))
+    if "vs_baseline" not in first[args.model] or first[args.model]["vs_baseline"]["baseline"] != args.baseline:
+        print(f"error: {args.results} has no comparison with {args.baseline!r} (run evaluate --baseline "
+              f"{args.baseline})", file=sys.stderr)
+        return 1
+    text = table(rows(res, args.model, args.baseline, args.target), args.model, args.baseline, args.target)
+    print(text, end="")
+    if args.out:
+        args.out.write_text(text)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
