@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import shlex
 import sys
 from pathlib import Path
 
@@ -40,11 +41,11 @@ def rows(res: dict, model: str, baseline: str, target: float) -> list[dict]:
     return out
 
 
-def table(rs: list[dict], model: str, baseline: str, target: float) -> str:
+def table(rs: list[dict], model: str, baseline: str, target: float, preamble: list[str]) -> str:
     head = (f"| group | maps | problems | success % {model} / {baseline} / A* | expansions vs A*: {model}, {baseline} "
             f"| {model} / {baseline} expansions | cost / optimal: {model}, {baseline} "
             f"| search path cost / optimal: {model}, {baseline} | <= {target} x at <= cost |")
-    lines = [head, "|---|---:|---:|---|---|---:|---|---|---|"]
+    lines = [*preamble, head, "|---|---:|---:|---|---|---:|---|---|---|"]
     for r in rs:
         lines.append(
             f"| {r['group']} | {r['maps']} | {r['problems']} | {r['success'][0]:.0f} / {r['success'][1]:.0f} / "
@@ -64,6 +65,8 @@ def main(argv=None) -> int:
     ap.add_argument("--baseline", default="wastar", help="the baseline's name (default wastar)")
     ap.add_argument("--target", type=float, default=0.8,
                     help="most expansions relative to the baseline that meet the target (default 0.8)")
+    ap.add_argument("--data-command", action="append", default=[], metavar="CMD",
+                    help="the command that generated the data, stated above the table (repeatable)")
     ap.add_argument("--out", type=Path, help="write the table here too")
     args = ap.parse_args(argv)
     res = json.loads(args.results.read_text())
@@ -76,7 +79,13 @@ def main(argv=None) -> int:
         print(f"error: {args.results} has no comparison with {args.baseline!r} (run evaluate --baseline "
               f"{args.baseline})", file=sys.stderr)
         return 1
-    text = table(rows(res, args.model, args.baseline, args.target), args.model, args.baseline, args.target)
+    preamble = [f"Data: `{c}`" for c in args.data_command]
+    preamble += [f"Evaluation: `{res.get('command', '?')}` (data {res['data']}, split {res['split']}, "
+                 f"alpha {res['alpha']}, shortening lookahead {res['shorten']})",
+                 f"Table: `python -m vitastar_train.family_report {shlex.join(sys.argv[1:] if argv is None else argv)}`",
+                 ""]
+    text = table(rows(res, args.model, args.baseline, args.target), args.model, args.baseline, args.target,
+                 preamble)
     print(text, end="")
     if args.out:
         args.out.write_text(text)
