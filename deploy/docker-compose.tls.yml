@@ -34,21 +34,21 @@ services:
 
   map-ingest:
     volumes: *tls-volumes
-    command: ["map-ingest", "-c", "/etc/vitastar/tls/map-ingest.json5"]
+    command: ["map-ingest", "-c", "/etc/vitastar/tls/map-ingest.json5", "-e", "${VITASTAR_ROUTER:-tls/router:7447}"]
     healthcheck:
-      test: ["CMD", "vitastar", "query", "alive", "map-ingest", "-c", "/etc/vitastar/tls/user.json5"]
+      test: ["CMD", "vitastar", "query", "alive", "map-ingest", "-c", "/etc/vitastar/tls/user.json5", "-e", "${VITASTAR_ROUTER:-tls/router:7447}"]
 
   astar-search:
     volumes: *tls-volumes
-    command: ["astar-search", "-c", "/etc/vitastar/tls/astar-search.json5"]
+    command: ["astar-search", "-c", "/etc/vitastar/tls/astar-search.json5", "-e", "${VITASTAR_ROUTER:-tls/router:7447}"]
     healthcheck:
-      test: ["CMD", "vitastar", "query", "alive", "astar-search", "-c", "/etc/vitastar/tls/user.json5"]
+      test: ["CMD", "vitastar", "query", "alive", "astar-search", "-c", "/etc/vitastar/tls/user.json5", "-e", "${VITASTAR_ROUTER:-tls/router:7447}"]
 
   guidance-cpu:
     volumes: *tls-volumes
-    command: ["guidance-inference", "-c", "/etc/vitastar/tls/guidance-inference.json5"]
+    command: ["guidance-inference", "-c", "/etc/vitastar/tls/guidance-inference.json5", "-e", "${VITASTAR_ROUTER:-tls/router:7447}"]
     healthcheck:
-      test: ["CMD", "vitastar", "query", "alive", "guidance-inference", "-c", "/etc/vitastar/tls/user.json5"]
+      test: ["CMD", "vitastar", "query", "alive", "guidance-inference", "-c", "/etc/vitastar/tls/user.json5", "-e", "${VITASTAR_ROUTER:-tls/router:7447}"]
 
   mock-robot:
     volumes: *tls-volumes
@@ -56,13 +56,15 @@ services:
       - mock-robot
       - -c
       - /etc/vitastar/tls/mock.json5
+      - -e
+      - ${VITASTAR_ROUTER:-tls/router:7447}
       - --robot-id
       - mock
       - --map
       - office01
       - --start=-5.0,-5.0,0
     healthcheck:
-      test: ["CMD", "vitastar", "query", "alive", "mock-robot", "-c", "/etc/vitastar/tls/user.json5"]
+      test: ["CMD", "vitastar", "query", "alive", "mock-robot", "-c", "/etc/vitastar/tls/user.json5", "-e", "${VITASTAR_ROUTER:-tls/router:7447}"]
 
   guidance-gpu:
     volumes: *tls-volumes

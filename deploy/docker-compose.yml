@@ -11,19 +11,29 @@
 # `-e tcp/<host>:7447` from another machine). Mutual TLS instead of passwords: see
 # docker-compose.tls.yml.
 #
-# Profiles:
-#   onboard  - the robot's computer: router, map-ingest, astar-search, guidance on CPU and a mock
-#              robot (the ROS robot adapter replaces the mock on a real robot)
-#   gpu-box  - an offboard GPU machine: guidance-inference on CUDA, connected to the robot's
-#              router at VITASTAR_ROUTER (default tcp/router:7447, the router of this file)
-# Every service connects to its router explicitly; there is no multicast in Docker networks, and
-# every message goes through the router, where the access control sees it.
+# Profiles (`vitastar up --profile NAME` starts the same services as local processes):
+#   standalone - everything on one machine, guidance on CPU: router, map-ingest, astar-search,
+#                guidance-cpu, mock-robot
+#   router     - the router the GPU box and the robots connect to (port 7447)
+#   gpu-box    - the offboard machine: map-ingest, guidance-inference on CUDA and astar-search,
+#                side by side, so guidance (2 bytes a cell, 1.15 MB at 760x760) never leaves
+#                the box; maps go to it once per revision
+#   onboard    - the robot's computer: the mock robot (the ROS robot adapter replaces it on a
+#                real robot); its link carries only goals, poses, status and plans (about
+#                10 KB a plan: docs/deployment.md, "The split over a real link")
+# Every service connects to the router at VITASTAR_ROUTER (default tcp/router:7447, the router
+# of this file) explicitly; there is no multicast in Docker networks, and every message goes
+# through the router, where the access control sees it. Nothing waits for a service of another
+# profile: every service retries its router until it answers.
 #
-#   docker compose -f deploy/docker-compose.yml --profile onboard up          # one machine, CPU
-#   docker compose -f deploy/docker-compose.yml --profile onboard --profile gpu-box up   # + GPU
-#   VITASTAR_ROUTER=tcp/robot.local:7447 \
-#     docker compose -f deploy/docker-compose.yml --profile gpu-box up        # on the GPU box
-# The GPU box needs guidance-inference.json5 and user.json5 of the robot's deploy/secrets/credentials.
+#   docker compose -f deploy/docker-compose.yml --profile standalone up      # one machine, CPU
+#   docker compose -f deploy/docker-compose.yml --profile router up          # the router host
+#   VITASTAR_ROUTER=tcp/router.lab:7447 \
+#     docker compose -f deploy/docker-compose.yml --profile gpu-box up       # on the GPU box
+#   VITASTAR_ROUTER=tcp/router.lab:7447 \
+#     docker compose -f deploy/docker-compose.yml --profile onboard up       # on the robot
+# The GPU box and the robot need the router host's deploy/secrets/credentials (each service
+# reads only its own identity's file; the healthchecks read user.json5).
 
 x-service: &service
   image: ${VITASTAR_IMAGE:-vitastar:latest}
@@ -36,9 +46,6 @@ x-service: &service
   init: true
   stop_signal: SIGTERM
   stop_grace_period: 10s
-  depends_on:
-    router:
-      condition: service_healthy
   volumes:
     - ./zenoh:/etc/vitastar/zenoh:ro
     - ./secrets/credentials:/etc/vitastar/credentials:ro
@@ -46,8 +53,7 @@ x-service: &service
 services:
   router:
     <<: *service
-    profiles: ["onboard"]
-    depends_on: {}
+    profiles: ["router", "standalone"]
     command: ["vitastar-router", "-c", "/etc/vitastar/zenoh/router-acl.json5"]
     ports:
       - "7447:7447"
@@ -60,33 +66,33 @@ services:
 
   map-ingest:
     <<: *service
-    profiles: ["onboard"]
-    command: ["map-ingest", "-c", "/etc/vitastar/credentials/map-ingest.json5"]
+    profiles: ["gpu-box", "standalone"]
+    command: ["map-ingest", "-c", "/etc/vitastar/credentials/map-ingest.json5", "-e", "${VITASTAR_ROUTER:-tcp/router:7447}"]
     env_file: config/map-ingest.env
     healthcheck:
-      test: ["CMD", "vitastar", "query", "alive", "map-ingest", "-c", "/etc/vitastar/credentials/user.json5"]
+      test: ["CMD", "vitastar", "query", "alive", "map-ingest", "-c", "/etc/vitastar/credentials/user.json5", "-e", "${VITASTAR_ROUTER:-tcp/router:7447}"]
       interval: 10s
       timeout: 5s
       retries: 3
 
   astar-search:
     <<: *service
-    profiles: ["onboard"]
-    command: ["astar-search", "-c", "/etc/vitastar/credentials/astar-search.json5"]
+    profiles: ["gpu-box", "standalone"]
+    command: ["astar-search", "-c", "/etc/vitastar/credentials/astar-search.json5", "-e", "${VITASTAR_ROUTER:-tcp/router:7447}"]
     env_file: config/astar-search.env
     healthcheck:
-      test: ["CMD", "vitastar", "query", "alive", "astar-search", "-c", "/etc/vitastar/credentials/user.json5"]
+      test: ["CMD", "vitastar", "query", "alive", "astar-search", "-c", "/etc/vitastar/credentials/user.json5", "-e", "${VITASTAR_ROUTER:-tcp/router:7447}"]
       interval: 10s
       timeout: 5s
       retries: 3
 
   guidance-cpu:
     <<: *service
-    profiles: ["onboard"]
-    command: ["guidance-inference", "-c", "/etc/vitastar/credentials/guidance-inference.json5"]
+    profiles: ["standalone"]
+    command: ["guidance-inference", "-c", "/etc/vitastar/credentials/guidance-inference.json5", "-e", "${VITASTAR_ROUTER:-tcp/router:7447}"]
     env_file: config/guidance-inference.env
     healthcheck:
-      test: ["CMD", "vitastar", "query", "alive", "guidance-inference", "-c", "/etc/vitastar/credentials/user.json5"]
+      test: ["CMD", "vitastar", "query", "alive", "guidance-inference", "-c", "/etc/vitastar/credentials/user.json5", "-e", "${VITASTAR_ROUTER:-tcp/router:7447}"]
       interval: 10s
       timeout: 5s
       retries: 3
@@ -94,21 +100,20 @@ services:
 
   mock-robot:
     <<: *service
-    profiles: ["onboard"]
+    profiles: ["onboard", "standalone"]
     command:
       - mock-robot
       - -c
       - /etc/vitastar/credentials/mock.json5
+      - -e
+      - ${VITASTAR_ROUTER:-tcp/router:7447}
       - --robot-id
       - mock
       - --map
       - office01
       - --start=-5.0,-5.0,0
-    depends_on:
-      astar-search:
-        condition: service_healthy
     healthcheck:
-      test: ["CMD", "vitastar", "query", "alive", "mock-robot", "-c", "/etc/vitastar/credentials/user.json5"]
+      test: ["CMD", "vitastar", "query", "alive", "mock-robot", "-c", "/etc/vitastar/credentials/user.json5", "-e", "${VITASTAR_ROUTER:-tcp/router:7447}"]
       interval: 10s
       timeout: 5s
       retries: 3
@@ -122,7 +127,6 @@ services:
       args:
         FEATURES: guidance-inference/cuda
     profiles: ["gpu-box"]
-    depends_on: {}
     command:
       - guidance-inference
       - -c

@@ -87,16 +87,43 @@ fn compose_file_is_secure_by_default_and_has_the_profiles() {
             .map(|v| v.iter().map(|p| p.as_str().unwrap().to_string()).collect())
             .unwrap_or_default()
     };
+    for (s, want) in [
+        ("router", &["router", "standalone"][..]),
+        ("map-ingest", &["gpu-box", "standalone"]),
+        ("astar-search", &["gpu-box", "standalone"]),
+        ("guidance-cpu", &["standalone"]),
+        ("guidance-gpu", &["gpu-box"]),
+        ("mock-robot", &["onboard", "standalone"]),
+    ] {
+        assert_eq!(profiles(s), want, "{s}");
+    }
+    // Nothing waits for a service of another profile (another host): every service retries
+    // its router itself.
+    for (name, svc) in services {
+        assert!(
+            svc["depends_on"].is_null()
+                || svc["depends_on"].as_mapping().is_some_and(|m| m.is_empty())
+                || svc["depends_on"]
+                    .as_sequence()
+                    .is_some_and(|m| m.is_empty()),
+            "{name:?} depends on {:?}",
+            svc["depends_on"]
+        );
+    }
+    // The services of the hosts without the router connect to VITASTAR_ROUTER.
     for s in [
-        "router",
         "map-ingest",
         "astar-search",
         "guidance-cpu",
+        "guidance-gpu",
         "mock-robot",
     ] {
-        assert_eq!(profiles(s), ["onboard"], "{s}");
+        let cmd = command_of(&cfg, s);
+        assert!(
+            cmd.windows(2).any(|w| w == ["-e", "tcp/router:7447"]),
+            "{s}: {cmd:?} does not connect to the router of VITASTAR_ROUTER"
+        );
     }
-    assert_eq!(profiles("guidance-gpu"), ["gpu-box"]);
     assert_eq!(services.len(), 6);
     // The router runs the access-control file, which authenticates everyone and denies by
     // default.
@@ -172,4 +199,114 @@ fn compose_tls_override_names_every_identity_by_its_certificate() {
     }
     let mounts = serde_yaml::to_string(&cfg["services"]["astar-search"]["volumes"]).unwrap();
     assert!(mounts.contains("/etc/vitastar/tls"), "{mounts}");
+}
+
+/// `vitastar up --profile P` starts exactly the services of compose profile P (compose names
+/// guidance-inference `guidance-cpu`/`guidance-gpu`), and the robot's profile holds no search.
+#[test]
+fn up_profiles_match_the_compose_profiles() {
+    vitastar_e2e::build_workspace().unwrap();
+    let cfg = compose_config(&[]);
+    let services = cfg["services"].as_mapping().unwrap();
+    for profile in ["standalone", "router", "gpu-box", "onboard"] {
+        let mut compose: Vec<String> = services
+            .iter()
+            .filter(|(_, svc)| {
+                svc["profiles"]
+                    .as_sequence()
+                    .is_some_and(|p| p.iter().any(|p| p.as_str() == Some(profile)))
+            })
+            .map(|(name, _)| {
+                let name = name.as_str().unwrap();
+                if name.starts_with("guidance-") {
+                    "guidance-inference".to_string()
+                } else {
+                    name.to_string()
+                }
+            })
+            .collect();
+        compose.sort();
+        let out = run_ok(
+            Command::new(vitastar_e2e::bin_path("vitastar"))
+                .args(["up", "--profile", profile, "--dry-run"])
+                .arg("--model")
+                .arg(vitastar_e2e::model_path("vit").unwrap()),
+            "cannot run vitastar",
+            "vitastar up --dry-run failed",
+        );
+        let mut up: Vec<String> = String::from_utf8(out.stdout)
+            .unwrap()
+            .lines()
+            .map(str::to_string)
+            .collect();
+        up.sort();
+        assert_eq!(up, compose, "profile {profile}");
+    }
+    // The robot link carries no guidance: the search runs next to guidance-inference.
+    let onboard = run_ok(
+        Command::new(vitastar_e2e::bin_path("vitastar")).args([
+            "up",
+            "--profile",
+            "onboard",
+            "--dry-run",
+        ]),
+        "cannot run vitastar",
+        "vitastar up --dry-run failed",
+    );
+    assert_eq!(
+        String::from_utf8_lossy(&onboard.stdout).trim(),
+        "mock-robot"
+    );
+}
+
+/// The flags of one profile refused in another, with exit code 2 and the reason.
+#[test]
+fn up_profile_flag_errors_are_usage_errors() {
+    vitastar_e2e::build_workspace().unwrap();
+    for (args, says) in [
+        (
+            &["--profile", "router", "-e", "tcp/10.0.0.1:7447"][..],
+            "-e/--connect is for the profiles without a router",
+        ),
+        (
+            &["--profile", "gpu-box", "-l", "tcp/127.0.0.1:7447"],
+            "runs no router",
+        ),
+        (
+            &["--profile", "router", "-l", "tcp/0.0.0.0:7447"],
+            "loopback only",
+        ),
+        (
+            &["--profile", "onboard", "--no-mock-robot"],
+            "nothing to start",
+        ),
+        (&["--profile", "laptop"], "invalid value"),
+    ] {
+        let out = Command::new(vitastar_e2e::bin_path("vitastar"))
+            .arg("up")
+            .args(args)
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{args:?}: {err}");
+        assert!(err.contains(says), "{args:?}: {err}");
+    }
+    // --secure on a host without the router needs the router host's credentials.
+    let dir = vitastar_e2e::TempDir::new("up-creds");
+    let out = Command::new(vitastar_e2e::bin_path("vitastar"))
+        .args([
+            "up",
+            "--profile",
+            "onboard",
+            "--secure",
+            "-e",
+            "tcp/127.0.0.1:9",
+        ])
+        .arg("--state-dir")
+        .arg(dir.path())
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{err}");
+    assert!(err.contains("no credentials for `mock`"), "{err}");
 }

@@ -1,11 +1,18 @@
-//! `vitastar up`: a Zenoh router (in this process) and the services and the mock robot as
-//! separate processes, all on this machine, until Ctrl-C or SIGTERM.
+//! `vitastar up`: the stack as local processes, all of it or one host's part of a split
+//! deploy, until Ctrl-C or SIGTERM.
+//!
+//! `--profile` picks the part (the profiles of `deploy/docker-compose.yml`, the same services):
+//! `standalone` (the default) runs the router (in this process), the services and the mock
+//! robot on this machine; `router`, `gpu-box` and `onboard` are the three hosts of a lab
+//! deploy, where the GPU box and the robots reach one router over the network. The search runs
+//! on the GPU box next to guidance-inference, so the robot's link carries goals, poses, status
+//! and plans, never guidance (`docs/deployment.md`, "The split over a real link").
 //!
 //! With `--secure` the router runs the deploy's access-control file
 //! (`deploy/zenoh/router-acl.json5`, the compose deploy's), every session must authenticate, and
 //! each service and the mock robot connects with its own identity from the state directory's
 //! credentials (see [`vitastar_svc::credentials`]). Without it the stack is open (no authentication, no
-//! access control) and may listen on loopback only.
+//! access control) and the router may listen on loopback only.
 
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, ExitCode, Stdio};
@@ -14,23 +21,106 @@ use std::time::{Duration, Instant};
 use anyhow::{Context, bail};
 use tracing::{info, warn};
 use vitastar_proto::keys;
+use vitastar_svc::credentials::Credentials;
 use vitastar_svc::{ZenohArgs, ZenohMode};
 
-/// Start the whole stack locally: router, map-ingest (the bundled MRPB maps office01, room02,
-/// office02, maze, mall), guidance-inference (when models are found), astar-search and a mock
-/// robot. Prints `vitastar up: ready` once every service is up; stops everything on
+use crate::exit;
+
+/// The part of the deploy that runs on this host: the compose profiles of
+/// `deploy/docker-compose.yml`, with the same services.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum Profile {
+    /// Everything on this host: router, map-ingest, guidance-inference, astar-search, mock robot.
+    Standalone,
+    /// The router alone: the host the GPU box and the robots connect to (listens on --listen).
+    Router,
+    /// The offboard machine: map-ingest, guidance-inference and astar-search, connected to the
+    /// router at -e. Guidance (2 bytes a cell) stays on this host.
+    GpuBox,
+    /// The robot's computer: the mock robot, connected to the router at -e (on a real robot the
+    /// ROS robot adapter takes its place: deploy/ros/vit_astar.launch).
+    Onboard,
+}
+
+// Process names of the stack, their liveliness names (the router is this process; the others
+// are service binaries of the same names).
+const ROUTER: &str = keys::service::ROUTER;
+const MAP_INGEST: &str = keys::service::MAP_INGEST;
+const GUIDANCE: &str = keys::service::GUIDANCE_INFERENCE;
+const ASTAR: &str = keys::service::ASTAR_SEARCH;
+const MOCK_ROBOT: &str = keys::service::MOCK_ROBOT;
+
+impl Profile {
+    /// The processes of the profile, in start order (the compose profile's services; the
+    /// compose file names guidance-inference `guidance-cpu` or `guidance-gpu`).
+    pub fn processes(self) -> &'static [&'static str] {
+        match self {
+            Profile::Standalone => &[ROUTER, MAP_INGEST, GUIDANCE, ASTAR, MOCK_ROBOT],
+            Profile::Router => &[ROUTER],
+            Profile::GpuBox => &[MAP_INGEST, GUIDANCE, ASTAR],
+            Profile::Onboard => &[MOCK_ROBOT],
+        }
+    }
+
+    fn has(self, process: &str) -> bool {
+        self.processes().contains(&process)
+    }
+
+    fn name(self) -> &'static str {
+        match self {
+            Profile::Standalone => "standalone",
+            Profile::Router => "router",
+            Profile::GpuBox => "gpu-box",
+            Profile::Onboard => "onboard",
+        }
+    }
+}
+
+const UP_HELP: &str = "\
+Profiles (the compose profiles of deploy/docker-compose.yml):
+  standalone  router, map-ingest, guidance-inference, astar-search, mock-robot (one machine)
+  router      the router alone (listens on --listen)
+  gpu-box     map-ingest, guidance-inference, astar-search (connect to the router at -e)
+  onboard     mock-robot (connects to the router at -e)
+
+A lab split (the secure deploy; the router host makes the credentials):
+  router$  vitastar up --profile router --secure -l tcp/0.0.0.0:7447 --state-dir /srv/vitastar
+           # copy /srv/vitastar/credentials to the same --state-dir on the other two hosts
+  gpu$     vitastar up --profile gpu-box --secure -e tcp/ROUTER:7447 --state-dir /srv/vitastar
+  robot$   vitastar up --profile onboard --secure -e tcp/ROUTER:7447 --state-dir /srv/vitastar
+
+Exit codes: 0 stopped by SIGINT/SIGTERM (or --dry-run); 1 runtime failure (a service binary,
+the maps or the credentials missing, the router cannot listen); 2 usage error (bad flags, an
+open stack on a non-loopback address, -e with a profile that has the router, --listen with one
+that has none).";
+
+/// Start the stack locally, all of it (`--profile standalone`, the default) or one host's part
+/// of a split deploy (`router`, `gpu-box`, `onboard`): the router (in this process),
+/// map-ingest (the bundled MRPB maps office01, room02, office02, maze, mall), guidance-inference
+/// (when models are found), astar-search and a mock robot, as the profile says. Prints
+/// `vitastar up: ready` once every process of the profile is up; stops everything on
 /// Ctrl-C/SIGTERM. A service that dies is restarted (at most 5 times). Without --secure the
-/// stack is open and listens on loopback only.
+/// stack is open and its router listens on loopback only.
 #[derive(clap::Args, Debug)]
+#[command(after_help = UP_HELP)]
 pub struct UpArgs {
-    /// Endpoint the router listens on (clients, the CLI and Python connect here). A non-loopback
-    /// address needs --secure (or a --router-config with access control).
-    #[arg(short = 'l', long, default_value = super::DEFAULT_ENDPOINT)]
-    pub listen: String,
+    /// Which part of the deploy runs on this host (see below).
+    #[arg(long, value_enum, default_value_t = Profile::Standalone)]
+    pub profile: Profile,
+    /// Endpoint of the router to connect to (profiles gpu-box and onboard), e.g.
+    /// `tcp/10.0.0.1:7447`. Default: tcp/127.0.0.1:7447 (a router on this host).
+    #[arg(short = 'e', long = "connect", value_name = "ENDPOINT")]
+    pub connect: Option<String>,
+    /// Endpoint the router listens on (profiles standalone and router; clients, the CLI and
+    /// Python connect here). A non-loopback address needs --secure (or a --router-config with
+    /// access control). Default: tcp/127.0.0.1:7447.
+    #[arg(short = 'l', long, value_name = "ENDPOINT")]
+    pub listen: Option<String>,
     /// Authenticate every session and enforce the deploy's per-role access control (the
     /// router's config is the --acl file); the credentials are made in --state-dir and
     /// `<state-dir>/credentials/<identity>.json5` is the client config of each identity (use
-    /// `-c <state-dir>/credentials/user.json5` with `vitastar query`).
+    /// `-c <state-dir>/credentials/user.json5` with `vitastar query`). Profiles gpu-box and
+    /// onboard use the credentials already there (copied from the router's host).
     #[arg(long, conflicts_with = "router_config")]
     pub secure: bool,
     /// State directory: the credentials of --secure (`<DIR>/credentials`) and the maps
@@ -61,11 +151,11 @@ pub struct UpArgs {
     /// Do not start guidance-inference.
     #[arg(long)]
     pub no_guidance: bool,
-    /// Send guidance through the router instead of over a direct link. By default
+    /// Send guidance through the router instead of over a direct link. By default (open stack)
     /// guidance-inference and astar-search run in peer mode, each listening on a free loopback
     /// port, and find each other through the router (gossip), so guidance maps (2 bytes a cell)
     /// skip the router hop; queries and everything else still go through the router. Use this
-    /// when the router's access control must see the guidance traffic too.
+    /// when the router's access control must see the guidance traffic too (--secure always does).
     #[arg(long)]
     pub no_guidance_link: bool,
     /// Do not start the mock robot.
@@ -83,6 +173,10 @@ pub struct UpArgs {
     /// Directory of the service binaries. Default: the directory of this `vitastar` binary.
     #[arg(long, value_name = "DIR")]
     pub bin_dir: Option<PathBuf>,
+    /// Print the processes the profile starts on this host (one name a line: router,
+    /// map-ingest, guidance-inference, astar-search, mock-robot) and exit without starting any.
+    #[arg(long)]
+    pub dry_run: bool,
 }
 
 fn source_root() -> PathBuf {
@@ -175,13 +269,71 @@ fn default_state_dir() -> anyhow::Result<PathBuf> {
     Ok(PathBuf::from(home).join(".local/state/vitastar"))
 }
 
+/// A usage error: printed, and exit code 2.
+fn usage(msg: &str) -> anyhow::Result<ExitCode> {
+    eprintln!("error: {msg}");
+    Ok(ExitCode::from(exit::USAGE))
+}
+
+/// The credentials of a host without the router (gpu-box, onboard): made on the router's host,
+/// copied here; nothing is written.
+fn existing_credentials(state: &Path, acl: &Path, needed: &[&str]) -> anyhow::Result<Credentials> {
+    let creds = Credentials {
+        dir: state.join("credentials"),
+        identities: vitastar_svc::credentials::identities(acl)?,
+    };
+    for id in needed {
+        let f = creds.config_of(id)?;
+        if !f.is_file() {
+            bail!(
+                "no credentials for `{id}` ({} is missing): copy the credentials directory of the router's host \
+                 (written by `vitastar up --secure --profile router` or `vitastar credentials`) to {}",
+                f.display(),
+                creds.dir.display()
+            );
+        }
+    }
+    Ok(creds)
+}
+
 pub async fn run(args: UpArgs) -> anyhow::Result<ExitCode> {
-    if !args.secure && args.router_config.is_none() && !is_loopback(&args.listen) {
-        eprintln!(
-            "error: the open stack (no authentication) listens on loopback only, not on {}: use --secure",
-            args.listen
-        );
-        return Ok(ExitCode::from(crate::exit::USAGE));
+    let profile = args.profile;
+    let has_router = profile.has(ROUTER);
+    if has_router && args.connect.is_some() {
+        return usage(&format!(
+            "-e/--connect is for the profiles without a router (gpu-box, onboard); the {} profile runs the router (use --listen)",
+            profile.name()
+        ));
+    }
+    if !has_router && (args.listen.is_some() || args.router_config.is_some()) {
+        return usage(&format!(
+            "the {} profile runs no router: --listen and --router-config are for standalone and router (connect with -e)",
+            profile.name()
+        ));
+    }
+    let listen = args
+        .listen
+        .clone()
+        .unwrap_or_else(|| super::DEFAULT_ENDPOINT.into());
+    if has_router && !args.secure && args.router_config.is_none() && !is_loopback(&listen) {
+        return usage(&format!(
+            "the open stack (no authentication) listens on loopback only, not on {listen}: use --secure"
+        ));
+    }
+    // The processes of this host.
+    let want_guidance = profile.has(GUIDANCE) && !args.no_guidance;
+    let want_robot = profile.has(MOCK_ROBOT) && !args.no_mock_robot;
+    let mut plan: Vec<&'static str> = profile
+        .processes()
+        .iter()
+        .copied()
+        .filter(|p| (*p != GUIDANCE || want_guidance) && (*p != MOCK_ROBOT || want_robot))
+        .collect();
+    if plan.is_empty() {
+        return usage(&format!(
+            "nothing to start: the {} profile is the mock robot alone and --no-mock-robot leaves it out (the ROS robot adapter runs under roslaunch: deploy/ros/vit_astar.launch)",
+            profile.name()
+        ));
     }
     let bin_dir = match &args.bin_dir {
         Some(d) => d.clone(),
@@ -200,9 +352,15 @@ pub async fn run(args: UpArgs) -> anyhow::Result<ExitCode> {
         }
         Ok(p)
     };
-    let maps_dir = find_dir(args.maps_dir.as_deref(), "VITASTAR_MAPS_DIR", "maps/mrpb")
-        .context("cannot find the maps directory (pass --maps-dir)")?;
-    let models: Vec<PathBuf> = if args.no_guidance {
+    let maps_dir = if profile.has(MAP_INGEST) {
+        Some(
+            find_dir(args.maps_dir.as_deref(), "VITASTAR_MAPS_DIR", "maps/mrpb")
+                .context("cannot find the maps directory (pass --maps-dir)")?,
+        )
+    } else {
+        None
+    };
+    let models: Vec<PathBuf> = if !want_guidance {
         vec![]
     } else if !args.models.is_empty() {
         args.models.clone()
@@ -217,9 +375,26 @@ pub async fn run(args: UpArgs) -> anyhow::Result<ExitCode> {
         })
         .unwrap_or_default()
     };
+    if want_guidance && models.is_empty() {
+        warn!(
+            "no guidance models found (models/vit.onnx, models/cnn.onnx): guidance-inference not started; planner=astar works"
+        );
+        plan.retain(|p| *p != GUIDANCE);
+    }
     keys::validate_id("robot id", &args.robot_id)?;
+    if args.dry_run {
+        for p in &plan {
+            println!("{p}");
+        }
+        return Ok(ExitCode::SUCCESS);
+    }
 
-    let endpoint = connect_endpoint(&args.listen);
+    // Where the processes of this host find the router.
+    let endpoint = match &args.connect {
+        Some(e) => e.clone(),
+        None if has_router => connect_endpoint(&listen),
+        None => super::DEFAULT_ENDPOINT.into(),
+    };
     let mut common = ZenohArgs::client(&endpoint);
     common.cfg = args.service_cfg.clone();
     let state_dir = match (&args.state_dir, args.secure) {
@@ -227,10 +402,29 @@ pub async fn run(args: UpArgs) -> anyhow::Result<ExitCode> {
         (None, true) => Some(default_state_dir()?),
         (None, false) => None,
     };
+    // The identities this host's processes connect as (and `user`, who watches for readiness
+    // where there is no router here).
+    let mut identities: Vec<&str> = plan
+        .iter()
+        .filter_map(|p| match *p {
+            MAP_INGEST => Some(keys::service::MAP_INGEST),
+            GUIDANCE => Some(keys::service::GUIDANCE_INFERENCE),
+            ASTAR => Some(keys::service::ASTAR_SEARCH),
+            MOCK_ROBOT => Some(args.robot_id.as_str()),
+            _ => None,
+        })
+        .collect();
+    if !has_router {
+        identities.push("user");
+    }
     // --secure: the credentials, and each process's own client config.
     let secure = if let (true, Some(state)) = (args.secure, &state_dir) {
         let acl = vitastar_svc::credentials::find_acl(args.acl.as_deref())?;
-        let creds = vitastar_svc::credentials::write(state, &endpoint, &acl)?;
+        let creds = if has_router {
+            vitastar_svc::credentials::write(state, &endpoint, &acl)?
+        } else {
+            existing_credentials(state, &acl, &identities)?
+        };
         println!(
             "vitastar up: secure: access control {}; client configs in {} ({})",
             acl.display(),
@@ -244,26 +438,25 @@ pub async fn run(args: UpArgs) -> anyhow::Result<ExitCode> {
         );
         Some((acl, creds))
     } else {
-        println!(
-            "vitastar up: open stack on {} (no authentication, no access control): anyone who can reach it may plan, change maps and command the robot; use --secure on a network",
-            args.listen
-        );
+        if has_router {
+            println!(
+                "vitastar up: open stack on {listen} (no authentication, no access control): anyone who can reach it may plan, change maps and command the robot; use --secure on a network"
+            );
+        }
         None
     };
-    // The arguments of one process: its identity's config file under --secure, else the
-    // common client flags.
-    let zargs_of = |identity: &str| -> anyhow::Result<Vec<String>> {
+    // The Zenoh flags of one process: its identity's config file under --secure (with the
+    // router's endpoint of -e), else the common client flags.
+    let zargs_of = |identity: &str| -> anyhow::Result<ZenohArgs> {
         Ok(match &secure {
-            Some((_, creds)) => {
-                let mut z = ZenohArgs {
-                    config: Some(creds.config_of(identity)?),
-                    cfg: args.service_cfg.clone(),
-                    ..Default::default()
-                };
-                z.no_multicast_scouting = true;
-                z.to_cli_args()
-            }
-            None => common.to_cli_args(),
+            Some((_, creds)) => ZenohArgs {
+                config: Some(creds.config_of(identity)?),
+                connect: args.connect.iter().cloned().collect(),
+                cfg: args.service_cfg.clone(),
+                no_multicast_scouting: true,
+                ..Default::default()
+            },
+            None => common.clone(),
         })
     };
     // The guidance hot path: guidance-inference and astar-search as peers (see
@@ -272,96 +465,115 @@ pub async fn run(args: UpArgs) -> anyhow::Result<ExitCode> {
     let direct_link = !args.no_guidance_link && secure.is_none();
     let hot_args = |identity: &str| -> anyhow::Result<Vec<String>> {
         if !direct_link {
-            return zargs_of(identity);
+            return Ok(zargs_of(identity)?.to_cli_args());
         }
         let mut peer = common.clone();
         peer.mode = Some(ZenohMode::Peer);
         peer.listen = vec!["tcp/127.0.0.1:0".into()];
         Ok(peer.to_cli_args())
     };
-    let mut services = vec![Service {
-        name: "map-ingest",
-        program: bin("map-ingest")?,
-        args: [
-            zargs_of(keys::service::MAP_INGEST)?,
-            vec!["--maps-dir".into(), maps_dir.display().to_string()],
-            state_dir
-                .iter()
-                .flat_map(|d| ["--state-dir".into(), d.join("maps").display().to_string()])
-                .collect(),
-        ]
-        .concat(),
-        child: None,
-        restarts: 0,
-    }];
-    if models.is_empty() {
-        if !args.no_guidance {
-            warn!(
-                "no guidance models found (models/vit.onnx, models/cnn.onnx): guidance-inference not started; planner=astar works"
-            );
-        }
-    } else {
-        let mut a = hot_args(keys::service::GUIDANCE_INFERENCE)?;
-        for m in &models {
-            a.push("--model".into());
-            a.push(m.display().to_string());
-        }
+    let mut services = Vec::new();
+    for p in &plan {
+        let (program, a) = match *p {
+            ROUTER => continue,
+            MAP_INGEST => (
+                bin("map-ingest")?,
+                [
+                    zargs_of(keys::service::MAP_INGEST)?.to_cli_args(),
+                    vec![
+                        "--maps-dir".into(),
+                        maps_dir
+                            .as_ref()
+                            .expect("map-ingest's maps")
+                            .display()
+                            .to_string(),
+                    ],
+                    state_dir
+                        .iter()
+                        .flat_map(|d| ["--state-dir".into(), d.join("maps").display().to_string()])
+                        .collect(),
+                ]
+                .concat(),
+            ),
+            GUIDANCE => {
+                let mut a = hot_args(keys::service::GUIDANCE_INFERENCE)?;
+                for m in &models {
+                    a.push("--model".into());
+                    a.push(m.display().to_string());
+                }
+                (bin("guidance-inference")?, a)
+            }
+            ASTAR => (bin("astar-search")?, hot_args(keys::service::ASTAR_SEARCH)?),
+            MOCK_ROBOT => {
+                let mut a = zargs_of(&args.robot_id)?.to_cli_args();
+                a.extend([
+                    "--robot-id".into(),
+                    args.robot_id.clone(),
+                    "--map".into(),
+                    args.robot_map.clone(),
+                    format!("--start={}", args.robot_start),
+                ]);
+                (bin("mock-robot")?, a)
+            }
+            other => bail!("unknown process {other}"),
+        };
         services.push(Service {
-            name: "guidance-inference",
-            program: bin("guidance-inference")?,
-            args: a,
-            child: None,
-            restarts: 0,
-        });
-    }
-    services.push(Service {
-        name: "astar-search",
-        program: bin("astar-search")?,
-        args: hot_args(keys::service::ASTAR_SEARCH)?,
-        child: None,
-        restarts: 0,
-    });
-    if !args.no_mock_robot {
-        let mut a = zargs_of(&args.robot_id)?;
-        a.extend([
-            "--robot-id".into(),
-            args.robot_id.clone(),
-            "--map".into(),
-            args.robot_map.clone(),
-            format!("--start={}", args.robot_start),
-        ]);
-        services.push(Service {
-            name: "mock-robot",
-            program: bin("mock-robot")?,
+            name: p,
+            program,
             args: a,
             child: None,
             restarts: 0,
         });
     }
 
-    // The router, in this process.
-    let mut router_args = ZenohArgs {
-        config: args.router_config.clone(),
-        mode: Some(ZenohMode::Router),
-        listen: vec![args.listen.clone()],
-        no_multicast_scouting: true,
-        ..Default::default()
+    // The router, in this process; elsewhere a client session that watches the services come up.
+    let observer = if has_router {
+        let mut router_args = ZenohArgs {
+            config: args.router_config.clone(),
+            mode: Some(ZenohMode::Router),
+            listen: vec![listen.clone()],
+            no_multicast_scouting: true,
+            ..Default::default()
+        };
+        if let Some((acl, creds)) = &secure {
+            router_args.config = Some(acl.clone());
+            router_args.cfg.push(format!(
+                "transport/auth/usrpwd/dictionary_file:{:?}",
+                creds.users_file().display().to_string()
+            ));
+        }
+        let router = vitastar_svc::zenoh::open(router_args.to_config()?)
+            .await
+            .map_err(|e| anyhow::anyhow!("cannot start the router on {listen}: {e}"))?;
+        let token = vitastar_svc::declare_alive(&router, keys::service::ROUTER).await?;
+        println!("vitastar up: router listening on {listen}");
+        (router, Some(token))
+    } else {
+        println!(
+            "vitastar up: {} profile, connecting to the router at {endpoint}",
+            profile.name()
+        );
+        // The services start at once and retry until the router answers; so does this watcher.
+        for s in &mut services {
+            s.start()?;
+        }
+        let watcher = zargs_of("user")?;
+        match watcher.open(vitastar_svc::shutdown_signal()).await? {
+            Some(session) => (session, None),
+            None => {
+                for s in services.iter_mut().rev() {
+                    s.stop(Duration::from_secs(5));
+                }
+                return Ok(ExitCode::SUCCESS);
+            }
+        }
     };
-    if let Some((acl, creds)) = &secure {
-        router_args.config = Some(acl.clone());
-        router_args.cfg.push(format!(
-            "transport/auth/usrpwd/dictionary_file:{:?}",
-            creds.users_file().display().to_string()
-        ));
-    }
-    let router = vitastar_svc::zenoh::open(router_args.to_config()?)
-        .await
-        .map_err(|e| anyhow::anyhow!("cannot start the router on {}: {e}", args.listen))?;
-    let _router_token = vitastar_svc::declare_alive(&router, keys::service::ROUTER).await?;
-    println!("vitastar up: router listening on {}", args.listen);
+    let (session, _router_token) = observer;
 
     for s in &mut services {
-        s.start()?;
+        if s.child.is_none() {
+            s.start()?;
+        }
     }
     let shutdown = vitastar_svc::shutdown_signal();
     tokio::pin!(shutdown);
@@ -393,7 +605,7 @@ pub async fn run(args: UpArgs) -> anyhow::Result<ExitCode> {
             let mut up = 0;
             for n in &names {
                 let key = keys::alive_any(n)?;
-                if let Ok(r) = router
+                if let Ok(r) = session
                     .liveliness()
                     .get(&key)
                     .timeout(Duration::from_millis(300))
@@ -406,7 +618,8 @@ pub async fn run(args: UpArgs) -> anyhow::Result<ExitCode> {
             if up == names.len() {
                 ready = true;
                 println!(
-                    "vitastar up: ready ({} services, {:.1} s); try: vitastar query maps",
+                    "vitastar up: ready ({} profile, {} services, {:.1} s); try: vitastar query maps",
+                    profile.name(),
                     names.len(),
                     started.elapsed().as_secs_f64()
                 );
@@ -417,7 +630,7 @@ pub async fn run(args: UpArgs) -> anyhow::Result<ExitCode> {
     for s in services.iter_mut().rev() {
         s.stop(Duration::from_secs(5));
     }
-    vitastar_svc::close(router).await;
+    vitastar_svc::close(session).await;
     println!("vitastar up: stopped");
     Ok(code)
 }
