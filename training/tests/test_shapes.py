@@ -70,6 +70,21 @@ def test_evaluate_per_family_with_a_baseline(site_data, tmp_path):
         assert sp["opt"] <= g[name]["opt"] and sp["mean_cost_ratio"] >= g[name]["mean_cost_ratio"]
     assert "Neural A*'s protocol, the search's own paths, beside the shortened ones" in p.stdout
     assert "against wastar (problems both solved)" in p.stdout
+    # The per-family table: A* never meets the target against the weighted A* (it expands more).
+    table = tmp_path / "t.txt"
+    t = run(["vitastar_train.family_report", str(out), "--model", "astar", "--baseline", "wastar",
+             "--data-command", "datagen X", "--out", str(table)])
+    text = table.read_text()
+    assert text == t.stdout and text.startswith("Data: `datagen X`\nEvaluation: `python -m vitastar_train.evaluate")
+    row = next(line for line in text.splitlines() if line.startswith("| arena_032x064 |"))
+    cells = [c.strip() for c in row.split("|")[1:-1]]
+    assert cells[1:3] == ["2", "30"] and cells[-1] == "no"
+    assert cells[5] == f"{g['astar']['vs_baseline']['expansions']:.3f}"
+    assert "astar meets the target on 0 of 4 groups." in text
+    assert "| all_032x064 |" in text and "| corridors_032 |" in text
+    bad = subprocess.run([sys.executable, "-m", "vitastar_train.family_report", str(out), "--baseline", "half"],
+                         cwd=TRAINING, capture_output=True, text=True, timeout=600)
+    assert bad.returncode == 1 and "'vit' is not a model of" in bad.stderr, bad.stderr
     # Without shortening the search's paths are the reported ones.
     out0 = tmp_path / "eval0.json"
     run(["vitastar_train.evaluate", "--data", str(site_data), "--split", "val", "--model", "wastar=const:0.5",

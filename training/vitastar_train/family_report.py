@@ -22,10 +22,12 @@ import sys
 from pathlib import Path
 
 
-def rows(res: dict, model: str, baseline: str, target: float) -> list[dict]:
+def rows(res: dict, model: str, baseline: str, target: float, pooled: bool = False) -> list[dict]:
+    """The table's rows: one per (family, shape) group, or with ``pooled`` one per shape (all
+    families) and the 32x32 MP classes."""
     out = []
     for label, g in res["groups"].items():
-        if label.startswith(("all_", "mp_")):
+        if label.startswith(("all_", "mp_")) != pooled:
             continue
         m, b, a = g[model], g[baseline], g["astar"]
         vs = m["vs_baseline"]
@@ -41,7 +43,8 @@ def rows(res: dict, model: str, baseline: str, target: float) -> list[dict]:
     return out
 
 
-def table(rs: list[dict], model: str, baseline: str, target: float, preamble: list[str]) -> str:
+def table(rs: list[dict], model: str, baseline: str, target: float, preamble: list[str],
+          pooled: list[dict] = ()) -> str:
     head = (f"| group | maps | problems | success % {model} / {baseline} / A* | expansions vs A*: {model}, {baseline} "
             f"| {model} / {baseline} expansions | cost / optimal: {model}, {baseline} "
             f"| search path cost / optimal: {model}, {baseline} | <= {target} x at <= cost |")
@@ -55,6 +58,10 @@ def table(rs: list[dict], model: str, baseline: str, target: float, preamble: li
     met = sum(r["meets"] for r in rs)
     lines.append("")
     lines.append(f"{model} meets the target on {met} of {len(rs)} groups.")
+    if pooled:
+        lines += ["", "Every family of a shape pooled (and the 32x32 MP classes):", "", lines[len(preamble)],
+                  lines[len(preamble) + 1]]
+        lines += [line for line in table(pooled, model, baseline, target, []).splitlines()[2:] if line.startswith("|")]
     return "\n".join(lines) + "\n"
 
 
@@ -82,10 +89,11 @@ def main(argv=None) -> int:
     preamble = [f"Data: `{c}`" for c in args.data_command]
     preamble += [f"Evaluation: `{res.get('command', '?')}` (data {res['data']}, split {res['split']}, "
                  f"alpha {res['alpha']}, shortening lookahead {res['shorten']})",
-                 f"Table: `python -m vitastar_train.family_report {shlex.join(sys.argv[1:] if argv is None else argv)}`",
+                 "Table: `python -m vitastar_train.family_report "
+                 f"{shlex.join(sys.argv[1:] if argv is None else argv)}`",
                  ""]
     text = table(rows(res, args.model, args.baseline, args.target), args.model, args.baseline, args.target,
-                 preamble)
+                 preamble, rows(res, args.model, args.baseline, args.target, pooled=True))
     print(text, end="")
     if args.out:
         args.out.write_text(text)
