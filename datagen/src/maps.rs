@@ -48,6 +48,21 @@ pub enum Family {
     Scanned,
 }
 
+/// `a` then `b` (`C` = `A + B`, checked when the constant is built).
+const fn join<const A: usize, const B: usize, const C: usize>(
+    a: [Family; A],
+    b: [Family; B],
+) -> [Family; C] {
+    assert!(A + B == C, "join: C must be A + B");
+    let mut out = [Family::Indoor; C];
+    let mut i = 0;
+    while i < C {
+        out[i] = if i < A { a[i] } else { b[i - A] };
+        i += 1;
+    }
+    out
+}
+
 impl Family {
     /// The eight MP classes.
     pub const MP: [Family; 8] = [
@@ -62,15 +77,7 @@ impl Family {
     ];
 
     /// The classic families: the MP classes, then indoor plans (square maps, no physical scale).
-    pub const CLASSIC: [Family; 9] = {
-        let mut all = [Family::Indoor; 9];
-        let mut i = 0;
-        while i < Family::MP.len() {
-            all[i] = Family::MP[i];
-            i += 1;
-        }
-        all
-    };
+    pub const CLASSIC: [Family; 9] = join(Family::MP, [Family::Indoor]);
 
     /// The places robots are run in ([`crate::sites`]): drawn in metres at 0.025–0.1 m a cell,
     /// on square or rectangular maps.
@@ -83,19 +90,7 @@ impl Family {
     ];
 
     /// Every family: the classic ones, then the sites (a family's position here is its id).
-    pub const ALL: [Family; 14] = {
-        let mut all = [Family::Indoor; 14];
-        let mut i = 0;
-        while i < Family::CLASSIC.len() {
-            all[i] = Family::CLASSIC[i];
-            i += 1;
-        }
-        while i < all.len() {
-            all[i] = Family::SITES[i - Family::CLASSIC.len()];
-            i += 1;
-        }
-        all
-    };
+    pub const ALL: [Family; 14] = join(Family::CLASSIC, Family::SITES);
 
     /// The name used in file names and on the command line (the MP class names).
     pub fn name(self) -> &'static str {
