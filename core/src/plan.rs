@@ -59,9 +59,11 @@ pub struct PathPlan {
     pub cells: Vec<Cell>,
     /// Poses in the map frame (see the module docs for positions and headings).
     pub poses: Vec<Pose2>,
-    /// Octile length of the cell path, in cells (after the shortening).
+    /// Octile length of the cell path, in cells (after the shortening); in the costmap and
+    /// Chebyshev modes the path's cost under their model ([`crate::search`]).
     pub cost: f64,
-    /// Octile length of the search's own path, in cells (before the shortening).
+    /// The search's own cost of its path ([`crate::search::SearchOutput::cost`], before the
+    /// shortening).
     #[serde(default)]
     pub search_cost: f64,
     /// Length of the pose sequence in metres.
@@ -177,7 +179,12 @@ pub fn plan_cells(
     Ok(PathPlan {
         cells,
         poses,
-        cost: short.cost,
+        // The costmap and Chebyshev modes cost paths their own way (and are not shortened).
+        cost: if mode.costs_octile_length() {
+            short.cost
+        } else {
+            out.cost
+        },
         search_cost: out.cost,
         length_m,
         expansions: out.expansions,

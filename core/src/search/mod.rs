@@ -20,6 +20,19 @@
 //!   - In these exact modes g and h are kept as integer counts of straight and diagonal
 //!     steps, and a key `a + b·√2` is evaluated once as `a + b * SQRT2` in `f64`: equal lengths
 //!     give bit-identical keys, so ties are real ties and the tie-breaking below applies.
+//!   - [`Mode::CostmapAStar`], [`Mode::CostmapDijkstra`]: the same moves on a costmap, each
+//!     move costing `len(u, v) · (neutral_cost + cost_factor · c(v)) / neutral_cost` (ROS
+//!     `global_planner`; the one definition, cells that cannot be entered and the exact integer
+//!     sums are in [`step_costs`]). A* uses the octile heuristic, admissible because every step
+//!     costs at least its length; both are exactly optimal. g is kept as the exact weight sums
+//!     `(A, B)` of the straight and diagonal steps, the keys are `(A + B·√2)`-style sums scaled
+//!     once ([`step_costs`]), so equal costs give bit-identical keys. The searched grid must be
+//!     the costmap's passable cells ([`StepCosts::passable_grid`]); the search checks it.
+//!   - [`Mode::ChebyshevAStar`], [`Mode::ChebyshevDijkstra`]: Neural A*'s cost model, every
+//!     one of the 8 moves costs 1 (same moves and corner rule), A*'s heuristic `max(dx, dy)`;
+//!     g is the integer number of moves. Exactly optimal under that cost.
+//!   - Jump point search applies to the octile binary grid only: its pruning assumes uniform
+//!     octile costs, so there is no costmap or Chebyshev JPS.
 //!   - [`Mode::Guided`] (Neural A* semantics in the octile metric, `α` = `alpha`; the planners'
 //!     choice of it: [`alpha`]): `g(v) = g(u) + len(u, v) · C(u)`,
 //!     `h = (1 − α) · (h0(v) + C(v))`, `f = α · g(v) + h`.
@@ -39,25 +52,29 @@
 //!   expansion and is in the closed set), when the open set is empty (unreachable), or after
 //!   `max_expansions` expansions.
 //! - **Path.** Parents are followed from the goal back to the start. The reported `cost` is the
-//!   octile length of the path in cells whatever the mode.
+//!   octile length of the path in cells, except in the costmap modes (the path's cost in
+//!   neutral-cost cell units) and the Chebyshev modes (its number of moves).
 
 use std::time::{Duration, Instant};
 
 use crate::error::{Endpoint, PlanError, check_on_map};
-use crate::geometry::{MOVES, SQRT2, is_diagonal};
+use crate::geometry::{MOVES, is_diagonal};
 use crate::grid::Grid;
 use crate::map::{Cell, MAX_CELLS};
-use crate::path::path_cost;
 
 pub mod alpha;
 pub mod field;
 pub mod jps;
 mod keys;
 mod open;
+pub mod step_costs;
 
 pub use alpha::Alpha;
+pub use step_costs::StepCosts;
 
-use keys::{AStarKeys, DijkstraKeys, GuidedKeys, KeyRule, packed_len};
+use keys::{
+    AStarKeys, ChebyshevKeys, DijkstraKeys, GuidedKeys, KeyRule, RuleSetup, Side, WeightedKeys,
+};
 use open::{Open, entry, entry_f, entry_node};
 
 /// Weight α of `g` in the guided key (Neural A*'s `g_ratio`) of the training searches, and the
@@ -81,6 +98,22 @@ pub enum Mode<'a> {
     /// in its wire form (16-bit steps), which is then read once, straight into the searcher's
     /// buffer. Steps are in 1..=65535 (step 0, the value 0, is an error).
     GuidedSteps { steps: &'a [u16], alpha: f64 },
+    /// A* on a costmap: `costs` are `costmap_2d` values, row-major in image order, and
+    /// `step_costs` the cost model ([`step_costs`]). Exactly optimal under that cost.
+    CostmapAStar {
+        costs: &'a [u8],
+        step_costs: &'a StepCosts,
+    },
+    /// Uniform-cost search on a costmap (as [`Mode::CostmapAStar`], no heuristic).
+    CostmapDijkstra {
+        costs: &'a [u8],
+        step_costs: &'a StepCosts,
+    },
+    /// A* with every move costing 1 and the heuristic `max(dx, dy)`: exactly optimal under
+    /// that cost (Neural A*'s cost model).
+    ChebyshevAStar,
+    /// Uniform-cost search with every move costing 1.
+    ChebyshevDijkstra,
 }
 
 impl Mode<'_> {
@@ -90,12 +123,29 @@ impl Mode<'_> {
             Mode::AStar => "astar",
             Mode::Jps => "jps",
             Mode::Guided { .. } | Mode::GuidedSteps { .. } => "guided",
+            Mode::CostmapAStar { .. } => "costmap-astar",
+            Mode::CostmapDijkstra { .. } => "costmap-dijkstra",
+            Mode::ChebyshevAStar => "chebyshev-astar",
+            Mode::ChebyshevDijkstra => "chebyshev-dijkstra",
         }
     }
 
-    /// True for the exactly optimal modes (Dijkstra, A*, JPS): their paths are shortest paths.
+    /// True for the exactly optimal modes (every mode but the guided ones): their paths are
+    /// least-cost paths under their cost model.
     pub fn is_exact(&self) -> bool {
-        matches!(self, Mode::Dijkstra | Mode::AStar | Mode::Jps)
+        !matches!(self, Mode::Guided { .. } | Mode::GuidedSteps { .. })
+    }
+
+    /// True when the reported cost is the octile length of the path (binary and guided modes);
+    /// false for the costmap and Chebyshev modes, whose costs are their own.
+    pub fn costs_octile_length(&self) -> bool {
+        !matches!(
+            self,
+            Mode::CostmapAStar { .. }
+                | Mode::CostmapDijkstra { .. }
+                | Mode::ChebyshevAStar
+                | Mode::ChebyshevDijkstra
+        )
     }
 }
 
@@ -129,7 +179,8 @@ pub struct SearchOutput {
     pub found: bool,
     /// Flat indices from start to goal (empty when not found).
     pub path: Vec<u32>,
-    /// Octile length of the path in cells (0 when not found).
+    /// Cost of the path (0 when not found): its octile length in cells, or in the costmap and
+    /// Chebyshev modes their cost (module docs).
     pub cost: f64,
     /// Number of expanded (closed) nodes, the goal included.
     pub expansions: usize,
@@ -183,6 +234,10 @@ pub struct Searcher {
     nodes: Vec<NodeState>,
     /// Guided mode: g of each padded cell (valid where the node's tag is current).
     guided_g: Vec<f64>,
+    /// Costmap modes: the weight of each padded cell (0 for the border and blocked cells).
+    weights: Vec<u32>,
+    /// Costmap modes: g of each padded cell as weight sums (valid where the tag is current).
+    weighted_g: Vec<(u64, u64)>,
     generation: u32,
     open: Open,
     guidance: Vec<f32>,
@@ -237,6 +292,8 @@ impl Searcher {
             offsets,
             nodes: vec![0; n],
             guided_g: Vec::new(),
+            weights: Vec::new(),
+            weighted_g: Vec::new(),
             generation: 0,
             open: Open::default(),
             guidance: Vec::new(),
@@ -322,16 +379,94 @@ impl Searcher {
                 }
                 alpha
             }
+            Mode::CostmapAStar { costs, step_costs }
+            | Mode::CostmapDijkstra { costs, step_costs } => {
+                self.begin_costmap(costs, step_costs)?;
+                1.0
+            }
             _ => 1.0,
         };
-        Ok(match mode {
-            Mode::Dijkstra => self.run::<DijkstraKeys, O>(start, goal, alpha, params, observer),
-            Mode::AStar => self.run::<AStarKeys, O>(start, goal, alpha, params, observer),
-            Mode::Jps => self.jump_point_search(start, goal, params),
-            Mode::Guided { .. } | Mode::GuidedSteps { .. } => {
-                self.run::<GuidedKeys, O>(start, goal, alpha, params, observer)
+        let step_costs = match mode {
+            Mode::CostmapAStar { step_costs, .. } | Mode::CostmapDijkstra { step_costs, .. } => {
+                Some(step_costs)
             }
+            _ => None,
+        };
+        let rule = |goal: Cell| RuleSetup {
+            goal: (goal.col as i64 + 1, goal.row as i64 + 1),
+            alpha,
+            step_costs,
+        };
+        let (s, g, p, o) = (start, goal, params, observer);
+        Ok(match mode {
+            Mode::Dijkstra => self.run::<DijkstraKeys, O>(s, g, &rule(g), p, o),
+            Mode::AStar => self.run::<AStarKeys, O>(s, g, &rule(g), p, o),
+            Mode::Jps => self.jump_point_search(s, g, p),
+            Mode::Guided { .. } | Mode::GuidedSteps { .. } => {
+                self.run::<GuidedKeys, O>(s, g, &rule(g), p, o)
+            }
+            Mode::CostmapAStar { .. } => self.run::<WeightedKeys<true>, O>(s, g, &rule(g), p, o),
+            Mode::CostmapDijkstra { .. } => {
+                self.run::<WeightedKeys<false>, O>(s, g, &rule(g), p, o)
+            }
+            Mode::ChebyshevAStar => self.run::<ChebyshevKeys<true>, O>(s, g, &rule(g), p, o),
+            Mode::ChebyshevDijkstra => self.run::<ChebyshevKeys<false>, O>(s, g, &rule(g), p, o),
         })
+    }
+
+    /// What both costmap modes check and lay out first: one cost a cell, the cells that can be
+    /// entered exactly the free cells of the searched grid (so the precomputed moves and the
+    /// corner rule are the costmap's), and the padded weights.
+    fn begin_costmap(&mut self, costs: &[u8], step_costs: &StepCosts) -> Result<(), PlanError> {
+        let (w, h) = (self.width as usize, self.height as usize);
+        if costs.len() != w * h {
+            return Err(PlanError::BadParameter(format!(
+                "the costmap has {} cells but the searched grid {w} x {h} has {}",
+                costs.len(),
+                w * h
+            )));
+        }
+        let pw = self.pw;
+        self.weights.clear();
+        self.weights.resize(self.free.len(), 0);
+        let mut mismatch = false;
+        for r in 0..h {
+            let row = (r + 1) * pw + 1;
+            let dst = &mut self.weights[row..row + w];
+            for ((d, &c), &f) in dst
+                .iter_mut()
+                .zip(&costs[r * w..(r + 1) * w])
+                .zip(&self.free[row..row + w])
+            {
+                *d = step_costs.weight(c);
+                mismatch |= (*d != 0) != (f != 0);
+            }
+        }
+        if mismatch {
+            let i = (0..w * h)
+                .find(|&i| {
+                    let p = (i / w + 1) * pw + i % w + 1;
+                    (self.weights[p] != 0) != (self.free[p] != 0)
+                })
+                .expect("a mismatching cell");
+            let cell = Cell::new((i % w) as u32, (i / w) as u32);
+            return Err(PlanError::BadParameter(format!(
+                "the searched grid does not match the costmap at cell {cell}: cost {} is {} but the grid has the cell {}",
+                costs[i],
+                if step_costs.passable(costs[i]) {
+                    "passable"
+                } else {
+                    "impassable"
+                },
+                if self.free[(i / w + 1) * pw + i % w + 1] != 0 {
+                    "free"
+                } else {
+                    "blocked"
+                },
+            )));
+        }
+        self.weighted_g.resize(self.nodes.len(), (0, 0));
+        Ok(())
     }
 
     /// What both guided modes check and size first: `len` guidance entries (one a cell), alpha
@@ -374,7 +509,7 @@ impl Searcher {
         &mut self,
         start: Cell,
         goal: Cell,
-        alpha: f64,
+        setup: &RuleSetup<'_>,
         params: &SearchParams,
         obs: &mut O,
     ) -> SearchOutput {
@@ -391,24 +526,30 @@ impl Searcher {
         let w = self.width as usize;
         let sp = self.pad(start);
         let gp = self.pad(goal);
-        let (gc, gr) = (goal.col as i64 + 1, goal.row as i64 + 1); // padded coordinates
         let offsets = self.offsets;
         let moves = &self.moves[..];
-        let guidance = &self.guidance[..];
         let nodes = &mut self.nodes[..];
-        let guided_g = &mut self.guided_g[..];
+        let mut side = Side {
+            guidance: &self.guidance[..],
+            guided_g: &mut self.guided_g[..],
+            weights: &self.weights[..],
+            weighted_g: &mut self.weighted_g[..],
+        };
         let open = &mut self.open;
 
-        let rule = K::new((gc, gr), alpha);
-        let keys = |p: usize, c: i64, r: i64, g: u64| rule.keys(guidance, p, c, r, g);
+        let rule = K::new(setup);
         let unpad = |p: usize| -> u32 { ((p / pw - 1) * w + p % pw - 1) as u32 };
 
         let mut out = SearchOutput::default();
         nodes[sp] = open_tag << TAG_SHIFT;
-        if K::GUIDED {
-            guided_g[sp] = 0.0;
-        }
-        let (f0, h0) = keys(sp, start.col as i64 + 1, start.row as i64 + 1, 0);
+        K::set_g(&mut side, &mut nodes[sp], sp, K::zero());
+        let (f0, h0) = rule.keys(
+            &side,
+            sp,
+            start.col as i64 + 1,
+            start.row as i64 + 1,
+            K::zero(),
+        );
         obs.opened(unpad(sp), f0);
         open.reset(f0);
         open.push(entry(f0, h0, sp as u32), f0);
@@ -424,7 +565,7 @@ impl Searcher {
                 continue;
             }
             *su |= 1 << TAG_SHIFT;
-            let gu = *su & STEPS;
+            let gu = K::g(&side, *su, u);
             out.expansions += 1;
             let (uc, ur) = (u % pw, u / pw);
             let flat = ((ur - 1) * w + uc - 1) as u32;
@@ -438,17 +579,7 @@ impl Searcher {
                 break;
             }
             let (uc, ur) = (uc as i64, ur as i64);
-            let (cu, gu_f) = if K::GUIDED {
-                // SAFETY: u is a valid padded index.
-                unsafe {
-                    (
-                        *guidance.get_unchecked(u) as f64,
-                        *guided_g.get_unchecked(u),
-                    )
-                }
-            } else {
-                (1.0, 0.0)
-            };
+            let from = K::from(&side, u, gu);
             // SAFETY: u is a valid padded index.
             let mut m = unsafe { *moves.get_unchecked(u) };
             while m != 0 {
@@ -462,49 +593,28 @@ impl Searcher {
                 if tag == closed_tag {
                     continue;
                 }
-                // Exact modes count straight and diagonal steps, so equal path lengths give
+                // The exact modes keep integer counts or sums, so equal path costs give
                 // bit-identical keys; the guided mode accumulates floats.
-                let gv = if K::GUIDED {
-                    (gu_f + if is_diagonal(k) { SQRT2 * cu } else { cu }).to_bits()
-                } else if !is_diagonal(k) {
-                    gu + STRAIGHT_STEP
-                } else {
-                    gu + DIAGONAL_STEP
-                };
+                let gv = K::step(&side, from, v, k);
                 let fresh = tag != open_tag;
                 // g of the node before this update, when it is open.
                 let old_g = if fresh {
-                    0
-                } else if K::GUIDED {
-                    // SAFETY: v is a valid padded index.
-                    unsafe { *guided_g.get_unchecked(v) }.to_bits()
+                    K::zero()
                 } else {
-                    *sv & STEPS
+                    K::g(&side, *sv, v)
                 };
-                if !fresh {
-                    let better = if K::GUIDED {
-                        f64::from_bits(gv) < f64::from_bits(old_g)
-                    } else {
-                        packed_len(gv) < packed_len(old_g)
-                    };
-                    if !better {
-                        continue;
-                    }
+                if !fresh && !K::better(gv, old_g) {
+                    continue;
                 }
                 *sv = open_tag << TAG_SHIFT | (k as u64) << DIR_SHIFT;
-                if K::GUIDED {
-                    // SAFETY: v is a valid padded index.
-                    unsafe { *guided_g.get_unchecked_mut(v) = f64::from_bits(gv) };
-                } else {
-                    *sv |= gv;
-                }
+                K::set_g(&mut side, sv, v, gv);
                 let (dc, dr) = MOVES[k];
                 let (vc, vr) = (uc + dc as i64, ur + dr as i64);
-                let (f, h) = keys(v, vc, vr, gv);
+                let (f, h) = rule.keys(&side, v, vc, vr, gv);
                 if fresh {
                     obs.opened(unpad(v), f);
                 } else {
-                    let (old_f, _) = keys(v, vc, vr, old_g);
+                    let (old_f, _) = rule.keys(&side, v, vc, vr, old_g);
                     obs.updated(unpad(v), old_f, f);
                 }
                 open.push(entry(f, h, v as u32), f);
@@ -520,7 +630,7 @@ impl Searcher {
                 path.push(unpad(p));
             }
             path.reverse();
-            out.cost = path_cost(self.width, &path);
+            out.cost = rule.cost(self.width, &path, K::g(&side, nodes[gp], gp));
             out.path = path;
         }
         out.time = t0.elapsed();
