@@ -13,6 +13,11 @@ reported, side by side: ``search_path`` in the JSON (Opt, Exp, Hmean, cost ratio
 ``--shorten 0`` the same as the main figures). ``--baseline NAME`` adds, per group and model, the
 expansions (summed over the problems both solved) and the mean cost ratio relative to that model's
 (``vs_baseline``), e.g. ``--model wastar=const:0.5 --baseline wastar``.
+``--cost-model chebyshev`` scores under Neural A*'s cost model (every one of the 8 moves costs 1):
+Opt against the fewest moves and Exp against the expansions of the Chebyshev A* of the core search
+(``chebyshev-astar``), on the search's own paths (no shortening); the guided search itself is the
+project's (octile steps), so this measures our planners on Neural A*'s terms, the 32x32 MP
+classes (``mp_032``) against its published 87.7 / 40.1 / 52.0.
 Models may be checkpoints (.pt), exported ONNX files (.onnx, run with onnxruntime), ``const:V``
 (the same guidance V everywhere: a weighted A*, the untrained baseline) or ``oracle:V`` (V on the
 ground-truth optimal path, 1 elsewhere: not a planner, the ceiling of the paper's training target;
@@ -42,7 +47,7 @@ import torch
 import vitastar_search
 
 from .data import FAMILIES, MP_FAMILIES, load_split, parse_shape, shape_label, shape_of
-from .metrics import per_problem, run_planner, summary
+from .metrics import COST_MODELS, chebyshev_truth, per_problem, run_planner, summary
 from .search import ALPHA, SHORTEN_WINDOW
 
 
@@ -211,16 +216,25 @@ def main(argv=None) -> int:
     ap.add_argument("--alpha", type=parse_alpha, default="auto", metavar="auto|A",
                     help="weight of g in the guided key: auto (the planners' default, by map size: "
                          f"core/src/search/alpha.rs) or a number in [0, 1] ({ALPHA}: the training searches')")
-    ap.add_argument("--shorten", type=int, default=SHORTEN_WINDOW, metavar="K",
+    ap.add_argument("--cost-model", choices=COST_MODELS, default="octile",
+                    help="octile (the project's: moves of length 1 and sqrt 2) or chebyshev (Neural A*'s: every one "
+                         "of the 8 moves costs 1; Opt against the fewest moves, Exp against the Chebyshev A*'s "
+                         "expansions, the guided search unchanged; the search's own paths, --shorten 0, its default "
+                         "there) (default octile)")
+    ap.add_argument("--shorten", type=int, default=None, metavar="K",
                     help="shorten every found path as the planners do at run time (lookahead K path cells, "
                          "core/src/path/shorten.rs; 0 = off); Opt, Hmean and the cost ratio are then those of the "
                          "shortened paths, and the search's own paths are scored beside them "
-                         f"(default {SHORTEN_WINDOW})")
+                         f"(default {SHORTEN_WINDOW}; 0 with --cost-model chebyshev)")
     ap.add_argument("--baseline", default=None, metavar="NAME",
                     help="a --model (or astar) to compare every other against: per group, each model's expansions "
                          "and mean cost ratio relative to it (e.g. wastar=const:0.5 and --baseline wastar)")
     ap.add_argument("--out", type=Path, help="write the results as JSON here")
     args = ap.parse_args(argv)
+    if args.shorten is None:
+        args.shorten = 0 if args.cost_model == "chebyshev" else SHORTEN_WINDOW
+    if args.cost_model == "chebyshev" and args.shorten != 0:
+        ap.error("--cost-model chebyshev scores Neural A*'s protocol, the search's own paths: it takes no --shorten")
     torch.set_num_threads(1)
     models = {"astar": None}
     for spec in args.model:
@@ -244,6 +258,10 @@ def main(argv=None) -> int:
         if size in buckets:
             b = buckets[size]
             buckets[size] = b.take(np.flatnonzero((b.map_key % 1_000_000) < n))
+    if args.cost_model == "chebyshev":
+        for size in buckets:
+            buckets[size] = chebyshev_truth(buckets[size], threads=args.threads)
+    results["cost_model"] = args.cost_model
     results["max_maps_per_size"] = args.max_maps_per_size
     results["shorten"] = args.shorten
     results["alpha"] = "auto" if args.alpha is None else args.alpha
@@ -255,7 +273,7 @@ def main(argv=None) -> int:
         for size, b in buckets.items():
             t0 = time.time()
             e, c, f, c_raw = run_planner(model, b, batch=16, threads=args.threads, shorten=args.shorten,
-                                     alpha=alphas[size])
+                                         alpha=alphas[size], cost_model=args.cost_model)
             o, x, f = per_problem(b, np.arange(len(b)), e, c, f)
             o_raw, _, _ = per_problem(b, np.arange(len(b)), e, c_raw, f)
             ratio = np.where(f, c / np.maximum(b.opt_dist, 1e-12), np.nan)
@@ -312,6 +330,9 @@ def main(argv=None) -> int:
         cells = [f"{g[n]['opt']:6.1f} {g[n]['exp']:6.1f} {g[n]['hmean']:6.1f} {g[n]['mean_expansions']:6.0f} "
                  f"{g[n]['mean_cost_ratio']:6.3f}" for n in models]
         print(f"{label:28s} " + " ".join(f"{c:>33s}" for c in cells))
+    if args.cost_model == "chebyshev":
+        print("(Neural A*'s cost model: every move costs 1; Opt against the fewest moves, Exp against the "
+              "Chebyshev A*, cost in moves)")
     print("(each cell: Opt Exp Hmean mean-expansions mean-cost/optimal"
           + (f"; paths shortened, lookahead {args.shorten} path cells)" if args.shorten > 0 else
              "; the search's own paths)"))

@@ -9,6 +9,8 @@ of Opt_m, Exp_m and Hmean_m (×100), with a bootstrap 95% interval over maps.
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import torch
 
@@ -34,29 +36,63 @@ def predict(model: torch.nn.Module, b: Bucket, idx: np.ndarray) -> np.ndarray:
     return vitastar_search.snap_guidance(np.ascontiguousarray(y.numpy(), dtype=np.float32))
 
 
+COST_MODELS = ("octile", "chebyshev")
+
+
 def run_planner(model, b: Bucket, batch: int = 64, threads: int = 1, idx=None, shorten: int = 0,
-                alpha: float = ALPHA):
+                alpha: float = ALPHA, cost_model: str = "octile"):
     """(expansions, path costs, found, search path costs) of the guided search with `model` (plain
     A* when None) on every problem (or problems idx) of a bucket, without an expansion cap. With
     ``shorten=K > 0`` the path costs are those of the shortened paths (the planners' run-time pass,
     lookahead K path cells); the last array always holds the costs of the search's own paths.
-    `alpha`: the guided key's weight of g."""
+    `alpha`: the guided key's weight of g. ``cost_model="chebyshev"`` (Neural A*'s, every move
+    costs 1; no shortening): plain A* is the Chebyshev A* and a path's cost is its number of moves."""
+    if cost_model not in COST_MODELS:
+        raise ValueError(f"unknown cost model {cost_model!r} (known: {', '.join(COST_MODELS)})")
+    chebyshev = cost_model == "chebyshev"
+    if chebyshev and shorten > 0:
+        raise ValueError("the chebyshev cost model scores the search's own paths: shorten must be 0")
     if idx is None:
         idx = np.arange(len(b))
     exps, costs, found, raw = [], [], [], []
     for i in range(0, len(idx), batch):
         j = idx[i : i + batch]
         if model is None:
-            out = run_search(b.free[j], b.starts[j], b.goals[j], "astar", threads=threads, shorten=shorten)
+            out = run_search(b.free[j], b.starts[j], b.goals[j], "chebyshev-astar" if chebyshev else "astar",
+                             threads=threads, shorten=shorten)
         else:
             cost = predict(model, b, j)
             out = run_search(b.free[j], b.starts[j], b.goals[j], "guided", cost=cost, alpha=alpha, threads=threads,
                              shorten=shorten)
+        c = path_moves(out) if chebyshev else out[4]
         exps.append(out[2])
         found.append(out[3])
-        costs.append(out[4])
-        raw.append(out[5] if shorten > 0 else out[4])
+        costs.append(c)
+        raw.append(out[5] if shorten > 0 else c)
     return np.concatenate(exps), np.concatenate(costs), np.concatenate(found), np.concatenate(raw)
+
+
+def path_moves(out) -> np.ndarray:
+    """The number of moves of each found path of a ``vitastar_search.search`` result (its cells
+    but one; 0 when not found): a path's cost when every move costs 1."""
+    paths, found = out[1], out[3]
+    return np.where(found, paths.reshape(len(paths), -1).sum(1) - 1.0, 0.0)
+
+
+def chebyshev_truth(b: Bucket, threads: int = 1, batch: int = 256) -> Bucket:
+    """The bucket with Neural A*'s ground truth: `opt_dist` the fewest moves from start to goal
+    when every move costs 1, `astar_exp` the expansions of the Chebyshev A* (``chebyshev-astar``
+    of the core search, exactly optimal under that cost)."""
+    moves, exps = [], []
+    for i in range(0, len(b), batch):
+        j = np.arange(i, min(i + batch, len(b)))
+        out = run_search(b.free[j], b.starts[j], b.goals[j], "chebyshev-astar", threads=threads)
+        if not out[3].all():
+            raise ValueError(f"chebyshev A* found no path for problem {i + int(np.flatnonzero(~out[3])[0])}")
+        moves.append(path_moves(out))
+        exps.append(out[2])
+    return dataclasses.replace(b, opt_dist=np.concatenate(moves).astype(np.float64),
+                               astar_exp=np.concatenate(exps).astype(np.int64))
 
 
 def per_problem(b: Bucket, idx, exps, costs, found):

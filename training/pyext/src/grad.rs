@@ -52,7 +52,13 @@ pub struct Forward {
 pub enum Kind {
     Dijkstra,
     AStar,
-    Guided { alpha: f64 },
+    Guided {
+        alpha: f64,
+    },
+    /// Neural A*'s cost model: every one of the 8 moves costs 1 (`Mode::ChebyshevAStar`).
+    ChebyshevAStar,
+    /// Uniform-cost search with every move costing 1 (`Mode::ChebyshevDijkstra`).
+    ChebyshevDijkstra,
 }
 
 pub(crate) fn grid_of(p: &Problem) -> Result<Grid, String> {
@@ -67,6 +73,8 @@ fn mode_of<'a>(kind: Kind, cost: Option<&'a [f32]>) -> Result<Mode<'a>, String> 
             cost: cost.ok_or("guided search needs a cost map")?,
             alpha,
         },
+        Kind::ChebyshevAStar => Mode::ChebyshevAStar,
+        Kind::ChebyshevDijkstra => Mode::ChebyshevDijkstra,
     })
 }
 
@@ -92,10 +100,17 @@ pub fn forward(
         )
         .map_err(|e| e.to_string())?;
     let short = vitastar_core::path::shorten::shorten_after(&grid, &mode, &out.path, shorten);
+    // The shortening measures octile lengths; a mode with a cost of its own (Chebyshev) is
+    // exact, so its path comes back as it is, with the search's cost.
+    let path_cost = if mode.costs_octile_length() {
+        short.cost
+    } else {
+        out.cost
+    };
     Ok(Forward {
         found: out.found,
         expansions: out.expansions,
-        path_cost: short.cost,
+        path_cost,
         raw_cost: out.cost,
         closed: out.closed,
         path: short.path,

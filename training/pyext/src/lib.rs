@@ -2,8 +2,9 @@
 //! run time) for Python training code, batched, with the GIL released.
 //!
 //! - `search(free, starts, goals, mode, cost=None, alpha=0.5, max_expansions=None, threads=1,
-//!   shorten=0)` runs one search per batch element and returns `(closed, paths, expansions,
-//!   found, costs)`; with `shorten=K > 0` the paths are shortened afterwards
+//!   shorten=0)` runs one search per batch element (modes `dijkstra`, `astar`, `guided`, and
+//!   Neural A*'s cost model, all 8 moves costing 1: `chebyshev-astar`, `chebyshev-dijkstra`)
+//!   and returns `(closed, paths, expansions, found, costs)`; with `shorten=K > 0` the paths are shortened afterwards
 //!   (`vitastar_core::path::shorten`, lookahead K path cells, the run-time pass), `paths` and
 //!   `costs` are the shortened ones and a sixth array holds the costs before shortening.
 //! - `guided_grad(free, starts, goals, cost, upstream, alpha=0.5, tau=..., max_expansions=None,
@@ -139,10 +140,13 @@ fn batch<'a>(
     })
 }
 
-/// Runs one search per batch element. `mode`: "dijkstra", "astar" or "guided" (needs `cost`).
+/// Runs one search per batch element. `mode`: "dijkstra", "astar", "guided" (needs `cost`), or
+/// Neural A*'s cost model, every one of the 8 moves costing 1: "chebyshev-astar",
+/// "chebyshev-dijkstra" (`vitastar_core::search`, `Mode::ChebyshevAStar`/`ChebyshevDijkstra`).
 /// Returns `(closed, paths, expansions, found, costs)`: float32 (B,H,W) 0/1 maps of the closed
-/// set and of the path, int64 (B,) expansions, bool (B,) goal reached, float64 (B,) octile path
-/// length in cells (0 when not found). `shorten` > 0: the found paths are shortened with that
+/// set and of the path, int64 (B,) expansions, bool (B,) goal reached, float64 (B,) the path's
+/// cost (0 when not found): its octile length in cells, or in the Chebyshev modes its number
+/// of moves. `shorten` > 0: the found paths are shortened with that
 /// lookahead (in path cells) and a sixth array, float64 (B,), holds the costs before.
 #[pyfunction]
 #[pyo3(signature = (free, starts, goals, mode, cost=None, alpha=0.5, max_expansions=None, threads=1, shorten=0))]
@@ -163,9 +167,11 @@ fn search<'py>(
         "dijkstra" => Kind::Dijkstra,
         "astar" => Kind::AStar,
         "guided" => Kind::Guided { alpha },
+        "chebyshev-astar" => Kind::ChebyshevAStar,
+        "chebyshev-dijkstra" => Kind::ChebyshevDijkstra,
         other => {
             return Err(value_err(format!(
-                "unknown mode {other:?}: use dijkstra, astar or guided"
+                "unknown mode {other:?}: use dijkstra, astar, guided, chebyshev-astar or chebyshev-dijkstra"
             )));
         }
     };
