@@ -96,3 +96,17 @@ def test_evaluate_per_family_with_a_baseline(site_data, tmp_path):
         q = subprocess.run([sys.executable, "-m", "vitastar_train.evaluate", "--data", str(site_data), "--split", "val",
                             *bad], cwd=TRAINING, capture_output=True, text=True, timeout=600)
         assert q.returncode == 2 and msg in q.stderr, q.stderr
+
+
+def test_features_of_a_rectangular_map_match_the_rust_definition():
+    import vitastar_search
+    from vitastar_train.features import build_input
+
+    rng = np.random.default_rng(0)
+    free = (rng.random((40, 100)) > 0.2).astype(np.uint8)
+    free[3, 5] = free[35, 90] = 1
+    for spec in ("vitastar-v2", "nastar-v1"):
+        native = vitastar_search.features(free, (3, 5), (35, 90), spec, 64)
+        mirror = build_input(spec, free, (3, 5), (35, 90), 64)
+        assert native.shape[1:] == (64, 128), "each side padded to the size multiple on its own"
+        assert np.array_equal(native, mirror), spec
