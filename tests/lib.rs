@@ -19,6 +19,10 @@
 //!
 //! Paths: [`workspace_root`], [`maps_dir`] (the bundled MRPB maps), [`model_path`].
 
+/// Hosts as network namespaces, a shaped robot link and its relay (the split deploy's tests
+/// and benchmark).
+pub mod netns;
+
 use std::collections::HashSet;
 use std::fs::File;
 use std::net::TcpListener;
