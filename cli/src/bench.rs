@@ -9,8 +9,9 @@ use serde_json::json;
 use vitastar_bench::pairs::PairArgs;
 use vitastar_bench::stats::{mean, median};
 use vitastar_core::query_pairs::{self, Pair};
-use vitastar_core::search::{Mode, NoObserver, SearchParams};
+use vitastar_core::search::{NoObserver, SearchParams};
 use vitastar_core::{Pose2, Searcher};
+use vitastar_proto::Planner;
 
 use crate::common;
 use crate::plan::{error_json, outcome_json};
@@ -50,7 +51,11 @@ struct Stats {
 }
 
 pub fn run(args: BenchArgs) -> anyhow::Result<ExitCode> {
-    let map = common::load_map(args.map.as_deref(), &args.planners.search.grid)?;
+    let settings = match args.planners.usage() {
+        Ok(s) => s,
+        Err(code) => return Ok(code),
+    };
+    let map = common::load_map(args.map.as_deref(), &args.planners.search.grid, &settings)?;
     let grid = &map.planning.grid;
     let pairs: Vec<Pair> = match &args.pairs_file {
         Some(p) => query_pairs::read_pairs(p)?,
@@ -64,7 +69,7 @@ pub fn run(args: BenchArgs) -> anyhow::Result<ExitCode> {
     }
     let planners = args.planners.load()?;
     let mut searcher = Searcher::new(grid);
-    // Optimal costs (A*) for the cost ratios.
+    // Optimal costs (A* under the cost model) for the cost ratios.
     let optimal: Vec<Option<f64>> = pairs
         .iter()
         .map(|p| {
@@ -72,7 +77,7 @@ pub fn run(args: BenchArgs) -> anyhow::Result<ExitCode> {
                 .search(
                     p.start,
                     p.goal,
-                    Mode::AStar,
+                    map.costs.exact_mode(Planner::Astar),
                     &SearchParams::default(),
                     &mut NoObserver,
                 )
@@ -104,12 +109,14 @@ pub fn run(args: BenchArgs) -> anyhow::Result<ExitCode> {
                 pair.goal,
                 Some(Pose2::new(gx, gy, 0.0)),
                 &args.planners.search.plan_options(),
+                &map.costs,
             );
             let st = &mut stats[pi];
             match res {
                 Ok(o) => {
                     if args.json {
-                        let mut v = outcome_json(planner.kind, pair.start, pair.goal, &o);
+                        let mut v =
+                            outcome_json(planner.kind, pair.start, pair.goal, &o, &map.costs);
                         v["pair"] = json!(i);
                         println!("{v}");
                     }
@@ -146,6 +153,7 @@ pub fn run(args: BenchArgs) -> anyhow::Result<ExitCode> {
                 json!({
                     "summary": true,
                     "planner": planner.kind.as_str(),
+                    "cost_model": map.costs.name(),
                     "map": map.name,
                     "queries": pairs.len(),
                     "succeeded": pairs.len() - st.failures,
@@ -162,12 +170,13 @@ pub fn run(args: BenchArgs) -> anyhow::Result<ExitCode> {
         }
     } else {
         println!(
-            "map {} ({} x {} cells, {} free), {} pairs",
+            "map {} ({} x {} cells, {} free), {} pairs, {} cost model",
             map.name,
             grid.width,
             grid.height,
             grid.count_free(),
-            pairs.len()
+            pairs.len(),
+            map.costs.name()
         );
         println!(
             "{:<9} {:>7} {:>11} {:>11} {:>11} {:>11} {:>11} {:>11} {:>9} {:>10}",

@@ -3,9 +3,13 @@
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, bail};
+use vitastar_core::costmap::Costmap;
 use vitastar_core::mapio;
-use vitastar_core::{Cell, PlanningMap, Pose2};
+use vitastar_core::search::StepCosts;
+use vitastar_core::{Cell, GridOptions, PlanningMap, Pose2};
 use vitastar_svc::args::GridArgs;
+
+use crate::planners::{CostSettings, MapCosts};
 
 /// The map used when no `--map` is given: MRPB office01 (280 x 280 cells, 0.05 m), embedded in
 /// the binary so the command runs anywhere.
@@ -26,11 +30,20 @@ pub fn init_tracing() {
 /// A loaded map and a name to show for it.
 pub struct LoadedMap {
     pub name: String,
+    /// The grid the planners search: in costmap mode, the costmap's passable cells.
     pub planning: PlanningMap,
+    /// The cost model and, in costmap mode, the costmap.
+    pub costs: MapCosts,
 }
 
-/// Loads `--map` (a map_server YAML) or the embedded map, and builds the planning grid.
-pub fn load_map(path: Option<&Path>, grid: &GridArgs) -> anyhow::Result<LoadedMap> {
+/// Loads `--map` (a map_server YAML) or the embedded map, and builds the planning grid under
+/// the cost model: the thresholded grid grown by `--inflation-radius` (binary, Chebyshev), or
+/// the costmap inflated by the radii and its passable cells (costmap).
+pub fn load_map(
+    path: Option<&Path>,
+    grid: &GridArgs,
+    cost: &CostSettings,
+) -> anyhow::Result<LoadedMap> {
     let (name, occupancy) = match path {
         Some(p) => (
             p.display().to_string(),
@@ -42,9 +55,44 @@ pub fn load_map(path: Option<&Path>, grid: &GridArgs) -> anyhow::Result<LoadedMa
                 .context("loading the embedded map")?,
         ),
     };
-    let planning = PlanningMap::from_occupancy(&occupancy, &grid.options())
-        .with_context(|| format!("preparing map {name}"))?;
-    Ok(LoadedMap { name, planning })
+    let CostSettings::Costmap {
+        inflation,
+        neutral_cost,
+        cost_factor,
+    } = cost
+    else {
+        let planning = PlanningMap::from_occupancy(&occupancy, &grid.options())
+            .with_context(|| format!("preparing map {name}"))?;
+        let costs = match cost {
+            CostSettings::Chebyshev => MapCosts::Chebyshev,
+            _ => MapCosts::Binary,
+        };
+        return Ok(LoadedMap {
+            name,
+            planning,
+            costs,
+        });
+    };
+    let opts = GridOptions {
+        inflation_radius_m: 0.0,
+        ..grid.options()
+    };
+    let costmap = Costmap::from_occupancy(&occupancy, &opts, inflation)
+        .with_context(|| format!("preparing the costmap of map {name}"))?;
+    let step_costs = StepCosts::new(*neutral_cost, *cost_factor, grid.allow_unknown)?;
+    let info = costmap.info;
+    let passable = step_costs.passable_grid(info.width, info.height, costmap.costs())?;
+    Ok(LoadedMap {
+        name,
+        planning: PlanningMap {
+            info,
+            grid: passable,
+        },
+        costs: MapCosts::Costmap {
+            costmap,
+            step_costs: Box::new(step_costs),
+        },
+    })
 }
 
 /// A point given on the command line: `X,Y[,YAW]`.

@@ -12,7 +12,7 @@ use vitastar_proto::Planner;
 
 use crate::common::{self, Point, parse_point};
 use crate::exit;
-use crate::planners::{LoadedPlanner, Outcome, PlannerArgs, QueryError};
+use crate::planners::{LoadedPlanner, MapCosts, Outcome, PlannerArgs, QueryError};
 
 #[derive(clap::Args, Debug)]
 pub struct PlanArgs {
@@ -42,8 +42,16 @@ pub struct PlanArgs {
     pub json: bool,
 }
 
-/// The JSON object of one query (shared with `vitastar bench --json`).
-pub fn outcome_json(kind: Planner, start: Cell, goal: Cell, o: &Outcome) -> serde_json::Value {
+/// The JSON object of one query (shared with `vitastar bench --json`). `cost` is in the units
+/// of the cost model (octile cells; neutral-cost cells in costmap mode, moves in Chebyshev
+/// mode), which is named as `cost_model` when it is not the binary one.
+pub fn outcome_json(
+    kind: Planner,
+    start: Cell,
+    goal: Cell,
+    o: &Outcome,
+    costs: &MapCosts,
+) -> serde_json::Value {
     let p = &o.plan;
     let mut v = json!({
         "planner": kind.as_str(),
@@ -70,6 +78,9 @@ pub fn outcome_json(kind: Planner, start: Cell, goal: Cell, o: &Outcome) -> serd
     if let Some(alpha) = o.alpha {
         v["alpha"] = json!(alpha);
     }
+    if !matches!(costs, MapCosts::Binary) {
+        v["cost_model"] = json!(costs.name());
+    }
     v
 }
 
@@ -85,7 +96,11 @@ pub fn error_json(kind: Planner, start: Cell, goal: Cell, e: &QueryError) -> ser
 }
 
 pub fn run(args: PlanArgs) -> anyhow::Result<ExitCode> {
-    let map = common::load_map(args.map.as_deref(), &args.planners.search.grid)?;
+    let settings = match args.planners.usage() {
+        Ok(s) => s,
+        Err(code) => return Ok(code),
+    };
+    let map = common::load_map(args.map.as_deref(), &args.planners.search.grid, &settings)?;
     let info = map.planning.info;
     // Resolve start and goal to cells (and the goal pose for the last heading).
     let (start, goal, goal_pose) = match (args.start, args.goal) {
@@ -141,20 +156,26 @@ pub fn run(args: PlanArgs) -> anyhow::Result<ExitCode> {
             goal,
             Some(goal_pose),
             &opts,
+            &map.costs,
         ) {
             Ok(o) => {
                 if args.json {
-                    println!("{}", outcome_json(kind, start, goal, &o));
+                    println!("{}", outcome_json(kind, start, goal, &o, &map.costs));
                 } else {
                     let p = &o.plan;
                     println!(
-                        "{:<9} map {}: start {} goal {}{}: cost {:.3} cells, {:.3} m, {} poses, {} expansions{}, search {:.3} ms, inference {:.3} ms, total {:.3} ms",
+                        "{:<9} map {}: start {} goal {}{}: cost {:.3} cells{}, {:.3} m, {} poses, {} expansions{}, search {:.3} ms, inference {:.3} ms, total {:.3} ms",
                         kind.as_str(),
                         map.name,
                         start,
                         p.goal_cell,
                         if p.goal_snapped { " (snapped)" } else { "" },
                         p.cost,
+                        match map.costs {
+                            MapCosts::Binary => "",
+                            MapCosts::Chebyshev => " (chebyshev)",
+                            MapCosts::Costmap { .. } => " (costmap)",
+                        },
                         p.length_m,
                         p.poses.len(),
                         p.expansions,
@@ -193,6 +214,7 @@ pub fn run(args: PlanArgs) -> anyhow::Result<ExitCode> {
                 start,
                 goal: o.plan.goal_cell,
                 guidance: o.guidance.as_deref(),
+                costs: map.costs.costs(),
             })
             .collect();
         if !panels.is_empty() {

@@ -2,15 +2,18 @@
 //! learned ones (a guidance model followed by the guided search).
 
 use std::path::{Path, PathBuf};
+use std::process::ExitCode;
 use std::time::Instant;
 
 use anyhow::Context;
 
+use vitastar_core::costmap::{Costmap, InflationParams};
 use vitastar_core::plan::{self, PathPlan, PlanOptions};
-use vitastar_core::search::{Alpha, Mode};
+use vitastar_core::search::step_costs::{DEFAULT_COST_FACTOR, DEFAULT_NEUTRAL_COST};
+use vitastar_core::search::{Alpha, Mode, StepCosts};
 use vitastar_core::{Cell, Endpoint, Grid, PlanError, PlanningMap, Pose2, Searcher};
 use vitastar_proto::Planner;
-use vitastar_svc::args::{SearchArgs, planner_parser};
+use vitastar_svc::args::{GridArgs, SearchArgs, planner_parser};
 
 /// A source of guidance cost maps (a learned model).
 pub trait GuidanceSource {
@@ -55,9 +58,292 @@ pub struct PlannerArgs {
     pub guidance: GuidanceArgs,
     #[command(flatten)]
     pub search: SearchArgs,
+    #[command(flatten)]
+    pub cost: CostArgs,
+}
+
+/// What a move costs: `--cost-model`.
+#[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
+pub enum CostModelArg {
+    /// Binary grid, octile step lengths (obstacles grown by --inflation-radius).
+    Binary,
+    /// ROS costmap: lethal cells inflated by the radii, step costs of ROS global_planner.
+    Costmap,
+    /// Binary grid, every one of the 8 moves costs 1 (Neural A*'s cost model).
+    Chebyshev,
+}
+
+/// A robot profile of `deploy/robots/` (`--robot-profile`).
+#[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
+pub enum RobotProfile {
+    Spot,
+    Go1,
+}
+
+impl RobotProfile {
+    /// The profile file, embedded.
+    fn yaml(self) -> &'static str {
+        match self {
+            RobotProfile::Spot => include_str!("../../deploy/robots/spot.yaml"),
+            RobotProfile::Go1 => include_str!("../../deploy/robots/go1.yaml"),
+        }
+    }
+
+    /// Half the footprint's width, metres: the radius of the largest circle inside it. The
+    /// widths are those the profiles cite (Spot: 1100 mm × 500 mm, the Spot SDK's "About
+    /// Spot"; Go1: a standing envelope of 0.65 m × 0.28 m, go1_description).
+    pub fn inscribed_radius_m(self) -> f64 {
+        match self {
+            RobotProfile::Spot => 0.25,
+            RobotProfile::Go1 => 0.14,
+        }
+    }
+
+    /// The profile's inflation: its circumscribed radius (`footprint_radius_m`) plus its margin
+    /// (`map.inflation_margin_m`), the distance the binary grid is grown by for this robot.
+    pub fn inflation_radius_m(self) -> f64 {
+        profile_number(self.yaml(), "footprint_radius_m")
+            + profile_number(self.yaml(), "inflation_margin_m")
+    }
+}
+
+/// The number of the first line `key: number` of a profile (keys are unique in the profiles).
+fn profile_number(yaml: &str, key: &str) -> f64 {
+    yaml.lines()
+        .filter_map(|l| l.trim_start().strip_prefix(key)?.strip_prefix(':'))
+        .find_map(|v| v.split('#').next()?.trim().parse().ok())
+        .unwrap_or_else(|| panic!("the embedded robot profile has a number {key}"))
+}
+
+/// The cost-model flags of `plan` and `bench`. In costmap mode `--inflation-radius` is the
+/// radius up to which costs decay (costmap_2d's `inflation_radius`).
+#[derive(clap::Args, Clone, Debug)]
+pub struct CostArgs {
+    /// What a move costs: binary (default), costmap (ROS costmap_2d values and global_planner
+    /// step costs) or chebyshev (all 8 moves cost 1). Default: binary, or costmap with
+    /// --robot-profile.
+    #[arg(long, value_enum, value_name = "MODEL")]
+    pub cost_model: Option<CostModelArg>,
+    /// Costmap radii of a robot of deploy/robots/: inscribed radius half the footprint's width
+    /// (spot 0.25 m, go1 0.14 m), inflation radius the profile's footprint radius plus margin
+    /// (spot 0.70 m, go1 0.46 m). Implies --cost-model costmap; --inscribed-radius and a
+    /// non-zero --inflation-radius override the profile's.
+    #[arg(long, value_enum, value_name = "ROBOT")]
+    pub robot_profile: Option<RobotProfile>,
+    /// Costmap mode: the robot's inscribed radius in metres; cells this close to an obstacle
+    /// cannot be entered. Default 0 (or the profile's).
+    #[arg(long, value_name = "METRES")]
+    pub inscribed_radius: Option<f64>,
+    /// Costmap mode: decay rate of the cost beyond the inscribed radius, per metre.
+    #[arg(long, value_name = "K")]
+    pub cost_scaling_factor: Option<f64>,
+    /// Costmap mode: global_planner's neutral_cost, an integer in 1..=255 (default 50).
+    #[arg(long, value_name = "N")]
+    pub neutral_cost: Option<u32>,
+    /// Costmap mode: global_planner's cost_factor, in steps of 0.001 (default 3).
+    #[arg(long, value_name = "F")]
+    pub cost_factor: Option<f64>,
+}
+
+/// Default cost scaling factor of the costmap mode (costmap_2d's inflation layer default).
+pub const DEFAULT_COST_SCALING_FACTOR: f64 = 10.0;
+
+/// The cost model of a run, checked.
+#[derive(Clone, Debug, PartialEq)]
+pub enum CostSettings {
+    Binary,
+    Chebyshev,
+    Costmap {
+        inflation: InflationParams,
+        neutral_cost: u32,
+        cost_factor: f64,
+    },
+}
+
+impl CostArgs {
+    /// The checked cost model of these flags and the grid flags; errors are usage errors.
+    pub fn settings(&self, grid: &GridArgs) -> Result<CostSettings, String> {
+        let model = match (self.cost_model, self.robot_profile) {
+            (None, None) => CostModelArg::Binary,
+            (None, Some(_)) | (Some(CostModelArg::Costmap), _) => CostModelArg::Costmap,
+            (Some(m), Some(_)) => {
+                return Err(format!(
+                    "--robot-profile gives costmap radii; it needs --cost-model costmap, not {}",
+                    model_name(m)
+                ));
+            }
+            (Some(m), None) => m,
+        };
+        if model != CostModelArg::Costmap {
+            let given = [
+                ("--inscribed-radius", self.inscribed_radius.is_some()),
+                ("--cost-scaling-factor", self.cost_scaling_factor.is_some()),
+                ("--neutral-cost", self.neutral_cost.is_some()),
+                ("--cost-factor", self.cost_factor.is_some()),
+            ];
+            if let Some((flag, _)) = given.iter().find(|(_, g)| *g) {
+                return Err(format!(
+                    "{flag} needs --cost-model costmap (the cost model is {})",
+                    model_name(model)
+                ));
+            }
+            return Ok(match model {
+                CostModelArg::Chebyshev => CostSettings::Chebyshev,
+                _ => CostSettings::Binary,
+            });
+        }
+        let profile = self.robot_profile;
+        let inscribed = self
+            .inscribed_radius
+            .or(profile.map(RobotProfile::inscribed_radius_m))
+            .unwrap_or(0.0);
+        let inflation = match profile {
+            Some(p) if grid.inflation_radius == 0.0 => p.inflation_radius_m(),
+            _ => grid.inflation_radius,
+        };
+        let scaling = self
+            .cost_scaling_factor
+            .unwrap_or(DEFAULT_COST_SCALING_FACTOR);
+        let inflation = InflationParams::new(inscribed, inflation, scaling)
+            .map_err(|e| costmap_flag_error(&e.to_string()))?;
+        let neutral_cost = self.neutral_cost.unwrap_or(DEFAULT_NEUTRAL_COST);
+        let cost_factor = self.cost_factor.unwrap_or(DEFAULT_COST_FACTOR);
+        StepCosts::new(neutral_cost, cost_factor, grid.allow_unknown)
+            .map_err(|e| costmap_flag_error(&e.to_string()))?;
+        Ok(CostSettings::Costmap {
+            inflation,
+            neutral_cost,
+            cost_factor,
+        })
+    }
+}
+
+fn model_name(m: CostModelArg) -> &'static str {
+    match m {
+        CostModelArg::Binary => "binary",
+        CostModelArg::Costmap => "costmap",
+        CostModelArg::Chebyshev => "chebyshev",
+    }
+}
+
+/// A core parameter error in the words of the flags.
+fn costmap_flag_error(msg: &str) -> String {
+    let msg = msg.strip_prefix("invalid parameter: ").unwrap_or(msg);
+    [
+        ("inscribed_radius_m", "--inscribed-radius"),
+        ("inflation_radius_m", "--inflation-radius"),
+        ("cost_scaling_factor", "--cost-scaling-factor"),
+        ("neutral_cost", "--neutral-cost"),
+        ("cost_factor", "--cost-factor"),
+    ]
+    .iter()
+    .fold(msg.to_string(), |m, (name, flag)| m.replace(name, flag))
+}
+
+/// The cost layer a map is searched with.
+pub enum MapCosts {
+    /// Octile lengths on the binary grid.
+    Binary,
+    /// Every move costs 1 on the binary grid.
+    Chebyshev,
+    /// A costmap; the planning grid is its passable cells.
+    Costmap {
+        costmap: Costmap,
+        step_costs: Box<StepCosts>,
+    },
+}
+
+impl MapCosts {
+    /// The name of the cost model (`cost_model` in the JSON).
+    pub fn name(&self) -> &'static str {
+        match self {
+            MapCosts::Binary => "binary",
+            MapCosts::Chebyshev => "chebyshev",
+            MapCosts::Costmap { .. } => "costmap",
+        }
+    }
+
+    /// The costmap values, in costmap mode.
+    pub fn costs(&self) -> Option<&[u8]> {
+        match self {
+            MapCosts::Costmap { costmap, .. } => Some(costmap.costs()),
+            _ => None,
+        }
+    }
+
+    /// The exact search of `kind` (A* for the learned planners falling back) under this cost
+    /// model.
+    pub fn exact_mode(&self, kind: Planner) -> Mode<'_> {
+        let dijkstra = kind == Planner::Dijkstra;
+        match self {
+            MapCosts::Binary => vitastar_proto::convert::exact_mode(kind),
+            MapCosts::Chebyshev if dijkstra => Mode::ChebyshevDijkstra,
+            MapCosts::Chebyshev => Mode::ChebyshevAStar,
+            MapCosts::Costmap {
+                costmap,
+                step_costs,
+            } => {
+                let costs = costmap.costs();
+                if dijkstra {
+                    Mode::CostmapDijkstra { costs, step_costs }
+                } else {
+                    Mode::CostmapAStar { costs, step_costs }
+                }
+            }
+        }
+    }
+
+    /// Why `kind` cannot plan under this cost model, if it cannot ([`refusal`]).
+    pub fn refuses(&self, kind: Planner) -> Option<String> {
+        refusal(kind, self.name())
+    }
+}
+
+impl CostSettings {
+    /// The name of the cost model.
+    pub fn name(&self) -> &'static str {
+        match self {
+            CostSettings::Binary => "binary",
+            CostSettings::Chebyshev => "chebyshev",
+            CostSettings::Costmap { .. } => "costmap",
+        }
+    }
+}
+
+/// Why `kind` cannot plan under the cost model `model`, if it cannot: JPS needs uniform octile
+/// costs, and the learned planners' guided search and models are those of binary grids.
+fn refusal(kind: Planner, model: &str) -> Option<String> {
+    match kind {
+        _ if model == "binary" => None,
+        Planner::Astar | Planner::Dijkstra => None,
+        Planner::Jps => Some(format!(
+            "jps needs uniform octile step costs and cannot plan with --cost-model {model}; use astar or dijkstra"
+        )),
+        Planner::Vit | Planner::Cnn | Planner::Wastar => Some(format!(
+            "{kind} runs the guided search of binary grids (its models are trained on them) and cannot plan with --cost-model {model} yet; use astar or dijkstra"
+        )),
+    }
 }
 
 impl PlannerArgs {
+    /// The checked cost model, or the usage-error exit code after printing why (also when a
+    /// planner of `--planner` cannot plan under it).
+    pub fn usage(&self) -> Result<CostSettings, ExitCode> {
+        let fail = |msg: String| {
+            eprintln!("error: {msg}");
+            ExitCode::from(crate::exit::USAGE)
+        };
+        let settings = self.cost.settings(&self.search.grid).map_err(fail)?;
+        if let Some(why) = self
+            .planner
+            .iter()
+            .find_map(|&k| refusal(k, settings.name()))
+        {
+            return Err(fail(why));
+        }
+        Ok(settings)
+    }
+
     /// Every planner of `--planner`, loaded.
     pub fn load(&self) -> anyhow::Result<Vec<LoadedPlanner>> {
         self.planner
@@ -199,7 +485,11 @@ impl LoadedPlanner {
         goal: Cell,
         goal_pose: Option<Pose2>,
         opts: &PlanOptions,
+        costs: &MapCosts,
     ) -> Result<Outcome, QueryError> {
+        if let Some(why) = costs.refuses(self.kind) {
+            return Err(QueryError::Other(anyhow::anyhow!(why)));
+        }
         let t0 = Instant::now();
         let mut fallback = self.load_error.clone();
         let (guidance, inference_ms) = match &self.guidance {
@@ -231,7 +521,7 @@ impl LoadedPlanner {
             .map(|_| self.alpha.resolve(map.grid.width, map.grid.height));
         let mode = match (&guidance, alpha) {
             (Some(g), Some(alpha)) => Mode::Guided { cost: g, alpha },
-            _ => vitastar_proto::convert::exact_mode(self.kind),
+            _ => costs.exact_mode(self.kind),
         };
         let plan = plan::plan_cells(map, searcher, start, goal, goal_pose, mode, opts)
             .map_err(QueryError::Plan)?;

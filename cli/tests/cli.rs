@@ -325,3 +325,205 @@ fn the_open_stack_refuses_to_listen_beyond_loopback() {
     let out = run(&["up", "--secure", "--router-config", "x.json5"]);
     assert!(failed_with(&out, 2).contains("cannot be used with"));
 }
+
+/// Office01's top-left and top-right rooms, whose doors the binary grid grown by Spot's 0.70 m
+/// closes.
+const OFFICE01_ROOMS: [&str; 5] = ["--cells", "--start", "107,90", "--goal", "200,82"];
+
+/// The octile length in cells of a JSON `path_cells`.
+fn octile_length(v: &Value) -> f64 {
+    v["path_cells"]
+        .as_array()
+        .unwrap()
+        .windows(2)
+        .map(|w| {
+            let d = |k: usize| (w[1][k].as_i64().unwrap() - w[0][k].as_i64().unwrap()).abs();
+            if d(0) + d(1) == 2 {
+                std::f64::consts::SQRT_2
+            } else {
+                1.0
+            }
+        })
+        .sum()
+}
+
+#[test]
+fn spot_profile_plans_between_office01_rooms_through_doors_that_binary_inflation_closes() {
+    let binary = plan_json("office01", &OFFICE01_ROOMS, &["--inflation-radius", "0.7"]);
+    failed_with(&binary, 3);
+    assert!(
+        json_error(&binary).contains("not reachable"),
+        "{}",
+        json_error(&binary)
+    );
+    let out = succeeded(plan_json(
+        "office01",
+        &OFFICE01_ROOMS,
+        &["--robot-profile", "spot"],
+    ));
+    let v = &json_lines(&out)[0];
+    assert_eq!(v["cost_model"], "costmap");
+    assert_eq!(v["ok"], true);
+    // The cost is in neutral-cost cells: at least the octile length, more near walls; the
+    // metric length is the geometric one.
+    let (cost, octile) = (v["cost"].as_f64().unwrap(), octile_length(v));
+    assert!(cost > octile, "cost {cost} octile {octile}");
+    assert!((v["length_m"].as_f64().unwrap() - 0.05 * octile).abs() < 0.05);
+    // The explicit flags give the same plan.
+    let flags = [
+        "--cost-model",
+        "costmap",
+        "--inscribed-radius",
+        "0.25",
+        "--inflation-radius",
+        "0.7",
+    ];
+    let same = succeeded(plan_json("office01", &OFFICE01_ROOMS, &flags));
+    let w = &json_lines(&same)[0];
+    assert_eq!(
+        (&w["cost"], &w["path_cells"]),
+        (&v["cost"], &v["path_cells"])
+    );
+    // Go1 is narrower: its costmap path costs no more.
+    let go1 = succeeded(plan_json(
+        "office01",
+        &OFFICE01_ROOMS,
+        &["--robot-profile", "go1"],
+    ));
+    assert!(json_lines(&go1)[0]["cost"].as_f64().unwrap() <= cost);
+}
+
+#[test]
+fn costmap_astar_and_dijkstra_agree_and_binary_output_is_unchanged() {
+    let out = succeeded(plan_json(
+        "office01",
+        &OFFICE01_ROOMS,
+        &["--robot-profile", "spot", "--planner", "astar,dijkstra"],
+    ));
+    let v = json_lines(&out);
+    assert_eq!(v[0]["cost"], v[1]["cost"]);
+    assert!(v[0]["expansions"].as_u64() < v[1]["expansions"].as_u64());
+    let plain = succeeded(plan_json("office01", &OFFICE01_ROOMS, &[]));
+    let p = &json_lines(&plain)[0];
+    assert!(
+        p.get("cost_model").is_none(),
+        "binary JSON keeps its fields"
+    );
+    assert!((p["cost"].as_f64().unwrap() - octile_length(p)).abs() < 1e-9);
+}
+
+#[test]
+fn chebyshev_cost_is_the_number_of_moves() {
+    let out = succeeded(plan_json(
+        "office01",
+        &OFFICE01_ROOMS,
+        &["--cost-model", "chebyshev", "--planner", "astar,dijkstra"],
+    ));
+    let v = json_lines(&out);
+    let moves = v[0]["path_cells"].as_array().unwrap().len() - 1;
+    assert_eq!(v[0]["cost"].as_f64(), Some(moves as f64));
+    assert_eq!(v[0]["cost"], v[1]["cost"]);
+    assert_eq!(v[0]["cost_model"], "chebyshev");
+}
+
+#[test]
+fn bad_cost_flags_are_usage_errors_with_clear_messages() {
+    let cases: [(&[&str], &str); 9] = [
+        (
+            &[
+                "--cost-model",
+                "costmap",
+                "--inscribed-radius",
+                "0.8",
+                "--inflation-radius",
+                "0.7",
+            ],
+            "--inscribed-radius (0.8 m) must not be larger than --inflation-radius (0.7 m)",
+        ),
+        (
+            &["--cost-model", "costmap", "--inscribed-radius=-0.1"],
+            "--inscribed-radius must be a finite number of metres >= 0, got -0.1",
+        ),
+        (
+            &["--robot-profile", "spot", "--inscribed-radius", "NaN"],
+            "--inscribed-radius must be a finite number of metres >= 0, got NaN",
+        ),
+        (
+            &["--robot-profile", "spot", "--cost-scaling-factor", "0"],
+            "--cost-scaling-factor must be a finite number > 0 (per metre), got 0",
+        ),
+        (
+            &["--robot-profile", "spot", "--neutral-cost", "0"],
+            "--neutral-cost must be an integer in 1..=255, got 0",
+        ),
+        (
+            &["--robot-profile", "spot", "--cost-factor", "0.0001"],
+            "--cost-factor must be a multiple of 0.001, got 0.0001",
+        ),
+        (
+            &["--inscribed-radius", "0.25"],
+            "--inscribed-radius needs --cost-model costmap (the cost model is binary)",
+        ),
+        (
+            &["--robot-profile", "spot", "--planner", "vit"],
+            "vit runs the guided search of binary grids (its models are trained on them) and cannot plan with --cost-model costmap yet",
+        ),
+        (
+            &["--cost-model", "chebyshev", "--planner", "astar,jps"],
+            "jps needs uniform octile step costs and cannot plan with --cost-model chebyshev",
+        ),
+    ];
+    for (flags, want) in cases {
+        let out = plan_json("office01", &OFFICE01_ROOMS, flags);
+        let err = failed_with(&out, 2);
+        assert!(err.contains(want), "{flags:?}: {err}");
+    }
+    let out = run(&["plan", "--robot-profile", "spot", "--cost-model", "binary"]);
+    assert!(failed_with(&out, 2).contains("--robot-profile gives costmap radii"));
+}
+
+#[test]
+fn costmap_png_draws_the_cost_layer_and_bench_reports_the_model() {
+    let png = tmp("costmap.png");
+    let map = map("office01");
+    succeeded(run(&[
+        "plan",
+        "--map",
+        &map,
+        "--robot-profile",
+        "spot",
+        "--png",
+        png.to_str().unwrap(),
+    ]));
+    let dec = png::Decoder::new(std::io::BufReader::new(std::fs::File::open(&png).unwrap()));
+    let mut r = dec.read_info().unwrap();
+    let mut buf = vec![0; r.output_buffer_size()];
+    r.next_frame(&mut buf).unwrap();
+    let count = |c: [u8; 3]| buf.chunks_exact(3).filter(|p| *p == c).count();
+    assert!(count([110, 130, 170]) > 1000, "the inscribed band is drawn");
+    let greys = buf
+        .chunks_exact(3)
+        .filter(|p| p[0] == p[1] && u16::from(p[2]) == u16::from(p[0]) + 10 && p[0] < 235)
+        .count();
+    assert!(greys > 1000, "the decaying costs are drawn as shades");
+    let out = succeeded(run(&[
+        "bench",
+        "--map",
+        &map,
+        "--robot-profile",
+        "spot",
+        "--planner",
+        "astar,dijkstra",
+        "--pairs",
+        "3",
+        "--json",
+    ]));
+    let v = json_lines(&out);
+    let summaries: Vec<&Value> = v.iter().filter(|l| l["summary"] == true).collect();
+    assert_eq!(summaries.len(), 2);
+    for s in summaries {
+        assert_eq!(s["cost_model"], "costmap");
+        assert_eq!(s["succeeded"], 3);
+        assert_eq!(s["mean_cost_ratio"], 1.0);
+    }
+}

@@ -26,6 +26,23 @@ pub struct Panel<'a> {
     pub goal: Cell,
     /// Optional guidance map (values in (0,1]) shown as a faint tint under the search area.
     pub guidance: Option<&'a [f32]>,
+    /// Optional costmap (`costmap_2d` values, image order) drawn as shades: traversable costs
+    /// 1..=252 from white to dark grey, inscribed (253) a steel blue, lethal and unknown as
+    /// blocked cells.
+    pub costs: Option<&'a [u8]>,
+}
+
+/// The shade of a costmap value ([`Panel::costs`]).
+fn cost_shade(cost: u8) -> [u8; 3] {
+    match cost {
+        0 => FREE,
+        1..=252 => {
+            let v = 235 - (cost as u32 * 135 / 252) as u8;
+            [v, v, v.saturating_add(10)]
+        }
+        253 => [110, 130, 170],
+        _ => BLOCKED,
+    }
 }
 
 /// An RGB picture.
@@ -95,7 +112,11 @@ pub fn render_side_by_side(panels: &[&Panel<'_>]) -> Picture {
         let g = panel.grid;
         let w = g.width as usize;
         for (i, &f) in g.free_cells().iter().enumerate() {
-            let mut c = if f != 0 { FREE } else { BLOCKED };
+            let mut c = match panel.costs {
+                Some(costs) => cost_shade(costs[i]),
+                None if f != 0 => FREE,
+                None => BLOCKED,
+            };
             if f != 0
                 && let Some(gd) = panel.guidance
             {
