@@ -117,10 +117,16 @@ pub fn bin_path(name: &str) -> PathBuf {
 /// then built with the same unified features, so this finds the artifacts of the test build and
 /// only checks them. (Building single packages with `-p` would unify features differently and
 /// rebuild Zenoh and tract in another configuration.)
+///
+/// With `VITASTAR_E2E_PREBUILT=1` nothing is built: the binaries already in the target folder
+/// are used as they are (for running one test while other parts of the tree do not build).
 pub fn build_workspace() -> anyhow::Result<()> {
     static BUILT: OnceLock<Result<(), String>> = OnceLock::new();
     BUILT
         .get_or_init(|| {
+            if std::env::var_os("VITASTAR_E2E_PREBUILT").is_some_and(|v| v == "1") {
+                return Ok(());
+            }
             let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
             let mut cmd = Command::new(cargo);
             cmd.current_dir(workspace_root())

@@ -167,6 +167,44 @@ fn goal_lines(mb: &Proc) -> Vec<(String, f64, f64, f64)> {
         .collect()
 }
 
+/// The move_base goals of `goal` (the first plan of it), checked to be a smooth drive: its
+/// waypoints in order (some may be skipped within the lookahead), each preempted by the next
+/// (move_base never stopped at one: no SUCCEEDED, no cancel), the last one SUCCEEDED and the
+/// last of the plan. Returns their ids.
+fn driven_without_stops(mb: &Proc, goal: u64, done: &PlanStatus) -> Vec<String> {
+    let prefix = format!("vitastar-{ROBOT}-{goal}-0-");
+    let ids: Vec<String> = goal_lines(mb)
+        .into_iter()
+        .map(|g| g.0)
+        .filter(|id| id.starts_with(&prefix))
+        .collect();
+    let index: Vec<u32> = ids
+        .iter()
+        .map(|id| id[prefix.len()..].parse().unwrap())
+        .collect();
+    assert!(
+        index.first() == Some(&0)
+            && index.windows(2).all(|w| w[0] < w[1])
+            && index.last().map(|i| i + 1) == Some(done.waypoints),
+        "waypoints out of order or missing ({} in the plan): {ids:?}",
+        done.waypoints
+    );
+    let of_goal = |what| -> Vec<String> {
+        results(mb, what)
+            .into_iter()
+            .filter(|id| id.starts_with(&prefix))
+            .collect()
+    };
+    assert_eq!(of_goal("SUCCEEDED"), ids[ids.len() - 1..], "{}", mb.log());
+    assert_eq!(of_goal("PREEMPTED"), ids[..ids.len() - 1], "{}", mb.log());
+    assert!(
+        !mb.log().lines().any(|l| l.starts_with("CANCEL")),
+        "a waypoint was cancelled on the way:\n{}",
+        mb.log()
+    );
+    ids
+}
+
 fn results(mb: &Proc, what: &str) -> Vec<String> {
     mb.log()
         .lines()
@@ -203,8 +241,12 @@ fn pose_stamped_pub(ros: &Ros, dir: &Path, topic: &str, frame: &str, x: f64, y: 
 // ---------------------------------------------------------------------------------------------
 // The robot side: profile, adapter, Zenoh status watcher
 
-/// The Go1 profile of deploy/robots with test values: plain A*, map `lab`, a 0.1 m footprint
-/// and no goal tolerance (so a goal in a wall stays in the wall).
+/// Forward speed of the test profiles, m/s (the mock move_base drives at the profile's speed;
+/// twice the shipped 0.5 m/s keeps the scenarios short).
+const TEST_SPEED: f64 = 1.0;
+
+/// The Go1 profile of deploy/robots with test values: plain A*, map `lab`, a 0.1 m footprint,
+/// no goal tolerance (so a goal in a wall stays in the wall) and [`TEST_SPEED`].
 fn write_profile(dir: &Path) -> PathBuf {
     let text = std::fs::read_to_string(workspace_root().join("deploy/robots/go1.yaml")).unwrap();
     let t = text
@@ -213,7 +255,8 @@ fn write_profile(dir: &Path) -> PathBuf {
         .replace("footprint_radius_m: 0.36", "footprint_radius_m: 0.1")
         .replace("  inflation_margin_m: 0.10", "  inflation_margin_m: 0.0")
         .replace("  goal_tolerance_m: 0.2", "  goal_tolerance_m: 0.0")
-        .replace("  waypoint_spacing_m: 0.75", "  waypoint_spacing_m: 1.0");
+        .replace("  waypoint_spacing_m: 0.75", "  waypoint_spacing_m: 1.0")
+        .replace("  max_vel_x: 0.5", &format!("  max_vel_x: {TEST_SPEED:?}"));
     assert!(
         t.contains(&format!("  rigid_id: {RIGID_ID}")),
         "the Go1 profile's rigid id changed"
@@ -223,6 +266,7 @@ fn write_profile(dir: &Path) -> PathBuf {
         "planner: astar",
         "footprint_radius_m: 0.1",
         "goal_tolerance_m: 0.0",
+        "max_vel_x: 1.0",
     ] {
         assert!(t.contains(needle), "profile edit `{needle}` did not apply");
     }
@@ -246,6 +290,7 @@ fn write_spot_profile(dir: &Path) -> PathBuf {
             "  inflation_margin_m: 0.0".into(),
         ),
         ("  goal_tolerance_m: 0.3", "  goal_tolerance_m: 0.0".into()),
+        ("  max_vel_x: 0.5", format!("  max_vel_x: {TEST_SPEED:?}")),
     ];
     let mut t = text;
     for (from, to) in edits {
@@ -427,9 +472,16 @@ impl Rig {
         }
     }
 
-    /// The mock move_base action server: the robot at (1, 1), `goal_time` seconds a goal.
-    fn move_base(&self, goal_time: &str) -> Proc {
-        let args = ["--start", "1.0,1.0", "--goal-time", goal_time];
+    /// The mock move_base action server: the robot at (1, 1), driving at the speed of the Go1
+    /// test profile ([`write_profile`]).
+    fn move_base(&self, extra: &[&str]) -> Proc {
+        self.move_base_for(&write_profile(self.dir.path()), extra)
+    }
+
+    /// The mock move_base driving at the speed of `profile`, `extra` arguments after those.
+    fn move_base_for(&self, profile: &Path, extra: &[&str]) -> Proc {
+        let profile = profile.display().to_string();
+        let args = [&["--start", "1.0,1.0", "--profile", &profile], extra].concat();
         self.ros_script("mock_move_base", "mock_move_base.py", &args)
     }
 
@@ -465,6 +517,19 @@ impl Rig {
     /// Waits up to `within` for `goal` to end, checks that it succeeded and returns its last
     /// status.
     fn succeeded(&self, goal: u64, within: Duration, adapter: &Proc) -> PlanStatus {
+        let ended = wait_until(within, || {
+            self.statuses.of(goal).iter().any(|s| s.state.is_terminal())
+        });
+        if !ended {
+            let log = adapter.log();
+            let tail: Vec<&str> = log.lines().rev().take(80).collect();
+            let tail: Vec<&str> = tail.into_iter().rev().collect();
+            panic!(
+                "goal {goal} did not finish within {within:?}: {:?}\nadapter (last lines):\n{}",
+                self.statuses.of(goal),
+                tail.join("\n")
+            );
+        }
         let s = self.statuses.terminal(goal, within);
         assert_eq!(s.state, PlanState::Succeeded, "{s:?}\n{}", adapter.log());
         s
@@ -584,7 +649,7 @@ fn ros_vendored_messages_have_the_md5_sums_of_debian_ros() {
 async fn ros_rviz_goal_through_zenoh_planner_to_move_base_succeeds() {
     let rig = Rig::start("ros-chain").await;
     let d = rig.dir.path();
-    let mb = rig.move_base("0.3");
+    let mb = rig.move_base(&[]);
     let dropout = d.join("dropout");
     let dropout_s = dropout.display().to_string();
     let ps = rig.phasespace(&["--dropout-file", &dropout_s]);
@@ -633,6 +698,9 @@ async fn ros_rviz_goal_through_zenoh_planner_to_move_base_succeeds() {
         .expect("no pose on zenoh")
         .unwrap();
     let pose: vitastar_proto::RobotPose = decode(&pose.payload().to_bytes()).unwrap();
+    // Unread samples would fill the subscriber's bounded queue (20 poses a second) and stall
+    // the session's other subscriptions.
+    drop(pose_sub);
     assert!(
         (pose.pose.x - 1.0).abs() < 1e-6 && (pose.pose.y - 1.0).abs() < 1e-6,
         "{pose:?}"
@@ -675,20 +743,15 @@ async fn ros_rviz_goal_through_zenoh_planner_to_move_base_succeeds() {
         "{states:?}"
     );
 
-    // move_base got the waypoints in order, each SUCCEEDED, the last one at the goal.
+    // move_base got the waypoints in order, each preempted by the next, only the last one
+    // SUCCEEDED, at the goal.
     let goals = goal_lines(&mb);
     assert!(
         goals.len() >= 5,
         "only {} waypoints for a ~8 m detour: {goals:?}",
         goals.len()
     );
-    let ids: Vec<String> = goals.iter().map(|g| g.0.clone()).collect();
-    let want: Vec<String> = (0..goals.len())
-        .map(|i| format!("vitastar-{ROBOT}-{g1}-0-{i}"))
-        .collect();
-    assert_eq!(ids, want, "waypoints not in order");
-    assert_eq!(results(&mb, "SUCCEEDED"), ids);
-    assert_eq!(done.waypoints as usize, goals.len());
+    let ids = driven_without_stops(&mb, g1, &done);
     let last = goals.last().unwrap();
     // The last waypoint is the requested goal itself (not its cell centre), with its yaw.
     assert!(
@@ -742,12 +805,13 @@ async fn ros_rviz_goal_through_zenoh_planner_to_move_base_succeeds() {
     }
 
     // PhaseSpace dropout: the body is reported with cond = -1, the pose turns stale, a new goal
-    // waits and nothing reaches move_base; when the body is seen again the goal goes on.
+    // waits and nothing reaches move_base; when the body is seen again within the profile's
+    // resume_within_s (5 s) the goal goes on.
     std::fs::write(&dropout, b"").unwrap();
     tokio::time::sleep(Duration::from_millis(1200)).await;
     let sent_before = goal_lines(&mb).len();
     let g2 = rig.send_goal(&[g1], "map", 1.0, 1.0);
-    tokio::time::sleep(Duration::from_secs(2)).await;
+    tokio::time::sleep(Duration::from_millis(300)).await;
     assert_eq!(
         goal_lines(&mb).len(),
         sent_before,
@@ -781,7 +845,7 @@ async fn ros_rviz_goal_through_zenoh_planner_to_move_base_succeeds() {
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn ros_bad_goals_and_bad_maps_are_clear_errors_and_nothing_crashes() {
     let rig = Rig::start("ros-bad").await;
-    let mb = rig.move_base("0.2");
+    let mb = rig.move_base(&[]);
     let ps = rig.phasespace(&[]);
     let map_pub = rig.map_publisher("publish_map", &MAP_ARGS);
     for p in [&mb, &ps, &map_pub] {
@@ -919,7 +983,7 @@ async fn ros_master_restart_is_survived_and_registrations_are_renewed() {
     assert!(info.contains("/vitastar_robot_adapter"), "{info}");
 
     // The robot's nodes come back too; the whole loop works again.
-    let mb = rig.move_base("0.2");
+    let mb = rig.move_base(&[]);
     let ps = rig.phasespace(&[]);
     for p in [&mb, &ps] {
         wait_ready(p);
@@ -1181,7 +1245,8 @@ async fn ros_goal_topic_and_map_odom_tf_for_the_navigation_stack() {
 async fn nav_scenario(tag: &str, profile: fn(&Path) -> PathBuf, frames: (&str, &str)) -> Rig {
     let rig = Rig::start(tag).await;
     let d = rig.dir.path();
-    let mb = rig.move_base("0.2");
+    let profile = profile(d);
+    let mb = rig.move_base_for(&profile, &[]);
     let ps = rig.phasespace(&[]);
     let map_pub = rig.map_publisher("publish_map", &MAP_ARGS);
     let peer_args = [
@@ -1196,7 +1261,6 @@ async fn nav_scenario(tag: &str, profile: fn(&Path) -> PathBuf, frames: (&str, &
     for p in [&mb, &ps, &map_pub, &peer] {
         wait_ready(p);
     }
-    let profile = profile(d);
     let adapter = start_adapter_with(&rig.ros, &rig.planner.router, d, &profile, &[]);
     assert!(
         fetched_map(&rig.session, 1).await.is_some(),
@@ -1235,23 +1299,14 @@ async fn nav_scenario(tag: &str, profile: fn(&Path) -> PathBuf, frames: (&str, &
     let g = rig.send_goal(&[], "map", 2.0, 2.5);
     let done = rig.succeeded(g, Duration::from_secs(60), &adapter);
     let goals = goal_lines(&mb);
-    let ids: Vec<String> = goals.iter().map(|g| g.0.clone()).collect();
-    let want: Vec<String> = (0..goals.len())
-        .map(|i| format!("vitastar-{ROBOT}-{g}-0-{i}"))
-        .collect();
-    assert!(!ids.is_empty() && ids == want, "{ids:?}");
-    assert_eq!(done.waypoints as usize, goals.len());
+    driven_without_stops(&mb, g, &done);
     let last = goals.last().unwrap();
     assert!(
         (last.1 - 2.0).abs() < 1e-6 && (last.2 - 2.5).abs() < 1e-6,
         "{last:?}"
     );
-    // The mock robot stands at the goal, facing along its last leg.
-    let (px, py) = match goals.len() {
-        1 => (1.0, 1.0),
-        n => (goals[n - 2].1, goals[n - 2].2),
-    };
-    let heading = (last.2 - py).atan2(last.1 - px);
+    // The mock robot stands at the goal with the goal's heading (move_base turns to it last).
+    let heading = last.3;
     tokio::time::sleep(Duration::from_millis(500)).await;
     let after = peer.log().lines().count();
     expect_map_base(&peer, after, (2.0, 2.5, heading), &adapter);
@@ -1566,5 +1621,382 @@ async fn ros_no_map_odom_tf_leaves_tf_alone() {
     let after = peer.log().lines().count();
     expect_line_after(&peer, after, "WATCH_COUNT");
     assert!(!peer.log().contains("MAP_BASE"), "{}", peer.log());
+    rig.close().await;
+}
+
+// ---------------------------------------------------------------------------------------------
+// Operator safety: stops, faults and shutdown mid-goal
+
+/// Waits until `goal` follows a plan (its `executing` status), then a little more so the robot
+/// is under way; fails with the adapter's log.
+async fn wait_executing(rig: &Rig, goal: u64, adapter: &Proc) {
+    let ok = wait_until(Duration::from_secs(20), || {
+        rig.statuses
+            .of(goal)
+            .iter()
+            .any(|s| s.state == PlanState::Executing)
+    });
+    assert!(
+        ok,
+        "goal {goal} never executed: {:?}\n{}",
+        rig.statuses.of(goal),
+        adapter.log()
+    );
+    tokio::time::sleep(Duration::from_millis(700)).await;
+}
+
+/// Waits for the end of `goal` and checks its state and that its message starts with `text`.
+fn ended(rig: &Rig, goal: u64, state: PlanState, text: &str, adapter: &Proc) -> PlanStatus {
+    let s = rig.statuses.terminal(goal, Duration::from_secs(30));
+    assert!(
+        s.state == state && s.message.starts_with(text),
+        "goal {goal}: want {state:?} `{text}…`, got {s:?}\n{}",
+        adapter.log()
+    );
+    s
+}
+
+/// The move_base cancels of goal `goal`: (move_base goal id, unix time of arrival).
+fn cancels_of(mb: &Proc, goal: u64) -> Vec<(String, f64)> {
+    let prefix = format!("vitastar-{ROBOT}-{goal}-");
+    mb.log()
+        .lines()
+        .filter_map(|l| {
+            let w: Vec<&str> = l.split_whitespace().collect();
+            (w.len() == 3 && w[0] == "CANCEL" && w[1].starts_with(&prefix))
+                .then(|| (w[1].to_string(), w[2].parse().unwrap()))
+        })
+        .collect()
+}
+
+/// Zero twists `rostopic echo` printed (the mocks publish no velocities: each is the adapter's).
+fn zero_twists(echo: &Proc) -> usize {
+    echo.log().matches("linear:").count()
+}
+
+/// Waits for one more zero twist than `before` on the echo of `topics.cmd_vel`.
+fn expect_zero_twist(echo: &Proc, before: usize, adapter: &Proc) {
+    assert!(
+        wait_until(Duration::from_secs(10), || zero_twists(echo) > before),
+        "no zero twist on /cmd_vel:\n{}\nadapter:\n{}",
+        echo.log(),
+        adapter.log()
+    );
+    let log = echo.log();
+    let last = log.rsplit("linear:").next().unwrap();
+    assert!(last.matches("0.0").count() >= 6, "not a zero twist: {last}");
+}
+
+/// Goals far enough apart (the wall's detour, ~8 m at 1 m/s) to stop them on the way.
+const FAR: [(f64, f64); 2] = [(5.0, 1.0), (1.0, 1.0)];
+
+/// Every stop and fault of a running goal, one after the other, with the given profile: the
+/// ROS stop topic, a Zenoh stop, a new goal, another action client, move_base ABORTED, a map
+/// change, a pose that goes stale and stays so, a dead move_base, and SIGINT.
+async fn safety_scenario(tag: &str, profile: fn(&Path) -> PathBuf) {
+    let rig = Rig::start(tag).await;
+    let d = rig.dir.path();
+    let profile = profile(d);
+    let abort = d.join("abort");
+    let dropout = d.join("dropout");
+    let (abort_s, dropout_s) = (abort.display().to_string(), dropout.display().to_string());
+    let mut mb = rig.move_base_for(&profile, &["--abort-file", &abort_s]);
+    let ps = rig.phasespace(&["--dropout-file", &dropout_s]);
+    let map_pub = rig.map_publisher("publish_map", &MAP_ARGS);
+    let twist = rig.ros.spawn(
+        "rostopic-echo-cmd-vel",
+        "rostopic",
+        &["echo", "/cmd_vel"],
+        d,
+    );
+    for p in [&mb, &ps, &map_pub] {
+        wait_ready(p);
+    }
+    let mut adapter = start_adapter_with(&rig.ros, &rig.planner.router, d, &profile, &[]);
+    assert!(
+        fetched_map(&rig.session, 1).await.is_some(),
+        "{}",
+        adapter.log()
+    );
+    expect_line(&adapter, 10, "map stored by map-ingest");
+    let info = topic_info(&rig, "rostopic-info-cmd-vel", "/cmd_vel", d);
+    assert!(
+        info_section(&info, "Subscribers:").contains("/rostopic_"),
+        "{info}"
+    );
+    let poses: Inbox<RobotPose> =
+        Inbox::subscribe(&rig.session, &keys::robot_pose(ROBOT).unwrap()).await;
+    tokio::time::sleep(Duration::from_millis(500)).await;
+    let mut known = Vec::new();
+    // The far point farther from where the robot is.
+    let next_goal = |known: &mut Vec<u64>| {
+        let p = poses
+            .all()
+            .last()
+            .cloned()
+            .expect("no robot pose on zenoh")
+            .pose;
+        let &(x, y) = FAR
+            .iter()
+            .max_by(|a, b| {
+                let d = |q: &(f64, f64)| (q.0 - p.x).hypot(q.1 - p.y);
+                d(a).total_cmp(&d(b))
+            })
+            .unwrap();
+        let g = rig.send_goal(known, "map", x, y);
+        known.push(g);
+        g
+    };
+
+    // 1. The ROS stop topic: move_base's goal cancelled, a zero twist, the goal cancelled.
+    let g = next_goal(&mut known);
+    wait_executing(&rig, g, &adapter).await;
+    let twists = zero_twists(&twist);
+    rig.ros.run(
+        "rostopic-pub-cancel",
+        "rostopic",
+        &["pub", "-1", "/vit_astar/cancel", "std_msgs/Empty", "{}"],
+        d,
+        Duration::from_secs(20),
+    );
+    ended(
+        &rig,
+        g,
+        PlanState::Cancelled,
+        "stopped: stop requested on ROS",
+        &adapter,
+    );
+    assert!(
+        wait_until(Duration::from_secs(5), || !cancels_of(&mb, g).is_empty()),
+        "move_base got no cancel:\n{}",
+        mb.log()
+    );
+    expect_zero_twist(&twist, twists, &adapter);
+
+    // 2. A stop on Zenoh, as an operator publishes it.
+    let g = next_goal(&mut known);
+    wait_executing(&rig, g, &adapter).await;
+    let stop = vitastar_proto::RobotCancel::new(ROBOT, Some(g), "test stop");
+    rig.session
+        .put(
+            keys::robot_cancel(ROBOT).unwrap(),
+            vitastar_proto::encode(&stop).unwrap(),
+        )
+        .await
+        .unwrap();
+    ended(
+        &rig,
+        g,
+        PlanState::Cancelled,
+        "stopped: stop requested on zenoh: test stop",
+        &adapter,
+    );
+    assert!(wait_until(Duration::from_secs(5), || !cancels_of(&mb, g).is_empty()));
+
+    // 3. A new goal mid-goal replaces it; the new one is driven to the end.
+    let g = next_goal(&mut known);
+    wait_executing(&rig, g, &adapter).await;
+    let g2 = next_goal(&mut known);
+    ended(
+        &rig,
+        g,
+        PlanState::Cancelled,
+        &format!("replaced by goal {g2}"),
+        &adapter,
+    );
+    rig.succeeded(g2, Duration::from_secs(60), &adapter);
+
+    // 4. Another action client takes move_base over: our goal is PREEMPTED, reported cancelled.
+    let g = next_goal(&mut known);
+    wait_executing(&rig, g, &adapter).await;
+    let other = "{goal_id: {id: other-client}, goal: {target_pose: {header: {frame_id: map}, \
+                 pose: {position: {x: 1.0, y: 1.0}, orientation: {w: 1.0}}}}}";
+    rig.ros.run(
+        "rostopic-pub-other-goal",
+        "rostopic",
+        &[
+            "pub",
+            "-1",
+            "/move_base/goal",
+            "move_base_msgs/MoveBaseActionGoal",
+            other,
+        ],
+        d,
+        Duration::from_secs(20),
+    );
+    ended(
+        &rig,
+        g,
+        PlanState::Cancelled,
+        "move_base PREEMPTED waypoint",
+        &adapter,
+    );
+    expect_line(&mb, 30, "RESULT other-client SUCCEEDED");
+
+    // 5. move_base ABORTED (blocked): re-planned from where the robot is, then reached.
+    let g = next_goal(&mut known);
+    wait_executing(&rig, g, &adapter).await;
+    std::fs::write(&abort, b"").unwrap();
+    rig.succeeded(g, Duration::from_secs(60), &adapter);
+    assert!(
+        rig.statuses.of(g).iter().any(|s| s
+            .message
+            .starts_with("re-planning (move_base ABORTED waypoint")),
+        "{:?}",
+        rig.statuses.of(g)
+    );
+
+    // 6. The map changes mid-goal: re-planned on the new revision, then reached.
+    let g = next_goal(&mut known);
+    wait_executing(&rig, g, &adapter).await;
+    let mut args: Vec<&str> = MAP_ARGS.to_vec();
+    let n = args.len();
+    args[n - 1] = "25";
+    args.extend(["--node", "map_server_2"]);
+    let map2 = rig.map_publisher("publish_map_2", &args);
+    wait_ready(&map2);
+    rig.succeeded(g, Duration::from_secs(60), &adapter);
+    assert!(
+        rig.statuses.of(g).iter().any(|s| s
+            .message
+            .starts_with("re-planning (the map changed to revision")),
+        "{:?}\n{}",
+        rig.statuses.of(g),
+        adapter.log()
+    );
+
+    // 7. The pose goes stale and stays so: paused, then failed after resume_within_s (5 s);
+    // nothing resumes when it comes back.
+    let g = next_goal(&mut known);
+    wait_executing(&rig, g, &adapter).await;
+    std::fs::write(&dropout, b"").unwrap();
+    ended(
+        &rig,
+        g,
+        PlanState::Failed,
+        "localisation did not come back within 5.0 s",
+        &adapter,
+    );
+    let paused = rig.statuses.of(g);
+    assert!(
+        paused.iter().any(|s| s.message.starts_with("paused: ")),
+        "{paused:?}"
+    );
+    let sent = goal_lines(&mb).len();
+    std::fs::remove_file(&dropout).unwrap();
+    tokio::time::sleep(Duration::from_secs(2)).await;
+    assert_eq!(goal_lines(&mb).len(), sent, "a failed goal resumed");
+
+    // 8. move_base dies mid-goal: no status for 2 s, the goal fails, the robot gets a zero
+    // twist.
+    let g = next_goal(&mut known);
+    wait_executing(&rig, g, &adapter).await;
+    let twists = zero_twists(&twist);
+    mb.kill9();
+    ended(
+        &rig,
+        g,
+        PlanState::Failed,
+        "no move_base status for 2.0 s",
+        &adapter,
+    );
+    expect_zero_twist(&twist, twists, &adapter);
+
+    // 9. SIGINT mid-goal: move_base receives the cancel within 1 s, the adapter exits 0.
+    let mb = rig.move_base_for(&profile, &[]);
+    wait_ready(&mb);
+    tokio::time::sleep(Duration::from_secs(1)).await;
+    let g = next_goal(&mut known);
+    wait_executing(&rig, g, &adapter).await;
+    let twists = zero_twists(&twist);
+    let t0 = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .unwrap()
+        .as_secs_f64();
+    let pid = adapter.pid().unwrap().to_string();
+    std::process::Command::new("kill")
+        .args(["-INT", &pid])
+        .status()
+        .unwrap();
+    assert!(
+        wait_until(Duration::from_secs(5), || !cancels_of(&mb, g).is_empty()),
+        "move_base got no cancel after SIGINT:\n{}\n{}",
+        mb.log(),
+        adapter.log()
+    );
+    let (_, at) = cancels_of(&mb, g)[0].clone();
+    assert!(at - t0 < 1.0, "the cancel took {:.3} s", at - t0);
+    let mut code = None;
+    wait_until(Duration::from_secs(10), || {
+        code = adapter.try_exit();
+        code.is_some()
+    });
+    assert_eq!(code, Some(Some(0)), "{}", adapter.log());
+    ended(
+        &rig,
+        g,
+        PlanState::Cancelled,
+        "stopped: the robot adapter is shutting down",
+        &adapter,
+    );
+    expect_zero_twist(&twist, twists, &adapter);
+    rig.close().await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn ros_stops_and_faults_mid_goal_with_the_go1_profile() {
+    safety_scenario("ros-safety-go1", write_profile).await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn ros_stops_and_faults_mid_goal_with_the_spot_profile() {
+    safety_scenario("ros-safety-spot", write_spot_profile).await;
+}
+
+/// Only the master restarts; move_base and the motion capture keep running (and, like rospy
+/// and roscpp nodes, never register again): the adapter renews its own registrations without
+/// dropping their links, so the next goal still reaches move_base and poses still arrive.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn ros_master_only_restart_keeps_the_links_to_move_base() {
+    let mut rig = Rig::start("ros-master-only").await;
+    let d = rig.dir.path().to_path_buf();
+    let mb = rig.move_base(&[]);
+    let ps = rig.phasespace(&[]);
+    let map_pub = rig.map_publisher("publish_map", &MAP_ARGS);
+    for p in [&mb, &ps, &map_pub] {
+        wait_ready(p);
+    }
+    let adapter = rig.adapter();
+    assert!(
+        fetched_map(&rig.session, 1).await.is_some(),
+        "{}",
+        adapter.log()
+    );
+    let g = rig.send_goal(&[], "map", 2.0, 2.5);
+    rig.succeeded(g, Duration::from_secs(60), &adapter);
+
+    rig.ros.master.take().unwrap().kill9();
+    expect_line(&adapter, 10, "ROS master unreachable");
+    rig.ros.start_master();
+    expect_line(&adapter, 15, "registered again with the ROS master");
+    let info = topic_info(&rig, "rostopic-info-mb-goal", "/move_base/goal", &d);
+    assert!(
+        info_section(&info, "Publishers:").contains("/vitastar_robot_adapter"),
+        "{info}"
+    );
+    // move_base never registered with the new master.
+    assert!(!info.contains("/move_base\n"), "{info}");
+    let before = goal_lines(&mb).len();
+    // Poses still flow from the mock PhaseSpace (its link was kept): the goal is planned.
+    let g2 = rig.send_goal(&[g], "map", 1.0, 1.0);
+    let done = rig.succeeded(g2, Duration::from_secs(60), &adapter);
+    assert!(goal_lines(&mb).len() > before, "{}", mb.log());
+    driven_without_stops(&mb, g2, &done);
+    assert!(
+        !adapter.log().contains("cannot send the move_base goal"),
+        "{}",
+        adapter.log()
+    );
+    drop((mb, ps, map_pub));
     rig.close().await;
 }

@@ -4,7 +4,8 @@
 #
 # Sources:
 # - topics: unitreerobotics/unitree_ros_to_real v3.8.0 (Go1, unitree_legged_sdk 3.8):
-#   twist_sub subscribes `cmd_vel` (geometry_msgs/Twist) -> HighCmd mode 2. The official package
+#   twist_sub subscribes `cmd_vel` (geometry_msgs/Twist) -> HighCmd mode 2, and keeps sending
+#   the last command it got: the adapter sends a zero twist when it stops the robot. The official package
 #   publishes no nav_msgs/Odometry; `odom` comes from a community republisher (e.g.
 #   aatb-ch/go1_republisher) or from the motion capture itself.
 # - frames: unitree_ros robots/go1_description (link `base`, fixed joint to `trunk`).
@@ -27,6 +28,7 @@ topics:
   map: /map
   pose_out: /vit_astar/robot_pose
   make_plan: /vit_astar/make_plan
+  cancel: /vit_astar/cancel
   cmd_vel: /cmd_vel
 localisation:
   # Drivers, units, axes and mount offset: see spot.yaml. Default: PhaseSpace's example node.
@@ -55,3 +57,8 @@ execution:
   blocked_after_s: 10.0
   max_replans: 3
   plan_timeout_s: 10.0
+  # Lookahead, move_base status timeout, pause limit and zero twist: see spot.yaml.
+  lookahead_m: 0.75
+  status_timeout_s: 2.0
+  resume_within_s: 5.0
+  zero_twist_on_stop: true

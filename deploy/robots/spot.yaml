@@ -5,8 +5,10 @@
 # Sources:
 # - frames and topics: heuristicus/spot_ros (ROS 1, Noetic): spot_driver/launch/driver.launch,
 #   src/spot_driver/spot_ros.py, config/twist_mux.yaml. Odometry /spot/odometry has frame_id
-#   `vision` (default `mode_parent_odom_tf: vision`) and child `body`; twist_mux outputs
-#   /spot/cmd_vel.
+#   `vision` (default `mode_parent_odom_tf: vision`) and child `body`. twist_mux takes
+#   bluetooth_teleop/cmd_vel (priority 9), twist_marker_server/cmd_vel (8) and `cmd_vel`, its
+#   `external` input (1), and outputs /spot/cmd_vel: navigation goes into the external input so
+#   that the joystick always wins.
 # - size: Spot SDK "About Spot" (spot-sdk docs, concepts/about_spot): 1100 mm x 500 mm, so the
 #   circumscribed radius is sqrt(0.55^2 + 0.25^2) = 0.60 m.
 # - speed limits: spot_ros launch defaults max_linear_velocity_x/y = 0.5 m/s and
@@ -37,9 +39,14 @@ topics:
   # nav_msgs/GetPlan answered with ViT-A* plans (start and goal in the map frame), the standard
   # global-planner service; empty: not served.
   make_plan: /vit_astar/make_plan
-  # Velocity commands go from move_base to the robot, not through the adapter (documented here
-  # so the whole wiring is in one place).
-  cmd_vel: /spot/cmd_vel
+  # A stop (std_msgs/Empty): the running goal and its move_base goal are cancelled and the
+  # robot stopped, e.g. `rostopic pub -1 /vit_astar/cancel std_msgs/Empty "{}"`; empty: not
+  # subscribed. The same on Zenoh: `vitastar robot cancel <id>`.
+  cancel: /vit_astar/cancel
+  # Where move_base's velocity commands go: twist_mux's `external` input (priority 1, below the
+  # joysticks; twist_mux outputs /spot/cmd_vel). Velocities do not pass through the adapter; it
+  # publishes one zero twist here when it stops the robot (execution.zero_twist_on_stop).
+  cmd_vel: /cmd_vel
 localisation:
   # Motion-capture driver (`--localisation` overrides it):
   # - phasespace-sdk: PhaseSpace's example node (OWL SDK psnode), `phasespace/Rigids` on
@@ -106,3 +113,14 @@ execution:
   max_replans: 3
   # Time to wait for the planner's answer.
   plan_timeout_s: 10.0
+  # The next waypoint goes to move_base once the robot is this close to the current one; the
+  # new goal preempts the old, so move_base keeps walking and stops only at the last waypoint.
+  lookahead_m: 1.0
+  # No move_base status (5 Hz) for this long while a goal runs: move_base is gone, the goal
+  # fails and the robot is stopped.
+  status_timeout_s: 2.0
+  # A goal paused for a stale pose fails after this long instead of resuming later.
+  resume_within_s: 5.0
+  # Publish a zero twist on topics.cmd_vel when the adapter stops the robot (stop command,
+  # SIGINT/SIGTERM, move_base gone).
+  zero_twist_on_stop: true

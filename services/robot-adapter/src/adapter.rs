@@ -34,6 +34,8 @@ pub trait RosLink {
     fn publish_pose(&mut self, pose: Pose2) -> Result<(), String>;
     /// Publishes the `map → odom` transform on `/tf`.
     fn publish_map_odom(&mut self, map_odom: Pose3) -> Result<(), String>;
+    /// Publishes a zero `geometry_msgs/Twist` on the profile's `topics.cmd_vel`.
+    fn publish_zero_twist(&mut self) -> Result<(), String>;
 }
 
 /// Everything the adapter reacts to.
@@ -62,6 +64,12 @@ pub enum Event {
         status: u8,
         text: String,
     },
+    /// move_base's `<ns>/status`: the goals it knows (id, status code).
+    MoveBaseStatus(Vec<(String, u8)>),
+    /// A stop from ROS (`/vit_astar/cancel`): the running goal is cancelled.
+    RosCancel,
+    /// A stop published on `vitastar/robot/<id>/cancel`.
+    ZenohCancel(Result<vitastar_proto::RobotCancel, String>),
     /// `/map`, converted (or why it was refused).
     RosMap(Result<OccupancyMap, MapConvError>),
     /// A goal published by someone else on `vitastar/robot/<id>/goal`.
@@ -96,6 +104,8 @@ pub struct Counters {
     pub bad_zenoh_messages: u64,
     /// `map → odom` transforms published on `/tf`.
     pub map_odom_published: u64,
+    /// Zero twists published on `topics.cmd_vel`.
+    pub zero_twists: u64,
 }
 
 /// The adapter state.
@@ -123,6 +133,8 @@ pub struct Adapter {
     map_sent: Option<MapMsg>,
     /// When to upload the last ROS map again (map-ingest did not store it yet).
     map_retry_at: Option<Instant>,
+    /// Publish a zero twist when the robot is stopped (`execution.zero_twist_on_stop`).
+    zero_twist_on_stop: bool,
     pub counters: Counters,
 }
 
@@ -142,6 +154,9 @@ impl Adapter {
             max_replans: e.max_replans,
             plan_timeout: Duration::from_secs_f64(e.plan_timeout_s),
             start_tolerance_m: (2.0 * e.waypoint_spacing_m).max(0.5),
+            lookahead_m: e.lookahead_m(),
+            status_timeout: Duration::from_secs_f64(e.status_timeout_s),
+            resume_within: Duration::from_secs_f64(e.resume_within_s),
         };
         Self {
             robot_id: robot_id.into(),
@@ -162,6 +177,7 @@ impl Adapter {
             last_pose_out: None,
             map_sent: None,
             map_retry_at: None,
+            zero_twist_on_stop: e.zero_twist_on_stop,
             counters: Counters::default(),
         }
     }
@@ -172,6 +188,18 @@ impl Adapter {
 
     pub fn tracker(&self) -> &PoseTracker {
         &self.tracker
+    }
+
+    /// Stops before the adapter exits: the running goal's move_base goal is cancelled, the
+    /// robot stopped and the goal reported `cancelled` with `reason`.
+    pub fn shutdown(&mut self, reason: &str, now: Instant, ros: &mut dyn RosLink) -> Vec<ZenohOut> {
+        let mut out = Vec::new();
+        let input = Input::Cancel {
+            goal_id: None,
+            reason: reason.into(),
+        };
+        self.run_executor(input, now, ros, &mut out);
+        out
     }
 
     /// Handles one event received at `now`.
@@ -212,12 +240,37 @@ impl Adapter {
                 debug!(%id, status = goal_status::name(status), %text, "move_base result");
                 Some(Input::MoveBaseResult { id, status, text })
             }
+            Event::MoveBaseStatus(goals) => Some(Input::MoveBaseStatus { goals }),
+            Event::RosCancel => {
+                info!("stop requested on ROS");
+                Some(Input::Cancel {
+                    goal_id: None,
+                    reason: "stop requested on ROS".into(),
+                })
+            }
+            Event::ZenohCancel(Ok(c)) => {
+                if c.robot_id != self.robot_id {
+                    warn!(robot = %c.robot_id, "stop for another robot on our key, ignored");
+                    None
+                } else {
+                    info!(goal_id = ?c.goal_id, reason = %c.reason, "stop requested on zenoh");
+                    let reason = if c.reason.is_empty() {
+                        "stop requested on zenoh".to_string()
+                    } else {
+                        format!("stop requested on zenoh: {}", c.reason)
+                    };
+                    Some(Input::Cancel {
+                        goal_id: c.goal_id,
+                        reason,
+                    })
+                }
+            }
             Event::RosMap(map) => {
                 self.ros_map(map, &mut out);
                 None
             }
             Event::ZenohGoal(Ok(g)) => self.zenoh_goal(g, &mut out),
-            Event::ZenohGoal(Err(e)) | Event::ZenohPlan(Err(e)) => {
+            Event::ZenohGoal(Err(e)) | Event::ZenohPlan(Err(e)) | Event::ZenohCancel(Err(e)) => {
                 self.counters.bad_zenoh_messages += 1;
                 warn!("undecodable robot message on zenoh: {e}");
                 None
@@ -440,6 +493,18 @@ impl Adapter {
                         info!(%id, "cancelling move_base goal");
                         if let Err(e) = ros.cancel_goal(&id) {
                             warn!(%id, "cannot cancel the move_base goal: {e}");
+                        }
+                    }
+                    Output::StopMotion { reason } => {
+                        if !self.zero_twist_on_stop {
+                            continue;
+                        }
+                        match ros.publish_zero_twist() {
+                            Ok(()) => {
+                                self.counters.zero_twists += 1;
+                                info!("zero twist published ({reason})");
+                            }
+                            Err(e) => warn!("cannot publish the zero twist ({reason}): {e}"),
                         }
                     }
                     Output::Status(s) => {

@@ -227,6 +227,11 @@ pub fn cancel(id: &str) -> actionlib_msgs::GoalID {
     }
 }
 
+/// A zero velocity command.
+pub fn zero_twist() -> geometry_msgs::Twist {
+    geometry_msgs::Twist::default()
+}
+
 /// Standard deviations of a motion-capture pose: 5 mm in position, 0.01 rad in heading.
 const POS_VAR: f64 = 0.005 * 0.005;
 const YAW_VAR: f64 = 0.01 * 0.01;

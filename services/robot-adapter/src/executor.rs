@@ -5,16 +5,30 @@
 //! Rules:
 //! - A new goal cancels the current one (its move_base goal too) and reports it `cancelled`.
 //! - No plan is requested and no waypoint is sent while the pose is stale: the goal waits and
-//!   continues (re-planned from the fresh pose) when localisation is back. A running goal whose
-//!   pose turns stale is paused: its move_base goal is cancelled.
+//!   continues (re-planned from the fresh pose) when localisation is back, or fails when it is
+//!   not back within [`ExecConfig::resume_within`]. A running goal whose pose turns stale is
+//!   paused: its move_base goal is cancelled.
 //! - A plan is checked before anything is sent: an error reply, no poses, non-finite poses, the
 //!   wrong frame or map, a map revision older than the newest `vitastar/map/<id>/changed` seen,
 //!   a start farther than [`ExecConfig::start_tolerance_m`] from the robot (the adapter sets
 //!   twice the waypoint spacing, at least 0.5 m) or an end far from the goal fail the goal.
 //!   Plans for another robot id never reach the executor (the adapter drops them).
-//! - move_base ABORTED or REJECTED, or no progress towards the current waypoint for a while,
-//!   means blocked: the goal is re-planned from where the robot is (a bounded number of times).
-//!   A change of the map re-plans a running goal too.
+//! - Waypoints are sent ahead: once the robot is within [`ExecConfig::lookahead_m`] of the
+//!   waypoint being driven to, the next waypoint farther than that goes to move_base as a new
+//!   goal, which preempts the current one (move_base takes a new goal without stopping). So
+//!   move_base reaches SUCCEEDED only at the last waypoint, the goal itself with its yaw;
+//!   the intermediate ones face along the path. A SUCCEEDED of an intermediate waypoint (the
+//!   robot got there before the lookahead was seen) sends the next one too.
+//! - move_base ABORTED or REJECTED, no progress towards the current waypoint for a while, or
+//!   a waypoint move_base never lists in its status, means blocked: the goal is re-planned from
+//!   where the robot is. A change of the map re-plans a running goal too. Both count against
+//!   [`ExecConfig::max_replans`].
+//! - move_base is watched through its status topic (`<ns>/status`, published at 5 Hz by
+//!   actionlib's default `status_frequency`): the goal being driven to reported LOST, or no
+//!   status at all for [`ExecConfig::status_timeout`] while a goal runs (a dead action server),
+//!   fails the goal and stops the robot ([`Output::StopMotion`]).
+//! - A stop (`vitastar/robot/<id>/cancel`, `/vit_astar/cancel`, or the adapter shutting down)
+//!   cancels the move_base goal, stops the robot and reports the goal `cancelled`.
 
 use std::time::{Duration, Instant};
 
@@ -71,6 +85,12 @@ pub struct ExecConfig {
     pub plan_timeout: Duration,
     /// A plan must start within this distance of the robot, metres.
     pub start_tolerance_m: f64,
+    /// The next waypoint is sent once the robot is this close to the current one, metres.
+    pub lookahead_m: f64,
+    /// No move_base status for this long while a goal runs: the action server is gone.
+    pub status_timeout: Duration,
+    /// A goal waiting for a fresh pose fails after this long.
+    pub resume_within: Duration,
 }
 
 impl ExecConfig {
@@ -87,7 +107,7 @@ impl ExecConfig {
 /// Where a goal came from.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum GoalOrigin {
-    /// `/move_base_simple/goal` (RViz): the adapter publishes it to the planner.
+    /// The adapter's ROS goal topic (RViz): the adapter publishes it to the planner.
     Ros,
     /// A [`RobotGoal`] someone else published on Zenoh: the planner answers it already.
     Zenoh { goal_id: u64 },
@@ -111,8 +131,16 @@ pub enum Input {
     },
     /// The geometry of the current map (to refuse goals off the map before planning).
     MapInfo(MapInfo),
+    /// move_base's status (`actionlib_msgs/GoalStatusArray` on `<ns>/status`): the goals it
+    /// knows, by id, with their status codes.
+    MoveBaseStatus { goals: Vec<(String, u8)> },
     /// The map was replaced: map-ingest announced this revision.
     MapChanged { revision: u64 },
+    /// Stop: cancel the goal `goal_id` (any goal: `None`) and stop the robot.
+    Cancel {
+        goal_id: Option<u64>,
+        reason: String,
+    },
     /// Time passes.
     Tick,
 }
@@ -130,6 +158,8 @@ pub enum Output {
     Cancel { id: String },
     /// Publish on `vitastar/robot/<id>/status`.
     Status(PlanStatus),
+    /// Command zero velocity where the profile allows the adapter to (move_base may be gone).
+    StopMotion { reason: String },
 }
 
 #[derive(Clone, Debug)]
@@ -148,7 +178,9 @@ struct Active {
 #[derive(Clone, Debug)]
 enum Phase {
     Idle,
-    WaitingForPose,
+    WaitingForPose {
+        since: Instant,
+    },
     Planning {
         since: Instant,
     },
@@ -159,6 +191,10 @@ enum Phase {
         move_base_id: String,
         best_dist: f64,
         best_at: Instant,
+        /// When the current waypoint went to move_base.
+        sent_at: Instant,
+        /// move_base listed the current waypoint's goal in its status.
+        acknowledged: bool,
     },
 }
 
@@ -173,6 +209,8 @@ pub struct Executor {
     /// The newest revision of the map announced (`vitastar/map/<id>/changed`): plans on an
     /// older one are refused.
     newest_revision: Option<u64>,
+    /// When move_base's status last arrived.
+    last_status: Option<Instant>,
 }
 
 fn dist(a: Pose2, x: f64, y: f64) -> f64 {
@@ -189,6 +227,7 @@ impl Executor {
             phase: Phase::Idle,
             map_info: None,
             newest_revision: None,
+            last_status: None,
         }
     }
 
@@ -201,7 +240,7 @@ impl Executor {
     pub fn phase_name(&self) -> &'static str {
         match self.phase {
             Phase::Idle => "idle",
-            Phase::WaitingForPose => "waiting-for-pose",
+            Phase::WaitingForPose { .. } => "waiting-for-pose",
             Phase::Planning { .. } => "planning",
             Phase::Executing { .. } => "executing",
         }
@@ -221,14 +260,17 @@ impl Executor {
             Input::MoveBaseResult { id, status, text } => {
                 self.on_result(&id, status, &text, &pose, now, &mut out)
             }
+            Input::MoveBaseStatus { goals } => self.on_status(&goals, now, &mut out),
             Input::MapInfo(info) => self.map_info = Some(info),
             Input::MapChanged { revision } => {
                 self.newest_revision =
                     Some(self.newest_revision.map_or(revision, |r| r.max(revision)));
                 if matches!(self.phase, Phase::Planning { .. } | Phase::Executing { .. }) {
-                    self.replan("the map changed", false, &pose, now, &mut out);
+                    let why = format!("the map changed to revision {revision}");
+                    self.replan(&why, true, &pose, now, &mut out);
                 }
             }
+            Input::Cancel { goal_id, reason } => self.on_cancel(goal_id, &reason, &mut out),
             Input::Tick => self.on_tick(&pose, now, &mut out),
         }
         out
@@ -348,7 +390,11 @@ impl Executor {
         let goal_id = a.goal_id;
         match pose {
             Err(e) => {
-                self.phase = Phase::WaitingForPose;
+                let since = match self.phase {
+                    Phase::WaitingForPose { since } => since,
+                    _ => now,
+                };
+                self.phase = Phase::WaitingForPose { since };
                 let msg = format!("{why}waiting for localisation: {e}");
                 out.push(self.status(goal_id, PlanState::Accepted, msg));
             }
@@ -498,6 +544,8 @@ impl Executor {
             index: 0,
             move_base_id,
             best_at: now,
+            sent_at: now,
+            acknowledged: false,
         };
         let msg = format!("following {n} waypoints, {:.2} m", plan.length_m);
         out.push(self.status(a.goal_id, PlanState::Executing, msg));
@@ -550,39 +598,14 @@ impl Executor {
                 }
                 match pose {
                     Err(e) => {
-                        self.phase = Phase::WaitingForPose;
+                        self.phase = Phase::WaitingForPose { since: now };
                         out.push(self.status(
                             a.goal_id,
                             PlanState::Executing,
                             format!("paused: {e}"),
                         ));
                     }
-                    Ok(p) => {
-                        let wp = waypoints[next];
-                        let move_base_id = self.move_base_id(&a, next);
-                        out.push(Output::SendWaypoint {
-                            id: move_base_id.clone(),
-                            pose: wp,
-                        });
-                        if let Phase::Executing {
-                            index,
-                            move_base_id: m,
-                            best_dist,
-                            best_at,
-                            ..
-                        } = &mut self.phase
-                        {
-                            *index = next;
-                            *m = move_base_id;
-                            *best_dist = dist(*p, wp.x, wp.y);
-                            *best_at = now;
-                        }
-                        out.push(self.status(
-                            a.goal_id,
-                            PlanState::Executing,
-                            format!("waypoint {next} of {n}"),
-                        ));
-                    }
+                    Ok(p) => self.advance(&a, next, *p, now, out),
                 }
             }
             goal_status::ABORTED | goal_status::REJECTED => {
@@ -605,6 +628,94 @@ impl Executor {
         }
     }
 
+    /// Sends waypoint `next` of the running plan (the robot is at `robot`): a new move_base
+    /// goal, which preempts the one before.
+    fn advance(
+        &mut self,
+        a: &Active,
+        next: usize,
+        robot: Pose2,
+        now: Instant,
+        out: &mut Vec<Output>,
+    ) {
+        let Phase::Executing { waypoints, .. } = &self.phase else {
+            return;
+        };
+        let (wp, n) = (waypoints[next], waypoints.len());
+        let move_base_id = self.move_base_id(a, next);
+        out.push(Output::SendWaypoint {
+            id: move_base_id.clone(),
+            pose: wp,
+        });
+        if let Phase::Executing {
+            index,
+            move_base_id: m,
+            best_dist,
+            best_at,
+            sent_at,
+            acknowledged,
+            ..
+        } = &mut self.phase
+        {
+            *index = next;
+            *m = move_base_id;
+            *best_dist = dist(robot, wp.x, wp.y);
+            *best_at = now;
+            *sent_at = now;
+            *acknowledged = false;
+        }
+        out.push(self.status(
+            a.goal_id,
+            PlanState::Executing,
+            format!("waypoint {next} of {n}"),
+        ));
+    }
+
+    /// Ends the running goal because move_base cannot drive it (lost, or the server is gone).
+    fn move_base_failed(&mut self, why: String, out: &mut Vec<Output>) {
+        self.cancel_running(out);
+        out.push(Output::StopMotion {
+            reason: why.clone(),
+        });
+        self.finish(PlanState::Failed, why, out);
+    }
+
+    fn on_status(&mut self, goals: &[(String, u8)], now: Instant, out: &mut Vec<Output>) {
+        self.last_status = Some(now);
+        let Phase::Executing {
+            move_base_id,
+            acknowledged,
+            index,
+            ..
+        } = &mut self.phase
+        else {
+            return;
+        };
+        let Some(&(_, status)) = goals.iter().find(|(id, _)| id == move_base_id) else {
+            return;
+        };
+        *acknowledged = true;
+        if status == goal_status::LOST {
+            let why =
+                format!("move_base lost waypoint {index} (goal `{move_base_id}` reported LOST)");
+            self.move_base_failed(why, out);
+        }
+    }
+
+    fn on_cancel(&mut self, goal_id: Option<u64>, reason: &str, out: &mut Vec<Output>) {
+        let Some(a) = &self.active else { return };
+        if goal_id.is_some_and(|g| g != a.goal_id) {
+            return;
+        }
+        if matches!(self.phase, Phase::Executing { .. }) {
+            self.cancel_running(out);
+            out.push(Output::StopMotion {
+                reason: reason.to_string(),
+            });
+        }
+        self.finish(PlanState::Cancelled, format!("stopped: {reason}"), out);
+    }
+
     fn on_tick(
         &mut self,
         pose: &Result<Pose2, LocalisationError>,
@@ -616,14 +727,24 @@ impl Executor {
             Nothing,
             Plan,
             Timeout,
+            NotResumed,
             Pause(String),
-            Blocked,
+            Blocked(String),
+            Advance(usize, Pose2),
+            MoveBaseGone(String),
         }
+        let status_timeout = self.cfg.status_timeout;
+        let silent_since = |sent_at: Instant, last: Option<Instant>| {
+            let from = last.map_or(sent_at, |t| t.max(sent_at));
+            now.saturating_duration_since(from) > status_timeout
+        };
         let then = match &mut self.phase {
             Phase::Idle => Then::Nothing,
-            Phase::WaitingForPose => {
+            Phase::WaitingForPose { since } => {
                 if pose.is_ok() {
                     Then::Plan
+                } else if now.saturating_duration_since(*since) > self.cfg.resume_within {
+                    Then::NotResumed
                 } else {
                     Then::Nothing
                 }
@@ -640,23 +761,57 @@ impl Executor {
                 index,
                 best_dist,
                 best_at,
-                ..
-            } => match pose {
-                Err(e) => Then::Pause(format!("paused: {e}")),
-                Ok(p) => {
-                    let wp = waypoints[*index];
-                    let d = dist(*p, wp.x, wp.y);
-                    if d <= *best_dist - self.cfg.blocked_progress_m {
-                        *best_dist = d;
-                        *best_at = now;
-                        Then::Nothing
-                    } else if now.saturating_duration_since(*best_at) > self.cfg.blocked_after {
-                        Then::Blocked
-                    } else {
-                        Then::Nothing
+                sent_at,
+                acknowledged,
+                move_base_id,
+            } => {
+                if silent_since(*sent_at, self.last_status) {
+                    Then::MoveBaseGone(format!(
+                        "no move_base status for {:.1} s while driving to waypoint {index}: \
+                         the action server is gone",
+                        status_timeout.as_secs_f64()
+                    ))
+                } else if !*acknowledged && now.saturating_duration_since(*sent_at) > status_timeout
+                {
+                    Then::Blocked(format!(
+                        "move_base never listed goal `{move_base_id}` in {:.1} s",
+                        status_timeout.as_secs_f64()
+                    ))
+                } else {
+                    match pose {
+                        Err(e) => Then::Pause(format!("paused: {e}")),
+                        Ok(p) => {
+                            let wp = waypoints[*index];
+                            let d = dist(*p, wp.x, wp.y);
+                            let last = waypoints.len() - 1;
+                            if *index < last && d <= self.cfg.lookahead_m {
+                                // The first waypoint beyond the lookahead, or the last one.
+                                let next = (*index + 1..last)
+                                    .find(|&j| {
+                                        dist(*p, waypoints[j].x, waypoints[j].y)
+                                            > self.cfg.lookahead_m
+                                    })
+                                    .unwrap_or(last);
+                                Then::Advance(next, *p)
+                            } else if d <= *best_dist - self.cfg.blocked_progress_m {
+                                *best_dist = d;
+                                *best_at = now;
+                                Then::Nothing
+                            } else if now.saturating_duration_since(*best_at)
+                                > self.cfg.blocked_after
+                            {
+                                Then::Blocked(format!(
+                                    "blocked: less than {:.2} m of progress in {:.1} s",
+                                    self.cfg.blocked_progress_m,
+                                    self.cfg.blocked_after.as_secs_f64()
+                                ))
+                            } else {
+                                Then::Nothing
+                            }
+                        }
                     }
                 }
-            },
+            }
         };
         match then {
             Then::Nothing => {}
@@ -672,19 +827,25 @@ impl Executor {
                 );
                 self.finish(PlanState::Failed, e.to_string(), out);
             }
+            Then::NotResumed => {
+                let why = match pose {
+                    Err(e) => format!(": {e}"),
+                    Ok(_) => String::new(),
+                };
+                let msg = format!(
+                    "localisation did not come back within {:.1} s{why}",
+                    self.cfg.resume_within.as_secs_f64()
+                );
+                self.finish(PlanState::Failed, msg, out);
+            }
             Then::Pause(msg) => {
                 self.cancel_running(out);
-                self.phase = Phase::WaitingForPose;
+                self.phase = Phase::WaitingForPose { since: now };
                 out.push(self.status(a.goal_id, PlanState::Executing, msg));
             }
-            Then::Blocked => {
-                let reason = format!(
-                    "blocked: less than {:.2} m of progress in {:.1} s",
-                    self.cfg.blocked_progress_m,
-                    self.cfg.blocked_after.as_secs_f64()
-                );
-                self.replan(&reason, true, pose, now, out);
-            }
+            Then::Advance(next, p) => self.advance(&a, next, p, now, out),
+            Then::Blocked(reason) => self.replan(&reason, true, pose, now, out),
+            Then::MoveBaseGone(why) => self.move_base_failed(why, out),
         }
     }
 }

@@ -4,6 +4,7 @@
 
 rosrust::rosmsg_include!(
     std_msgs / Header,
+    std_msgs / Empty,
     geometry_msgs / PoseStamped,
     geometry_msgs / PoseWithCovarianceStamped,
     geometry_msgs / TransformStamped,
@@ -27,6 +28,7 @@ pub fn md5_table() -> Vec<(&'static str, String)> {
     use rosrust::Message;
     vec![
         ("std_msgs/Header", std_msgs::Header::md5sum()),
+        ("std_msgs/Empty", std_msgs::Empty::md5sum()),
         (
             "geometry_msgs/PoseStamped",
             geometry_msgs::PoseStamped::md5sum(),
@@ -157,6 +159,11 @@ mod tests {
                 "tf2_msgs/TFMessage",
                 tf2_msgs::TFMessage::md5sum(),
                 "94810edda583a504dfda3829e70d7eec",
+            ),
+            (
+                "std_msgs/Empty",
+                std_msgs::Empty::md5sum(),
+                "d41d8cd98f00b204e9800998ecf8427e",
             ),
         ];
         for (name, got, want) in cases {

@@ -61,6 +61,14 @@ pub struct Topics {
     /// service). Default `/vit_astar/make_plan`; empty: not served.
     #[serde(default = "default_make_plan")]
     pub make_plan: String,
+    /// A stop (`std_msgs/Empty`): the running goal is cancelled, its move_base goal too, and
+    /// the robot stopped. Default `/vit_astar/cancel`; empty: not subscribed.
+    #[serde(default = "default_cancel_topic")]
+    pub cancel: String,
+    /// Where move_base's velocity commands go (geometry_msgs/Twist): for Spot, twist_mux's
+    /// lowest-priority `external` input, so a joystick always overrides navigation. The adapter
+    /// publishes a zero twist here when it stops the robot (`execution.zero_twist_on_stop`);
+    /// empty: never.
     pub cmd_vel: String,
 }
 
@@ -89,6 +97,10 @@ pub fn consumed_by_move_base(topic: &str, move_base: &str) -> Option<String> {
     } else {
         None
     }
+}
+
+fn default_cancel_topic() -> String {
+    "/vit_astar/cancel".into()
 }
 
 fn default_make_plan() -> String {
@@ -295,6 +307,38 @@ pub struct Execution {
     pub blocked_after_s: f64,
     pub max_replans: u32,
     pub plan_timeout_s: f64,
+    /// The next waypoint goes to move_base (preempting the current goal) once the robot is
+    /// this close to the current one, metres; absent: the waypoint spacing.
+    #[serde(default)]
+    pub lookahead_m: Option<f64>,
+    /// No move_base status (`<ns>/status`, 5 Hz) for this long while a goal runs: move_base is
+    /// gone, the goal fails and the robot is stopped. Seconds, default 2.
+    #[serde(default = "default_status_timeout_s")]
+    pub status_timeout_s: f64,
+    /// A goal paused for a stale pose (or waiting for the first one) fails after this long
+    /// instead of resuming later. Seconds, default 5.
+    #[serde(default = "default_resume_within_s")]
+    pub resume_within_s: f64,
+    /// Publish a zero twist on `topics.cmd_vel` when the adapter stops the robot (a stop
+    /// command, shutdown, move_base gone), for drivers that repeat the last command (the Go1's
+    /// twist_sub). Default true.
+    #[serde(default = "default_true")]
+    pub zero_twist_on_stop: bool,
+}
+
+fn default_status_timeout_s() -> f64 {
+    2.0
+}
+
+fn default_resume_within_s() -> f64 {
+    5.0
+}
+
+impl Execution {
+    /// The lookahead distance, metres (the waypoint spacing unless set).
+    pub fn lookahead_m(&self) -> f64 {
+        self.lookahead_m.unwrap_or(self.waypoint_spacing_m)
+    }
 }
 
 /// One robot's profile.
@@ -353,7 +397,7 @@ impl Profile {
             .map_err(|e| bad("robot_id", e.to_string()))?;
         vitastar_proto::keys::validate_id("map id", &self.map.map_id)
             .map_err(|e| bad("map.map_id", e.to_string()))?;
-        let positive: [(&'static str, f64); 8] = [
+        let positive: [(&'static str, f64); 11] = [
             ("localisation.scale", self.localisation.scale()),
             (
                 "localisation.stale_after_s",
@@ -371,6 +415,12 @@ impl Profile {
             ),
             ("execution.blocked_after_s", self.execution.blocked_after_s),
             ("execution.plan_timeout_s", self.execution.plan_timeout_s),
+            ("execution.lookahead_m", self.execution.lookahead_m()),
+            (
+                "execution.status_timeout_s",
+                self.execution.status_timeout_s,
+            ),
+            ("execution.resume_within_s", self.execution.resume_within_s),
         ];
         for (field, v) in positive {
             if !(v.is_finite() && v > 0.0) {
@@ -476,23 +526,28 @@ impl Profile {
                 ),
             ));
         }
-        if !self.topics.make_plan.is_empty() && !self.topics.make_plan.starts_with('/') {
+        if self.execution.zero_twist_on_stop
+            && (!self.topics.cmd_vel.starts_with('/') || self.topics.cmd_vel.len() < 2)
+        {
             return Err(bad(
-                "topics.make_plan",
+                "topics.cmd_vel",
                 format!(
-                    "must be an absolute ROS name or empty, got `{}`",
-                    self.topics.make_plan
+                    "must be an absolute ROS name when execution.zero_twist_on_stop is set, got `{}`",
+                    self.topics.cmd_vel
                 ),
             ));
         }
-        if !self.topics.pose_out.is_empty() && !self.topics.pose_out.starts_with('/') {
-            return Err(bad(
-                "topics.pose_out",
-                format!(
-                    "must be an absolute ROS name or empty, got `{}`",
-                    self.topics.pose_out
-                ),
-            ));
+        for (field, topic) in [
+            ("topics.make_plan", &self.topics.make_plan),
+            ("topics.pose_out", &self.topics.pose_out),
+            ("topics.cancel", &self.topics.cancel),
+        ] {
+            if !topic.is_empty() && !topic.starts_with('/') {
+                return Err(bad(
+                    field,
+                    format!("must be an absolute ROS name or empty, got `{topic}`"),
+                ));
+            }
         }
         Ok(())
     }
@@ -528,7 +583,12 @@ mod tests {
         let spot = Profile::builtin("spot").unwrap();
         assert_eq!(spot.frames.base, "body");
         assert_eq!(spot.frames.odom, "vision");
-        assert_eq!(spot.topics.cmd_vel, "/spot/cmd_vel");
+        // twist_mux's `external` input (priority 1, below the joysticks), not its output.
+        assert_eq!(spot.topics.cmd_vel, "/cmd_vel");
+        assert!((spot.execution.lookahead_m() - 1.0).abs() < 1e-9);
+        assert!((spot.execution.status_timeout_s - 2.0).abs() < 1e-9);
+        assert!((spot.execution.resume_within_s - 5.0).abs() < 1e-9);
+        assert!(spot.execution.zero_twist_on_stop);
         assert!((spot.footprint_radius_m - 0.60).abs() < 1e-9);
         assert!((spot.speed.max_vel_x - 0.5).abs() < 1e-9);
         let go1 = Profile::builtin("go1").unwrap();
@@ -655,6 +715,43 @@ mod tests {
             e.to_string(),
             "invalid profile t: `frames` map, odom and base must be three different frame names, got `map`, `body`, `body`"
         );
+        let text = BUILTIN[0]
+            .1
+            .replace("  resume_within_s: 5.0", "  resume_within_s: 0.0");
+        let e = Profile::parse(&text, "t").unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "invalid profile t: `execution.resume_within_s` must be a finite number > 0, got 0"
+        );
+        let text = BUILTIN[1]
+            .1
+            .replace("  cmd_vel: /cmd_vel", "  cmd_vel: \"\"");
+        let e = Profile::parse(&text, "t").unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "invalid profile t: `topics.cmd_vel` must be an absolute ROS name when execution.zero_twist_on_stop is set, got ``"
+        );
+        let text = text.replace("  zero_twist_on_stop: true", "  zero_twist_on_stop: false");
+        Profile::parse(&text, "t").unwrap();
+        // Older profiles without the lookahead and the stop settings get the defaults.
+        let text: String = BUILTIN[1]
+            .1
+            .lines()
+            .filter(|l| {
+                ![
+                    "lookahead_m",
+                    "status_timeout_s",
+                    "resume_within_s",
+                    "zero_twist_on_stop",
+                ]
+                .iter()
+                .any(|k| l.contains(k))
+            })
+            .map(|l| format!("{l}\n"))
+            .collect();
+        let p = Profile::parse(&text, "old").unwrap();
+        assert!((p.execution.lookahead_m() - 0.75).abs() < 1e-9);
+        assert!(p.execution.zero_twist_on_stop);
         let text = format!("{}\nextra_field: 1\n", BUILTIN[0].1);
         let e = Profile::parse(&text, "t").unwrap_err();
         assert!(e.to_string().contains("extra_field"), "{e}");

@@ -3,8 +3,16 @@
 //!
 //! The master may be down when the adapter starts, or go away and come back (a new master knows
 //! nothing of earlier registrations). [`RosSupervisor`] connects when the master is reachable,
-//! checks every second that the master still lists our registrations, and registers everything
-//! again when it does not. Existing TCPROS connections between nodes survive a master restart.
+//! and checks every second that the master still lists our registrations.
+//!
+//! Master restarts: TCPROS connections between nodes survive a master restart, but nodes do
+//! not register again by themselves (rospy and roscpp do not), so a move_base that was running
+//! is unknown to the new master and would never find a publisher created anew. The adapter
+//! therefore keeps every publisher and subscriber (and their links) and renews their
+//! registrations through the master API itself (`registerPublisher`, `registerSubscriber`);
+//! for each subscription it then tells its own slave API (`publisherUpdate`) the publishers it
+//! is connected to plus those the new master knows, so links are added, never dropped. Only
+//! the `GetPlan` service is created anew (service clients look it up at each call).
 
 use std::net::{TcpStream, ToSocketAddrs};
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -20,14 +28,15 @@ use crate::localisation::Pose3;
 use crate::makeplan::{self, PlanFn};
 use crate::mapconv;
 use crate::msg::{
-    actionlib_msgs, geometry_msgs, move_base_msgs, nav_msgs, phasespace, phasespace_msgs, tf2_msgs,
+    actionlib_msgs, geometry_msgs, move_base_msgs, nav_msgs, phasespace, phasespace_msgs, std_msgs,
+    tf2_msgs,
 };
 use crate::profile::{Driver, Profile};
 
 /// Where events go (a tokio unbounded sender works from rosrust's callback threads).
 pub type EventSender = tokio::sync::mpsc::UnboundedSender<(Event, Instant)>;
 
-/// The publishers and subscribers of one registration with the master.
+/// The publishers, subscribers and service of the node.
 struct Registrations {
     path: rosrust::Publisher<nav_msgs::Path>,
     goal: rosrust::Publisher<move_base_msgs::MoveBaseActionGoal>,
@@ -35,9 +44,14 @@ struct Registrations {
     pose: Option<rosrust::Publisher<geometry_msgs::PoseWithCovarianceStamped>>,
     /// `/tf`, for `map → odom` (absent when `localisation.map_odom_tf` is off).
     tf: Option<rosrust::Publisher<tf2_msgs::TFMessage>>,
+    /// `topics.cmd_vel`, for the zero twist (absent when `execution.zero_twist_on_stop` is off).
+    cmd_vel: Option<rosrust::Publisher<geometry_msgs::Twist>>,
     /// `nav_msgs/GetPlan` on `topics.make_plan`.
-    _make_plan: Option<rosrust::Service>,
-    _subs: Vec<rosrust::Subscriber>,
+    make_plan: Option<rosrust::Service>,
+    /// Every published topic with its type, for renewing the registrations.
+    published: Vec<(String, String)>,
+    /// Every subscription with its topic and type.
+    subs: Vec<(String, String, rosrust::Subscriber)>,
 }
 
 /// The transform topic (`tf2_msgs/TFMessage`), as tf2 and amcl use it.
@@ -50,6 +64,31 @@ pub const MAP_ODOM_POST_DATE_S: f64 = 0.1;
 /// This host's wall clock as ROS time (the adapter does not follow `/use_sim_time`).
 fn wall_time() -> rosrust::Time {
     rosrust::Time::from_nanos(vitastar_proto::now_ns() as i64)
+}
+
+/// One call of the ROS master or slave XML-RPC API (`[code, statusMessage, value]`): the
+/// value when the code is 1, else the status message.
+fn master_api(
+    uri: &str,
+    method: &str,
+    params: Vec<xml_rpc::Value>,
+) -> Result<xml_rpc::Value, String> {
+    let url = xml_rpc::Url::parse(uri).map_err(|e| format!("bad URI `{uri}`: {e}"))?;
+    let reply = xml_rpc::call_value(&url, method, params)
+        .map_err(|e| format!("{uri}: {e}"))?
+        .map_err(|f| format!("{uri}: fault {}: {}", f.code, f.message))?;
+    let mut v = reply;
+    // The answer is one array `[code, statusMessage, value]`, possibly wrapped.
+    while let [xml_rpc::Value::Array(inner)] = v.as_slice() {
+        v = inner.clone();
+    }
+    match v.as_slice() {
+        [xml_rpc::Value::Int(1), _, value] => Ok(value.clone()),
+        [xml_rpc::Value::Int(code), xml_rpc::Value::String(msg), _] => {
+            Err(format!("code {code}: {msg}"))
+        }
+        other => Err(format!("unexpected answer {other:?}")),
+    }
 }
 
 /// A connected rosrust node.
@@ -116,34 +155,25 @@ impl RosNode {
     }
 
     fn register(&mut self) -> Result<(), String> {
-        // Old registrations first: their topics are taken over by the new ones.
-        self.regs = None;
-        let p = &self.profile;
+        let p = self.profile.clone();
         let mb = p.topics.move_base.trim_end_matches('/').to_string();
-        let mut path = self
-            .ros
-            .publish::<nav_msgs::Path>(&p.topics.plan, 1)
-            .map_err(error_text)?;
+        let mut published = Vec::new();
+        let mut path = self.advertise::<nav_msgs::Path>(&p.topics.plan, 1, &mut published)?;
         path.set_latching(true);
-        let goal = self
-            .ros
-            .publish(&format!("{mb}/goal"), 10)
-            .map_err(error_text)?;
-        let cancel = self
-            .ros
-            .publish(&format!("{mb}/cancel"), 10)
-            .map_err(error_text)?;
+        let goal = self.advertise(&format!("{mb}/goal"), 10, &mut published)?;
+        let cancel = self.advertise(&format!("{mb}/cancel"), 10, &mut published)?;
         let pose = if p.topics.pose_out.is_empty() {
             None
         } else {
-            Some(
-                self.ros
-                    .publish(&p.topics.pose_out, 10)
-                    .map_err(error_text)?,
-            )
+            Some(self.advertise(&p.topics.pose_out, 10, &mut published)?)
         };
         let tf = if p.localisation.map_odom_tf {
-            Some(self.ros.publish(TF_TOPIC, 100).map_err(error_text)?)
+            Some(self.advertise(TF_TOPIC, 100, &mut published)?)
+        } else {
+            None
+        };
+        let cmd_vel = if p.execution.zero_twist_on_stop {
+            Some(self.advertise(&p.topics.cmd_vel, 1, &mut published)?)
         } else {
             None
         };
@@ -154,109 +184,193 @@ impl RosNode {
             let tx = self.tx.clone();
             let odom = p.frames.odom.trim_start_matches('/').to_string();
             let base = p.frames.base.trim_start_matches('/').to_string();
-            subs.push(
-                self.ros
-                    .subscribe::<tf2_msgs::TFMessage, _>(TF_TOPIC, 16, move |m| {
-                        if let Some((pose, _)) = convert::tf_lookup(&m, &odom, &base) {
-                            let _ = tx.send((Event::OdomBase(pose), Instant::now()));
-                        }
-                    })
-                    .map_err(error_text)?,
-            );
+            self.subscribe::<tf2_msgs::TFMessage, _>(TF_TOPIC, 16, &mut subs, move |m| {
+                if let Some((pose, _)) = convert::tf_lookup(&m, &odom, &base) {
+                    let _ = tx.send((Event::OdomBase(pose), Instant::now()));
+                }
+            })?;
         }
         {
             let tx = self.tx.clone();
             let frame = map_frame.clone();
-            subs.push(
-                self.ros
-                    .subscribe::<geometry_msgs::PoseStamped, _>(&p.topics.goal, 10, move |m| {
-                        let _ = tx.send((
-                            Event::RosGoal(convert::goal_from_ros(&m, &frame)),
-                            Instant::now(),
-                        ));
-                    })
-                    .map_err(error_text)?,
-            );
+            self.subscribe::<geometry_msgs::PoseStamped, _>(
+                &p.topics.goal,
+                10,
+                &mut subs,
+                move |m| {
+                    let _ = tx.send((
+                        Event::RosGoal(convert::goal_from_ros(&m, &frame)),
+                        Instant::now(),
+                    ));
+                },
+            )?;
+        }
+        if !p.topics.cancel.is_empty() {
+            let tx = self.tx.clone();
+            self.subscribe::<std_msgs::Empty, _>(&p.topics.cancel, 10, &mut subs, move |_| {
+                let _ = tx.send((Event::RosCancel, Instant::now()));
+            })?;
         }
         {
             let tx = self.tx.clone();
-            subs.push(
-                self.ros
-                    .subscribe::<move_base_msgs::MoveBaseActionResult, _>(
-                        &format!("{mb}/result"),
-                        10,
-                        move |m| {
-                            let ev = Event::MoveBaseResult {
-                                id: m.status.goal_id.id.clone(),
-                                status: m.status.status,
-                                text: m.status.text.clone(),
-                            };
-                            let _ = tx.send((ev, Instant::now()));
-                        },
-                    )
-                    .map_err(error_text)?,
-            );
+            self.subscribe::<move_base_msgs::MoveBaseActionResult, _>(
+                &format!("{mb}/result"),
+                10,
+                &mut subs,
+                move |m| {
+                    let ev = Event::MoveBaseResult {
+                        id: m.status.goal_id.id.clone(),
+                        status: m.status.status,
+                        text: m.status.text.clone(),
+                    };
+                    let _ = tx.send((ev, Instant::now()));
+                },
+            )?;
         }
-        subs.push(
-            self.ros
-                .subscribe::<actionlib_msgs::GoalStatusArray, _>(&format!("{mb}/status"), 1, |m| {
-                    for s in &m.status_list {
-                        tracing::trace!(id = %s.goal_id.id, status = s.status, "move_base status");
-                    }
-                })
-                .map_err(error_text)?,
-        );
-        subs.push(
-            self.ros
-                .subscribe::<move_base_msgs::MoveBaseActionFeedback, _>(&format!("{mb}/feedback"), 1, |m| {
-                    let p = &m.feedback.base_position.pose.position;
-                    tracing::trace!(id = %m.status.goal_id.id, x = p.x, y = p.y, "move_base feedback");
-                })
-                .map_err(error_text)?,
-        );
+        {
+            let tx = self.tx.clone();
+            self.subscribe::<actionlib_msgs::GoalStatusArray, _>(
+                &format!("{mb}/status"),
+                4,
+                &mut subs,
+                move |m| {
+                    let goals = m
+                        .status_list
+                        .iter()
+                        .map(|s| (s.goal_id.id.clone(), s.status))
+                        .collect();
+                    let _ = tx.send((Event::MoveBaseStatus(goals), Instant::now()));
+                },
+            )?;
+        }
+        self.subscribe::<move_base_msgs::MoveBaseActionFeedback, _>(
+            &format!("{mb}/feedback"),
+            1,
+            &mut subs,
+            |m| {
+                let p = &m.feedback.base_position.pose.position;
+                tracing::trace!(id = %m.status.goal_id.id, x = p.x, y = p.y, "move_base feedback");
+            },
+        )?;
         {
             let tx = self.tx.clone();
             let frame = map_frame.clone();
-            subs.push(
-                self.ros
-                    .subscribe::<nav_msgs::OccupancyGrid, _>(&p.topics.map, 1, move |m| {
-                        let _ =
-                            tx.send((Event::RosMap(mapconv::from_ros(&m, &frame)), Instant::now()));
-                    })
-                    .map_err(error_text)?,
-            );
+            self.subscribe::<nav_msgs::OccupancyGrid, _>(&p.topics.map, 1, &mut subs, move |m| {
+                let _ = tx.send((Event::RosMap(mapconv::from_ros(&m, &frame)), Instant::now()));
+            })?;
         }
-        subs.push(self.subscribe_localisation()?);
-        let make_plan = match (&self.planner, p.topics.make_plan.is_empty()) {
-            (Some(planner), false) => {
-                let planner = planner.clone();
-                let profile = p.clone();
-                Some(
-                    self.ros
-                        .service::<nav_msgs::GetPlan, _>(&p.topics.make_plan, move |req| {
-                            let r = makeplan::serve(req, &profile, &planner, wall_time());
-                            match &r {
-                                Ok(res) => info!(poses = res.plan.poses.len(), "GetPlan answered"),
-                                Err(e) => warn!("GetPlan refused: {e}"),
-                            }
-                            r
-                        })
-                        .map_err(error_text)?,
-                )
-            }
-            _ => None,
-        };
+        self.subscribe_localisation(&mut subs)?;
+        let make_plan = self.make_plan_service()?;
         self.regs = Some(Registrations {
             path,
             goal,
             cancel,
             pose,
             tf,
-            _make_plan: make_plan,
-            _subs: subs,
+            cmd_vel,
+            make_plan,
+            published,
+            subs,
         });
+        Ok(())
+    }
+
+    /// A publisher on `topic`, noted in `published` for renewals.
+    fn advertise<T: rosrust::Message>(
+        &self,
+        topic: &str,
+        queue: usize,
+        published: &mut Vec<(String, String)>,
+    ) -> Result<rosrust::Publisher<T>, String> {
+        let p = self.ros.publish::<T>(topic, queue).map_err(error_text)?;
+        published.push((topic.to_string(), T::msg_type()));
+        Ok(p)
+    }
+
+    /// A subscription to `topic`, noted in `subs` for renewals.
+    fn subscribe<T: rosrust::Message, F: Fn(T) + Send + 'static>(
+        &self,
+        topic: &str,
+        queue: usize,
+        subs: &mut Vec<(String, String, rosrust::Subscriber)>,
+        callback: F,
+    ) -> Result<(), String> {
+        let s = self
+            .ros
+            .subscribe::<T, _>(topic, queue, callback)
+            .map_err(error_text)?;
+        subs.push((topic.to_string(), T::msg_type(), s));
+        Ok(())
+    }
+
+    /// The `nav_msgs/GetPlan` service on `topics.make_plan` (none without a planner or a name).
+    fn make_plan_service(&self) -> Result<Option<rosrust::Service>, String> {
+        let p = &self.profile;
+        let (Some(planner), false) = (&self.planner, p.topics.make_plan.is_empty()) else {
+            return Ok(None);
+        };
+        let planner = planner.clone();
+        let profile = p.clone();
+        self.ros
+            .service::<nav_msgs::GetPlan, _>(&p.topics.make_plan, move |req| {
+                let r = makeplan::serve(req, &profile, &planner, wall_time());
+                match &r {
+                    Ok(res) => info!(poses = res.plan.poses.len(), "GetPlan answered"),
+                    Err(e) => warn!("GetPlan refused: {e}"),
+                }
+                r
+            })
+            .map(Some)
+            .map_err(error_text)
+    }
+
+    /// Renews every registration with a restarted master, keeping all links (module doc,
+    /// "Master restarts").
+    fn renew(&mut self) -> Result<(), String> {
+        let caller = self.ros.name().to_string();
+        let api = self.ros.uri().to_string();
+        let master = master_uri();
+        let regs = self.regs.as_mut().ok_or("not registered")?;
+        let s = |v: &str| xml_rpc::Value::String(v.to_string());
+        for (topic, ty) in &regs.published {
+            master_api(
+                &master,
+                "registerPublisher",
+                vec![s(&caller), s(topic), s(ty), s(&api)],
+            )
+            .map_err(|e| format!("registerPublisher {topic}: {e}"))?;
+        }
+        for (topic, ty, sub) in &regs.subs {
+            let known = master_api(
+                &master,
+                "registerSubscriber",
+                vec![s(&caller), s(topic), s(ty), s(&api)],
+            )
+            .map_err(|e| format!("registerSubscriber {topic}: {e}"))?;
+            let mut publishers: std::collections::BTreeSet<String> =
+                sub.publisher_uris().into_iter().collect();
+            if let xml_rpc::Value::Array(list) = known {
+                publishers.extend(list.into_iter().filter_map(|v| match v {
+                    xml_rpc::Value::String(u) => Some(u),
+                    _ => None,
+                }));
+            }
+            let list = publishers.iter().map(|u| s(u)).collect();
+            master_api(
+                &api,
+                "publisherUpdate",
+                vec![s("/master"), s(topic), xml_rpc::Value::Array(list)],
+            )
+            .map_err(|e| format!("publisherUpdate {topic} to this node: {e}"))?;
+        }
+        // The old service's unregistration goes to a master that never knew it: harmless.
+        regs.make_plan = None;
+        let make_plan = self.make_plan_service()?;
+        if let Some(regs) = self.regs.as_mut() {
+            regs.make_plan = make_plan;
+        }
         if let Some(last) = self.last_path.clone() {
-            // A late subscriber (or one that reconnected after a master restart) gets the plan.
+            // A subscriber that reconnected after the restart gets the plan.
             let _ = self.publish_path(&last);
         }
         Ok(())
@@ -264,7 +378,10 @@ impl RosNode {
 
     /// The motion-capture subscription of the profile's driver. Stamps are compared with this
     /// host's wall clock (`vitastar_proto::now_ns`) when the message arrives.
-    fn subscribe_localisation(&self) -> Result<rosrust::Subscriber, String> {
+    fn subscribe_localisation(
+        &self,
+        subs: &mut Vec<(String, String, rosrust::Subscriber)>,
+    ) -> Result<(), String> {
         let l = &self.profile.localisation;
         let topic = l.topic(&self.profile.robot);
         info!(driver = l.driver.name(), %topic, ty = l.driver.ros_type(), "localisation");
@@ -315,7 +432,12 @@ impl RosNode {
                     })
             }
         };
-        sub.map_err(error_text)
+        subs.push((
+            topic,
+            l.driver.ros_type().to_string(),
+            sub.map_err(error_text)?,
+        ));
+        Ok(())
     }
 
     /// True while the master is reachable and lists our plan publisher.
@@ -378,6 +500,13 @@ impl RosLink for RosNode {
     fn publish_map_odom(&mut self, map_odom: Pose3) -> Result<(), String> {
         self.send_map_odom(map_odom)
     }
+
+    fn publish_zero_twist(&mut self) -> Result<(), String> {
+        match &self.regs()?.cmd_vel {
+            Some(p) => p.send(convert::zero_twist()).map_err(error_text),
+            None => Ok(()),
+        }
+    }
 }
 
 impl RosNode {
@@ -412,6 +541,9 @@ impl RosLink for SharedRos {
     }
     fn publish_map_odom(&mut self, map_odom: Pose3) -> Result<(), String> {
         self.with(|n| n.publish_map_odom(map_odom))
+    }
+    fn publish_zero_twist(&mut self) -> Result<(), String> {
+        self.with(|n| n.publish_zero_twist())
     }
 }
 
@@ -500,7 +632,7 @@ impl RosSupervisor {
             }
             Ok(false) => {
                 warn!(%uri, "the ROS master does not know this node (it was restarted): registering again");
-                match node.register() {
+                match node.renew() {
                     Ok(()) => {
                         info!(%uri, "registered again with the ROS master");
                         *reachable = true;

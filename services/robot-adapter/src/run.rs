@@ -8,7 +8,7 @@ use std::time::{Duration, Instant};
 use anyhow::Context;
 use tokio::sync::mpsc;
 use tracing::info;
-use vitastar_proto::{MapAck, MapChanged, RobotGoal, RobotPlan, keys};
+use vitastar_proto::{MapAck, MapChanged, RobotCancel, RobotGoal, RobotPlan, keys};
 use vitastar_svc::zenoh::Session;
 use vitastar_svc::zenoh::sample::{Locality, SampleKind};
 use vitastar_svc::{reply, subscribe};
@@ -21,8 +21,10 @@ use crate::ros::{EventSender, RosSupervisor, SharedRos};
 /// capture, /map) and the ViT-A* planner on Zenoh.
 ///
 /// The ROS master comes from ROS_MASTER_URI (default http://localhost:11311/); set ROS_IP or
-/// ROS_HOSTNAME to the address other nodes reach this one on. Exit codes: 0 after SIGINT or
-/// SIGTERM, 1 on a startup error (bad profile, bad Zenoh configuration), 2 on a usage error.
+/// ROS_HOSTNAME to the address other nodes reach this one on. On SIGINT or SIGTERM the running
+/// goal's move_base goal is cancelled (and a zero twist published where the profile allows)
+/// before the adapter exits. Exit codes: 0 after SIGINT or SIGTERM, 1 on a startup error (bad
+/// profile, bad Zenoh configuration), 2 on a usage error.
 #[derive(clap::Parser, Debug, Clone)]
 #[command(name = "robot-adapter", version, about, long_about = None)]
 pub struct Args {
@@ -115,6 +117,9 @@ pub fn effective_profile(args: &Args) -> anyhow::Result<Profile> {
     Ok(p)
 }
 
+/// Time for the last ROS messages (cancel, zero twist) to leave before the node shuts down.
+const SHUTDOWN_FLUSH: Duration = Duration::from_millis(300);
+
 fn first_goal_id() -> u64 {
     // Increasing across restarts of the adapter: microseconds since the epoch.
     vitastar_proto::now_ns() / 1000
@@ -165,6 +170,7 @@ async fn serve(args: &Args, profile: &Profile, session: &Session) -> anyhow::Res
     let plan_key = keys::robot_plan(&robot_id)?;
     let pose_key = keys::robot_pose(&robot_id)?;
     let status_key = keys::robot_status(&robot_id)?;
+    let cancel_key = keys::robot_cancel(&robot_id)?;
     let changed_key = keys::map_changed(&profile.map.map_id)?;
 
     // Goals published by others (our own publications are not delivered back).
@@ -174,6 +180,10 @@ async fn serve(args: &Args, profile: &Profile, session: &Session) -> anyhow::Res
         .await
         .map_err(zerr)?;
     let plan_sub = session.declare_subscriber(&plan_key).await.map_err(zerr)?;
+    let cancel_sub = session
+        .declare_subscriber(&cancel_key)
+        .await
+        .map_err(zerr)?;
     // Map changes become events of the loop, timed when they arrive.
     let changes = {
         let tx = tx.clone();
@@ -217,14 +227,30 @@ async fn serve(args: &Args, profile: &Profile, session: &Session) -> anyhow::Res
     tick.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Skip);
     let shutdown = vitastar_svc::shutdown_signal();
     tokio::pin!(shutdown);
-    info!(%goal_key, %plan_key, %pose_key, %status_key, "robot-adapter running");
+    info!(%goal_key, %plan_key, %pose_key, %status_key, %cancel_key, "robot-adapter running");
     loop {
         let (ev, at) = tokio::select! {
-            _ = &mut shutdown => break,
+            _ = &mut shutdown => {
+                // Nothing keeps driving the robot once the adapter is gone.
+                let outs = adapter.shutdown("the robot adapter is shutting down", Instant::now(), &mut ros);
+                for o in outs {
+                    if let ZenohOut::Status(s) = o {
+                        reply::publish(session, &status_key, &s).await;
+                    }
+                }
+                // The cancel and the zero twist are queued on TCPROS connections: give them
+                // time to leave before the node goes away.
+                tokio::time::sleep(SHUTDOWN_FLUSH).await;
+                break;
+            }
             _ = tick.tick() => (Event::Tick, Instant::now()),
             ev = rx.recv() => match ev { Some(ev) => ev, None => break },
             s = goal_sub.recv_async() => match s {
                 Ok(s) => (Event::ZenohGoal(subscribe::decode_sample::<RobotGoal>(&s)), Instant::now()),
+                Err(_) => break,
+            },
+            s = cancel_sub.recv_async() => match s {
+                Ok(s) => (Event::ZenohCancel(subscribe::decode_sample::<RobotCancel>(&s)), Instant::now()),
                 Err(_) => break,
             },
             s = plan_sub.recv_async() => match s {

@@ -31,6 +31,10 @@ impl RosLink for FakeRos {
         self.calls.push(format!("pose {:.1} {:.1}", pose.x, pose.y));
         Ok(())
     }
+    fn publish_zero_twist(&mut self) -> Result<(), String> {
+        self.calls.push("zero_twist".into());
+        Ok(())
+    }
     fn publish_map_odom(&mut self, t: Pose3) -> Result<(), String> {
         let p = t.position;
         self.calls.push(format!(
@@ -331,4 +335,65 @@ fn zenoh_goals_for_other_maps_are_refused() {
         &mut ros,
     );
     assert_eq!(a.counters.bad_zenoh_messages, 1);
+}
+
+/// Stops from Zenoh (for this robot only), from ROS and at shutdown cancel the move_base goal
+/// and publish a zero twist where the profile allows it.
+#[test]
+fn stops_cancel_move_base_and_zero_the_twist() {
+    let t = Instant::now();
+    let start = |p: &Profile, ros: &mut FakeRos| {
+        let mut a = Adapter::new(p, "go1", 10.0, 1);
+        a.handle(rigid(2, 0.0, 1.0), t, ros);
+        a.handle(Event::RosGoal(Ok(PoseSpec::new(2.0, 0.0, None))), t, ros);
+        a.handle(Event::ZenohPlan(Ok(plan(1))), t, ros);
+        assert_eq!(a.executor().phase_name(), "executing");
+        a
+    };
+    let cancelled = |out: &[ZenohOut]| {
+        out.iter().find_map(|o| match o {
+            ZenohOut::Status(s) if s.state == PlanState::Cancelled => Some(s.message.clone()),
+            _ => None,
+        })
+    };
+
+    let mut ros = FakeRos::default();
+    let mut a = start(&profile(), &mut ros);
+    let other = vitastar_proto::RobotCancel::new("spot", None, "not you");
+    assert!(
+        a.handle(Event::ZenohCancel(Ok(other)), t, &mut ros)
+            .is_empty()
+    );
+    assert_eq!(a.executor().phase_name(), "executing");
+    ros.calls.clear();
+    let stop = vitastar_proto::RobotCancel::new("go1", Some(1), "fire drill");
+    let out = a.handle(Event::ZenohCancel(Ok(stop)), t, &mut ros);
+    assert_eq!(
+        cancelled(&out).as_deref(),
+        Some("stopped: stop requested on zenoh: fire drill")
+    );
+    assert_eq!(ros.calls, vec!["cancel vitastar-go1-1-0-0", "zero_twist"]);
+    assert_eq!(a.counters.zero_twists, 1);
+
+    let mut ros = FakeRos::default();
+    let mut a = start(&profile(), &mut ros);
+    let out = a.handle(Event::RosCancel, t, &mut ros);
+    assert_eq!(
+        cancelled(&out).as_deref(),
+        Some("stopped: stop requested on ROS")
+    );
+
+    // Shutdown, with zero twists turned off in the profile: the cancel only.
+    let mut p = profile();
+    p.execution.zero_twist_on_stop = false;
+    let mut ros = FakeRos::default();
+    let mut a = start(&p, &mut ros);
+    ros.calls.clear();
+    let out = a.shutdown("SIGINT", t, &mut ros);
+    assert_eq!(cancelled(&out).as_deref(), Some("stopped: SIGINT"));
+    assert_eq!(ros.calls, vec!["cancel vitastar-go1-1-0-0"]);
+    // Nothing running: a shutdown sends nothing.
+    ros.calls.clear();
+    assert!(a.shutdown("SIGINT", t, &mut ros).is_empty());
+    assert!(ros.calls.is_empty());
 }

@@ -16,6 +16,10 @@ fn cfg() -> ExecConfig {
         max_replans: 2,
         plan_timeout: Duration::from_secs(3),
         start_tolerance_m: 0.5,
+        lookahead_m: 0.4,
+        // Longer than any of the scenarios below that send no move_base status.
+        status_timeout: Duration::from_secs(60),
+        resume_within: Duration::from_secs(30),
     }
 }
 
@@ -485,4 +489,272 @@ fn robots_wait_longer_than_the_planner_may_take() {
         .replace("plan_timeout_s: 10.0", "plan_timeout_s: 5.0");
     let e = crate::profile::Profile::parse(&text, "short").unwrap_err();
     assert!(e.to_string().contains("execution.plan_timeout_s"), "{e}");
+}
+
+fn at(x: f64, y: f64) -> Result<Pose2, LocalisationError> {
+    Ok(Pose2::new(x, y, 0.0))
+}
+
+fn mb_status(id: &str, status: u8) -> Input {
+    Input::MoveBaseStatus {
+        goals: vec![
+            ("someone-else".into(), goal_status::ACTIVE),
+            (id.into(), status),
+        ],
+    }
+}
+
+/// Within the lookahead of a waypoint the next one goes out (move_base preempts the old goal
+/// by itself: no cancel), jumping over waypoints already within it; the last waypoint is
+/// never skipped, and only its SUCCEEDED ends the goal.
+#[test]
+fn waypoints_are_sent_ahead_and_only_the_last_succeeds() {
+    let t = Instant::now();
+    let mut ex = Executor::new(cfg(), 1);
+    ex.handle(goal(3.0, 0.0), fresh(), t);
+    let pts: Vec<(f64, f64)> = (0..=12).map(|i| (i as f64 * 0.25, 0.0)).collect();
+    let out = ex.handle(Input::Plan(Box::new(plan(1, &pts))), fresh(), t);
+    assert_eq!(
+        sent(&out),
+        vec![("vitastar-r1-1-0-0".to_string(), 1.0, 0.0, 0.0)]
+    );
+    // 0.7 m from waypoint 0 (at 1.0): outside the 0.4 m lookahead.
+    assert!(ex.handle(Input::Tick, at(0.3, 0.0), t).is_empty());
+    let out = ex.handle(Input::Tick, at(0.65, 0.0), t);
+    assert_eq!(
+        sent(&out),
+        vec![("vitastar-r1-1-0-1".to_string(), 2.0, 0.0, 0.0)]
+    );
+    assert!(
+        !out.iter().any(|o| matches!(o, Output::Cancel { .. })),
+        "{out:?}"
+    );
+    // move_base's PREEMPTED for the replaced goal is not someone else taking over.
+    assert!(
+        ex.handle(
+            result("vitastar-r1-1-0-0", goal_status::PREEMPTED),
+            fresh(),
+            t
+        )
+        .is_empty()
+    );
+    let out = ex.handle(Input::Tick, at(1.8, 0.0), t);
+    assert_eq!(
+        sent(&out),
+        vec![("vitastar-r1-1-0-2".to_string(), 3.0, 0.0, 0.0)]
+    );
+    // Within the lookahead of the last waypoint nothing more goes out.
+    assert!(ex.handle(Input::Tick, at(2.95, 0.0), t).is_empty());
+    let out = ex.handle(
+        result("vitastar-r1-1-0-2", goal_status::SUCCEEDED),
+        at(3.0, 0.0),
+        t,
+    );
+    assert_eq!(states(&out), vec![PlanState::Succeeded]);
+
+    // With a lookahead longer than the spacing, waypoints within it are skipped: from 0.6 m,
+    // waypoint 1 (1.4 m away) is inside 1.5 m, so the last one goes out.
+    let mut c = cfg();
+    c.lookahead_m = 1.5;
+    let mut ex = Executor::new(c, 1);
+    ex.handle(goal(3.0, 0.0), fresh(), t);
+    ex.handle(Input::Plan(Box::new(plan(1, &pts))), fresh(), t);
+    let out = ex.handle(Input::Tick, at(0.6, 0.0), t);
+    assert_eq!(
+        sent(&out),
+        vec![("vitastar-r1-1-0-2".to_string(), 3.0, 0.0, 0.0)]
+    );
+}
+
+#[test]
+fn move_base_lost_or_silent_fails_the_goal_and_stops_the_robot() {
+    let mut c = cfg();
+    c.status_timeout = Duration::from_secs(2);
+    let t = Instant::now();
+    // LOST for the current waypoint.
+    let mut ex = Executor::new(c.clone(), 1);
+    ex.handle(goal(3.0, 0.0), fresh(), t);
+    ex.handle(Input::Plan(Box::new(plan(1, &line()))), fresh(), t);
+    assert!(
+        ex.handle(
+            mb_status("vitastar-r1-1-0-0", goal_status::ACTIVE),
+            fresh(),
+            t
+        )
+        .is_empty()
+    );
+    let out = ex.handle(
+        mb_status("vitastar-r1-1-0-0", goal_status::LOST),
+        fresh(),
+        t,
+    );
+    assert_eq!(
+        out[0],
+        Output::Cancel {
+            id: "vitastar-r1-1-0-0".into()
+        }
+    );
+    assert!(matches!(out[1], Output::StopMotion { .. }), "{out:?}");
+    let Output::Status(s) = &out[2] else {
+        panic!("{out:?}")
+    };
+    assert_eq!(
+        (s.state, s.message.as_str()),
+        (
+            PlanState::Failed,
+            "move_base lost waypoint 0 (goal `vitastar-r1-1-0-0` reported LOST)"
+        )
+    );
+
+    // Status stops arriving: the action server is gone.
+    let mut ex = Executor::new(c.clone(), 1);
+    ex.handle(goal(3.0, 0.0), fresh(), t);
+    ex.handle(Input::Plan(Box::new(plan(1, &line()))), fresh(), t);
+    let t1 = t + Duration::from_millis(200);
+    ex.handle(
+        mb_status("vitastar-r1-1-0-0", goal_status::ACTIVE),
+        fresh(),
+        t1,
+    );
+    assert!(
+        ex.handle(Input::Tick, fresh(), t1 + Duration::from_millis(1900))
+            .is_empty()
+    );
+    let out = ex.handle(Input::Tick, fresh(), t1 + Duration::from_millis(2100));
+    assert!(matches!(out[1], Output::StopMotion { .. }), "{out:?}");
+    let Output::Status(s) = &out[2] else {
+        panic!("{out:?}")
+    };
+    assert_eq!(s.state, PlanState::Failed);
+    assert_eq!(
+        s.message,
+        "no move_base status for 2.0 s while driving to waypoint 0: the action server is gone"
+    );
+
+    // Status arrives but never lists the waypoint: re-planned as blocked.
+    let mut ex = Executor::new(c, 1);
+    ex.handle(goal(3.0, 0.0), fresh(), t);
+    ex.handle(Input::Plan(Box::new(plan(1, &line()))), fresh(), t);
+    let mut out = Vec::new();
+    for ms in (100..=2100).step_by(100) {
+        let now = t + Duration::from_millis(ms);
+        ex.handle(mb_status("other", goal_status::ACTIVE), fresh(), now);
+        out = ex.handle(Input::Tick, fresh(), now);
+        if !out.is_empty() {
+            break;
+        }
+    }
+    assert!(matches!(out[1], Output::RequestPlan(_)), "{out:?}");
+    let Output::Status(s) = &out[2] else {
+        panic!("{out:?}")
+    };
+    assert_eq!(
+        s.message,
+        "re-planning (move_base never listed goal `vitastar-r1-1-0-0` in 2.0 s): planning from (0.000, 0.000) m"
+    );
+}
+
+#[test]
+fn a_stop_cancels_the_goal_whatever_its_phase() {
+    let t = Instant::now();
+    let stop = |goal_id| Input::Cancel {
+        goal_id,
+        reason: "operator".into(),
+    };
+    // Executing: move_base goal cancelled, robot stopped, goal cancelled.
+    let mut ex = Executor::new(cfg(), 1);
+    ex.handle(goal(3.0, 0.0), fresh(), t);
+    ex.handle(Input::Plan(Box::new(plan(1, &line()))), fresh(), t);
+    // A stop for another goal changes nothing.
+    assert!(ex.handle(stop(Some(2)), fresh(), t).is_empty());
+    let out = ex.handle(stop(Some(1)), fresh(), t);
+    assert_eq!(
+        out[0],
+        Output::Cancel {
+            id: "vitastar-r1-1-0-0".into()
+        }
+    );
+    assert_eq!(
+        out[1],
+        Output::StopMotion {
+            reason: "operator".into()
+        }
+    );
+    let Output::Status(s) = &out[2] else {
+        panic!("{out:?}")
+    };
+    assert_eq!(
+        (s.goal_id, s.state, s.message.as_str()),
+        (1, PlanState::Cancelled, "stopped: operator")
+    );
+    assert_eq!(ex.phase_name(), "idle");
+    // Idle: nothing to do.
+    assert!(ex.handle(stop(None), fresh(), t).is_empty());
+    // Planning: the goal ends, the late plan is not executed.
+    ex.handle(goal(3.0, 0.0), fresh(), t);
+    let out = ex.handle(stop(None), fresh(), t);
+    assert_eq!(states(&out), vec![PlanState::Cancelled]);
+    assert!(
+        ex.handle(Input::Plan(Box::new(plan(2, &line()))), fresh(), t)
+            .is_empty()
+    );
+}
+
+#[test]
+fn a_pose_that_does_not_come_back_fails_the_goal() {
+    let mut c = cfg();
+    c.resume_within = Duration::from_secs(5);
+    let t = Instant::now();
+    let mut ex = Executor::new(c, 1);
+    ex.handle(goal(3.0, 0.0), fresh(), t);
+    ex.handle(Input::Plan(Box::new(plan(1, &line()))), fresh(), t);
+    let t1 = t + Duration::from_secs(1);
+    let out = ex.handle(Input::Tick, stale(), t1);
+    assert!(matches!(out[0], Output::Cancel { .. }), "{out:?}");
+    assert_eq!(ex.phase_name(), "waiting-for-pose");
+    assert!(
+        ex.handle(Input::Tick, stale(), t1 + Duration::from_millis(4900))
+            .is_empty()
+    );
+    let out = ex.handle(Input::Tick, stale(), t1 + Duration::from_millis(5100));
+    let Output::Status(s) = &out[0] else {
+        panic!("{out:?}")
+    };
+    assert_eq!(s.state, PlanState::Failed);
+    assert_eq!(
+        s.message,
+        "localisation did not come back within 5.0 s: localisation is stale: last good pose 1.00 s ago (limit 0.50 s)"
+    );
+    // Coming back later starts nothing.
+    assert!(
+        ex.handle(Input::Tick, fresh(), t1 + Duration::from_secs(6))
+            .is_empty()
+    );
+    assert_eq!(ex.phase_name(), "idle");
+}
+
+#[test]
+fn map_changes_count_against_the_replan_limit() {
+    let t = Instant::now();
+    let mut ex = Executor::new(cfg(), 1);
+    ex.handle(goal(3.0, 0.0), fresh(), t);
+    for revision in 2..=3 {
+        let mut p = plan(1, &line());
+        if let Some(pl) = p.plan.as_mut() {
+            pl.map_revision = revision - 1;
+        }
+        let out = ex.handle(Input::Plan(Box::new(p)), fresh(), t);
+        assert_eq!(states(&out), vec![PlanState::Executing], "{out:?}");
+        let out = ex.handle(Input::MapChanged { revision }, fresh(), t);
+        assert!(matches!(out[1], Output::RequestPlan(_)), "{out:?}");
+    }
+    let out = ex.handle(Input::MapChanged { revision: 4 }, fresh(), t);
+    let Output::Status(s) = &out[0] else {
+        panic!("{out:?}")
+    };
+    assert_eq!(s.state, PlanState::Failed);
+    assert_eq!(
+        s.message,
+        "the map changed to revision 4; gave up after 2 re-plans"
+    );
 }
