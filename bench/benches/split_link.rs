@@ -172,7 +172,21 @@ fn main() -> anyhow::Result<()> {
             }
         }
     }
-    write_report(&report, &rows, queries)?;
+    let machine = format!(
+        "{} cores, kernel {}, load average at the end {}",
+        std::thread::available_parallelism().map_or(0, |n| n.get()),
+        std::fs::read_to_string("/proc/sys/kernel/osrelease")
+            .unwrap_or_default()
+            .trim(),
+        std::fs::read_to_string("/proc/loadavg")
+            .unwrap_or_default()
+            .split_whitespace()
+            .take(3)
+            .collect::<Vec<_>>()
+            .join(" ")
+    );
+    println!("machine: {machine}");
+    write_report(&report, &rows, queries, &machine)?;
     println!("report: {}", report.display());
     Ok(())
 }
@@ -329,14 +343,22 @@ fn summarise(placement: Placement, link: &LinkProfile, r: &serde_json::Value) ->
     })
 }
 
-fn write_report(dir: &Path, rows: &[serde_json::Value], queries: usize) -> anyhow::Result<()> {
+fn write_report(
+    dir: &Path,
+    rows: &[serde_json::Value],
+    queries: usize,
+    machine: &str,
+) -> anyhow::Result<()> {
     std::fs::create_dir_all(dir)?;
     std::fs::write(
         dir.join("results.json"),
-        serde_json::to_string_pretty(&json!({ "queries": queries, "rows": rows }))?,
+        serde_json::to_string_pretty(
+            &json!({ "queries": queries, "machine": machine, "rows": rows }),
+        )?,
     )?;
-    let mut md = String::from(
+    let mut md = format!(
         "# split_link: goal to plan on the robot, and bytes on the robot's link\n\n\
+         Machine: {machine}; {queries} queries per map and planner (the first is the warm-up).\n\n\
          `cargo bench -p vitastar-bench --bench split_link` (root). Hosts are network namespaces \
          with private /dev/shm (tests/netns.rs); the rate is tc tbf on both ends of the robot \
          link, the round trip and loss (as stalls) come from a user-space relay. Time: from the \
@@ -345,7 +367,7 @@ fn write_report(dir: &Path, rows: &[serde_json::Value], queries: usize) -> anyho
          the first query of a map and planner (map fetched, caches filled), left out of the \
          times. Raw figures: results.json.\n\n\
          | placement | link | map | planner | median ms | p95 ms | KB/plan median | KB/plan max | KB cold |\n\
-         |---|---|---|---|---:|---:|---:|---:|---:|\n",
+         |---|---|---|---|---:|---:|---:|---:|---:|\n"
     );
     for r in rows {
         md.push_str(&format!(
@@ -386,7 +408,11 @@ fn robot(job: &str) -> anyhow::Result<()> {
         .enable_all()
         .build()?
         .block_on(async move {
-            let s = client(job["endpoint"].as_str().unwrap(), &[]).await?;
+            // The router may still be starting: retry for up to 2 minutes.
+            let s = vitastar_svc::ZenohArgs::client(job["endpoint"].as_str().unwrap())
+                .open(tokio::time::sleep(Duration::from_secs(120)))
+                .await?
+                .ok_or_else(|| anyhow::anyhow!("no router within 120 s"))?;
             for svc in [
                 keys::service::MAP_INGEST,
                 keys::service::GUIDANCE_INFERENCE,
