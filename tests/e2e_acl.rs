@@ -579,6 +579,26 @@ async fn tls_router_names_identities_by_certificate() {
     tokio::time::sleep(Duration::from_millis(500)).await;
     let ids: Vec<u64> = goals.all().iter().map(|g| g.goal_id).collect();
     assert_eq!(ids, [3], "only the operator's goal may reach the robot");
+    // Stops likewise: only the operator's reaches the robot.
+    let stops = Inbox::<vitastar_proto::RobotCancel>::subscribe(
+        &mock,
+        &keys::robot_cancel("mock").unwrap(),
+    )
+    .await;
+    tokio::time::sleep(Duration::from_millis(500)).await;
+    let key = keys::robot_cancel("mock").unwrap();
+    for (who, sess) in [("go1", &go1), ("user", &user), ("operator", &operator)] {
+        let stop = vitastar_proto::RobotCancel::new("mock", None, who);
+        sess.put(&key, vitastar_proto::encode(&stop).unwrap())
+            .await
+            .unwrap();
+    }
+    assert!(wait_until(Duration::from_secs(5), || !stops
+        .all()
+        .is_empty()));
+    tokio::time::sleep(Duration::from_millis(500)).await;
+    let from: Vec<String> = stops.all().iter().map(|c| c.reason.clone()).collect();
+    assert_eq!(from, ["operator"], "only the operator may stop the robot");
     for sess in [user, operator, mock, go1] {
         let _ = sess.close().await;
     }

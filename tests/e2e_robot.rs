@@ -113,3 +113,85 @@ async fn mock_robot_reaches_its_goal() {
             .all(|p| p.frame_id == "map" && p.robot_id == "go1")
     );
 }
+
+/// `vitastar robot cancel` stops the mock robot mid-plan (it reports the goal cancelled and
+/// stands still), and reports failure when no goal is running; the mock walks at the profile's
+/// speed (deploy/robots/go1.yaml: 0.5 m/s).
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn mock_robot_stops_on_cancel_at_the_profile_speed() {
+    let (stack, s) = Stack::with_client(StackOptions::default()).await;
+    let (_, pm) = load_mrpb("office01").unwrap();
+    let (start, goal) = world_pairs(&pm, 1, 8)[0];
+    let statuses = Inbox::<PlanStatus>::subscribe(&s, &keys::robot_status("go1").unwrap()).await;
+    let poses = Inbox::<RobotPose>::subscribe(&s, &keys::robot_pose("go1").unwrap()).await;
+    let mut args = client_args(&stack.router.endpoint());
+    args.extend(
+        [
+            "--robot-id",
+            "go1",
+            "--map",
+            "office01",
+            "--profile",
+            "go1",
+            "--start",
+            &format!("{},{},0", start.x, start.y),
+            "--goal",
+            &format!("{},{},{}", goal.x, goal.y, goal.yaw.unwrap()),
+        ]
+        .map(String::from),
+    );
+    let robot = Proc::bin("mock-robot", "mock-robot", &args, stack.dir.path()).unwrap();
+    assert!(
+        wait_until(Duration::from_secs(30), || statuses
+            .all()
+            .iter()
+            .any(|s| s.state == PlanState::Executing)),
+        "{}\n{}",
+        robot.log(),
+        stack.logs()
+    );
+    // Walking: 1 s of poses covers 0.5 m (the Go1 profile's max_vel_x), within 10 %.
+    let t0 = std::time::Instant::now();
+    let p0 = poses.all().last().unwrap().pose;
+    tokio::time::sleep(Duration::from_secs(1)).await;
+    let dt = t0.elapsed().as_secs_f64();
+    let p1 = poses.all().last().unwrap().pose;
+    let speed = (p1.x - p0.x).hypot(p1.y - p0.y) / dt;
+    assert!((speed - 0.5).abs() < 0.05, "walking at {speed:.3} m/s");
+
+    let cancel = |extra: &[&str]| {
+        let mut cmd = std::process::Command::new(bin_path("vitastar"));
+        cmd.args(["robot", "cancel", "go1", "-e", &stack.router.endpoint()])
+            .args(extra);
+        cmd.output().unwrap()
+    };
+    let out = cancel(&["--reason", "e2e"]);
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{text}\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let goal_id = statuses.all()[0].goal_id;
+    assert_eq!(
+        text.trim(),
+        format!("robot go1 stopped goal {goal_id}: stopped: stop requested on zenoh: e2e")
+    );
+    let last = statuses.all().last().unwrap().clone();
+    assert_eq!(last.state, PlanState::Cancelled, "{last:?}");
+    // Standing still.
+    let p2 = poses.all().last().unwrap().pose;
+    tokio::time::sleep(Duration::from_millis(500)).await;
+    let p3 = poses.all().last().unwrap().pose;
+    assert!((p3.x - p2.x).hypot(p3.y - p2.y) < 1e-9, "{p2:?} -> {p3:?}");
+    // Nothing to stop now: exit code 1 and a message saying so.
+    let out = cancel(&["--timeout", "1"]);
+    assert_eq!(out.status.code(), Some(1));
+    assert!(
+        String::from_utf8_lossy(&out.stderr)
+            .contains("robot go1 reported no goal cancelled within 1 s"),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    drop(robot);
+}

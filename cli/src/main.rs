@@ -42,6 +42,8 @@ enum Command {
     Query(net::QueryArgs),
     /// Manage the maps of a running stack (upload with `maps add`).
     Maps(net::MapsArgs),
+    /// Command the robots of a running stack (stop one with `robot cancel`).
+    Robot(net::RobotArgs),
     /// Start the whole stack locally (router, services, mock robot) until Ctrl-C or SIGTERM.
     Up(net::UpArgs),
     /// Make the secure deploy's passwords and per-identity Zenoh client configurations.
@@ -64,6 +66,7 @@ fn main() -> ExitCode {
         Command::Bench(args) => bench::run(args),
         Command::Query(args) => net::query(args),
         Command::Maps(args) => net::maps(args),
+        Command::Robot(args) => net::robot(args),
         Command::Up(args) => net::up(args),
         Command::Credentials(args) => net::credentials(args),
     };

@@ -1,4 +1,5 @@
 //! The networked subcommands: `vitastar query plan|maps|alive`, `vitastar maps add`,
+//! `vitastar robot cancel` (stop a robot),
 //! `vitastar up` (the whole stack as local processes) and `vitastar credentials` (the secure
 //! deploy's passwords and client configurations). They talk Zenoh to a running stack; the
 //! Zenoh flags are the services' (`-c`, `-m`, `-e`, `-l`, `--no-multicast-scouting`, `--cfg`),
@@ -6,12 +7,14 @@
 
 pub mod credentials;
 mod query;
+mod robot;
 mod up;
 
 use std::process::ExitCode;
 
 pub use credentials::CredentialsArgs;
 pub use query::{MapsArgs, QueryArgs};
+pub use robot::RobotArgs;
 pub use up::UpArgs;
 use vitastar_svc::{ZenohArgs, ZenohMode};
 
@@ -50,6 +53,11 @@ pub fn query(args: QueryArgs) -> anyhow::Result<ExitCode> {
 /// `vitastar maps ...`.
 pub fn maps(args: MapsArgs) -> anyhow::Result<ExitCode> {
     block_on(query::run_maps(args))
+}
+
+/// `vitastar robot ...`.
+pub fn robot(args: RobotArgs) -> anyhow::Result<ExitCode> {
+    block_on(robot::run(args))
 }
 
 /// `vitastar up`.

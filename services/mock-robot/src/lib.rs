@@ -8,9 +8,11 @@
 //!   credentials publish there (as the adapter adopts goals from RViz);
 //! - reports [`PlanStatus`] on `vitastar/robot/<id>/status`: `accepted`, `planning`,
 //!   `executing` (with waypoint progress), then `succeeded`, `failed` (the planner's error) or
-//!   `cancelled` (preempted by a newer goal);
+//!   `cancelled` (preempted by a newer goal, or stopped by a [`RobotCancel`] on
+//!   `vitastar/robot/<id>/cancel`, as the adapter is);
 //! - follows the [`RobotPlan`] received on `vitastar/robot/<id>/plan` at the profile's speed
-//!   (`--speed` m/s, times `--time-scale` to run faster than real time in tests). A plan
+//!   (`speed.max_vel_x` of `deploy/robots/<robot>.yaml`, or `--speed` m/s, times
+//!   `--time-scale` to run faster than real time in tests). A plan
 //!   whose `robot_id` is not the robot's is ignored; one with no poses, a pose that is not
 //!   finite, another frame or map than the robot's, a map revision older than the newest
 //!   `vitastar/map/<map>/changed` the robot has seen, or a start farther than
@@ -27,28 +29,38 @@ use std::time::{Duration, Instant};
 
 use tracing::{info, warn};
 use vitastar_proto::{
-    MapChanged, PlanState, PlanStatus, Planner, PoseMsg, PoseSpec, RobotGoal, RobotPlan, RobotPose,
-    keys,
+    MapChanged, PlanState, PlanStatus, Planner, PoseMsg, PoseSpec, RobotCancel, RobotGoal,
+    RobotPlan, RobotPose, keys,
 };
 use vitastar_svc::reply;
 use vitastar_svc::subscribe::decode_sample;
 use vitastar_svc::zenoh::Session;
 
-/// Built-in robot profiles: nominal walking speed in m/s.
+/// The robot profiles of `deploy/robots/` (the robot adapter's): the mock walks at their
+/// forward speed limit.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
 pub enum Profile {
-    /// Boston Dynamics Spot walking at 1.0 m/s.
+    /// Boston Dynamics Spot (`deploy/robots/spot.yaml`).
     Spot,
-    /// Unitree Go1 walking at 0.8 m/s.
+    /// Unitree Go1 (`deploy/robots/go1.yaml`).
     Go1,
 }
 
 impl Profile {
-    pub fn speed(self) -> f64 {
+    fn yaml(self) -> &'static str {
         match self {
-            Profile::Spot => 1.0,
-            Profile::Go1 => 0.8,
+            Profile::Spot => include_str!("../../../deploy/robots/spot.yaml"),
+            Profile::Go1 => include_str!("../../../deploy/robots/go1.yaml"),
         }
+    }
+
+    /// The profile's `speed.max_vel_x`, m/s.
+    pub fn speed(self) -> f64 {
+        let v: serde_yaml::Value =
+            serde_yaml::from_str(self.yaml()).expect("the shipped robot profiles parse");
+        v["speed"]["max_vel_x"]
+            .as_f64()
+            .expect("the shipped robot profiles have speed.max_vel_x")
     }
 }
 
@@ -318,6 +330,27 @@ impl Robot {
         }
     }
 
+    /// A stop: the goal being planned or followed (the one named, or any) is cancelled and the
+    /// robot stands still; the goals still queued from `--goal` are dropped.
+    async fn on_cancel(&mut self, c: RobotCancel) {
+        let goal_id = match &self.task {
+            Task::Planning { goal, .. } | Task::Executing { goal, .. } => goal.goal_id,
+            Task::Idle => return,
+        };
+        if c.goal_id.is_some_and(|g| g != goal_id) {
+            return;
+        }
+        self.task = Task::Idle;
+        self.pending.clear();
+        let why = if c.reason.is_empty() {
+            "stopped: stop requested on zenoh".to_string()
+        } else {
+            format!("stopped: stop requested on zenoh: {}", c.reason)
+        };
+        self.status(goal_id, PlanState::Cancelled, &why, (0, 0))
+            .await;
+    }
+
     /// Advances the simulation by `dt` seconds of real time.
     async fn step(&mut self, dt: f64) {
         let speed = self.args.speed.unwrap_or(self.args.profile.speed());
@@ -427,6 +460,10 @@ pub async fn serve(
         .declare_subscriber(keys::map_changed(&args.map)?)
         .await
         .map_err(zerr)?;
+    let cancels = session
+        .declare_subscriber(keys::robot_cancel(&args.robot_id)?)
+        .await
+        .map_err(zerr)?;
     let _token = vitastar_svc::declare_alive(&session, keys::service::MOCK_ROBOT).await?;
     let start = args.start;
     let mut robot = Robot {
@@ -483,6 +520,14 @@ pub async fn serve(
                     }
                     Ok(c) => warn!(map = %vitastar_proto::limits::quote(&c.id), "change of another map on my map's key, ignored"),
                     Err(e) => warn!("bad map change: {e}"),
+                }
+            }
+            s = cancels.recv_async() => {
+                let Ok(s) = s else { break };
+                match decode_sample::<RobotCancel>(&s) {
+                    Ok(c) if c.robot_id == robot.args.robot_id => robot.on_cancel(c).await,
+                    Ok(c) => warn!(robot = %c.robot_id, "stop for another robot on my key, ignored"),
+                    Err(e) => warn!("bad robot stop: {e}"),
                 }
             }
             s = goals.recv_async() => {
