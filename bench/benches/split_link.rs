@@ -16,7 +16,9 @@
 //! its start) and times the `RobotPlan` that comes back; the bytes are the robot link device's
 //! counters (both ways, TCP/IP headers included) from the goal to 50 ms after the plan. The
 //! first query of each map and planner is a warm-up (the map crosses, caches fill): its bytes
-//! are reported as `cold`, its time is left out.
+//! are reported as `cold`, its time is left out. `ex-inf` is the median of each query's time less
+//! the model's inference as guidance-inference measured it (in the plan's timings): the link,
+//! the messaging and the search, without the spread of the inference time between runs.
 //!
 //! Usage (root): `cargo bench -p vitastar-bench --bench split_link -- [--queries N]
 //! [--maps office01,mall] [--planners astar,vit] [--placements gpu-box,onboard]
@@ -140,13 +142,14 @@ fn main() -> anyhow::Result<()> {
     }
     let mut rows = Vec::new();
     println!(
-        "{:<9} {:<12} {:<9} {:<7} {:>9} {:>9} {:>12} {:>12} {:>11}",
+        "{:<9} {:<12} {:<9} {:<7} {:>9} {:>9} {:>10} {:>12} {:>12} {:>11}",
         "placement",
         "link",
         "map",
         "planner",
         "median-ms",
         "p95-ms",
+        "ex-inf-ms",
         "KB/plan-med",
         "KB/plan-max",
         "KB-cold"
@@ -157,13 +160,14 @@ fn main() -> anyhow::Result<()> {
             for r in results {
                 let row = summarise(placement, link, &r);
                 println!(
-                    "{:<9} {:<12} {:<9} {:<7} {:>9.1} {:>9.1} {:>12.1} {:>12.1} {:>11.1}",
+                    "{:<9} {:<12} {:<9} {:<7} {:>9.1} {:>9.1} {:>10.1} {:>12.1} {:>12.1} {:>11.1}",
                     placement.name(),
                     link.name,
                     row["map"].as_str().unwrap(),
                     row["planner"].as_str().unwrap(),
                     row["median_ms"].as_f64().unwrap(),
                     row["p95_ms"].as_f64().unwrap(),
+                    row["median_ex_inference_ms"].as_f64().unwrap(),
                     row["kb_per_plan_median"].as_f64().unwrap(),
                     row["kb_per_plan_max"].as_f64().unwrap(),
                     row["kb_cold"].as_f64().unwrap(),
@@ -315,7 +319,10 @@ fn summarise(placement: Placement, link: &LinkProfile, r: &serde_json::Value) ->
             .map(|v| v.as_f64().unwrap())
             .collect()
     };
-    let (ms, bytes) = (f("ms"), f("bytes"));
+    let (ms, bytes, inf) = (f("ms"), f("bytes"), f("inference_ms"));
+    // Per query, the time less the model's inference as guidance-inference measured it: what
+    // the link, the messaging and the search cost, without the spread of the inference time.
+    let ex_inf: Vec<f64> = ms.iter().zip(&inf).map(|(m, i)| m - i).collect();
     let sorted = |mut v: Vec<f64>| {
         v.sort_by(f64::total_cmp);
         v
@@ -335,10 +342,13 @@ fn summarise(placement: Placement, link: &LinkProfile, r: &serde_json::Value) ->
         "median_ms": vitastar_bench::stats::median(&ms),
         "p95_ms": p95,
         "min_ms": ms_s[0],
+        "median_ex_inference_ms": vitastar_bench::stats::median(&ex_inf),
+        "median_inference_ms": vitastar_bench::stats::median(&inf),
         "kb_per_plan_median": vitastar_bench::stats::median(&bytes) / 1000.0,
         "kb_per_plan_max": bytes_s[bytes_s.len() - 1] / 1000.0,
         "kb_cold": r["cold_bytes"].as_f64().unwrap() / 1000.0,
         "ms": ms,
+        "inference_ms": inf,
         "bytes": bytes,
     })
 }
@@ -365,19 +375,22 @@ fn write_report(
          robot publishing its goal to its plan arriving on the robot. Bytes: the robot link \
          device, both ways, headers included, from the goal to 50 ms after the plan. `cold`: \
          the first query of a map and planner (map fetched, caches filled), left out of the \
-         times. Raw figures: results.json.\n\n\
-         | placement | link | map | planner | median ms | p95 ms | KB/plan median | KB/plan max | KB cold |\n\
-         |---|---|---|---|---:|---:|---:|---:|---:|\n"
+         times. `ex-inf`: the median of each query's time less the model's inference as \
+         guidance-inference measured it (the link, the messaging and the search, without the \
+         spread of the inference time). Raw figures: results.json.\n\n\
+         | placement | link | map | planner | median ms | p95 ms | ex-inf median ms | KB/plan median | KB/plan max | KB cold |\n\
+         |---|---|---|---|---:|---:|---:|---:|---:|---:|\n"
     );
     for r in rows {
         md.push_str(&format!(
-            "| {} | {} | {} | {} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} |\n",
+            "| {} | {} | {} | {} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} |\n",
             r["placement"].as_str().unwrap(),
             r["link"].as_str().unwrap(),
             r["map"].as_str().unwrap(),
             r["planner"].as_str().unwrap(),
             r["median_ms"].as_f64().unwrap(),
             r["p95_ms"].as_f64().unwrap(),
+            r["median_ex_inference_ms"].as_f64().unwrap(),
             r["kb_per_plan_median"].as_f64().unwrap(),
             r["kb_per_plan_max"].as_f64().unwrap(),
             r["kb_cold"].as_f64().unwrap(),
@@ -429,7 +442,8 @@ fn robot(job: &str) -> anyhow::Result<()> {
             for j in job["jobs"].as_array().unwrap() {
                 let map = j["map"].as_str().unwrap();
                 let planner: Planner = j["planner"].as_str().unwrap().parse()?;
-                let (mut ms, mut bytes, mut cold) = (Vec::new(), Vec::new(), 0u64);
+                let (mut ms, mut inf, mut bytes, mut cold) =
+                    (Vec::new(), Vec::new(), Vec::new(), 0u64);
                 for (i, p) in j["pairs"].as_array().unwrap().iter().enumerate() {
                     let v: Vec<f64> = p
                         .as_array()
@@ -445,7 +459,7 @@ fn robot(job: &str) -> anyhow::Result<()> {
                     let t0 = Instant::now();
                     vitastar_svc::reply::publish(&s, &keys::robot_goal(id)?, &g).await;
                     let deadline = t0 + Duration::from_secs(30);
-                    let took = loop {
+                    let (took, inference_ms) = loop {
                         let left = deadline.saturating_duration_since(Instant::now());
                         let sample = tokio::time::timeout(left, sub.recv_async())
                             .await
@@ -458,7 +472,8 @@ fn robot(job: &str) -> anyhow::Result<()> {
                         if let Some(e) = rp.error {
                             anyhow::bail!("{map} {planner:?}: goal {goal_id}: {e}");
                         }
-                        break t0.elapsed();
+                        let inf = rp.plan.map_or(0.0, |p| p.timings.inference_ms);
+                        break (t0.elapsed(), inf);
                     };
                     tokio::time::sleep(Duration::from_millis(50)).await;
                     let b = link_bytes() - b0;
@@ -466,12 +481,13 @@ fn robot(job: &str) -> anyhow::Result<()> {
                         cold = b;
                     } else {
                         ms.push(took.as_secs_f64() * 1e3);
+                        inf.push(inference_ms);
                         bytes.push(b as f64);
                     }
                 }
                 println!(
                     "RESULT {}",
-                    json!({ "map": map, "planner": planner.as_str(), "ms": ms, "bytes": bytes, "cold_bytes": cold })
+                    json!({ "map": map, "planner": planner.as_str(), "ms": ms, "inference_ms": inf, "bytes": bytes, "cold_bytes": cold })
                 );
             }
             let _ = s.close().await;
