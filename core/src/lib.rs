@@ -6,10 +6,12 @@
 //! - [`mapio`]: ROS `map_server` YAML + PGM/PNG loading and saving, with its exact semantics.
 //! - [`grid`]: binary grids (thresholding, unknown cells, inflation).
 //! - [`costmap`]: ROS costmap_2d cost values, exact inflation of a binary map, OccupancyGrid and
-//!   raw-image costmaps (not yet used by the planners).
+//!   raw-image costmaps, searched by the costmap modes of [`search`].
 //! - [`geometry`]: the 8 moves, step lengths, octile distance and exact step counts (the one copy).
-//! - [`search`]: the one search definition: Dijkstra, exact A*, guided A*; distance and
-//!   excess-length fields under its moves ([`search::field`], the training target).
+//! - [`search`]: the one search definition: Dijkstra, exact A*, guided A*, exact A* and Dijkstra
+//!   on costmaps (ROS global_planner's step costs, [`search::step_costs`]) and under Neural A*'s
+//!   Chebyshev costs; distance and excess-length fields under its moves ([`search::field`], the
+//!   training target).
 //! - [`path`]: post-processing of a found path: length, validation, headings, shortening.
 //! - [`cost`]: the grid of guidance values (1/65535 steps), exact over the wire.
 //! - [`plan`]: world-coordinate planning queries: tolerance, orientation, typed errors.
