@@ -230,7 +230,7 @@ impl SplitStack {
 }
 
 /// A start and three goals on office01, each reachable from the one before: a short first
-/// leg (3-6 m), a long second one (9-12 m: 9 s at the mock robot's 1 m/s, for an outage while
+/// leg (3-6 m), a long second one (9-12 m: 18 s at the mock Spot's 0.5 m/s, for an outage while
 /// it walks) and a short third one, from the benchmark protocol's pairs.
 fn route() -> Vec<PoseSpec> {
     let (_, pm) = load_mrpb(MAP).unwrap();
