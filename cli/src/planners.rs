@@ -81,11 +81,11 @@ pub enum RobotProfile {
 }
 
 impl RobotProfile {
-    /// The profile file, embedded.
-    fn yaml(self) -> &'static str {
+    /// The robot's name in `deploy/robots/`.
+    fn name(self) -> &'static str {
         match self {
-            RobotProfile::Spot => include_str!("../../deploy/robots/spot.yaml"),
-            RobotProfile::Go1 => include_str!("../../deploy/robots/go1.yaml"),
+            RobotProfile::Spot => "spot",
+            RobotProfile::Go1 => "go1",
         }
     }
 
@@ -102,17 +102,12 @@ impl RobotProfile {
     /// The profile's inflation: its circumscribed radius (`footprint_radius_m`) plus its margin
     /// (`map.inflation_margin_m`), the distance the binary grid is grown by for this robot.
     pub fn inflation_radius_m(self) -> f64 {
-        profile_number(self.yaml(), "footprint_radius_m")
-            + profile_number(self.yaml(), "inflation_margin_m")
+        let n = |path: &[&str]| {
+            vitastar_svc::robots::number(self.name(), path)
+                .unwrap_or_else(|| panic!("the shipped robot profile has a number {path:?}"))
+        };
+        n(&["footprint_radius_m"]) + n(&["map", "inflation_margin_m"])
     }
-}
-
-/// The number of the first line `key: number` of a profile (keys are unique in the profiles).
-fn profile_number(yaml: &str, key: &str) -> f64 {
-    yaml.lines()
-        .filter_map(|l| l.trim_start().strip_prefix(key)?.strip_prefix(':'))
-        .find_map(|v| v.split('#').next()?.trim().parse().ok())
-        .unwrap_or_else(|| panic!("the embedded robot profile has a number {key}"))
 }
 
 /// The cost-model flags of `plan` and `bench`. In costmap mode `--inflation-radius` is the

@@ -47,19 +47,13 @@ pub enum Profile {
 }
 
 impl Profile {
-    fn yaml(self) -> &'static str {
-        match self {
-            Profile::Spot => include_str!("../../../deploy/robots/spot.yaml"),
-            Profile::Go1 => include_str!("../../../deploy/robots/go1.yaml"),
-        }
-    }
-
     /// The profile's `speed.max_vel_x`, m/s.
     pub fn speed(self) -> f64 {
-        let v: serde_yaml::Value =
-            serde_yaml::from_str(self.yaml()).expect("the shipped robot profiles parse");
-        v["speed"]["max_vel_x"]
-            .as_f64()
+        let robot = match self {
+            Profile::Spot => "spot",
+            Profile::Go1 => "go1",
+        };
+        vitastar_svc::robots::number(robot, &["speed", "max_vel_x"])
             .expect("the shipped robot profiles have speed.max_vel_x")
     }
 }

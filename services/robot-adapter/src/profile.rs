@@ -7,10 +7,7 @@ use serde::Deserialize;
 use crate::localisation::{Axes, MocapTransform, Mount, Quat};
 
 /// The profile files shipped in `deploy/robots/`, by robot name.
-pub const BUILTIN: &[(&str, &str)] = &[
-    ("spot", include_str!("../../../deploy/robots/spot.yaml")),
-    ("go1", include_str!("../../../deploy/robots/go1.yaml")),
-];
+pub const BUILTIN: &[(&str, &str)] = vitastar_svc::robots::BUILTIN;
 
 /// Why a profile cannot be used.
 #[derive(Debug, thiserror::Error)]

@@ -37,6 +37,7 @@ pub mod args;
 pub mod credentials;
 pub mod lru;
 pub mod reply;
+pub mod robots;
 pub mod router;
 pub mod subscribe;
 
