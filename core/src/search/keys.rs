@@ -83,8 +83,9 @@ fn heuristic_steps(c: i64, r: i64, (gc, gr): (i64, i64)) -> (u64, u64) {
     octile_steps((c - gc).unsigned_abs(), (r - gr).unsigned_abs())
 }
 
-/// `g` of the binary exact rules: step counts packed in the node state.
-macro_rules! packed_steps_g {
+/// `g` kept in the node state (`state & STEPS`), handed on unchanged to the successors: the
+/// storage of the binary exact rules and of the Chebyshev rules.
+macro_rules! packed_state_g {
     () => {
         type G = u64;
         type From = u64;
@@ -108,6 +109,13 @@ macro_rules! packed_steps_g {
         fn from(_side: &Side<'_>, _u: usize, gu: u64) -> u64 {
             gu
         }
+    };
+}
+
+/// `g` of the binary exact rules: step counts packed in the node state.
+macro_rules! packed_steps_g {
+    () => {
+        packed_state_g!();
 
         #[inline(always)]
         fn step(_side: &Side<'_>, gu: u64, _v: usize, k: usize) -> u64 {
@@ -330,31 +338,10 @@ pub(super) struct ChebyshevKeys<const HEURISTIC: bool> {
 }
 
 impl<const HEURISTIC: bool> KeyRule for ChebyshevKeys<HEURISTIC> {
-    type G = u64;
-    type From = u64;
+    packed_state_g!();
 
     fn new(setup: &RuleSetup<'_>) -> Self {
         ChebyshevKeys { goal: setup.goal }
-    }
-
-    #[inline(always)]
-    fn zero() -> u64 {
-        0
-    }
-
-    #[inline(always)]
-    fn g(_side: &Side<'_>, state: u64, _p: usize) -> u64 {
-        state & STEPS
-    }
-
-    #[inline(always)]
-    fn set_g(_side: &mut Side<'_>, state: &mut u64, _p: usize, g: u64) {
-        *state |= g;
-    }
-
-    #[inline(always)]
-    fn from(_side: &Side<'_>, _u: usize, gu: u64) -> u64 {
-        gu
     }
 
     #[inline(always)]
