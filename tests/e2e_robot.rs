@@ -6,6 +6,34 @@ use std::time::Duration;
 use vitastar_e2e::*;
 use vitastar_proto::{PlanState, PlanStatus, RobotPlan, RobotPose, keys};
 
+/// The mock robot's arguments: robot `go1` with the Go1 profile on office01, from `start`
+/// (heading 0) to `goal`, then `extra`.
+fn go1_args(
+    stack: &Stack,
+    start: vitastar_proto::PoseSpec,
+    goal: vitastar_proto::PoseSpec,
+    extra: &[&str],
+) -> Vec<String> {
+    let mut args = client_args(&stack.router.endpoint());
+    args.extend(
+        [
+            "--robot-id",
+            "go1",
+            "--map",
+            "office01",
+            "--profile",
+            "go1",
+            "--start",
+            &format!("{},{},0", start.x, start.y),
+            "--goal",
+            &format!("{},{},{}", goal.x, goal.y, goal.yaw.unwrap()),
+        ]
+        .map(String::from),
+    );
+    args.extend(extra.iter().map(|a| a.to_string()));
+    args
+}
+
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn mock_robot_reaches_its_goal() {
     let (stack, s) = Stack::with_client(StackOptions::default()).await;
@@ -17,24 +45,11 @@ async fn mock_robot_reaches_its_goal() {
     let plans = Inbox::<RobotPlan>::subscribe(&s, &keys::robot_plan("go1").unwrap()).await;
     let poses = Inbox::<RobotPose>::subscribe(&s, &keys::robot_pose("go1").unwrap()).await;
 
-    let mut args = client_args(&stack.router.endpoint());
-    args.extend(
-        [
-            "--robot-id",
-            "go1",
-            "--map",
-            "office01",
-            "--profile",
-            "go1",
-            "--time-scale",
-            "20",
-            "--exit-when-done",
-            "--start",
-            &format!("{},{},0", start.x, start.y),
-            "--goal",
-            &format!("{},{},{}", goal.x, goal.y, goal.yaw.unwrap()),
-        ]
-        .map(String::from),
+    let args = go1_args(
+        &stack,
+        start,
+        goal,
+        &["--time-scale", "20", "--exit-when-done"],
     );
     let mut robot = Proc::bin("mock-robot", "mock-robot", &args, stack.dir.path()).unwrap();
     let exited = wait_until(Duration::from_secs(90), || robot.try_exit().is_some());
@@ -105,8 +120,8 @@ async fn mock_robot_reaches_its_goal() {
         distinct > 5,
         "the robot jumped instead of walking ({distinct} moves)"
     );
-    // At 0.8 m/s x 20 the walk takes length / 16 s of wall time, so a path of L m gives about
-    // 20 Hz x L / 16 poses in motion; at least a few.
+    // At 0.5 m/s x 20 the walk takes length / 10 s of wall time, so a path of L m gives about
+    // 20 Hz x L / 10 poses in motion; at least a few.
     assert!(
         poses
             .iter()
@@ -124,22 +139,7 @@ async fn mock_robot_stops_on_cancel_at_the_profile_speed() {
     let (start, goal) = world_pairs(&pm, 1, 8)[0];
     let statuses = Inbox::<PlanStatus>::subscribe(&s, &keys::robot_status("go1").unwrap()).await;
     let poses = Inbox::<RobotPose>::subscribe(&s, &keys::robot_pose("go1").unwrap()).await;
-    let mut args = client_args(&stack.router.endpoint());
-    args.extend(
-        [
-            "--robot-id",
-            "go1",
-            "--map",
-            "office01",
-            "--profile",
-            "go1",
-            "--start",
-            &format!("{},{},0", start.x, start.y),
-            "--goal",
-            &format!("{},{},{}", goal.x, goal.y, goal.yaw.unwrap()),
-        ]
-        .map(String::from),
-    );
+    let args = go1_args(&stack, start, goal, &[]);
     let robot = Proc::bin("mock-robot", "mock-robot", &args, stack.dir.path()).unwrap();
     assert!(
         wait_until(Duration::from_secs(30), || statuses

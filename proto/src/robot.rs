@@ -164,6 +164,18 @@ impl RobotCancel {
     }
 }
 
+impl RobotCancel {
+    /// What the robot reports as the cause of the stop: `stop requested on zenoh`, and the
+    /// reason after a colon when there is one.
+    pub fn describe(&self) -> String {
+        if self.reason.is_empty() {
+            "stop requested on zenoh".to_string()
+        } else {
+            format!("stop requested on zenoh: {}", self.reason)
+        }
+    }
+}
+
 impl Message for RobotCancel {
     const NAME: &'static str = "RobotCancel";
 }

@@ -146,7 +146,7 @@ enum Reply<T> {
     Err(ErrorReply),
 }
 
-async fn open(z: &ZenohArgs) -> anyhow::Result<zenoh::Session> {
+pub(super) async fn open(z: &ZenohArgs) -> anyhow::Result<zenoh::Session> {
     let cfg = super::client_args(z).to_config()?;
     zenoh::open(cfg)
         .await

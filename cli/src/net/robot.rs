@@ -59,10 +59,7 @@ async fn cancel(c: CancelArgs) -> anyhow::Result<ExitCode> {
     }
     let cancel_key = keys::robot_cancel(&c.robot)?;
     let status_key = keys::robot_status(&c.robot)?;
-    let cfg = super::client_args(&c.zenoh).to_config()?;
-    let s = zenoh::open(cfg)
-        .await
-        .map_err(|e| anyhow::anyhow!("cannot connect to the stack: {e}"))?;
+    let s = super::query::open(&c.zenoh).await?;
     let seen: Arc<Mutex<Option<PlanStatus>>> = Arc::default();
     let sink = seen.clone();
     let goal = c.goal;

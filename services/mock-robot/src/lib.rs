@@ -155,6 +155,8 @@ struct Robot {
     failures: usize,
     /// The newest revision of the robot's map announced on `vitastar/map/<map>/changed`.
     newest_revision: Option<u64>,
+    /// Walking speed, m/s: `--speed`, else the profile's (read once, not every step).
+    speed: f64,
 }
 
 impl Robot {
@@ -336,18 +338,14 @@ impl Robot {
         }
         self.task = Task::Idle;
         self.pending.clear();
-        let why = if c.reason.is_empty() {
-            "stopped: stop requested on zenoh".to_string()
-        } else {
-            format!("stopped: stop requested on zenoh: {}", c.reason)
-        };
+        let why = format!("stopped: {}", c.describe());
         self.status(goal_id, PlanState::Cancelled, &why, (0, 0))
             .await;
     }
 
     /// Advances the simulation by `dt` seconds of real time.
     async fn step(&mut self, dt: f64) {
-        let speed = self.args.speed.unwrap_or(self.args.profile.speed());
+        let speed = self.speed;
         let replan = Duration::from_millis(self.args.replan_ms);
         let plan_timeout = Duration::from_millis(self.args.plan_timeout_ms);
         match &mut self.task {
@@ -469,6 +467,7 @@ pub async fn serve(
         pending: args.goals.iter().copied().collect(),
         failures: 0,
         newest_revision: None,
+        speed: args.speed.unwrap_or_else(|| args.profile.speed()),
         args,
     };
     let period = Duration::from_secs_f64(1.0 / robot.args.rate);

@@ -254,14 +254,9 @@ impl Adapter {
                     None
                 } else {
                     info!(goal_id = ?c.goal_id, reason = %c.reason, "stop requested on zenoh");
-                    let reason = if c.reason.is_empty() {
-                        "stop requested on zenoh".to_string()
-                    } else {
-                        format!("stop requested on zenoh: {}", c.reason)
-                    };
                     Some(Input::Cancel {
                         goal_id: c.goal_id,
-                        reason,
+                        reason: c.describe(),
                     })
                 }
             }
