@@ -26,6 +26,7 @@ topics:
   move_base: /move_base
   plan: /vit_astar/global_plan
   map: /map
+  costmap: /move_base/global_costmap/costmap
   pose_out: /vit_astar/robot_pose
   make_plan: /vit_astar/make_plan
   cancel: /vit_astar/cancel
@@ -44,7 +45,14 @@ map:
   threshold: 65.0
   unknown: occupied
   inflation_margin_m: 0.10
+  # Cost model, decay rate (per metre) and map source: see spot.yaml. Inscribed radius 0.14 m
+  # (half the width), inflation radius 0.46 m (footprint radius + margin).
+  cost_model: costmap
+  cost_scaling_factor: 10.0
+  source: map
 footprint_radius_m: 0.36
+# Footprint width, metres (the 0.28 m wide standing envelope above).
+footprint_width_m: 0.28
 speed:
   max_vel_x: 0.5
   max_vel_y: 0.3
@@ -57,8 +65,10 @@ execution:
   blocked_after_s: 10.0
   max_replans: 3
   plan_timeout_s: 10.0
-  # Lookahead, move_base status timeout, pause limit and zero twist: see spot.yaml.
+  # Lookahead, move_base status timeout, pause limit, zero twist and planner link: see spot.yaml.
   lookahead_m: 0.75
   status_timeout_s: 2.0
   resume_within_s: 5.0
   zero_twist_on_stop: true
+  link_timeout_s: 2.0
+  link_resume_within_s: 20.0

@@ -33,6 +33,10 @@ topics:
   plan: /vit_astar/global_plan
   # The occupancy map (nav_msgs/OccupancyGrid, latched, map_server semantics).
   map: /map
+  # move_base's global costmap (nav_msgs/OccupancyGrid published by costmap_2d: 0..100 with 99
+  # inscribed, 100 lethal, -1 unknown) and, on `<costmap>_updates`, its partial updates
+  # (map_msgs/OccupancyGridUpdate); planned on instead of `map` with `map.source: costmap`.
+  costmap: /move_base/global_costmap/costmap
   # The robot pose we publish for the navigation stack (geometry_msgs/PoseWithCovarianceStamped,
   # the message amcl publishes on /amcl_pose); empty: not published.
   pose_out: /vit_astar/robot_pose
@@ -93,7 +97,25 @@ map:
   unknown: occupied
   # Extra clearance added to the footprint radius when the map is inflated (gait sway).
   inflation_margin_m: 0.10
+  # How plans cost the map (vitastar_proto::cost):
+  # - costmap (default): the map goes to map-ingest as a costmap_2d costmap, so plans keep
+  #   clear of walls and pass doors: lethal cells (occupancy >= threshold; unknown cells as
+  #   `unknown` says), 253 within the inscribed radius (footprint_width_m / 2 = 0.25 m), then
+  #   costs 252 * exp(-cost_scaling_factor * (d - inscribed)) up to the inflation radius
+  #   (footprint_radius_m + inflation_margin_m = 0.70 m), searched with ROS global_planner's
+  #   step costs (neutral cost 50, cost factor 3);
+  # - binary: obstacles grown by the inflation radius, octile lengths (closes doors narrower
+  #   than twice the inflation radius, 1.4 m here).
+  cost_model: costmap
+  # Decay rate of the costs beyond the inscribed radius, per metre (costmap_2d's default 10).
+  cost_scaling_factor: 10.0
+  # Which ROS map is planned on: `map` (topics.map, thresholded and inflated as above) or
+  # `costmap` (topics.costmap, move_base's global costmap and its updates, planned on with its
+  # own costs; threshold, unknown and the radii play no part).
+  source: map
 footprint_radius_m: 0.60
+# Footprint width, metres (Spot SDK "About Spot": 500 mm): twice the inscribed radius.
+footprint_width_m: 0.50
 speed:
   max_vel_x: 0.5
   max_vel_y: 0.5
@@ -124,3 +146,10 @@ execution:
   # Publish a zero twist on topics.cmd_vel when the adapter stops the robot (stop command,
   # SIGINT/SIGTERM, move_base gone).
   zero_twist_on_stop: true
+  # The planner link: no answer to the adapter's liveliness query for astar-search's token for
+  # this long (the robot link or the planner is down) pauses a running goal: its move_base goal
+  # is cancelled and a zero twist published; no plan from before is followed.
+  link_timeout_s: 2.0
+  # A goal paused for the lost link is planned again from the current pose when the link is
+  # back within this long; else it fails (SERVICE_UNAVAILABLE).
+  link_resume_within_s: 20.0

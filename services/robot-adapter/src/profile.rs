@@ -52,6 +52,12 @@ pub struct Topics {
     pub move_base: String,
     pub plan: String,
     pub map: String,
+    /// move_base's global costmap (`nav_msgs/OccupancyGrid` from `costmap_2d`), planned on
+    /// instead of `map` with `map.source: costmap`; its partial updates
+    /// (`map_msgs/OccupancyGridUpdate`) come on `<costmap>_updates`. Default
+    /// `/move_base/global_costmap/costmap`.
+    #[serde(default = "default_costmap_topic")]
+    pub costmap: String,
     /// Empty: the pose is not published to ROS.
     pub pose_out: String,
     /// The `nav_msgs/GetPlan` service answered with ViT-A* plans (the standard global-planner
@@ -94,6 +100,17 @@ pub fn consumed_by_move_base(topic: &str, move_base: &str) -> Option<String> {
     } else {
         None
     }
+}
+
+/// move_base's global costmap topic (`costmap_2d` in move_base's `global_costmap` namespace).
+pub const DEFAULT_COSTMAP_TOPIC: &str = "/move_base/global_costmap/costmap";
+
+fn default_costmap_topic() -> String {
+    DEFAULT_COSTMAP_TOPIC.into()
+}
+
+fn default_cost_scaling_factor() -> f64 {
+    vitastar_core::costmap::DEFAULT_COST_SCALING_FACTOR
 }
 
 fn default_cancel_topic() -> String {
@@ -277,6 +294,18 @@ pub enum UnknownCells {
     Unknown,
 }
 
+/// Which ROS map the robot plans on (`map.source`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum MapSource {
+    /// The occupancy map on `topics.map` (map_server), thresholded and inflated by the
+    /// profile.
+    #[default]
+    Map,
+    /// move_base's global costmap on `topics.costmap` (and its `_updates`), with its own costs.
+    Costmap,
+}
+
 #[derive(Clone, Debug, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct MapSettings {
@@ -284,6 +313,19 @@ pub struct MapSettings {
     pub threshold: f64,
     pub unknown: UnknownCells,
     pub inflation_margin_m: f64,
+    /// How plans cost the map: `costmap` (the shipped profiles: the map goes to map-ingest as a
+    /// costmap, [`Profile::costmap_params`]) or `binary` (obstacles grown by
+    /// [`Profile::inflation_radius_m`]). Absent: binary, so a profile written before cost models
+    /// behaves as it did.
+    #[serde(default)]
+    pub cost_model: vitastar_proto::CostModel,
+    /// Decay rate of the costs beyond the inscribed radius, per metre. Default 10
+    /// (costmap_2d's).
+    #[serde(default = "default_cost_scaling_factor")]
+    pub cost_scaling_factor: f64,
+    /// Which ROS map is planned on. Default `map`.
+    #[serde(default)]
+    pub source: MapSource,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Deserialize)]
@@ -321,6 +363,24 @@ pub struct Execution {
     /// twist_sub). Default true.
     #[serde(default = "default_true")]
     pub zero_twist_on_stop: bool,
+    /// The planner is unreachable once no liveliness query for astar-search's token has been
+    /// answered for this long (the robot link or the planner is down): a running goal is
+    /// paused, its move_base goal cancelled and the robot stopped (executor docs, "Link to
+    /// the planner"). Seconds, default 2.
+    #[serde(default = "default_link_timeout_s")]
+    pub link_timeout_s: f64,
+    /// A goal paused for a lost planner link is planned again from the current pose when the
+    /// link is back within this long, else it fails. Seconds, default 20.
+    #[serde(default = "default_link_resume_within_s")]
+    pub link_resume_within_s: f64,
+}
+
+fn default_link_timeout_s() -> f64 {
+    2.0
+}
+
+fn default_link_resume_within_s() -> f64 {
+    20.0
 }
 
 fn default_status_timeout_s() -> f64 {
@@ -350,6 +410,10 @@ pub struct Profile {
     pub map: MapSettings,
     /// Circumscribed radius of the footprint, metres (the map is inflated by it plus the margin).
     pub footprint_radius_m: f64,
+    /// Width of the footprint, metres: twice the inscribed radius of the costmap model. Needed
+    /// by `map.cost_model: costmap`.
+    #[serde(default)]
+    pub footprint_width_m: Option<f64>,
     pub speed: Speed,
     pub execution: Execution,
 }
@@ -394,7 +458,7 @@ impl Profile {
             .map_err(|e| bad("robot_id", e.to_string()))?;
         vitastar_proto::keys::validate_id("map id", &self.map.map_id)
             .map_err(|e| bad("map.map_id", e.to_string()))?;
-        let positive: [(&'static str, f64); 11] = [
+        let positive: [(&'static str, f64); 13] = [
             ("localisation.scale", self.localisation.scale()),
             (
                 "localisation.stale_after_s",
@@ -418,6 +482,11 @@ impl Profile {
                 self.execution.status_timeout_s,
             ),
             ("execution.resume_within_s", self.execution.resume_within_s),
+            ("execution.link_timeout_s", self.execution.link_timeout_s),
+            (
+                "execution.link_resume_within_s",
+                self.execution.link_resume_within_s,
+            ),
         ];
         for (field, v) in positive {
             if !(v.is_finite() && v > 0.0) {
@@ -455,6 +524,23 @@ impl Profile {
             if !(v.is_finite() && v >= 0.0) {
                 return Err(bad(field, format!("must be a finite number >= 0, got {v}")));
             }
+        }
+        if self.map.cost_model == vitastar_proto::CostModel::Costmap
+            && self.map.source == MapSource::Map
+        {
+            self.costmap_params()
+                .map_err(|m| bad("map.cost_model", format!("costmap: {m}")))?;
+        }
+        if self.map.source == MapSource::Costmap
+            && (!self.topics.costmap.starts_with('/') || self.topics.costmap.len() < 2)
+        {
+            return Err(bad(
+                "topics.costmap",
+                format!(
+                    "must be an absolute ROS name with map.source costmap, got `{}`",
+                    self.topics.costmap
+                ),
+            ));
         }
         if !(self.map.threshold.is_finite() && (0.0..=100.0).contains(&self.map.threshold)) {
             return Err(bad(
@@ -565,9 +651,25 @@ impl Profile {
         }
     }
 
-    /// Radius the map is inflated by before planning: footprint plus margin, metres.
+    /// Radius the map is inflated by before planning: footprint plus margin, metres (the
+    /// binary model's inflation, the costmap model's inflation radius).
     pub fn inflation_radius_m(&self) -> f64 {
         self.footprint_radius_m + self.map.inflation_margin_m
+    }
+
+    /// The costmap parameters of this robot (`vitastar_svc::robots::costmap_params`: inscribed
+    /// radius half the footprint width, inflation radius footprint radius plus margin, the
+    /// profile's scaling); an error when `footprint_width_m` is missing or the numbers are bad.
+    pub fn costmap_params(&self) -> Result<vitastar_proto::CostmapParams, String> {
+        let width = self
+            .footprint_width_m
+            .ok_or("footprint_width_m is missing (the costmap model needs it)")?;
+        vitastar_svc::robots::costmap_params(
+            width,
+            self.footprint_radius_m,
+            self.map.inflation_margin_m,
+            self.map.cost_scaling_factor,
+        )
     }
 }
 
