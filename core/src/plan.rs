@@ -179,8 +179,9 @@ pub fn plan_cells(
     Ok(PathPlan {
         cells,
         poses,
-        // The costmap and Chebyshev modes cost paths their own way (and are not shortened).
-        cost: if mode.costs_octile_length() {
+        // The Chebyshev modes cost paths their own way (and are not shortened); the shortening
+        // of the costmap modes costs its path as they do.
+        cost: if mode.costs_octile_length() || mode.costmap().is_some() {
             short.cost
         } else {
             out.cost

@@ -33,6 +33,17 @@
 //! In practice far less: only points with candidate shortcuts sweep, a sweep covers only the
 //! cells that can lie on a path to a candidate, and it stops where nothing is reachable.
 //!
+//! # On a costmap
+//! [`shorten_on_costmap`] runs the same passes with costmap costs in place of octile lengths
+//! (the step costs of the costmap searches, [`crate::search::step_costs`]): a stretch's cost is
+//! the sum of its steps' costs, a shortcut `(i, j)` is the *least-cost* free octile-shortest path
+//! between the two points (dynamic programming over the cone, exact integer weight sums), and it
+//! is a candidate only when it costs less than its own stretch of path; the chain minimises the
+//! summed costs, and each replaced link is traced along a least-cost path (ties as above, closest
+//! to the straight segment). A shortcut that is shorter but runs nearer the walls is therefore
+//! not taken, and the result never costs more than the input. An optimal costmap path comes back
+//! unchanged.
+//!
 //! The search's closed set and expansion count are those of the search: shortening changes only
 //! the path.
 
@@ -40,7 +51,7 @@ use crate::geometry::{Steps, octile_steps, step_between, steps_len};
 use crate::grid::Grid;
 use crate::map::Cell;
 use crate::path::path_cost;
-use crate::search::Mode;
+use crate::search::{Mode, StepCosts};
 
 /// Default lookahead of the shortening, in path cells: the planners' one statement of it. Chosen
 /// on the validation split for most of the optimality gain at a fraction of the time of longer
@@ -56,9 +67,9 @@ pub const DEFAULT_PASSES: usize = 4;
 pub struct Shortened {
     /// The shortened path, flat image-order indices from start to goal.
     pub path: Vec<u32>,
-    /// Octile length of the input path, in cells.
+    /// Octile length of the input path, in cells ([`shorten_on_costmap`]: its costmap cost).
     pub cost_before: f64,
-    /// Octile length of the output path, in cells.
+    /// Octile length of the output path, in cells ([`shorten_on_costmap`]: its costmap cost).
     pub cost: f64,
     /// Passes run (the last one may have changed nothing).
     pub passes: usize,
@@ -238,9 +249,277 @@ fn trace(view: &View, anchor: Cell, cone: &Cone, k: usize, m: usize) -> Vec<u32>
         .collect()
 }
 
+/// What the pass measures paths by: octile lengths on the binary grid ([`View`]) or costmap
+/// costs ([`CostView`]). A cost is a pair `(A, B)` of exact integer sums, its value `A + B·√2`:
+/// step counts on the binary grid, the weights of the cells entered by straight and by diagonal
+/// moves on a costmap.
+trait Metric {
+    type Cone;
+    /// Width of the grid in cells.
+    fn width(&self) -> u32;
+    /// The cost of the path's step from flat index `a` to `b` (a step that is not a move counts
+    /// as in [`step_between`]).
+    fn step(&self, a: u32, b: u32) -> Steps;
+    /// The least cost an octile-shortest path of step counts `steps` can have.
+    fn floor(&self, steps: Steps) -> Steps;
+    /// Cost differences at most this are no gain (rounding of the `f64` values).
+    fn eps(&self) -> f64;
+    /// The cone of `anchor` in `octant` over the cells of [`sweep`].
+    fn sweep(
+        &self,
+        anchor: Cell,
+        octant: Octant,
+        depth: usize,
+        c_min: i64,
+        m_hi: usize,
+        reads: &mut usize,
+    ) -> Self::Cone;
+    /// The least cost of a free octile-shortest path from the anchor to cone cell `(k, m)`, of
+    /// step counts `steps`; `None` when there is none.
+    fn cost_at(&self, cone: &Self::Cone, k: usize, m: usize, steps: Steps) -> Option<Steps>;
+    /// A least-cost free octile-shortest path to cone cell `(k, m)` (which has one), closest to
+    /// the straight segment, as flat indices from the anchor.
+    fn trace(&self, anchor: Cell, cone: &Self::Cone, k: usize, m: usize) -> Vec<u32>;
+}
+
+impl Metric for View<'_> {
+    type Cone = Cone;
+
+    fn width(&self) -> u32 {
+        self.w as u32
+    }
+
+    #[inline]
+    fn step(&self, a: u32, b: u32) -> Steps {
+        step_between(self.w as u32, a, b)
+    }
+
+    #[inline]
+    fn floor(&self, steps: Steps) -> Steps {
+        steps
+    }
+
+    fn eps(&self) -> f64 {
+        1e-9
+    }
+
+    fn sweep(
+        &self,
+        anchor: Cell,
+        octant: Octant,
+        depth: usize,
+        c_min: i64,
+        m_hi: usize,
+        reads: &mut usize,
+    ) -> Cone {
+        sweep(self, anchor, octant, depth, c_min, m_hi, reads)
+    }
+
+    #[inline]
+    fn cost_at(&self, cone: &Cone, k: usize, m: usize, steps: Steps) -> Option<Steps> {
+        cone.at(k, m).then_some(steps)
+    }
+
+    fn trace(&self, anchor: Cell, cone: &Cone, k: usize, m: usize) -> Vec<u32> {
+        trace(self, anchor, cone, k, m)
+    }
+}
+
+/// The costmap as seen by the cost-aware pass: the weight `W(c)` of every cell
+/// ([`StepCosts::weight`], 0 where it cannot be entered), with bounds.
+struct CostView<'a> {
+    costs: &'a [u8],
+    step_costs: &'a StepCosts,
+    w: i64,
+    h: i64,
+}
+
+/// No least cost yet (a cone cell no free octile-shortest path reaches).
+const NO_COST: Steps = (u64::MAX, u64::MAX);
+
+/// The least costs over one anchor's cone in one octant: row k holds m = 0..=k at offset
+/// k(k+1)/2, [`NO_COST`] where nothing reaches.
+struct CostCone {
+    octant: Octant,
+    depth: usize,
+    cost: Vec<Steps>,
+}
+
+impl CostCone {
+    fn at(&self, k: usize, m: usize) -> Option<Steps> {
+        if k > self.depth || m > k {
+            return None;
+        }
+        Some(self.cost[k * (k + 1) / 2 + m]).filter(|&c| c != NO_COST)
+    }
+}
+
+impl CostView<'_> {
+    /// `W(c)` of the cell at (row, col); 0 off the map and where it cannot be entered.
+    #[inline]
+    fn weight(&self, row: i64, col: i64) -> u64 {
+        if row >= 0 && col >= 0 && row < self.h && col < self.w {
+            u64::from(
+                self.step_costs
+                    .weight(self.costs[(row * self.w + col) as usize]),
+            )
+        } else {
+            0
+        }
+    }
+
+    /// The weight of the cell at flat index `i` (0 off the map).
+    fn weight_at(&self, i: u32) -> u64 {
+        let i = i64::from(i);
+        self.weight(i / self.w, i % self.w)
+    }
+
+    /// Is the diagonal step (k − 1, m − 1) → (k, m) of the cone of `anchor` clear of corners?
+    fn corners_free(&self, anchor: Cell, octant: Octant, k: usize, m: usize) -> bool {
+        let (ar, ac) = (anchor.row as i64, anchor.col as i64);
+        let (dr, dc) = octant.offset(k, m);
+        let (pr, pc) = octant.offset(k - 1, m - 1);
+        self.weight(ar + dr, ac + pc) != 0 && self.weight(ar + pr, ac + dc) != 0
+    }
+}
+
+impl Metric for CostView<'_> {
+    type Cone = CostCone;
+
+    fn width(&self) -> u32 {
+        self.w as u32
+    }
+
+    #[inline]
+    fn step(&self, a: u32, b: u32) -> Steps {
+        // A cell that cannot be entered (never on a search's path) counts as free space.
+        let weight = self.weight_at(b).max(self.step_costs.unit());
+        let (s, d) = step_between(self.w as u32, a, b);
+        (s * weight, d * weight)
+    }
+
+    #[inline]
+    fn floor(&self, (s, d): Steps) -> Steps {
+        let unit = self.step_costs.unit();
+        (s * unit, d * unit)
+    }
+
+    fn eps(&self) -> f64 {
+        1e-9 * self.step_costs.unit() as f64
+    }
+
+    /// The least costs by dynamic programming over the cone rows: a cell is reached from
+    /// (k − 1, m) by a straight move or from (k − 1, m − 1) by a diagonal one (corners free),
+    /// and costs the cheaper of the two plus its weight on that move.
+    fn sweep(
+        &self,
+        anchor: Cell,
+        octant: Octant,
+        depth: usize,
+        c_min: i64,
+        m_hi: usize,
+        reads: &mut usize,
+    ) -> CostCone {
+        let (ar, ac) = (anchor.row as i64, anchor.col as i64);
+        let mut cost = vec![NO_COST; (depth + 1) * (depth + 2) / 2];
+        cost[0] = (0, 0);
+        for k in 1..=depth {
+            let base = k * (k + 1) / 2;
+            let prev = (k - 1) * k / 2;
+            let mut any = false;
+            let lo = (k as i64 + c_min).max(0) as usize;
+            for m in lo..=k.min(m_hi) {
+                let straight = if m < k { cost[prev + m] } else { NO_COST };
+                let diag = if m > 0 { cost[prev + m - 1] } else { NO_COST };
+                if straight == NO_COST && diag == NO_COST {
+                    continue;
+                }
+                let (dr, dc) = octant.offset(k, m);
+                *reads += 1;
+                let weight = self.weight(ar + dr, ac + dc);
+                if weight == 0 {
+                    continue;
+                }
+                let mut best = NO_COST;
+                if straight != NO_COST {
+                    best = (straight.0 + weight, straight.1);
+                }
+                if diag != NO_COST {
+                    *reads += 2;
+                    if self.corners_free(anchor, octant, k, m) {
+                        let d = (diag.0, diag.1 + weight);
+                        if best == NO_COST || steps_len(d) < steps_len(best) {
+                            best = d;
+                        }
+                    }
+                }
+                if best != NO_COST {
+                    cost[base + m] = best;
+                    any = true;
+                }
+            }
+            if !any {
+                break;
+            }
+        }
+        CostCone {
+            octant,
+            depth,
+            cost,
+        }
+    }
+
+    #[inline]
+    fn cost_at(&self, cone: &CostCone, k: usize, m: usize, _steps: Steps) -> Option<Steps> {
+        cone.at(k, m)
+    }
+
+    fn trace(&self, anchor: Cell, cone: &CostCone, k: usize, m: usize) -> Vec<u32> {
+        let (ar, ac) = (anchor.row as i64, anchor.col as i64);
+        let o = cone.octant;
+        let off = |kk: usize, mm: usize| ((kk * m) as i64 - (mm * k) as i64).abs();
+        let mut cells = vec![(k, m)];
+        let (mut kk, mut mm) = (k, m);
+        while kk > 0 {
+            let here = cone.at(kk, mm).expect("the traced cells are reached");
+            let (dr, dc) = o.offset(kk, mm);
+            let weight = self.weight(ar + dr, ac + dc);
+            // The predecessors through which the least cost is reached.
+            let straight = mm < kk
+                && cone
+                    .at(kk - 1, mm)
+                    .is_some_and(|p| (p.0 + weight, p.1) == here);
+            let diag = mm > 0
+                && cone
+                    .at(kk - 1, mm - 1)
+                    .is_some_and(|p| (p.0, p.1 + weight) == here)
+                && self.corners_free(anchor, o, kk, mm);
+            let take_diag = match (straight, diag) {
+                (true, true) => off(kk - 1, mm - 1) <= off(kk - 1, mm),
+                (false, true) => true,
+                (true, false) => false,
+                (false, false) => unreachable!("a reached cone cell has a predecessor"),
+            };
+            kk -= 1;
+            if take_diag {
+                mm -= 1;
+            }
+            cells.push((kk, mm));
+        }
+        cells.reverse();
+        cells
+            .into_iter()
+            .map(|(kk, mm)| {
+                let (dr, dc) = o.offset(kk, mm);
+                ((ar + dr) * self.w + (ac + dc)) as u32
+            })
+            .collect()
+    }
+}
+
 type Best = Option<(Steps, usize)>;
 
-/// Keeps `best[j]` the shorter of itself and `total` reached from point `i`.
+/// Keeps `best[j]` the cheaper of itself and `total` reached from point `i`.
 fn relax(best: &mut [Best], j: usize, total: Steps, i: usize) {
     if best[j].is_none_or(|(t, _)| steps_len(total) < steps_len(t)) {
         best[j] = Some((total, i));
@@ -258,18 +537,21 @@ struct Target {
     steps: Steps,
 }
 
-/// One pass (see the module docs). Returns the new path and whether it got shorter.
-fn pass(view: &View, path: &[u32], window: usize, reads: &mut usize) -> (Vec<u32>, bool) {
-    let w = view.w as u32;
+/// One pass (see the module docs) under `metric`. Returns the new path and whether it got
+/// shorter (cheaper).
+fn pass<M: Metric>(metric: &M, path: &[u32], window: usize, reads: &mut usize) -> (Vec<u32>, bool) {
+    let w = metric.width();
+    let eps = metric.eps();
     let cell = |i: u32| Cell::new(i % w, i / w);
     let n = path.len() - 1;
-    // best[j]: the shortest chain from p0 to pj (exact step counts) and its point before j.
+    // best[j]: the shortest chain from p0 to pj (exact step counts or weight sums) and its point
+    // before j.
     let mut best: Vec<Best> = vec![None; n + 1];
     best[0] = Some(((0, 0), 0));
-    // Prefix step counts of the path: the own stretch (i, j) is pre[j] − pre[i].
+    // Prefix costs of the path: the own stretch (i, j) is pre[j] − pre[i].
     let mut pre = vec![(0u64, 0u64); n + 1];
     for i in 0..n {
-        let s = step_between(w, path[i], path[i + 1]);
+        let s = metric.step(path[i], path[i + 1]);
         pre[i + 1] = (pre[i].0 + s.0, pre[i].1 + s.1);
     }
     let own = |i: usize, j: usize| (pre[j].0 - pre[i].0, pre[j].1 - pre[i].1);
@@ -281,8 +563,8 @@ fn pass(view: &View, path: &[u32], window: usize, reads: &mut usize) -> (Vec<u32
         let add = |s: Steps| (here.0 + s.0, here.1 + s.1);
         let a = cell(path[i]);
         relax(&mut best, i + 1, add(own(i, i + 1)), i);
-        // Shortcut candidates: the points whose own stretch from i is longer than octile (the
-        // others are reached as cheaply along the path itself).
+        // Shortcut candidates: the points whose own stretch from i costs more than the least an
+        // octile-shortest path can (the others are reached as cheaply along the path itself).
         targets.clear();
         let last = n.min(i + window);
         for (j, &pj) in path.iter().enumerate().take(last + 1).skip(i + 2) {
@@ -293,7 +575,7 @@ fn pass(view: &View, path: &[u32], window: usize, reads: &mut usize) -> (Vec<u32
                 continue;
             }
             let steps = octile_steps(u64::from(dr.unsigned_abs()), u64::from(dc.unsigned_abs()));
-            if steps_len(own(i, j)) <= steps_len(steps) + 1e-9 {
+            if steps_len(own(i, j)) <= steps_len(metric.floor(steps)) + eps {
                 continue;
             }
             let oct = Octant::of(dr, dc);
@@ -313,10 +595,14 @@ fn pass(view: &View, path: &[u32], window: usize, reads: &mut usize) -> (Vec<u32
             let depth = group.clone().map(|t| t.k).max().unwrap_or(0);
             let m_hi = group.clone().map(|t| t.m).max().unwrap_or(0);
             let c_min = group.map(|t| t.m as i64 - t.k as i64).min().unwrap_or(0);
-            let cone = sweep(view, a, oct, depth, c_min, m_hi, reads);
+            let cone = metric.sweep(a, oct, depth, c_min, m_hi, reads);
             for t in targets.iter().filter(|t| t.oct == oct) {
-                if cone.at(t.k, t.m) {
-                    relax(&mut best, t.j, add(t.steps), i);
+                // Taken only when cheaper than the own stretch it replaces.
+                match metric.cost_at(&cone, t.k, t.m, t.steps) {
+                    Some(c) if steps_len(c) < steps_len(own(i, t.j)) - eps => {
+                        relax(&mut best, t.j, add(c), i);
+                    }
+                    _ => {}
                 }
             }
             targets.retain(|t| t.oct != oct);
@@ -341,15 +627,15 @@ fn pass(view: &View, path: &[u32], window: usize, reads: &mut usize) -> (Vec<u32
             // The path came back to the cell it had left: the loop is cut out.
             changed = true;
         } else if steps_len(own(i, j))
-            > steps_len(octile_steps(
+            > steps_len(metric.floor(octile_steps(
                 u64::from(dr.unsigned_abs()),
                 u64::from(dc.unsigned_abs()),
-            )) + 1e-9
+            ))) + eps
         {
             let oct = Octant::of(dr, dc);
             let (k, m) = oct.coords(dr, dc);
-            let cone = sweep(view, a, oct, k, m as i64 - k as i64, m, reads);
-            out.extend_from_slice(&trace(view, a, &cone, k, m)[1..]);
+            let cone = metric.sweep(a, oct, k, m as i64 - k as i64, m, reads);
+            out.extend_from_slice(&metric.trace(a, &cone, k, m)[1..]);
             changed = true;
         } else {
             out.extend_from_slice(&path[i + 1..=j]);
@@ -395,12 +681,75 @@ pub fn shorten(grid: &Grid, path: &[u32], window: usize, max_passes: usize) -> S
     out
 }
 
+/// Shortens a path on a costmap (see the module docs, *On a costmap*): as [`shorten`], with
+/// every cost a costmap cost under `step_costs` (the search's step costs, [`crate::search::step_costs`])
+/// and [`Shortened::cost_before`] and [`Shortened::cost`] in neutral-cost cell units. `costs`
+/// holds one `costmap_2d` value per cell of `grid` (its passable cells); a costmap of another
+/// size returns the path unchanged, as a window below 2 does.
+pub fn shorten_on_costmap(
+    grid: &Grid,
+    costs: &[u8],
+    step_costs: &StepCosts,
+    path: &[u32],
+    window: usize,
+    max_passes: usize,
+) -> Shortened {
+    let view = CostView {
+        costs,
+        step_costs,
+        w: i64::from(grid.width),
+        h: i64::from(grid.height),
+    };
+    let cost_of = |p: &[u32]| {
+        let sums = p.windows(2).fold((0, 0), |t: Steps, s| {
+            let c = view.step(s[0], s[1]);
+            (t.0 + c.0, t.1 + c.1)
+        });
+        step_costs.cost_of(sums)
+    };
+    let sized = costs.len() == grid.len();
+    let cost_before = if sized {
+        cost_of(path)
+    } else {
+        path_cost(grid.width, path)
+    };
+    let mut out = Shortened {
+        path: path.to_vec(),
+        cost_before,
+        cost: cost_before,
+        passes: 0,
+        cells_read: 0,
+    };
+    if path.len() < 3 || window < 2 || !sized {
+        return out;
+    }
+    let window = window.min(MAX_WINDOW);
+    while out.passes < max_passes {
+        out.passes += 1;
+        let (next, changed) = pass(&view, &out.path, window, &mut out.cells_read);
+        if !changed {
+            break;
+        }
+        out.path = next;
+    }
+    out.cost = cost_of(&out.path);
+    debug_assert!(out.cost <= cost_before * (1.0 + 1e-12));
+    out
+}
+
 /// The planners' shortening of the path of a search in `mode`: [`shorten`] with lookahead
-/// `window` and [`DEFAULT_PASSES`] passes. The path of an exact search ([`Mode::is_exact`]) is
-/// already shortest, so a pass would return it unchanged: it comes back as it is, without one.
+/// `window` and [`DEFAULT_PASSES`] passes, or [`shorten_on_costmap`] with the mode's costmap in
+/// the costmap modes ([`Mode::costmap`]; its costs are then costmap costs). The path of an exact
+/// search ([`Mode::is_exact`]) is already least-cost, so a pass would return it unchanged: it
+/// comes back as it is, without one.
 pub fn shorten_after(grid: &Grid, mode: &Mode, path: &[u32], window: usize) -> Shortened {
     let window = if mode.is_exact() { 0 } else { window };
-    shorten(grid, path, window, DEFAULT_PASSES)
+    match mode.costmap() {
+        Some((costs, step_costs)) => {
+            shorten_on_costmap(grid, costs, step_costs, path, window, DEFAULT_PASSES)
+        }
+        None => shorten(grid, path, window, DEFAULT_PASSES),
+    }
 }
 
 #[cfg(test)]

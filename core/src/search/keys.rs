@@ -62,7 +62,7 @@ pub(super) trait KeyRule {
 
     /// The reported cost of the found path (flat indices on a grid `width` wide) whose goal has
     /// `g` = `g_goal`.
-    fn cost(&self, width: u32, path: &[u32], g_goal: Self::G) -> f64;
+    fn cost(&self, side: &Side<'_>, width: u32, path: &[u32], g_goal: Self::G) -> f64;
 }
 
 /// The exact length of step counts packed as in a node state (straight steps in the high
@@ -131,7 +131,7 @@ macro_rules! packed_steps_g {
             packed_len(new) < packed_len(old)
         }
 
-        fn cost(&self, width: u32, path: &[u32], _g_goal: u64) -> f64 {
+        fn cost(&self, _side: &Side<'_>, width: u32, path: &[u32], _g_goal: u64) -> f64 {
             path_cost(width, path)
         }
     };
@@ -241,16 +241,22 @@ impl KeyRule for GuidedKeys {
         (self.alpha * g + h, h)
     }
 
-    fn cost(&self, width: u32, path: &[u32], _g_goal: f64) -> f64 {
+    fn cost(&self, _side: &Side<'_>, width: u32, path: &[u32], _g_goal: f64) -> f64 {
         path_cost(width, path)
     }
+}
+
+/// `s = max(1, (max W / W(0) + 1) / 2)`, in cells of cost: the costmap rules count their keys in
+/// units of `s`, so that a push exceeds the key being expanded by a few units at most, as in the
+/// binary modes (the reach of the open set's bucket ring).
+fn key_unit(step_costs: &StepCosts) -> f64 {
+    ((step_costs.max_weight() as f64 / step_costs.unit() as f64 + 1.0) / 2.0).max(1.0)
 }
 
 /// The costmap rules' keys (module docs of [`super`]): `g` as the weight sums `(A, B)`, keys
 /// `(A + hA + (B + hB)·√2) · scale` with `(hA, hB)` the octile step counts to the goal times
 /// `W(0)` (A*; 0 for Dijkstra), and `scale = 1 / (W(0) · s)`: keys are costs in units of `s`
-/// cells, `s = (max W / W(0) + 1) / 2`, so that a push exceeds the key being expanded by at most
-/// 2√2 units, as in the binary modes (the reach of the open set's bucket ring).
+/// cells ([`key_unit`]), so that a push exceeds the key being expanded by at most 2√2 units.
 pub(super) struct WeightedKeys<const HEURISTIC: bool> {
     goal: (i64, i64),
     unit: u64,
@@ -268,11 +274,10 @@ impl<const HEURISTIC: bool> KeyRule for WeightedKeys<HEURISTIC> {
             .expect("a costmap search has a cost model")
             .clone();
         let unit = step_costs.unit();
-        let s = (step_costs.max_weight() as f64 / unit as f64 + 1.0) / 2.0;
         WeightedKeys {
             goal: setup.goal,
             unit,
-            scale: 1.0 / (unit as f64 * s.max(1.0)),
+            scale: 1.0 / (unit as f64 * key_unit(&step_costs)),
             step_costs,
         }
     }
@@ -326,7 +331,7 @@ impl<const HEURISTIC: bool> KeyRule for WeightedKeys<HEURISTIC> {
         }
     }
 
-    fn cost(&self, _width: u32, _path: &[u32], g_goal: Steps) -> f64 {
+    fn cost(&self, _side: &Side<'_>, _width: u32, _path: &[u32], g_goal: Steps) -> f64 {
         self.step_costs.cost_of(g_goal)
     }
 }
@@ -366,7 +371,104 @@ impl<const HEURISTIC: bool> KeyRule for ChebyshevKeys<HEURISTIC> {
         ((g + h) as f64, h as f64)
     }
 
-    fn cost(&self, _width: u32, path: &[u32], _g_goal: u64) -> f64 {
+    fn cost(&self, _side: &Side<'_>, _width: u32, path: &[u32], _g_goal: u64) -> f64 {
         chebyshev_cost(path)
+    }
+}
+
+/// Guided A* on a costmap (module docs of [`super`]): `g(v) = g(u) + len(u, v) · C(u) · W(c(v)) /
+/// W(0)`, `h = (1 − α)·(h0(v) + C(v))`, `f = α·g + h`, both keys divided by `s` ([`key_unit`]:
+/// the guided keys spread with the step costs as the exact costmap keys do). g is kept in weight
+/// units (`W(0) · g`, the division folded into α), and the expansion hands its moves `g(u)` and
+/// `C(u)` for a straight move, `√2 · C(u)` for a diagonal one, so a step is one multiply-add
+/// with the weight of the cell entered.
+pub(super) struct CostmapGuidedKeys {
+    goal: (i64, i64),
+    /// α / (s · W(0)) (g is in weight units) and (1 − α) / s.
+    alpha: f64,
+    one_m_alpha: f64,
+    step_costs: StepCosts,
+}
+
+impl KeyRule for CostmapGuidedKeys {
+    type G = f64;
+    /// g of the expanded node, and its straight and diagonal step factors.
+    type From = (f64, f64, f64);
+
+    fn new(setup: &RuleSetup<'_>) -> Self {
+        let step_costs = setup
+            .step_costs
+            .expect("a costmap search has a cost model")
+            .clone();
+        let s = key_unit(&step_costs);
+        CostmapGuidedKeys {
+            goal: setup.goal,
+            alpha: setup.alpha / (s * step_costs.unit() as f64),
+            one_m_alpha: (1.0 - setup.alpha) / s,
+            step_costs,
+        }
+    }
+
+    #[inline(always)]
+    fn zero() -> f64 {
+        0.0
+    }
+
+    #[inline(always)]
+    fn g(side: &Side<'_>, _state: u64, p: usize) -> f64 {
+        // SAFETY: the search passes only valid padded indices; the buffer is sized before every
+        // guided search.
+        unsafe { *side.guided_g.get_unchecked(p) }
+    }
+
+    #[inline(always)]
+    fn set_g(side: &mut Side<'_>, _state: &mut u64, p: usize, g: f64) {
+        // SAFETY: as in `g`.
+        unsafe { *side.guided_g.get_unchecked_mut(p) = g };
+    }
+
+    #[inline(always)]
+    fn from(side: &Side<'_>, u: usize, gu: f64) -> (f64, f64, f64) {
+        // SAFETY: as in `g`; the guidance buffer is padded too.
+        let c = unsafe { *side.guidance.get_unchecked(u) } as f64;
+        (gu, c, crate::geometry::SQRT2 * c)
+    }
+
+    #[inline(always)]
+    fn step(side: &Side<'_>, (gu, a, b): (f64, f64, f64), v: usize, k: usize) -> f64 {
+        // SAFETY: as in `g`; the weights buffer is padded too.
+        let w = unsafe { *side.weights.get_unchecked(v) } as f64;
+        gu + if crate::geometry::is_diagonal(k) {
+            b
+        } else {
+            a
+        } * w
+    }
+
+    #[inline(always)]
+    fn better(new: f64, old: f64) -> bool {
+        new < old
+    }
+
+    #[inline(always)]
+    fn keys(&self, side: &Side<'_>, p: usize, c: i64, r: i64, g: f64) -> (f64, f64) {
+        let h0 = steps_len(heuristic_steps(c, r, self.goal));
+        // SAFETY: as in `GuidedKeys::keys`.
+        let cv = unsafe { *side.guidance.get_unchecked(p) } as f64;
+        let h = self.one_m_alpha * (h0 + cv);
+        (self.alpha * g + h, h)
+    }
+
+    fn cost(&self, side: &Side<'_>, width: u32, path: &[u32], _g_goal: f64) -> f64 {
+        let pw = width as usize + 2;
+        let w = width as usize;
+        let mut sums = (0u64, 0u64);
+        for p in path.windows(2) {
+            let b = p[1] as usize;
+            let weight = u64::from(side.weights[(b / w + 1) * pw + b % w + 1]);
+            let (s, d) = crate::geometry::step_between(width, p[0], p[1]);
+            sums = (sums.0 + s * weight, sums.1 + d * weight);
+        }
+        self.step_costs.cost_of(sums)
     }
 }

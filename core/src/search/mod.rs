@@ -33,6 +33,14 @@
 //!     g is the integer number of moves. Exactly optimal under that cost.
 //!   - Jump point search applies to the octile binary grid only: its pruning assumes uniform
 //!     octile costs, so there is no costmap or Chebyshev JPS.
+//!   - [`Mode::CostmapGuided`], [`Mode::CostmapGuidedSteps`]: the guided search below on a
+//!     costmap, with the costmap modes' moves, impassable cells and corner rule, each step's
+//!     length weighted by the cell entered as in the exact costmap modes:
+//!     `g(v) = g(u) + len(u, v) · C(u) · (neutral_cost + cost_factor · c(v)) / neutral_cost`,
+//!     `h = (1 − α) · (h0(v) + C(v))`, `f = α · g(v) + h` (keys in units of the costmap modes'
+//!     `s`, [`step_costs`]). With `C ≡ 1` the keys are an affine function of the costmap A* keys;
+//!     with a constant `C` and `α = 1` it is the costmap Dijkstra (exactly optimal up to the
+//!     rounding of near-ties). The reported cost is the path's costmap cost.
 //!   - [`Mode::Guided`] (Neural A* semantics in the octile metric, `α` = `alpha`; the planners'
 //!     choice of it: [`alpha`]): `g(v) = g(u) + len(u, v) · C(u)`,
 //!     `h = (1 − α) · (h0(v) + C(v))`, `f = α · g(v) + h`.
@@ -73,7 +81,8 @@ pub use alpha::Alpha;
 pub use step_costs::StepCosts;
 
 use keys::{
-    AStarKeys, ChebyshevKeys, DijkstraKeys, GuidedKeys, KeyRule, RuleSetup, Side, WeightedKeys,
+    AStarKeys, ChebyshevKeys, CostmapGuidedKeys, DijkstraKeys, GuidedKeys, KeyRule, RuleSetup,
+    Side, WeightedKeys,
 };
 use open::{Open, entry, entry_f, entry_node};
 
@@ -109,6 +118,22 @@ pub enum Mode<'a> {
         costs: &'a [u8],
         step_costs: &'a StepCosts,
     },
+    /// [`Mode::Guided`] on a costmap (module docs): the guidance `cost` and α of `Guided`, the
+    /// `costs` and `step_costs` of [`Mode::CostmapAStar`].
+    CostmapGuided {
+        cost: &'a [f32],
+        alpha: f64,
+        costs: &'a [u8],
+        step_costs: &'a StepCosts,
+    },
+    /// [`Mode::CostmapGuided`] with the guidance as steps of the cost grid, as
+    /// [`Mode::GuidedSteps`].
+    CostmapGuidedSteps {
+        steps: &'a [u16],
+        alpha: f64,
+        costs: &'a [u8],
+        step_costs: &'a StepCosts,
+    },
     /// A* with every move costing 1 and the heuristic `max(dx, dy)`: exactly optimal under
     /// that cost (Neural A*'s cost model).
     ChebyshevAStar,
@@ -125,6 +150,7 @@ impl Mode<'_> {
             Mode::Guided { .. } | Mode::GuidedSteps { .. } => "guided",
             Mode::CostmapAStar { .. } => "costmap-astar",
             Mode::CostmapDijkstra { .. } => "costmap-dijkstra",
+            Mode::CostmapGuided { .. } | Mode::CostmapGuidedSteps { .. } => "costmap-guided",
             Mode::ChebyshevAStar => "chebyshev-astar",
             Mode::ChebyshevDijkstra => "chebyshev-dijkstra",
         }
@@ -133,7 +159,28 @@ impl Mode<'_> {
     /// True for the exactly optimal modes (every mode but the guided ones): their paths are
     /// least-cost paths under their cost model.
     pub fn is_exact(&self) -> bool {
-        !matches!(self, Mode::Guided { .. } | Mode::GuidedSteps { .. })
+        !matches!(
+            self,
+            Mode::Guided { .. }
+                | Mode::GuidedSteps { .. }
+                | Mode::CostmapGuided { .. }
+                | Mode::CostmapGuidedSteps { .. }
+        )
+    }
+
+    /// The costmap and cost model of the costmap modes (`None` in the others).
+    pub fn costmap(&self) -> Option<(&[u8], &StepCosts)> {
+        match *self {
+            Mode::CostmapAStar { costs, step_costs }
+            | Mode::CostmapDijkstra { costs, step_costs }
+            | Mode::CostmapGuided {
+                costs, step_costs, ..
+            }
+            | Mode::CostmapGuidedSteps {
+                costs, step_costs, ..
+            } => Some((costs, step_costs)),
+            _ => None,
+        }
     }
 
     /// True when the reported cost is the octile length of the path (binary and guided modes);
@@ -143,9 +190,53 @@ impl Mode<'_> {
             self,
             Mode::CostmapAStar { .. }
                 | Mode::CostmapDijkstra { .. }
+                | Mode::CostmapGuided { .. }
+                | Mode::CostmapGuidedSteps { .. }
                 | Mode::ChebyshevAStar
                 | Mode::ChebyshevDijkstra
         )
+    }
+}
+
+impl<'a> Mode<'a> {
+    /// This mode's search on a costmap: the guided modes become [`Mode::CostmapGuided`] /
+    /// [`Mode::CostmapGuidedSteps`] (same guidance and α), A* and Dijkstra the costmap A* and
+    /// Dijkstra; a costmap mode takes the new costmap. JPS and the Chebyshev modes have no
+    /// costmap form (an error). `costs` are `costmap_2d` values, one a cell in image order, and
+    /// the searched grid must be their passable cells ([`StepCosts::passable_grid`]).
+    pub fn on_costmap(
+        self,
+        costs: &'a [u8],
+        step_costs: &'a StepCosts,
+    ) -> Result<Mode<'a>, PlanError> {
+        Ok(match self {
+            Mode::Guided { cost, alpha } | Mode::CostmapGuided { cost, alpha, .. } => {
+                Mode::CostmapGuided {
+                    cost,
+                    alpha,
+                    costs,
+                    step_costs,
+                }
+            }
+            Mode::GuidedSteps { steps, alpha } | Mode::CostmapGuidedSteps { steps, alpha, .. } => {
+                Mode::CostmapGuidedSteps {
+                    steps,
+                    alpha,
+                    costs,
+                    step_costs,
+                }
+            }
+            Mode::AStar | Mode::CostmapAStar { .. } => Mode::CostmapAStar { costs, step_costs },
+            Mode::Dijkstra | Mode::CostmapDijkstra { .. } => {
+                Mode::CostmapDijkstra { costs, step_costs }
+            }
+            Mode::Jps | Mode::ChebyshevAStar | Mode::ChebyshevDijkstra => {
+                return Err(PlanError::BadParameter(format!(
+                    "the {} search has no costmap form (jump point search and the Chebyshev model need uniform step costs)",
+                    self.name()
+                )));
+            }
+        })
     }
 }
 
@@ -341,42 +432,31 @@ impl Searcher {
         self.check_endpoint(Endpoint::Goal, goal)?;
         let alpha = match mode {
             Mode::GuidedSteps { steps, alpha } => {
-                self.begin_guided(steps.len(), alpha)?;
-                // Steps 1..=65535 are values in (0, 1]; only step 0 is out. Checked as the
-                // values are checked in `Guided`.
-                if !steps
-                    .chunks(4096)
-                    .all(|b| b.iter().fold(true, |ok, &k| ok & (k != 0)))
-                    && let Some(index) = steps.iter().position(|&k| k == 0)
-                {
-                    return Err(PlanError::GuidanceValue { index, value: 0.0 });
-                }
-                let w = self.width as usize;
-                for (r, dst) in self.guidance_rows().enumerate() {
-                    for (d, &k) in dst.iter_mut().zip(&steps[r * w..(r + 1) * w]) {
-                        *d = crate::cost::from_u16(k);
-                    }
-                }
+                self.load_guidance_steps(steps, alpha)?;
                 alpha
             }
             Mode::Guided { cost, alpha } => {
-                self.begin_guided(cost.len(), alpha)?;
-                // Every value in (0, 1] (NaN fails both comparisons, ±inf one), checked a block
-                // at a time without early exits so that the check vectorises; the first bad
-                // value is looked for only when there is one.
-                let valid = |v: f32| v > 0.0 && v <= 1.0;
-                if !cost
-                    .chunks(4096)
-                    .all(|b| b.iter().fold(true, |ok, &v| ok & valid(v)))
-                    && let Some((index, &value)) =
-                        cost.iter().enumerate().find(|(_, v)| !valid(**v))
-                {
-                    return Err(PlanError::GuidanceValue { index, value });
-                }
-                let w = self.width as usize;
-                for (r, dst) in self.guidance_rows().enumerate() {
-                    dst.copy_from_slice(&cost[r * w..(r + 1) * w]);
-                }
+                self.load_guidance(cost, alpha)?;
+                alpha
+            }
+            Mode::CostmapGuided {
+                cost,
+                alpha,
+                costs,
+                step_costs,
+            } => {
+                self.load_guidance(cost, alpha)?;
+                self.begin_costmap(costs, step_costs)?;
+                alpha
+            }
+            Mode::CostmapGuidedSteps {
+                steps,
+                alpha,
+                costs,
+                step_costs,
+            } => {
+                self.load_guidance_steps(steps, alpha)?;
+                self.begin_costmap(costs, step_costs)?;
                 alpha
             }
             Mode::CostmapAStar { costs, step_costs }
@@ -386,12 +466,7 @@ impl Searcher {
             }
             _ => 1.0,
         };
-        let step_costs = match mode {
-            Mode::CostmapAStar { step_costs, .. } | Mode::CostmapDijkstra { step_costs, .. } => {
-                Some(step_costs)
-            }
-            _ => None,
-        };
+        let step_costs = mode.costmap().map(|(_, sc)| sc);
         let rule = |goal: Cell| RuleSetup {
             goal: (goal.col as i64 + 1, goal.row as i64 + 1),
             alpha,
@@ -408,6 +483,9 @@ impl Searcher {
             Mode::CostmapAStar { .. } => self.run::<WeightedKeys<true>, O>(s, g, &rule(g), p, o),
             Mode::CostmapDijkstra { .. } => {
                 self.run::<WeightedKeys<false>, O>(s, g, &rule(g), p, o)
+            }
+            Mode::CostmapGuided { .. } | Mode::CostmapGuidedSteps { .. } => {
+                self.run::<CostmapGuidedKeys, O>(s, g, &rule(g), p, o)
             }
             Mode::ChebyshevAStar => self.run::<ChebyshevKeys<true>, O>(s, g, &rule(g), p, o),
             Mode::ChebyshevDijkstra => self.run::<ChebyshevKeys<false>, O>(s, g, &rule(g), p, o),
@@ -466,6 +544,50 @@ impl Searcher {
             )));
         }
         self.weighted_g.resize(self.nodes.len(), (0, 0));
+        Ok(())
+    }
+
+    /// Checks guidance values and lays them out for a guided search ([`Mode::Guided`]).
+    #[inline]
+    fn load_guidance(&mut self, cost: &[f32], alpha: f64) -> Result<(), PlanError> {
+        self.begin_guided(cost.len(), alpha)?;
+        // Every value in (0, 1] (NaN fails both comparisons, ±inf one), checked a block at a
+        // time without early exits so that the check vectorises; the first bad value is looked
+        // for only when there is one.
+        let valid = |v: f32| v > 0.0 && v <= 1.0;
+        if !cost
+            .chunks(4096)
+            .all(|b| b.iter().fold(true, |ok, &v| ok & valid(v)))
+            && let Some((index, &value)) = cost.iter().enumerate().find(|(_, v)| !valid(**v))
+        {
+            return Err(PlanError::GuidanceValue { index, value });
+        }
+        let w = self.width as usize;
+        for (r, dst) in self.guidance_rows().enumerate() {
+            dst.copy_from_slice(&cost[r * w..(r + 1) * w]);
+        }
+        Ok(())
+    }
+
+    /// Checks guidance steps and lays out their values for a guided search
+    /// ([`Mode::GuidedSteps`]).
+    #[inline]
+    fn load_guidance_steps(&mut self, steps: &[u16], alpha: f64) -> Result<(), PlanError> {
+        self.begin_guided(steps.len(), alpha)?;
+        // Steps 1..=65535 are values in (0, 1]; only step 0 is out. Checked as the values are.
+        if !steps
+            .chunks(4096)
+            .all(|b| b.iter().fold(true, |ok, &k| ok & (k != 0)))
+            && let Some(index) = steps.iter().position(|&k| k == 0)
+        {
+            return Err(PlanError::GuidanceValue { index, value: 0.0 });
+        }
+        let w = self.width as usize;
+        for (r, dst) in self.guidance_rows().enumerate() {
+            for (d, &k) in dst.iter_mut().zip(&steps[r * w..(r + 1) * w]) {
+                *d = crate::cost::from_u16(k);
+            }
+        }
         Ok(())
     }
 
@@ -630,7 +752,7 @@ impl Searcher {
                 path.push(unpad(p));
             }
             path.reverse();
-            out.cost = rule.cost(self.width, &path, K::g(&side, nodes[gp], gp));
+            out.cost = rule.cost(&side, self.width, &path, K::g(&side, nodes[gp], gp));
             out.path = path;
         }
         out.time = t0.elapsed();
