@@ -1,6 +1,9 @@
 //! The adapter's logic between its two sides, testable without ROS or Zenoh: events in
 //! (ROS messages already converted, Zenoh messages already decoded, ticks), ROS actions out
-//! through the small [`RosLink`] trait, Zenoh messages out as [`ZenohOut`].
+//! through the small [`RosLink`] trait, Zenoh messages out as [`ZenohOut`]. [`link`] watches
+//! the planner link (the only part here that speaks Zenoh).
+
+pub mod link;
 
 use std::collections::VecDeque;
 use std::time::{Duration, Instant};
@@ -80,6 +83,8 @@ pub enum Event {
     MapChanged(MapChanged),
     /// map-ingest's answer to our upload.
     MapStored(Result<MapAck, String>),
+    /// The planner became unreachable over the robot link, or reachable again ([`link`]).
+    PlannerLink { up: bool, why: String },
     /// Time passes.
     Tick,
 }
@@ -157,6 +162,8 @@ impl Adapter {
             lookahead_m: e.lookahead_m(),
             status_timeout: Duration::from_secs_f64(e.status_timeout_s),
             resume_within: Duration::from_secs_f64(e.resume_within_s),
+            link_timeout: Duration::from_secs_f64(e.link_timeout_s),
+            link_resume_within: Duration::from_secs_f64(e.link_resume_within_s),
         };
         Self {
             robot_id: robot_id.into(),
@@ -275,6 +282,14 @@ impl Adapter {
                     warn!(robot = %p.robot_id, "plan for another robot on our key, ignored");
                     None
                 } else {
+                    if self.executor.phase_name() == "waiting-for-link"
+                        && self.executor.active_goal() == Some(p.goal_id)
+                    {
+                        info!(
+                            goal_id = p.goal_id,
+                            "plan dropped: it was asked for before the planner link was lost"
+                        );
+                    }
                     Some(Input::Plan(Box::new(p)))
                 }
             }
@@ -296,6 +311,14 @@ impl Adapter {
                 warn!("map-ingest did not store the ROS map (retrying in {MAP_RETRY:?}): {e}");
                 self.map_retry_at = Some(now + MAP_RETRY);
                 None
+            }
+            Event::PlannerLink { up, why } => {
+                if up {
+                    info!("the planner is reachable again: {why}");
+                } else {
+                    warn!("the planner is unreachable: {why}");
+                }
+                Some(Input::PlannerLink { up, why })
             }
             Event::Tick => {
                 // /map is latched and arrives once: keep offering it until map-ingest stores it.

@@ -29,6 +29,28 @@
 //!   fails the goal and stops the robot ([`Output::StopMotion`]).
 //! - A stop (`vitastar/robot/<id>/cancel`, `/vit_astar/cancel`, or the adapter shutting down)
 //!   cancels the move_base goal, stops the robot and reports the goal `cancelled`.
+//!
+//! Link to the planner (the robot's Wi-Fi to the router and the GPU box):
+//! - The adapter asks the router for astar-search's liveliness token every `--link-probe-ms`
+//!   (default 500 ms) on its own Zenoh session, a query that crosses the robot link both ways
+//!   ([`crate::adapter::link`]). No answer for `execution.link_timeout_s` (default 2 s) means
+//!   the planner is unreachable ([`Input::PlannerLink`] down); the first answer after that
+//!   means it is back. A 5 s outage is seen this way while Zenoh's session still stands
+//!   (its lease is 10 s); a longer one also closes the session, which reconnects by itself.
+//! - No stale plan is executed: a map change, a re-plan or a stop can only reach the robot over
+//!   that link, so a plan is followed only while the planner is reachable. When the link is
+//!   lost while a goal runs, its move_base goal is cancelled and the robot stopped
+//!   ([`Output::StopMotion`], the zero twist); the goal is reported paused with a
+//!   `SERVICE_UNAVAILABLE (252)` error.
+//! - A goal waiting for its plan when the link is lost gets that coded error at once (never
+//!   later than the plan timeout) and waits; any plan that arrives while the link is down is
+//!   dropped. No plan is requested while the link is down: a new goal waits the same way.
+//! - When the link is back within [`ExecConfig::link_resume_within`]
+//!   (`execution.link_resume_within_s`, default 20 s) of the loss, the goal is planned again
+//!   from the robot's current pose (a new request; it does not count against `max_replans`)
+//!   and the new plan is checked as every plan is (it must start where the robot is);
+//!   otherwise the goal fails (`SERVICE_UNAVAILABLE`) and the robot stays stopped. Nothing
+//!   resumes by itself later: a failed goal must be sent again.
 
 use std::time::{Duration, Instant};
 
@@ -91,6 +113,11 @@ pub struct ExecConfig {
     pub status_timeout: Duration,
     /// A goal waiting for a fresh pose fails after this long.
     pub resume_within: Duration,
+    /// No answer from the planner side for this long means the link is lost (for messages:
+    /// the adapter's link watch decides).
+    pub link_timeout: Duration,
+    /// A goal paused for a lost planner link fails when the link is not back within this long.
+    pub link_resume_within: Duration,
 }
 
 impl ExecConfig {
@@ -141,6 +168,9 @@ pub enum Input {
         goal_id: Option<u64>,
         reason: String,
     },
+    /// The planner became unreachable (`up` false: no answer over the robot link for
+    /// [`ExecConfig::link_timeout`]) or reachable again; `why` says what was seen.
+    PlannerLink { up: bool, why: String },
     /// Time passes.
     Tick,
 }
@@ -184,6 +214,11 @@ enum Phase {
     Planning {
         since: Instant,
     },
+    /// Paused (or not yet planned) because the planner is unreachable: since when, and why.
+    WaitingForLink {
+        since: Instant,
+        why: String,
+    },
     Executing {
         waypoints: Vec<Pose2>,
         index: usize,
@@ -211,6 +246,18 @@ pub struct Executor {
     newest_revision: Option<u64>,
     /// When move_base's status last arrived.
     last_status: Option<Instant>,
+    /// Why the planner is unreachable (`None`: it is reachable, as assumed at start).
+    link_down: Option<String>,
+}
+
+/// The coded error of a lost planner link: `SERVICE_UNAVAILABLE (252): the planner is
+/// unreachable: <why>`.
+pub fn link_error(why: &str) -> String {
+    ErrorReply::new(
+        ErrorCode::ServiceUnavailable,
+        format!("the planner is unreachable: {why}"),
+    )
+    .to_string()
 }
 
 fn dist(a: Pose2, x: f64, y: f64) -> f64 {
@@ -228,6 +275,7 @@ impl Executor {
             map_info: None,
             newest_revision: None,
             last_status: None,
+            link_down: None,
         }
     }
 
@@ -242,6 +290,7 @@ impl Executor {
             Phase::Idle => "idle",
             Phase::WaitingForPose { .. } => "waiting-for-pose",
             Phase::Planning { .. } => "planning",
+            Phase::WaitingForLink { .. } => "waiting-for-link",
             Phase::Executing { .. } => "executing",
         }
     }
@@ -271,6 +320,7 @@ impl Executor {
                 }
             }
             Input::Cancel { goal_id, reason } => self.on_cancel(goal_id, &reason, &mut out),
+            Input::PlannerLink { up, why } => self.on_link(up, why, &pose, now, &mut out),
             Input::Tick => self.on_tick(&pose, now, &mut out),
         }
         out
@@ -396,6 +446,18 @@ impl Executor {
                 };
                 self.phase = Phase::WaitingForPose { since };
                 let msg = format!("{why}waiting for localisation: {e}");
+                out.push(self.status(goal_id, PlanState::Accepted, msg));
+            }
+            Ok(_) if self.link_down.is_some() => {
+                // The planner cannot be asked: the request is made when the link is back.
+                a.requested = false;
+                let lost = self.link_down.clone().unwrap_or_default();
+                let since = match &self.phase {
+                    Phase::WaitingForLink { since, .. } => *since,
+                    _ => now,
+                };
+                let msg = format!("{why}waiting for the planner: {}", link_error(&lost));
+                self.phase = Phase::WaitingForLink { since, why: lost };
                 out.push(self.status(goal_id, PlanState::Accepted, msg));
             }
             Ok(p) => {
@@ -716,6 +778,54 @@ impl Executor {
         self.finish(PlanState::Cancelled, format!("stopped: {reason}"), out);
     }
 
+    fn on_link(
+        &mut self,
+        up: bool,
+        why: String,
+        pose: &Result<Pose2, LocalisationError>,
+        now: Instant,
+        out: &mut Vec<Output>,
+    ) {
+        if up {
+            if self.link_down.take().is_none() {
+                return;
+            }
+            if let Phase::WaitingForLink { .. } = self.phase {
+                // Planned afresh from where the robot is now; never the plan from before.
+                if let Some(a) = self.active.as_mut() {
+                    a.requested = false;
+                }
+                self.start_planning(pose, now, &format!("the planner is back ({why}): "), out);
+            }
+            return;
+        }
+        let first = self.link_down.is_none();
+        self.link_down = Some(why.clone());
+        if !first {
+            return;
+        }
+        let Some(a) = self.active.clone() else { return };
+        let state = match self.phase {
+            Phase::Executing { .. } => {
+                self.cancel_running(out);
+                out.push(Output::StopMotion {
+                    reason: format!("the planner is unreachable: {why}"),
+                });
+                PlanState::Executing
+            }
+            Phase::Planning { .. } => PlanState::Planning,
+            // Waiting for a pose: the link is checked when planning starts.
+            Phase::Idle | Phase::WaitingForPose { .. } | Phase::WaitingForLink { .. } => return,
+        };
+        let msg = format!(
+            "paused, the robot is stopped until the planner is back (at most {:.1} s): {}",
+            self.cfg.link_resume_within.as_secs_f64(),
+            link_error(&why)
+        );
+        self.phase = Phase::WaitingForLink { since: now, why };
+        out.push(self.status(a.goal_id, state, msg));
+    }
+
     fn on_tick(
         &mut self,
         pose: &Result<Pose2, LocalisationError>,
@@ -728,6 +838,7 @@ impl Executor {
             Plan,
             Timeout,
             NotResumed,
+            LinkNotBack(String),
             Pause(String),
             Blocked(String),
             Advance(usize, Pose2),
@@ -745,6 +856,13 @@ impl Executor {
                     Then::Plan
                 } else if now.saturating_duration_since(*since) > self.cfg.resume_within {
                     Then::NotResumed
+                } else {
+                    Then::Nothing
+                }
+            }
+            Phase::WaitingForLink { since, why } => {
+                if now.saturating_duration_since(*since) > self.cfg.link_resume_within {
+                    Then::LinkNotBack(why.clone())
                 } else {
                     Then::Nothing
                 }
@@ -835,6 +953,14 @@ impl Executor {
                 let msg = format!(
                     "localisation did not come back within {:.1} s{why}",
                     self.cfg.resume_within.as_secs_f64()
+                );
+                self.finish(PlanState::Failed, msg, out);
+            }
+            Then::LinkNotBack(why) => {
+                let msg = format!(
+                    "the planner link did not come back within {:.1} s: {}",
+                    self.cfg.link_resume_within.as_secs_f64(),
+                    link_error(&why)
                 );
                 self.finish(PlanState::Failed, msg, out);
             }

@@ -8,10 +8,11 @@ use std::sync::Arc;
 use std::time::Duration;
 
 use vitastar_core::Pose2;
-use vitastar_proto::{Plan, PlanRequest, keys};
+use vitastar_proto::{ErrorCode, ErrorReply, Plan, PlanRequest, keys};
 use vitastar_svc::reply;
 use vitastar_svc::zenoh::Session;
 
+use crate::adapter::link::SharedLink;
 use crate::convert::{self, Time};
 use crate::msg::nav_msgs;
 use crate::profile::Profile;
@@ -21,20 +22,32 @@ use crate::waypoints;
 pub type PlanFn = Arc<dyn Fn(PlanRequest) -> Result<Plan, String> + Send + Sync>;
 
 /// A [`PlanFn`] that asks astar-search on `session` (`vitastar/plan`), waiting at most
-/// `timeout`. Must be called outside the tokio runtime (rosrust's threads are).
-pub fn zenoh_plan_fn(session: Session, timeout: Duration) -> PlanFn {
+/// `timeout` (then a `TIMEOUT` error); while `link` says the planner is unreachable it
+/// answers a `SERVICE_UNAVAILABLE` error at once. Must be called outside the tokio runtime
+/// (rosrust's threads are).
+pub fn zenoh_plan_fn(session: Session, timeout: Duration, link: SharedLink) -> PlanFn {
     let handle = tokio::runtime::Handle::current();
-    Arc::new(move |req| handle.block_on(ask_plan(&session, &req, timeout)))
+    Arc::new(move |req| {
+        if let Some(why) = link.down() {
+            return Err(crate::executor::link_error(&why));
+        }
+        handle.block_on(ask_plan(&session, &req, timeout))
+    })
 }
 
 async fn ask_plan(session: &Session, req: &PlanRequest, timeout: Duration) -> Result<Plan, String> {
     reply::ask(session, keys::PLAN, req, timeout)
         .await?
         .ok_or_else(|| {
-            format!(
-                "no planner answered on {} within {timeout:?} (is astar-search running?)",
-                keys::PLAN
+            ErrorReply::new(
+                ErrorCode::Timeout,
+                format!(
+                    "no planner answered on {} within {:.1} s (is astar-search running and reachable?)",
+                    keys::PLAN,
+                    timeout.as_secs_f64()
+                ),
             )
+            .to_string()
         })
 }
 

@@ -83,6 +83,11 @@ pub struct Args {
     /// Time to wait for map-ingest's answer to a map upload, milliseconds.
     #[arg(long, default_value_t = 5000, value_name = "MS")]
     pub map_upload_timeout_ms: u64,
+    /// Period of the planner link probe (a liveliness query for astar-search's token over the
+    /// robot link; each waits at most this long), milliseconds. The link counts as lost after
+    /// the profile's `execution.link_timeout_s` without an answer.
+    #[arg(long, default_value_t = 500, value_name = "MS")]
+    pub link_probe_ms: u64,
 }
 
 /// The profile with the command-line overrides applied.
@@ -202,6 +207,16 @@ async fn serve(args: &Args, profile: &Profile, session: &Session) -> anyhow::Res
         .map_err(zerr)?;
     let mut last_map: Option<vitastar_proto::MapMsg> = None;
 
+    // The planner link (executor docs, "Link to the planner").
+    let link = crate::adapter::link::SharedLink::default();
+    let link_watch = tokio::spawn(crate::adapter::link::watch(
+        session.clone(),
+        Duration::from_millis(args.link_probe_ms.max(50)),
+        Duration::from_secs_f64(profile.execution.link_timeout_s),
+        link.clone(),
+        tx.clone(),
+    ));
+
     let stop = Arc::new(AtomicBool::new(false));
     let shared = SharedRos::default();
     let supervisor = RosSupervisor {
@@ -214,6 +229,7 @@ async fn serve(args: &Args, profile: &Profile, session: &Session) -> anyhow::Res
         planner: Some(crate::makeplan::zenoh_plan_fn(
             session.clone(),
             Duration::from_secs_f64(profile.execution.plan_timeout_s),
+            link,
         )),
     };
     let sup_thread = std::thread::Builder::new()
@@ -293,6 +309,7 @@ async fn serve(args: &Args, profile: &Profile, session: &Session) -> anyhow::Res
         }
     }
     drop(changes);
+    link_watch.abort();
     info!(counters = ?adapter.counters, "robot-adapter stopping");
     stop.store(true, Ordering::Relaxed);
     let _ = tokio::task::spawn_blocking(move || sup_thread.join()).await;

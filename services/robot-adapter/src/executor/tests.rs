@@ -20,6 +20,8 @@ fn cfg() -> ExecConfig {
         // Longer than any of the scenarios below that send no move_base status.
         status_timeout: Duration::from_secs(60),
         resume_within: Duration::from_secs(30),
+        link_timeout: Duration::from_secs(2),
+        link_resume_within: Duration::from_secs(20),
     }
 }
 
@@ -757,4 +759,202 @@ fn map_changes_count_against_the_replan_limit() {
         s.message,
         "the map changed to revision 4; gave up after 2 re-plans"
     );
+}
+
+fn link(up: bool) -> Input {
+    Input::PlannerLink {
+        up,
+        why: if up { "back".into() } else { "silent".into() },
+    }
+}
+
+fn cancels(out: &[Output]) -> Vec<String> {
+    out.iter()
+        .filter_map(|o| match o {
+            Output::Cancel { id } => Some(id.clone()),
+            _ => None,
+        })
+        .collect()
+}
+
+fn stops(out: &[Output]) -> usize {
+    out.iter()
+        .filter(|o| matches!(o, Output::StopMotion { .. }))
+        .count()
+}
+
+fn requests(out: &[Output]) -> Vec<RobotGoal> {
+    out.iter()
+        .filter_map(|o| match o {
+            Output::RequestPlan(g) => Some(g.clone()),
+            _ => None,
+        })
+        .collect()
+}
+
+fn messages(out: &[Output]) -> Vec<String> {
+    out.iter()
+        .filter_map(|o| match o {
+            Output::Status(s) => Some(s.message.clone()),
+            _ => None,
+        })
+        .collect()
+}
+
+#[test]
+fn a_lost_link_mid_execution_stops_the_robot_and_replans_when_back() {
+    let t = Instant::now();
+    let s = |n| t + Duration::from_secs(n);
+    let mut ex = Executor::new(cfg(), 1);
+    ex.handle(goal(3.0, 0.0), fresh(), t);
+    ex.handle(Input::Plan(Box::new(plan(1, &line()))), fresh(), t);
+    assert_eq!(ex.phase_name(), "executing");
+    let out = ex.handle(link(false), at(0.8, 0.0), s(1));
+    assert_eq!(cancels(&out), vec!["vitastar-r1-1-0-0".to_string()]);
+    assert_eq!(stops(&out), 1);
+    assert_eq!(states(&out), vec![PlanState::Executing]);
+    let m = &messages(&out)[0];
+    assert!(
+        m.starts_with("paused")
+            && m.contains("SERVICE_UNAVAILABLE (252): the planner is unreachable: silent"),
+        "{m}"
+    );
+    assert_eq!(ex.phase_name(), "waiting-for-link");
+    // The cancelled waypoint's PREEMPTED, a repeated "down", ticks: nothing more.
+    for input in [
+        result("vitastar-r1-1-0-0", goal_status::PREEMPTED),
+        link(false),
+        Input::Tick,
+    ] {
+        assert_eq!(ex.handle(input, at(0.8, 0.0), s(5)), vec![]);
+    }
+    // A plan that was on its way (asked for before the loss) is dropped.
+    let late = plan(1, &line());
+    assert_eq!(
+        ex.handle(Input::Plan(Box::new(late)), at(0.8, 0.0), s(6)),
+        vec![]
+    );
+    // The link is back: planned again from where the robot is now, not counted as a re-plan.
+    let out = ex.handle(link(true), at(0.8, 0.0), s(8));
+    let r = requests(&out);
+    assert_eq!(r.len(), 1);
+    assert_eq!(r[0].start, Some(PoseSpec::new(0.8, 0.0, Some(0.0))));
+    assert_eq!(states(&out), vec![PlanState::Planning]);
+    let pts: Vec<(f64, f64)> = (0..=4).map(|i| (0.8 + i as f64 * 0.55, 0.0)).collect();
+    let out = ex.handle(Input::Plan(Box::new(plan(1, &pts))), at(0.8, 0.0), s(8));
+    // A new attempt: fresh move_base ids.
+    assert_eq!(sent(&out)[0].0, "vitastar-r1-1-1-0");
+    assert_eq!(states(&out), vec![PlanState::Executing]);
+}
+
+#[test]
+fn a_link_not_back_in_time_fails_the_goal() {
+    let t = Instant::now();
+    let mut ex = Executor::new(cfg(), 1);
+    ex.handle(goal(3.0, 0.0), fresh(), t);
+    ex.handle(Input::Plan(Box::new(plan(1, &line()))), fresh(), t);
+    ex.handle(link(false), fresh(), t);
+    assert_eq!(
+        ex.handle(Input::Tick, fresh(), t + Duration::from_secs(19)),
+        vec![]
+    );
+    let out = ex.handle(Input::Tick, fresh(), t + Duration::from_secs(21));
+    assert_eq!(states(&out), vec![PlanState::Failed]);
+    assert!(
+        messages(&out)[0].starts_with(
+            "the planner link did not come back within 20.0 s: SERVICE_UNAVAILABLE (252)"
+        ),
+        "{out:?}"
+    );
+    assert_eq!(ex.active_goal(), None);
+    // Back later: nothing resumes by itself.
+    assert_eq!(
+        ex.handle(link(true), fresh(), t + Duration::from_secs(30)),
+        vec![]
+    );
+}
+
+#[test]
+fn a_goal_waiting_for_its_plan_gets_a_coded_error_and_asks_again_when_back() {
+    let t = Instant::now();
+    let mut ex = Executor::new(cfg(), 1);
+    let out = ex.handle(goal(3.0, 0.0), fresh(), t);
+    assert_eq!(requests(&out).len(), 1);
+    let out = ex.handle(link(false), fresh(), t + Duration::from_secs(2));
+    assert_eq!(states(&out), vec![PlanState::Planning]);
+    assert!(
+        messages(&out)[0].contains("SERVICE_UNAVAILABLE (252)"),
+        "{out:?}"
+    );
+    // Nothing to cancel or stop: the robot was not moving.
+    assert!(cancels(&out).is_empty() && stops(&out) == 0);
+    // The plan timeout does not fail it while the link is down; the link limit does.
+    assert_eq!(
+        ex.handle(Input::Tick, fresh(), t + Duration::from_secs(10)),
+        vec![]
+    );
+    // The answer to the first request arrives: dropped.
+    let out = ex.handle(
+        Input::Plan(Box::new(plan(1, &line()))),
+        fresh(),
+        t + Duration::from_secs(11),
+    );
+    assert!(sent(&out).is_empty());
+    let out = ex.handle(link(true), fresh(), t + Duration::from_secs(12));
+    assert_eq!(requests(&out).len(), 1);
+    let out = ex.handle(
+        Input::Plan(Box::new(plan(1, &line()))),
+        fresh(),
+        t + Duration::from_secs(12),
+    );
+    assert_eq!(sent(&out).len(), 1);
+}
+
+#[test]
+fn no_plan_is_asked_for_while_the_link_is_down() {
+    let t = Instant::now();
+    let mut ex = Executor::new(cfg(), 1);
+    assert_eq!(ex.handle(link(false), fresh(), t), vec![]);
+    let out = ex.handle(goal(3.0, 0.0), fresh(), t);
+    assert!(requests(&out).is_empty(), "{out:?}");
+    assert_eq!(states(&out), vec![PlanState::Accepted, PlanState::Accepted]);
+    assert!(messages(&out)[1].starts_with("waiting for the planner: SERVICE_UNAVAILABLE"));
+    assert_eq!(ex.phase_name(), "waiting-for-link");
+    // A Zenoh goal (the planner got it, but its answer cannot come): asked for again when back.
+    let z = Input::Goal {
+        goal: Ok(PoseSpec::new(2.0, 0.0, None)),
+        origin: GoalOrigin::Zenoh { goal_id: 50 },
+    };
+    let out = ex.handle(z, fresh(), t);
+    assert!(requests(&out).is_empty());
+    let out = ex.handle(link(true), fresh(), t + Duration::from_secs(1));
+    let r = requests(&out);
+    assert_eq!(r.len(), 1);
+    assert_eq!(r[0].goal_id, 50);
+    // A pose that turned stale meanwhile: it waits for the pose first.
+    ex.handle(link(false), fresh(), t + Duration::from_secs(2));
+    let out = ex.handle(link(true), stale(), t + Duration::from_secs(3));
+    assert!(requests(&out).is_empty());
+    assert_eq!(ex.phase_name(), "waiting-for-pose");
+    let out = ex.handle(Input::Tick, fresh(), t + Duration::from_secs(4));
+    assert_eq!(requests(&out).len(), 1);
+}
+
+#[test]
+fn a_stop_while_the_link_is_down_cancels_the_goal() {
+    let t = Instant::now();
+    let mut ex = Executor::new(cfg(), 1);
+    ex.handle(goal(3.0, 0.0), fresh(), t);
+    ex.handle(Input::Plan(Box::new(plan(1, &line()))), fresh(), t);
+    ex.handle(link(false), fresh(), t);
+    let out = ex.handle(
+        Input::Cancel {
+            goal_id: None,
+            reason: "operator".into(),
+        },
+        fresh(),
+        t,
+    );
+    assert_eq!(states(&out), vec![PlanState::Cancelled]);
+    assert_eq!(ex.active_goal(), None);
 }
