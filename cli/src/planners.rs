@@ -359,6 +359,12 @@ pub struct GuidanceArgs {
         env = "VITASTAR_INFERENCE_THREADS"
     )]
     pub inference_threads: usize,
+    /// Resolution the guidance network runs at: `auto` (by map size: full resolution up to
+    /// 384 cells on the longer side, then coarsened by the smallest power of two that brings it
+    /// there; vitastar_guidance::downsample) or a factor K (1 = full resolution): the network
+    /// sees the map K times coarser per side and each cell takes its coarse cell's guidance.
+    #[arg(long, default_value = "1", value_name = "auto|K", env = "VITASTAR_GUIDANCE_DOWNSAMPLE")]
+    pub guidance_downsample: vitastar_guidance::Downsample,
     /// When the guidance model cannot be loaded or run (missing or mismatched file, map over the
     /// model's size bound, NaN output), plan with plain A* instead of failing; the JSON output
     /// then carries `"fallback"` with the reason. Off by default: such errors exit with code 1.
@@ -386,6 +392,7 @@ fn load_guidance(
         .unwrap_or_default();
     let opts = vitastar_guidance::GuidanceOptions {
         threads: args.inference_threads,
+        downsample: args.guidance_downsample,
         ..Default::default()
     };
     let m = vitastar_guidance::GuidanceModel::load(&path, &opts)

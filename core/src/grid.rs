@@ -219,6 +219,33 @@ impl Grid {
         }
     }
 
+    /// The grid at a `factor` times coarser resolution, `⌈width/factor⌉ × ⌈height/factor⌉`
+    /// cells: a coarse cell is free only when every cell of its `factor × factor` block that lies
+    /// on the map is free. Keeping every wall (a passage narrower than about `2·factor` cells may
+    /// close) suits guidance, which steers a search on the full grid and must not lead it through
+    /// walls that a free-if-any rule would erase. `factor` 0 or 1 returns a copy.
+    pub fn coarsen(&self, factor: u32) -> Grid {
+        if factor <= 1 {
+            return self.clone();
+        }
+        let (w, h) = (self.width as usize, self.height as usize);
+        let f = factor as usize;
+        let (cw, ch) = (w.div_ceil(f), h.div_ceil(f));
+        let mut free = vec![1u8; cw * ch];
+        for row in 0..h {
+            let line = &self.free[row * w..(row + 1) * w];
+            let out = &mut free[(row / f) * cw..(row / f + 1) * cw];
+            for (col, &v) in line.iter().enumerate() {
+                out[col / f] &= v;
+            }
+        }
+        Grid {
+            width: cw as u32,
+            height: ch as u32,
+            free,
+        }
+    }
+
     /// Nearest free cell to `cell` within `radius_cells` (Euclidean between centres), the cell
     /// itself when it is free. Ties go to the lowest flat index.
     pub fn nearest_free(&self, cell: Cell, radius_cells: f64) -> Option<Cell> {
@@ -269,5 +296,25 @@ impl PlanningMap {
             info: map.info,
             grid: Grid::from_occupancy(map, opts)?,
         })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn coarsen_keeps_every_wall_and_rounds_the_size_up() {
+        // 5x3, one blocked cell at (col 3, row 1) and a free bottom row.
+        let g = Grid::from_fn(5, 3, |c| !(c.col == 3 && c.row == 1)).unwrap();
+        let c = g.coarsen(2);
+        assert_eq!((c.width, c.height), (3, 2));
+        let free: Vec<bool> = (0..c.len()).map(|i| c.is_free(c.cell(i))).collect();
+        assert_eq!(free, vec![true, false, true, true, true, true]);
+        assert_eq!(g.coarsen(1), g);
+        assert_eq!(g.coarsen(0), g);
+        // A factor larger than the map: one cell, blocked because one fine cell is.
+        let one = g.coarsen(8);
+        assert_eq!((one.width, one.height, one.count_free()), (1, 1, 0));
     }
 }

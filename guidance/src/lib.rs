@@ -19,13 +19,18 @@
 //!   search needs C in (0, 1], and values on that grid travel exactly as 16-bit integers, so a
 //!   plan made from guidance received over Zenoh equals the in-process plan. A NaN or infinite
 //!   value is an error ([`GuidanceError::NonFinite`]).
+//! - **Resolution.** [`GuidanceOptions::downsample`] may run the network on a coarsened map
+//!   on large maps ([`downsample`]).
 //! - **Threads.** tract splits its matrix kernels over a private thread pool of
 //!   [`GuidanceOptions::threads`] threads (1: the calling thread only).
 //! - **GPU.** With the `cuda` cargo feature and [`Device::Cuda`], plans are prepared for tract's
 //!   CUDA runtime (see the crate README for what that needs at run time).
 
+pub mod downsample;
 mod manifest;
 mod model;
+
+pub use downsample::Downsample;
 
 pub use manifest::Manifest;
 pub use model::{

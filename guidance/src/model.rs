@@ -10,6 +10,7 @@ use tract_linalg::multithread::{Executor, multithread_tract_scope};
 use vitastar_core::features::build_input;
 use vitastar_core::{Cell, Grid};
 
+use crate::downsample::Downsample;
 use crate::manifest::Manifest;
 use crate::{GuidanceError, chain};
 
@@ -46,6 +47,11 @@ pub struct GuidanceOptions {
     pub device: Device,
     /// Most map sizes whose plans are kept (the oldest is dropped beyond). Default 8.
     pub max_cached_sizes: usize,
+    /// Resolution of the network's input ([`Downsample`]): with factor `k > 1` the network
+    /// runs on the map coarsened `k` times per side (`Grid::coarsen`: a coarse cell is free
+    /// when its whole `k × k` block is), start and goal in their coarse cells, and each map
+    /// cell takes the guidance of its coarse cell. Default `Factor(1)`: full resolution.
+    pub downsample: Downsample,
 }
 
 impl Default for GuidanceOptions {
@@ -54,6 +60,7 @@ impl Default for GuidanceOptions {
             threads: 1,
             device: Device::Cpu,
             max_cached_sizes: 8,
+            downsample: Downsample::Factor(1),
         }
     }
 }
@@ -73,6 +80,8 @@ pub struct InferStats {
     pub total: Duration,
     /// Padded input size given to the network (width, height).
     pub padded: (u32, u32),
+    /// The downsampling factor used (1: full resolution).
+    pub downsample: u32,
 }
 
 struct Plans {
@@ -270,8 +279,10 @@ impl GuidanceModel {
     }
 
     /// Builds (or finds) the plan for a map size ahead of the first query on it.
+    /// With [`GuidanceOptions::downsample`] `k`, the plan of the coarsened map's size.
     pub fn prepare(&self, width: u32, height: u32) -> Result<Duration, GuidanceError> {
-        let padded = self.padded_size(width, height)?;
+        let k = self.opts.downsample.factor(width, height);
+        let padded = self.padded_size(width.div_ceil(k), height.div_ceil(k))?;
         self.plan(padded).map(|(_, d)| d)
     }
 
@@ -390,7 +401,7 @@ impl GuidanceModel {
     }
 
     /// Runs the model and maps each (finite) output value of the map's cells through `out`.
-    fn infer_into<T>(
+    fn infer_into<T: Copy>(
         &self,
         grid: &Grid,
         start: Cell,
@@ -399,7 +410,18 @@ impl GuidanceModel {
     ) -> Result<(Vec<T>, InferStats), GuidanceError> {
         let t0 = Instant::now();
         let (w, h) = (grid.width, grid.height);
-        let (input, (pw, ph)) = self.input_tensor(grid, start, goal)?;
+        let k = self.opts.downsample.factor(w, h);
+        let coarse;
+        let (net_grid, net_start, net_goal) = if k == 1 {
+            (grid, start, goal)
+        } else {
+            check_endpoints(grid, start, goal)?;
+            coarse = grid.coarsen(k);
+            let down = |c: Cell| Cell::new(c.col / k, c.row / k);
+            (&coarse, down(start), down(goal))
+        };
+        let (nw, nh) = (net_grid.width, net_grid.height);
+        let (input, (pw, ph)) = self.input_tensor(net_grid, net_start, net_goal)?;
         let t_feat = t0.elapsed();
         let (plan, prepare) = self.plan((pw, ph))?;
         let t1 = Instant::now();
@@ -413,20 +435,34 @@ impl GuidanceModel {
                 reason: chain(e),
             })?;
         let mut cost = Vec::with_capacity(w as usize * h as usize);
-        for r in 0..h as usize {
-            let row = &values[r * pw as usize..r * pw as usize + w as usize];
+        for r in 0..nh as usize {
+            let row = &values[r * pw as usize..r * pw as usize + nw as usize];
             // Checked a row at a time without early exits, so that the check and the mapping
             // vectorise; the bad cell is looked for only when there is one.
             if !row.iter().fold(true, |ok, v| ok & v.is_finite()) {
                 let c = row.iter().position(|v| !v.is_finite()).unwrap_or(0);
                 return Err(GuidanceError::NonFinite {
-                    index: r * w as usize + c,
+                    index: r * nw as usize + c,
                     col: c as u32,
                     row: r as u32,
                     value: row[c],
                 });
             }
-            cost.extend(row.iter().map(|&v| out(v)));
+            if k == 1 {
+                cost.extend(row.iter().map(|&v| out(v)));
+            }
+        }
+        if k > 1 {
+            let k = k as usize;
+            let mut line = Vec::with_capacity(w as usize);
+            for r in 0..h as usize {
+                if r % k == 0 {
+                    line.clear();
+                    let row = &values[(r / k) * pw as usize..];
+                    line.extend((0..w as usize).map(|c| out(row[c / k])));
+                }
+                cost.extend_from_slice(&line);
+            }
         }
         let output = t2.elapsed();
         Ok((
@@ -438,6 +474,7 @@ impl GuidanceModel {
                 output,
                 total: t0.elapsed(),
                 padded: (pw, ph),
+                downsample: k,
             },
         ))
     }

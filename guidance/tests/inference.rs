@@ -466,3 +466,37 @@ fn input_tensor_equals_the_python_preprocessing() {
         assert!(input.iter().filter(|&&v| v != 0.0).count() > 1000);
     }
 }
+
+/// With a downsampling factor, the guidance is the model's output on the coarsened map (start
+/// and goal in their coarse cells), every map cell taking its coarse cell's value.
+#[test]
+fn downsampled_guidance_is_the_coarse_map_guidance_spread_over_each_block() {
+    use vitastar_guidance::Downsample;
+    let c = case();
+    let full = load("tiny_vit", 1).unwrap();
+    for k in [2u32, 3] {
+        let opts = GuidanceOptions {
+            downsample: Downsample::Factor(k),
+            ..Default::default()
+        };
+        let model = GuidanceModel::load(&fixtures().join("tiny_vit.onnx"), &opts).unwrap();
+        let (cost, stats) = model.infer_with_stats(&c.grid, c.start, c.goal).unwrap();
+        assert_eq!(stats.downsample, k);
+        let coarse = c.grid.coarsen(k);
+        let down = |p: Cell| Cell::new(p.col / k, p.row / k);
+        let want = full.infer(&coarse, down(c.start), down(c.goal)).unwrap();
+        assert_eq!(cost.len(), c.grid.len());
+        for (i, &v) in cost.iter().enumerate() {
+            let p = c.grid.cell(i);
+            assert_eq!(v, want[coarse.index(down(p))], "cell {p:?}, factor {k}");
+        }
+        // The plan is prepared for the coarse size.
+        assert_eq!(
+            stats.padded,
+            full.padded_size(coarse.width, coarse.height).unwrap()
+        );
+        // A guided search on it still finds a path of the full grid.
+        let guided = guided_search(&c.grid, c.start, c.goal, &cost);
+        assert!(guided.found);
+    }
+}

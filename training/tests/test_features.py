@@ -86,3 +86,29 @@ def test_coarse_channels_on_walled_maps_equal_rust():
             detours += lsg > octile + 1e-9
     # The maps exercise both cases the channels distinguish.
     assert detours >= 5 and disconnected >= 2, (detours, disconnected)
+
+
+@pytest.mark.parametrize("h,w", [(5, 7), (32, 32), (33, 70), (257, 300)])
+@pytest.mark.parametrize("factor", [1, 2, 3, 4])
+def test_coarsen_equals_rust(h, w, factor):
+    from vitastar_train.features import coarsen
+
+    rng = np.random.default_rng(h * 31 + w + factor)
+    free = (rng.random((h, w)) > 0.1).astype(np.uint8)
+    rs = vitastar_search.coarsen(free, factor)
+    py = coarsen(free, factor)
+    assert rs.shape == py.shape == (-(-h // factor), -(-w // factor))
+    assert np.array_equal(py, rs)
+    # Batched maps coarsen each map alone.
+    assert np.array_equal(coarsen(np.stack([free, free]), factor)[1], rs)
+
+
+def test_expand_gives_every_cell_its_coarse_value():
+    from vitastar_train.features import expand
+
+    coarse = np.arange(6, dtype=np.float32).reshape(2, 3)
+    out = expand(coarse, 2, 3, 5)
+    assert out.shape == (3, 5)
+    for r in range(3):
+        for c in range(5):
+            assert out[r, c] == coarse[r // 2, c // 2]

@@ -226,11 +226,16 @@ def main(argv=None) -> int:
                          "core/src/path/shorten.rs; 0 = off); Opt, Hmean and the cost ratio are then those of the "
                          "shortened paths, and the search's own paths are scored beside them "
                          f"(default {SHORTEN_WINDOW}; 0 with --cost-model chebyshev)")
+    ap.add_argument("--downsample", type=int, default=1, metavar="K",
+                    help="run the networks on the maps coarsened K times per side, each cell taking its coarse "
+                         "cell's guidance, as the planners' --guidance-downsample (default 1: full resolution)")
     ap.add_argument("--baseline", default=None, metavar="NAME",
                     help="a --model (or astar) to compare every other against: per group, each model's expansions "
                          "and mean cost ratio relative to it (e.g. wastar=const:0.5 and --baseline wastar)")
     ap.add_argument("--out", type=Path, help="write the results as JSON here")
     args = ap.parse_args(argv)
+    if args.downsample < 1:
+        ap.error(f"--downsample must be at least 1, got {args.downsample}")
     if args.shorten is None:
         args.shorten = 0 if args.cost_model == "chebyshev" else SHORTEN_WINDOW
     if args.cost_model == "chebyshev" and args.shorten != 0:
@@ -264,6 +269,7 @@ def main(argv=None) -> int:
     results["cost_model"] = args.cost_model
     results["max_maps_per_size"] = args.max_maps_per_size
     results["shorten"] = args.shorten
+    results["downsample"] = args.downsample
     results["alpha"] = "auto" if args.alpha is None else args.alpha
     alphas = {size: alpha_for(args.alpha, size) for size in buckets}
     results["alpha_by_size"] = {size_name(size): a for size, a in alphas.items()}
@@ -273,7 +279,8 @@ def main(argv=None) -> int:
         for size, b in buckets.items():
             t0 = time.time()
             e, c, f, c_raw = run_planner(model, b, batch=16, threads=args.threads, shorten=args.shorten,
-                                         alpha=alphas[size], cost_model=args.cost_model)
+                                         alpha=alphas[size], cost_model=args.cost_model,
+                                         downsample=args.downsample)
             o, x, f = per_problem(b, np.arange(len(b)), e, c, f)
             o_raw, _, _ = per_problem(b, np.arange(len(b)), e, c_raw, f)
             ratio = np.where(f, c / np.maximum(b.opt_dist, 1e-12), np.nan)

@@ -142,6 +142,29 @@ def coarse_fields(free: np.ndarray, start: tuple[int, int], goal: tuple[int, int
     return ds, dg, lsg
 
 
+def coarsen(free: np.ndarray, factor: int) -> np.ndarray:
+    """``vitastar_core::Grid::coarsen``: maps (..., H, W) (non-zero = free) ``factor`` times coarser
+    per side, (..., ceil(H/factor), ceil(W/factor)) uint8, 1 where every cell of the block on the map
+    is free. The guidance at a coarse input resolution (``GuidanceOptions::downsample``)."""
+    if factor <= 1:
+        return (free != 0).astype(np.uint8)
+    h, w = free.shape[-2:]
+    ph, pw = round_up(h, factor), round_up(w, factor)
+    padded = np.ones(free.shape[:-2] + (ph, pw), dtype=np.uint8)
+    padded[..., :h, :w] = free != 0
+    blocks = padded.reshape(free.shape[:-2] + (ph // factor, factor, pw // factor, factor))
+    return blocks.min(axis=(-3, -1))
+
+
+def expand(coarse: np.ndarray, factor: int, height: int, width: int) -> np.ndarray:
+    """Each cell of an (..., H, W) map takes the value of its cell in the ``factor`` times coarser
+    (..., ceil(H/factor), ceil(W/factor)) map: how a coarse guidance reaches the search."""
+    if factor <= 1:
+        return coarse[..., :height, :width]
+    out = np.repeat(np.repeat(coarse, factor, axis=-2), factor, axis=-1)
+    return out[..., :height, :width]
+
+
 def build_batch(spec: str, free: np.ndarray, starts: np.ndarray, goals: np.ndarray, multiple: int) -> np.ndarray:
     """(B, C, H', W') inputs for a batch of maps (B, H, W) with starts/goals (B, 2) as (row, col).
     Built by the Rust definition through the extension when it is installed (the same values:

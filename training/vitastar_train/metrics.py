@@ -17,36 +17,43 @@ import torch
 import vitastar_search
 
 from .data import Bucket
-from .features import build_batch
+from .features import build_batch, coarsen, expand
 from .search import ALPHA, run_search
 
 EPS = 1e-10
 
 
-def predict(model: torch.nn.Module, b: Bucket, idx: np.ndarray) -> np.ndarray:
+def predict(model: torch.nn.Module, b: Bucket, idx: np.ndarray, downsample: int = 1) -> np.ndarray:
     """Guidance maps (len(idx), H, W) float32 of a model on problems idx of a bucket. A network's
     output is read as the planners read it: snapped to the run-time cost grid (multiples of
     1/65535 in [1/65535, 1], ``vitastar_core::cost::snap``), which also bounds values a float
-    rounding put just above 1."""
+    rounding put just above 1. ``downsample=k > 1`` runs the network on the maps coarsened k times
+    per side, as the planners' ``GuidanceOptions::downsample`` (``features.coarsen``, start and
+    goal in their coarse cells, every cell taking its coarse cell's guidance)."""
     if hasattr(model, "guidance_for"):  # a reference, no network: constant guidance, path oracle
         return np.ascontiguousarray(model.guidance_for(b, idx), dtype=np.float32)
-    x = build_batch(model.features, b.free[idx], b.starts[idx], b.goals[idx], model.size_multiple)
+    k = max(int(downsample), 1)
+    free = coarsen(b.free[idx], k)
+    ch, cw = free.shape[-2:]
+    x = build_batch(model.features, free, b.starts[idx] // k, b.goals[idx] // k, model.size_multiple)
     with torch.no_grad():
-        y = model(torch.from_numpy(x))[:, 0, : b.height, : b.width]
-    return vitastar_search.snap_guidance(np.ascontiguousarray(y.numpy(), dtype=np.float32))
+        y = model(torch.from_numpy(x))[:, 0, :ch, :cw].numpy()
+    y = expand(y, k, b.height, b.width)
+    return vitastar_search.snap_guidance(np.ascontiguousarray(y, dtype=np.float32))
 
 
 COST_MODELS = ("octile", "chebyshev")
 
 
 def run_planner(model, b: Bucket, batch: int = 64, threads: int = 1, idx=None, shorten: int = 0,
-                alpha: float = ALPHA, cost_model: str = "octile"):
+                alpha: float = ALPHA, cost_model: str = "octile", downsample: int = 1):
     """(expansions, path costs, found, search path costs) of the guided search with `model` (plain
     A* when None) on every problem (or problems idx) of a bucket, without an expansion cap. With
     ``shorten=K > 0`` the path costs are those of the shortened paths (the planners' run-time pass,
     lookahead K path cells); the last array always holds the costs of the search's own paths.
     `alpha`: the guided key's weight of g. ``cost_model="chebyshev"`` (Neural A*'s, every move
-    costs 1; no shortening): plain A* is the Chebyshev A* and a path's cost is its number of moves."""
+    costs 1; no shortening): plain A* is the Chebyshev A* and a path's cost is its number of moves.
+    `downsample`: the network's input resolution divisor (`predict`)."""
     if cost_model not in COST_MODELS:
         raise ValueError(f"unknown cost model {cost_model!r} (known: {', '.join(COST_MODELS)})")
     chebyshev = cost_model == "chebyshev"
@@ -61,7 +68,7 @@ def run_planner(model, b: Bucket, batch: int = 64, threads: int = 1, idx=None, s
             out = run_search(b.free[j], b.starts[j], b.goals[j], "chebyshev-astar" if chebyshev else "astar",
                              threads=threads, shorten=shorten)
         else:
-            cost = predict(model, b, j)
+            cost = predict(model, b, j, downsample=downsample)
             out = run_search(b.free[j], b.starts[j], b.goals[j], "guided", cost=cost, alpha=alpha, threads=threads,
                              shorten=shorten)
         c = path_moves(out) if chebyshev else out[4]

@@ -60,6 +60,17 @@ pub struct Args {
     /// Threads for tract's matrix kernels per inference.
     #[arg(long, default_value_t = 1, env = "VITASTAR_THREADS")]
     pub threads: usize,
+    /// Resolution the networks run at, as the planners' `--guidance-downsample`: `auto` (full
+    /// resolution up to 384 cells on the map's longer side, then coarsened by the smallest power
+    /// of two that brings it there) or a factor K (1 = full resolution). Plans made from this
+    /// service's guidance equal the in-process ones when both use the same setting.
+    #[arg(
+        long,
+        default_value = "1",
+        value_name = "auto|K",
+        env = "VITASTAR_GUIDANCE_DOWNSAMPLE"
+    )]
+    pub downsample: vitastar_guidance::Downsample,
     /// Inferences run at the same time.
     #[arg(long, default_value_t = 2, env = "VITASTAR_WORKERS")]
     pub workers: usize,
@@ -99,6 +110,7 @@ struct State {
 pub fn load_models(args: &Args) -> anyhow::Result<Vec<(String, Arc<GuidanceModel>)>> {
     let opts = GuidanceOptions {
         threads: args.threads.max(1),
+        downsample: args.downsample,
         device: match args.device {
             DeviceArg::Cpu => Device::Cpu,
             DeviceArg::Cuda => Device::Cuda,

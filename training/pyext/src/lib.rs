@@ -23,7 +23,7 @@
 
 pub mod grad;
 
-use numpy::ndarray::{Array1, Array3};
+use numpy::ndarray::{Array1, Array2, Array3};
 use numpy::{IntoPyArray, PyReadonlyArray2, PyReadonlyArray3, PyUntypedArrayMethods};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
@@ -316,6 +316,31 @@ fn features<'py>(
     Ok(arr.into_pyarray(py))
 }
 
+/// `vitastar_core::Grid::coarsen`: the map `free` (uint8 (H, W), non-zero = free) `factor` times
+/// coarser per side (uint8 (⌈H/factor⌉, ⌈W/factor⌉), 1 where the whole block is free). Used to
+/// test the Python mirror (`features.coarsen`) against the Rust definition.
+#[pyfunction]
+fn coarsen<'py>(
+    py: Python<'py>,
+    free: PyReadonlyArray2<'py, u8>,
+    factor: u32,
+) -> PyResult<Bound<'py, numpy::PyArray2<u8>>> {
+    let shape = free.shape();
+    let grid = vitastar_core::Grid::from_free(
+        shape[1] as u32,
+        shape[0] as u32,
+        free.as_slice().map_err(value_err)?.to_vec(),
+    )
+    .map_err(value_err)?
+    .coarsen(factor);
+    let arr = Array2::from_shape_vec(
+        (grid.height as usize, grid.width as usize),
+        grid.free_cells().to_vec(),
+    )
+    .map_err(value_err)?;
+    Ok(arr.into_pyarray(py))
+}
+
 /// Model outputs as the planners read them (`vitastar_core::cost::snap`, what
 /// `vitastar_guidance` applies to every output): each value snapped to the run-time cost grid,
 /// multiples of 1/65535 in [1/65535, 1]. `cost`: float32 (B, H, W), C-contiguous; a value that
@@ -362,6 +387,7 @@ fn vitastar_search(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(snap_guidance, m)?)?;
     m.add_function(wrap_pyfunction!(guided_grad, m)?)?;
     m.add_function(wrap_pyfunction!(features, m)?)?;
+    m.add_function(wrap_pyfunction!(coarsen, m)?)?;
     m.add_function(wrap_pyfunction!(excess, m)?)?;
     m.add(
         "__doc__",

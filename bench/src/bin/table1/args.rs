@@ -28,6 +28,10 @@ pub struct Args {
     /// CNN guidance model (ONNX, with its .json manifest beside it).
     #[arg(long, default_value = "models/cnn.onnx", value_name = "FILE")]
     pub cnn: PathBuf,
+    /// Resolution the guidance networks run at (as `vitastar plan --guidance-downsample`):
+    /// `auto` or a factor K (1 = full resolution).
+    #[arg(long, default_value = "1", value_name = "auto|K")]
+    pub guidance_downsample: vitastar_guidance::Downsample,
     /// Threads for inference (tract's matrix kernels).
     #[arg(long, default_value_t = 2, value_name = "N")]
     pub threads: usize,

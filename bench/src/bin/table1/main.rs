@@ -33,6 +33,7 @@ fn main() -> anyhow::Result<()> {
     vitastar_svc::alloc::keep_heap_memory(); // as the CLI and guidance-inference run
     let opts = GuidanceOptions {
         threads: args.threads,
+        downsample: args.guidance_downsample,
         ..Default::default()
     };
     let vit = GuidanceModel::load(&args.vit, &opts)
