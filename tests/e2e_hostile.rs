@@ -130,6 +130,7 @@ fn plan_for(robot: &str, goal_id: u64, poses: Vec<PoseMsg>) -> RobotPlan {
         search_cost: 1.0,
         alpha: None,
         fallback: None,
+        cost_model: Default::default(),
         poses,
     };
     RobotPlan::ok(robot, goal_id, plan)

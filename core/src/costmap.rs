@@ -72,6 +72,9 @@ pub const LETHAL_OBSTACLE: u8 = 254;
 /// Nothing is known about the cell.
 pub const NO_INFORMATION: u8 = 255;
 
+/// `costmap_2d`'s default `cost_scaling_factor` of the inflation layer, per metre.
+pub const DEFAULT_COST_SCALING_FACTOR: f64 = 10.0;
+
 /// The OccupancyGrid value `costmap_2d` publishes for [`INSCRIBED_INFLATED_OBSTACLE`].
 pub const OCCUPANCY_INSCRIBED: i8 = 99;
 /// The OccupancyGrid value `costmap_2d` publishes for [`LETHAL_OBSTACLE`].

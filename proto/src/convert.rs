@@ -4,10 +4,14 @@ use vitastar_core::{
     Cell, Endpoint, GridOptions, MapError, MapInfo, OccupancyMap, PlanError, Pose2,
 };
 
+use vitastar_core::costmap::Costmap;
+use vitastar_core::search::StepCosts;
+
 use crate::PROTOCOL_VERSION;
+use crate::cost::{CostModel, CostmapParams};
 use crate::error::{ErrorCode, ErrorReply};
 use crate::guidance::GridOptionsMsg;
-use crate::map::{MapInfoMsg, MapMsg};
+use crate::map::{MapInfoMsg, MapLayer, MapMsg};
 use crate::plan::{CellMsg, PoseMsg};
 
 impl From<Pose2> for PoseMsg {
@@ -90,12 +94,99 @@ impl MapMsg {
             frame_id: frame_id.into(),
             info: map.info.into(),
             data: map.data.iter().map(|&v| v as u8).collect(),
+            layer: MapLayer::Occupancy,
         }
     }
 
+    /// The wire form of a costmap ([`MapLayer::Costmap`]: the costs as they are).
+    pub fn from_costmap(
+        id: impl Into<String>,
+        revision: u64,
+        frame_id: impl Into<String>,
+        map: &Costmap,
+    ) -> Self {
+        MapMsg {
+            version: PROTOCOL_VERSION,
+            id: id.into(),
+            revision,
+            frame_id: frame_id.into(),
+            info: map.info.into(),
+            data: map.costs().to_vec(),
+            layer: MapLayer::Costmap,
+        }
+    }
+
+    /// Validates the map whatever its layer: an occupancy map as [`MapMsg::to_occupancy`], a
+    /// costmap as [`MapMsg::to_costmap`].
+    pub fn validate_cells(&self) -> Result<(), MapError> {
+        match self.layer {
+            MapLayer::Occupancy => self.to_occupancy().map(drop),
+            MapLayer::Costmap => self.to_costmap().map(drop),
+        }
+    }
+
+    /// Validates and converts a costmap (size, resolution, origin and data length; every byte
+    /// is a cost). An occupancy map is refused.
+    pub fn to_costmap(&self) -> Result<Costmap, MapError> {
+        self.check_layer(MapLayer::Costmap)?;
+        let info = MapInfo::try_from(self.info)?;
+        if self.data.len() != info.len() {
+            return Err(MapError::DataLength {
+                expected: info.len(),
+                actual: self.data.len(),
+            });
+        }
+        Costmap::new(info, self.data.clone()).map_err(|e| match e {
+            vitastar_core::costmap::CostmapError::Map(m) => m,
+            other => MapError::BadField {
+                path: format!("map `{}`", crate::limits::quote(&self.id)),
+                field: "data",
+                message: other.to_string(),
+            },
+        })
+    }
+
+    /// The occupancy map a binary plan searches on this map: an occupancy map as it is; a
+    /// costmap's cells of cost ≥ 253 (inscribed, lethal) as obstacles (100), unknown (255) as
+    /// unknown (−1), every other cell free (0).
+    pub fn binary_occupancy(&self) -> Result<OccupancyMap, MapError> {
+        match self.layer {
+            MapLayer::Occupancy => self.to_occupancy(),
+            MapLayer::Costmap => {
+                let c = self.to_costmap()?;
+                let data = c
+                    .costs()
+                    .iter()
+                    .map(|&v| match v {
+                        vitastar_core::costmap::NO_INFORMATION => vitastar_core::map::UNKNOWN,
+                        v if v >= vitastar_core::costmap::INSCRIBED_INFLATED_OBSTACLE => 100,
+                        _ => 0,
+                    })
+                    .collect();
+                OccupancyMap::new(c.info, data)
+            }
+        }
+    }
+
+    fn check_layer(&self, want: MapLayer) -> Result<(), MapError> {
+        let what = |l: MapLayer| match l {
+            MapLayer::Occupancy => "an occupancy map",
+            MapLayer::Costmap => "a costmap",
+        };
+        if self.layer == want {
+            return Ok(());
+        }
+        Err(MapError::BadField {
+            path: format!("map `{}`", crate::limits::quote(&self.id)),
+            field: "layer",
+            message: format!("the map is {}, not {}", what(self.layer), what(want)),
+        })
+    }
+
     /// Validates and converts to an occupancy map (size, resolution, origin, data length and
-    /// values are all checked).
+    /// values are all checked). A costmap is refused.
     pub fn to_occupancy(&self) -> Result<OccupancyMap, MapError> {
+        self.check_layer(MapLayer::Occupancy)?;
         let info = MapInfo::try_from(self.info)?;
         let data: Vec<i8> = self.data.iter().map(|&v| v as i8).collect();
         if let Some((index, &value)) = data
@@ -189,5 +280,45 @@ pub fn plan_to_msg(
         search_cost: plan.search_cost,
         alpha,
         fallback: None,
+        cost_model: CostModel::Binary,
     }
+}
+
+/// The costmap a costmap plan searches on map `msg`: an occupancy map's lethal cells (occupancy
+/// ≥ `grid.threshold`; unknown cells lethal unless `grid.allow_unknown`, `grid`'s own inflation
+/// plays no part) inflated with `params`' radii, or a costmap's own costs, its lethal cells
+/// inflated further by `params`' radii (`vitastar_core::costmap`, "Inflation": the higher cost
+/// wins). With the step costs of `params` and the grid of the cells they can enter.
+pub fn planning_costmap(
+    msg: &MapMsg,
+    grid: &GridOptions,
+    params: &CostmapParams,
+) -> Result<(Costmap, StepCosts, vitastar_core::PlanningMap), ErrorReply> {
+    let inflation = params.inflation()?;
+    let step_costs = params.step_costs(grid.allow_unknown)?;
+    let bad = |e: vitastar_core::costmap::CostmapError| {
+        ErrorReply::new(ErrorCode::BadRequest, format!("invalid map: {e}"))
+    };
+    let costmap = match msg.layer {
+        MapLayer::Occupancy => {
+            let occ = msg.to_occupancy().map_err(|e| ErrorReply::from(&e))?;
+            Costmap::from_occupancy(&occ, grid, &inflation).map_err(bad)?
+        }
+        MapLayer::Costmap => {
+            let own = msg.to_costmap().map_err(|e| ErrorReply::from(&e))?;
+            own.inflate(&inflation).map_err(bad)?
+        }
+    };
+    let info = costmap.info;
+    let passable = step_costs
+        .passable_grid(info.width, info.height, costmap.costs())
+        .map_err(ErrorReply::from)?;
+    Ok((
+        costmap,
+        step_costs,
+        vitastar_core::PlanningMap {
+            info,
+            grid: passable,
+        },
+    ))
 }

@@ -2,7 +2,8 @@
 //!
 //! Everything the ViT-A* services say to each other on Zenoh, and nothing else:
 //!
-//! - the messages, one module per domain: [`map`], [`guidance`], [`plan`], [`robot`], [`error`];
+//! - the messages, one module per domain: [`map`], [`guidance`], [`plan`] (and its [`cost`]
+//!   models), [`robot`], [`error`];
 //! - every key expression, built in one place: [`keys`];
 //! - the one codec: [`encode`] and [`decode`] are the only entry points (MessagePack via
 //!   `rmp-serde`, **named fields**, byte buffers as msgpack `bin` through `serde_bytes`);
@@ -24,6 +25,7 @@
 //! desynchronised or incompatible peer).
 
 pub mod convert;
+pub mod cost;
 pub mod error;
 pub mod guidance;
 pub mod keys;
@@ -35,11 +37,12 @@ pub mod robot;
 mod codec;
 
 pub use codec::{CodecError, ENCODING_SCHEMA, Message, decode, encode};
+pub use cost::{CostModel, CostmapParams};
 pub use error::{ErrorCode, ErrorReply};
 pub use guidance::GridOptionsMsg;
 pub use guidance::{GuidanceReply, GuidanceReplyRef, GuidanceRequest};
 pub use keys::KeyError;
-pub use map::{MapAck, MapChanged, MapInfoMsg, MapList, MapMsg, MapSummary};
+pub use map::{MapAck, MapChanged, MapInfoMsg, MapLayer, MapList, MapMsg, MapSummary};
 pub use plan::{CellMsg, ParamError, Plan, PlanRequest, PlanTimings, Planner, PoseMsg, PoseSpec};
 pub use robot::{PlanState, PlanStatus, RobotCancel, RobotGoal, RobotPlan, RobotPose};
 

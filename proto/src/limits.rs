@@ -336,6 +336,8 @@ mod tests {
             format!("map=office01;start={huge};goal=2,2"),
             format!("{BASE};planner={huge}"),
             format!("{BASE};tolerance={huge}"),
+            format!("{BASE};cost_model={huge}"),
+            format!("{BASE};cost_factor={huge}"),
             format!("{BASE};{huge}=1"),
             format!("map={huge};start=1,1;goal=2,2"),
             format!("{BASE};{huge}=1;{huge}=1"),

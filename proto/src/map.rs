@@ -20,6 +20,7 @@
 //! | 4 + 4 | `info.width`, `info.height`, u32 little-endian |
 //! | 8 x 4 | `info.resolution`, `origin.x`, `origin.y`, `origin.yaw`, f64 little-endian (IEEE 754 bits) |
 //! | w x h | `data` as in [`MapMsg`] |
+//! | 7 | `costmap` (ASCII), only for a map whose [`MapMsg::layer`] is [`MapLayer::Costmap`] |
 //!
 //! The id and the revision are not part of it: the same content stored twice has the same hash
 //! under two revisions. The hash is absent (empty) in messages of peers that predate it and in
@@ -44,10 +45,49 @@ pub struct MapInfoMsg {
     pub origin: PoseMsg,
 }
 
-/// An occupancy map with its id and revision.
+/// What the bytes of a [`MapMsg`] are. Travels as its lower-case name; absent means
+/// [`MapLayer::Occupancy`] (maps of versions before costmaps).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum MapLayer {
+    /// ROS occupancy values: 0..=100 percent, 255 (= -1) unknown; searched by threshold.
+    #[default]
+    Occupancy,
+    /// A costmap's cost layer: `costmap_2d` costs 0..=255 (0..=252 traversable, 253 inscribed,
+    /// 254 lethal, 255 unknown; `vitastar_core::costmap`), as a costmap published by
+    /// `costmap_2d` or saved as a `map_server` image in `raw` mode carries them. Its own cost
+    /// model is [`crate::CostModel::Costmap`].
+    Costmap,
+}
+
+impl MapLayer {
+    /// True for [`MapLayer::Occupancy`] (serde's `skip_serializing_if`).
+    pub fn is_occupancy(&self) -> bool {
+        *self == MapLayer::Occupancy
+    }
+
+    /// The cost model a plan on a map of this layer uses unless its request names one.
+    pub fn own_cost_model(self) -> crate::CostModel {
+        match self {
+            MapLayer::Occupancy => crate::CostModel::Binary,
+            MapLayer::Costmap => crate::CostModel::Costmap,
+        }
+    }
+
+    /// The name on the wire.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            MapLayer::Occupancy => "occupancy",
+            MapLayer::Costmap => "costmap",
+        }
+    }
+}
+
+/// A map with its id and revision: an occupancy map, or a costmap ([`MapMsg::layer`]).
 ///
-/// `data` holds one byte per cell, **image order** (row 0 = top row, as in the PGM), each the
-/// two's-complement of the ROS occupancy value: 0..=100 percent, 255 (= -1) unknown.
+/// `data` holds one byte per cell, **image order** (row 0 = top row, as in the PGM): for an
+/// occupancy map each the two's-complement of the ROS occupancy value (0..=100 percent, 255
+/// (= -1) unknown), for a costmap the `costmap_2d` cost (0..=255).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct MapMsg {
     pub version: u16,
@@ -61,6 +101,10 @@ pub struct MapMsg {
     pub info: MapInfoMsg,
     #[serde(with = "serde_bytes")]
     pub data: Vec<u8>,
+    /// What `data` holds; absent (occupancy) in maps from versions before costmaps. A peer of
+    /// such a version reads a costmap's costs above 100 as invalid occupancy and refuses it.
+    #[serde(default, skip_serializing_if = "MapLayer::is_occupancy")]
+    pub layer: MapLayer,
 }
 
 impl Message for MapMsg {
@@ -79,6 +123,9 @@ pub struct MapSummary {
     /// Content hash (see the module docs); empty from a peer that predates it.
     #[serde(default, skip_serializing_if = "String::is_empty")]
     pub hash: String,
+    /// What the map's cells hold; absent (occupancy) from a peer that predates costmaps.
+    #[serde(default, skip_serializing_if = "MapLayer::is_occupancy")]
+    pub layer: MapLayer,
 }
 
 /// Reply of the `vitastar/maps` queryable, sorted by id.

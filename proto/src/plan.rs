@@ -4,6 +4,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::PROTOCOL_VERSION;
 use crate::codec::Message;
+use crate::cost::{CostModel, CostmapParams};
 use crate::error::{ErrorCode, ErrorReply};
 use crate::limits::quote;
 
@@ -152,8 +153,11 @@ pub enum ParamError {
     BadTolerance(String),
     #[error("parameter `timeout`: expected milliseconds in 1..={}, got `{}`", crate::limits::MAX_TIMEOUT_MS, quote(.0))]
     BadTimeout(String),
-    #[error("unknown parameter `{}` (known: map, start, goal, planner, tolerance, frame, timeout)", quote(.0))]
+    #[error("unknown parameter `{}` (known: map, start, goal, planner, tolerance, frame, timeout, cost_model, …)", quote(.0))]
     Unknown(String),
+    /// A bad `cost_model` or costmap parameter (its message names it).
+    #[error("{0}")]
+    BadCost(String),
     #[error("parameter `{}` given twice", quote(.0))]
     Duplicate(String),
     #[error("parameter `map`: {0}")]
@@ -203,6 +207,14 @@ pub struct PlanRequest {
     /// (astar-search `--plan-timeout-ms`). Absent in requests from versions before it.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub timeout_ms: Option<u32>,
+    /// What a move costs ([`crate::cost`]); `None`: the map's own model (binary on an
+    /// occupancy map, costmap on a costmap). Absent in requests from versions before it.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub cost_model: Option<CostModel>,
+    /// The costmap model's parameters; `None`: their defaults ([`CostmapParams::default`]).
+    /// Only with a cost model other than binary. Absent in requests from versions before it.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub costmap: Option<CostmapParams>,
 }
 
 impl Message for PlanRequest {
@@ -249,16 +261,33 @@ impl PlanRequest {
             tolerance_m: None,
             frame_id: None,
             timeout_ms: None,
+            cost_model: None,
+            costmap: None,
         }
+    }
+
+    /// The cost model this request plans with on a map whose own model is `map_model`, and the
+    /// costmap parameters of a costmap plan (the defaults where the request gives none).
+    pub fn resolve_cost(&self, map_model: CostModel) -> (CostModel, Option<CostmapParams>) {
+        let model = self.cost_model.unwrap_or(map_model);
+        let params = (model == CostModel::Costmap).then(|| self.costmap.unwrap_or_default());
+        (model, params)
     }
 
     /// Parses selector parameters: `map=<id>;start=x,y[,yaw];goal=x,y[,yaw]` and optionally
     /// `planner=vit|cnn|astar|dijkstra` (default vit), `tolerance=<metres>`, `frame=<frame id>`,
-    /// `timeout=<milliseconds>` (the request's budget, [`PlanRequest::timeout_ms`]).
+    /// `timeout=<milliseconds>` (the request's budget, [`PlanRequest::timeout_ms`]),
+    /// `cost_model=binary|costmap` and the costmap parameters `inscribed_radius=<m>`,
+    /// `inflation_radius=<m>`, `cost_scaling_factor=<1/m>`, `neutral_cost=<n>`,
+    /// `cost_factor=<f>` ([`crate::cost`]; any of them makes the costmap parameters the
+    /// defaults with those set).
     /// Parameters starting with `_` are Zenoh's own and ignored. Unknown ones are an error.
     pub fn from_params(params: &str) -> Result<Self, ParamError> {
         let (mut map, mut start, mut goal, mut planner, mut tol, mut frame, mut timeout) =
             (None, None, None, None, None, None, None);
+        let mut cost_model = None;
+        let mut costmap: Option<CostmapParams> = None;
+        let mut seen_cost: Vec<&str> = Vec::new();
         for kv in params.split(';').filter(|s| !s.is_empty()) {
             let (k, v) = kv.split_once('=').unwrap_or((kv, ""));
             if k.starts_with('_') {
@@ -303,6 +332,23 @@ impl PlanRequest {
                         .ok_or_else(|| ParamError::BadTimeout(v.into()))?;
                     set(&mut timeout, k, t)?
                 }
+                "cost_model" => set(
+                    &mut cost_model,
+                    k,
+                    v.parse::<CostModel>().map_err(ParamError::BadCost)?,
+                )?,
+                "inscribed_radius"
+                | "inflation_radius"
+                | "cost_scaling_factor"
+                | "neutral_cost"
+                | "cost_factor" => {
+                    if seen_cost.contains(&k) {
+                        return Err(ParamError::Duplicate(k.into()));
+                    }
+                    seen_cost.push(k);
+                    let p = costmap.get_or_insert_with(CostmapParams::default);
+                    set_cost_param(p, k, v)?;
+                }
                 other => return Err(ParamError::Unknown(other.into())),
             }
         }
@@ -315,6 +361,8 @@ impl PlanRequest {
             tolerance_m: tol,
             frame_id: frame,
             timeout_ms: timeout,
+            cost_model,
+            costmap,
         })
     }
 
@@ -342,6 +390,19 @@ impl PlanRequest {
         if let Some(t) = self.timeout_ms {
             s.push_str(&format!(";timeout={t}"));
         }
+        if let Some(m) = self.cost_model {
+            s.push_str(&format!(";cost_model={m}"));
+        }
+        if let Some(p) = &self.costmap {
+            s.push_str(&format!(
+                ";inscribed_radius={};inflation_radius={};cost_scaling_factor={};neutral_cost={};cost_factor={}",
+                p.inscribed_radius_m,
+                p.inflation_radius_m,
+                p.cost_scaling_factor,
+                p.neutral_cost,
+                p.cost_factor
+            ));
+        }
         s
     }
 
@@ -366,8 +427,43 @@ impl PlanRequest {
             crate::limits::check_frame_id("frame_id", f)?;
         }
         crate::limits::check_timeout_ms("timeout_ms", self.timeout_ms)?;
+        if let Some(p) = &self.costmap {
+            if self.cost_model == Some(CostModel::Binary) {
+                return Err(ErrorReply::new(
+                    ErrorCode::BadRequest,
+                    "costmap parameters need cost_model costmap (the request asks for binary)",
+                ));
+            }
+            p.validate()?;
+        }
         Ok(())
     }
+}
+
+/// Sets the costmap parameter of selector name `k` from `v`; the values are checked as a whole
+/// by [`PlanRequest::validate`] ([`CostmapParams::validate`]).
+fn set_cost_param(p: &mut CostmapParams, k: &str, v: &str) -> Result<(), ParamError> {
+    let bad = |what: &str| {
+        ParamError::BadCost(format!(
+            "parameter `{k}`: expected {what}, got `{}`",
+            quote(v)
+        ))
+    };
+    let num = |what: &str| -> Result<f64, ParamError> {
+        v.parse::<f64>()
+            .ok()
+            .filter(|x| x.is_finite())
+            .ok_or_else(|| bad(what))
+    };
+    match k {
+        "inscribed_radius" => p.inscribed_radius_m = num("metres")?,
+        "inflation_radius" => p.inflation_radius_m = num("metres")?,
+        "cost_scaling_factor" => p.cost_scaling_factor = num("a number per metre")?,
+        "neutral_cost" => p.neutral_cost = v.parse().map_err(|_| bad("an integer in 1..=255"))?,
+        "cost_factor" => p.cost_factor = num("a number")?,
+        other => return Err(ParamError::Unknown(other.into())),
+    }
+    Ok(())
 }
 
 /// Where the time of one plan query went, milliseconds.
@@ -404,9 +500,11 @@ pub struct Plan {
     /// Cell centres from start to goal, metres; yaw is the heading of travel (the last pose
     /// takes the goal's yaw when one was given).
     pub poses: Vec<PoseMsg>,
-    /// Octile path length in cells.
+    /// The path's cost: under the binary model its octile length in cells; under the costmap
+    /// model its cost in neutral-cost cell units (a path through free space costs its octile
+    /// length), see [`Plan::cost_model`].
     pub cost: f64,
-    /// Path length in metres.
+    /// Geometric path length in metres (under every cost model).
     pub length_m: f64,
     /// Cells the search expanded.
     pub expansions: u64,
@@ -414,7 +512,7 @@ pub struct Plan {
     /// The goal cell the path ends in (differs from the requested one when the tolerance moved it).
     pub goal_cell: CellMsg,
     pub timings: PlanTimings,
-    /// Octile length in cells of the search's own path, before the shortening; equal to `cost`
+    /// The cost (as `cost`) of the search's own path, before the shortening; equal to `cost`
     /// when the shortening is off or found nothing shorter. Absent (0) in plans from versions
     /// before it was reported.
     #[serde(default)]
@@ -428,6 +526,10 @@ pub struct Plan {
     /// error). `planner` is then `astar`. Absent otherwise, and in plans from versions before it.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub fallback: Option<String>,
+    /// The cost model the plan was searched and costed with ([`crate::cost`]). Absent for
+    /// binary, and in plans from versions before it.
+    #[serde(default, skip_serializing_if = "CostModel::is_binary")]
+    pub cost_model: CostModel,
 }
 
 impl Plan {

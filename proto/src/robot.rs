@@ -70,6 +70,14 @@ pub struct RobotGoal {
     /// the planner's budget. Absent in goals from versions before it.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub timeout_ms: Option<u32>,
+    /// The cost model to plan with, as [`crate::PlanRequest::cost_model`] (`None`: the map's
+    /// own). Absent in goals from versions before it.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub cost_model: Option<crate::CostModel>,
+    /// The costmap parameters, as [`crate::PlanRequest::costmap`]. Absent in goals from
+    /// versions before it.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub costmap: Option<crate::CostmapParams>,
 }
 
 impl RobotGoal {
@@ -92,6 +100,8 @@ impl RobotGoal {
             planner,
             tolerance_m: None,
             timeout_ms: None,
+            cost_model: None,
+            costmap: None,
         }
     }
 }

@@ -46,6 +46,7 @@ fn summary(hash: &str) -> MapSummary {
         },
         source: "maps/mrpb/room02/map.yaml".into(),
         hash: hash.into(),
+        layer: MapLayer::Occupancy,
     }
 }
 

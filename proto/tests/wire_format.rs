@@ -65,6 +65,7 @@ fn plan() -> Plan {
         search_cost: 1.25,
         alpha: Some(0.5),
         fallback: None,
+        cost_model: CostModel::Binary,
     }
 }
 
@@ -79,6 +80,21 @@ fn map_messages() {
             frame_id: "map".into(),
             info: info(),
             data: vec![0, 100, 255, 0, 0, 50],
+            layer: MapLayer::Occupancy,
+        },
+    );
+    // A costmap: its cost layer as is (0 free, 128 a cost, 253 inscribed, 254 lethal, 255
+    // unknown); `map` (written before layers existed) is the same message without the field.
+    check(
+        "map_costmap",
+        &MapMsg {
+            version: PROTOCOL_VERSION,
+            id: "room02".into(),
+            revision: 3,
+            frame_id: "map".into(),
+            info: info(),
+            data: vec![0, 128, 253, 254, 255, 0],
+            layer: MapLayer::Costmap,
         },
     );
     check(
@@ -90,6 +106,7 @@ fn map_messages() {
             info: info(),
             source: "maps/mrpb/room02/map.yaml".into(),
             hash: String::new(),
+            layer: MapLayer::Occupancy,
         }]),
     );
     check("map_changed", &MapChanged::new("room02", 4));
@@ -217,7 +234,50 @@ fn plan_messages() {
     let mut timed = req.clone();
     timed.timeout_ms = Some(2500);
     check("plan_request_timeout", &timed);
+    // A costmap request with its parameters; the requests above (written before cost models
+    // existed) are the same without them, and decode with the map's own model.
+    let mut costed = req.clone();
+    costed.planner = Planner::Astar;
+    costed.cost_model = Some(CostModel::Costmap);
+    costed.costmap = Some(CostmapParams {
+        inscribed_radius_m: 0.25,
+        inflation_radius_m: 0.7,
+        cost_scaling_factor: 10.0,
+        neutral_cost: 50,
+        cost_factor: 3.0,
+    });
+    check("plan_request_costmap", &costed);
+    let old: PlanRequest = decode(&std::fs::read(fixture_path("plan_request")).unwrap()).unwrap();
+    assert_eq!((old.cost_model, old.costmap), (None, None));
+    assert_eq!(
+        old.resolve_cost(MapLayer::Occupancy.own_cost_model()),
+        (CostModel::Binary, None)
+    );
+    assert_eq!(
+        old.resolve_cost(MapLayer::Costmap.own_cost_model()),
+        (CostModel::Costmap, Some(CostmapParams::default()))
+    );
+    // Parameters absent on the wire take their defaults.
+    let mut partial = costed.clone();
+    partial.costmap = Some(CostmapParams {
+        inscribed_radius_m: 0.25,
+        ..CostmapParams::default()
+    });
+    assert_eq!(
+        decode::<PlanRequest>(&encode(&partial).unwrap()).unwrap(),
+        partial
+    );
     check("plan", &plan());
+    // A costmap plan: `cost` in neutral-cost cell units, `length_m` the geometric length.
+    let mut cplan = plan();
+    cplan.planner = Planner::Astar;
+    cplan.alpha = None;
+    cplan.cost = 1.06;
+    cplan.search_cost = 1.06;
+    cplan.cost_model = CostModel::Costmap;
+    check("plan_costmap", &cplan);
+    let old: Plan = decode(&std::fs::read(fixture_path("plan")).unwrap()).unwrap();
+    assert_eq!(old.cost_model, CostModel::Binary);
     // A learned planner's query answered by plain A* (`--fallback-astar`).
     let mut fell = plan();
     fell.planner = Planner::Astar;
@@ -272,6 +332,17 @@ fn robot_messages() {
     let mut timed = goal.clone();
     timed.timeout_ms = Some(9000);
     check("robot_goal_timeout", &timed);
+    // A goal that asks for the costmap model with a robot's radii; the goals above (written
+    // before cost models existed) are the same without them.
+    let mut costed = goal.clone();
+    costed.planner = Planner::Astar;
+    costed.cost_model = Some(CostModel::Costmap);
+    costed.costmap = Some(CostmapParams {
+        inscribed_radius_m: 0.14,
+        inflation_radius_m: 0.46,
+        ..CostmapParams::default()
+    });
+    check("robot_goal_costmap", &costed);
     check("robot_plan_ok", &RobotPlan::ok("go1", 7, plan()));
     check(
         "robot_plan_err",
@@ -327,6 +398,7 @@ fn byte_buffers_are_msgpack_bin() {
         frame_id: "map".into(),
         info: info(),
         data: vec![7; 6],
+        layer: MapLayer::Occupancy,
     };
     let bytes = encode(&m).unwrap();
     // bin8 marker, length 6, then the raw bytes: not an array of integers.

@@ -9,6 +9,13 @@
 //! parameter, unknown map, start or goal outside the map or occupied, no valid path, a service
 //! down, a timeout.
 //!
+//! - Cost models (`vitastar_proto::cost`): a request's `cost_model` (default: the map's own,
+//!   binary on an occupancy map, costmap on a map stored as a costmap) and costmap parameters.
+//!   Under the costmap model A* and Dijkstra search the costmap exactly
+//!   (`vitastar_core::search::step_costs`); JPS and the guided planners (vit, cnn, wastar) are
+//!   refused with `INVALID_PLANNER` (the guided costmap search is not there yet). The costmap
+//!   of each parameter set is built once per map revision and kept with the map (the last
+//!   [`COSTMAPS_PER_MAP`]).
 //! - Maps are fetched from map-ingest once per id and revision and cached (the `--map-cache`
 //!   least recently used ones; an evicted map is fetched again when next asked for); a
 //!   `vitastar/map/<id>/changed` announcement drops the cached copy and fetches the new one.
@@ -38,16 +45,18 @@ use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
 use tracing::{debug, info, warn};
+use vitastar_core::costmap::Costmap;
 use vitastar_core::plan::{PlanOptions, locate, plan_cells, resolve_goal};
+use vitastar_core::search::StepCosts;
 use vitastar_core::{Cell, Endpoint, GridOptions, Mode, PlanningMap, Pose2, Searcher};
 use vitastar_proto::convert::plan_to_msg;
 use vitastar_proto::limits::{
     DEFAULT_GUIDANCE_TIMEOUT_MS, DEFAULT_MAP_TIMEOUT_MS, DEFAULT_PLAN_BUDGET_MS, MAX_TIMEOUT_MS,
 };
 use vitastar_proto::{
-    CellMsg, ErrorCode, ErrorReply, GuidanceReplyRef, GuidanceRequest, MapChanged, MapMsg, Plan,
-    PlanRequest, PlanTimings, Planner, PoseSpec, RobotGoal, RobotPlan, RobotPose, decode, encode,
-    keys,
+    CellMsg, CostmapParams, ErrorCode, ErrorReply, GuidanceReplyRef, GuidanceRequest, MapChanged,
+    MapLayer, MapMsg, Plan, PlanRequest, PlanTimings, Planner, PoseSpec, RobotGoal, RobotPlan,
+    RobotPose, decode, encode, keys,
 };
 use vitastar_svc::args::SearchArgs;
 use vitastar_svc::zenoh::{Session, bytes::ZBytes, query::Query};
@@ -68,6 +77,10 @@ pub fn default_max_concurrent() -> usize {
 
 /// Most robots whose last pose is kept; the least recently heard one is forgotten first.
 pub const MAX_ROBOTS: usize = 1024;
+
+/// Costmaps (one per parameter set asked for) kept with each cached map; the least recently
+/// used one is dropped first.
+pub const COSTMAPS_PER_MAP: usize = 4;
 
 /// astar-search: answers `vitastar/plan` queries and plans for robots' goals.
 #[derive(clap::Parser, Debug, Clone)]
@@ -147,8 +160,24 @@ struct CachedMap {
     id: String,
     revision: u64,
     frame_id: String,
+    /// What the map's cells hold.
+    layer: MapLayer,
+    /// The binary grid (thresholded, grown by `--inflation-radius`).
     map: PlanningMap,
     /// At most `--search-threads` searchers, reused across queries.
+    searchers: Mutex<Vec<Searcher>>,
+    /// The map as map-ingest sent it, for the costmaps of the costmap model.
+    msg: Arc<MapMsg>,
+    /// The costmaps of the last [`COSTMAPS_PER_MAP`] parameter sets, most recent last.
+    costmaps: Mutex<Vec<(CostmapParams, Arc<CostmapReady>)>>,
+}
+
+/// A map's costmap under one parameter set, ready for planning.
+struct CostmapReady {
+    costmap: Costmap,
+    step_costs: StepCosts,
+    /// The cells the step costs can enter.
+    planning: PlanningMap,
     searchers: Mutex<Vec<Searcher>>,
 }
 
@@ -456,6 +485,14 @@ async fn plan(state: &State, req: &PlanRequest, deadline: Deadline) -> Result<Pl
             ),
         ));
     }
+    let (cost_model, params) = req.resolve_cost(map.layer.own_cost_model());
+    if let Some(e) = req.planner.refuses(cost_model) {
+        return Err(e);
+    }
+    let costmap = match params {
+        Some(p) => Some(get_costmap(state, &map, p, deadline).await?),
+        None => None,
+    };
     let start_pose = Pose2::new(req.start.x, req.start.y, req.start.yaw.unwrap_or(0.0));
     let goal_pose = Pose2::new(req.goal.x, req.goal.y, req.goal.yaw.unwrap_or(0.0));
     let info = &map.map.info;
@@ -467,10 +504,13 @@ async fn plan(state: &State, req: &PlanRequest, deadline: Deadline) -> Result<Pl
     };
     // Check the ends before asking for guidance: a blocked start or goal costs no inference.
     // The goal's tolerance search (up to 5 m of cells) runs off the async workers too.
-    let checked = map.clone();
+    let (checked, checked_costmap) = (map.clone(), costmap.clone());
     let goal_cell = cpu(state, deadline, "end check", move || {
-        checked.map.grid.check_endpoint(Endpoint::Start, start)?;
-        resolve_goal(&checked.map, goal, opts.tolerance_m).map(|(c, _)| c)
+        let planning = checked_costmap
+            .as_ref()
+            .map_or(&checked.map, |c| &c.planning);
+        planning.grid.check_endpoint(Endpoint::Start, start)?;
+        resolve_goal(planning, goal, opts.tolerance_m).map(|(c, _)| c)
     })
     .await?
     .map_err(ErrorReply::from)?;
@@ -513,30 +553,41 @@ async fn plan(state: &State, req: &PlanRequest, deadline: Deadline) -> Result<Pl
     let goal_spec = req.goal;
     let searched = map.clone();
     let out = cpu(state, deadline, "search", move || {
-        let mut searcher = searched
-            .searchers
+        let (planning, searchers) = match &costmap {
+            Some(c) => (&c.planning, &c.searchers),
+            None => (&searched.map, &searched.searchers),
+        };
+        let mut searcher = searchers
             .lock()
             .unwrap()
             .pop()
-            .unwrap_or_else(|| Searcher::new(&searched.map.grid));
+            .unwrap_or_else(|| Searcher::new(&planning.grid));
         let constant;
-        let mode = match (&guidance, planner) {
-            (Some(c), _) => Mode::GuidedSteps {
+        let mode = match (&guidance, planner, costmap.as_deref()) {
+            (_, _, Some(c)) => {
+                let (costs, step_costs) = (c.costmap.costs(), &c.step_costs);
+                if planner == Planner::Dijkstra {
+                    Mode::CostmapDijkstra { costs, step_costs }
+                } else {
+                    Mode::CostmapAStar { costs, step_costs }
+                }
+            }
+            (Some(c), _, None) => Mode::GuidedSteps {
                 steps: c.as_slice(),
                 alpha,
             },
-            (None, Planner::Wastar) => {
+            (None, Planner::Wastar, None) => {
                 constant = vec![wastar_step; searched.map.grid.len()];
                 Mode::GuidedSteps {
                     steps: constant.as_slice(),
                     alpha,
                 }
             }
-            (None, _) => vitastar_proto::convert::exact_mode(planner),
+            (None, _, None) => vitastar_proto::convert::exact_mode(planner),
         };
         let gp = goal_spec.yaw.map(|_| goal_pose);
-        let r = plan_cells(&searched.map, &mut searcher, start, goal, gp, mode, &opts);
-        let mut pool = searched.searchers.lock().unwrap();
+        let r = plan_cells(planning, &mut searcher, start, goal, gp, mode, &opts);
+        let mut pool = searchers.lock().unwrap();
         if pool.len() < pool_max {
             pool.push(searcher);
         }
@@ -564,7 +615,49 @@ async fn plan(state: &State, req: &PlanRequest, deadline: Deadline) -> Result<Pl
         guided_alpha,
     );
     plan.fallback = fallback;
+    plan.cost_model = cost_model;
     Ok(plan)
+}
+
+/// The costmap of `map` under `params`: kept with the map, or built (off the async workers)
+/// and kept.
+async fn get_costmap(
+    state: &State,
+    map: &Arc<CachedMap>,
+    params: CostmapParams,
+    deadline: Deadline,
+) -> Result<Arc<CostmapReady>, ErrorReply> {
+    {
+        let mut kept = map.costmaps.lock().unwrap();
+        if let Some(i) = kept.iter().position(|(p, _)| *p == params) {
+            let entry = kept.remove(i);
+            let ready = entry.1.clone();
+            kept.push(entry);
+            return Ok(ready);
+        }
+    }
+    let (msg, grid) = (map.msg.clone(), state.grid);
+    let ready = cpu(state, deadline, "costmap", move || {
+        let (costmap, step_costs, planning) =
+            vitastar_proto::convert::planning_costmap(&msg, &grid, &params)?;
+        let searcher = Searcher::new(&planning.grid);
+        Ok::<_, ErrorReply>(CostmapReady {
+            costmap,
+            step_costs,
+            planning,
+            searchers: Mutex::new(vec![searcher]),
+        })
+    })
+    .await??;
+    let ready = Arc::new(ready);
+    info!(map = %map.id, revision = map.revision, ?params, "costmap built");
+    let mut kept = map.costmaps.lock().unwrap();
+    kept.retain(|(p, _)| *p != params);
+    if kept.len() >= COSTMAPS_PER_MAP {
+        kept.remove(0);
+    }
+    kept.push((params, ready.clone()));
+    Ok(ready)
 }
 
 fn ms(d: Duration) -> f64 {
@@ -650,7 +743,7 @@ async fn fetch_map(state: &State, id: &str, deadline: Deadline) -> Result<Cached
     let grid_opts = state.grid;
     // Thresholding, inflation (up to 5 m) and the searcher's tables: off the async workers.
     let (map, searcher, msg) = cpu(state, deadline, "map conversion", move || {
-        let occ = msg.to_occupancy().map_err(|e| ErrorReply::from(&e))?;
+        let occ = msg.binary_occupancy().map_err(|e| ErrorReply::from(&e))?;
         let pm = PlanningMap::from_occupancy(&occ, &grid_opts).map_err(|e| ErrorReply::from(&e))?;
         let searcher = Searcher::new(&pm.grid);
         Ok::<_, ErrorReply>((pm, searcher, msg))
@@ -659,9 +752,12 @@ async fn fetch_map(state: &State, id: &str, deadline: Deadline) -> Result<Cached
     Ok(CachedMap {
         id: id.to_string(),
         revision: msg.revision,
-        frame_id: msg.frame_id,
+        frame_id: msg.frame_id.clone(),
+        layer: msg.layer,
         map,
         searchers: Mutex::new(vec![searcher]),
+        msg: Arc::new(msg),
+        costmaps: Mutex::default(),
     })
 }
 /// One get with one expected reply. No reply at all means the service is down; that is retried
@@ -892,6 +988,8 @@ async fn on_goal(state: &Arc<State>, key: &str, g: RobotGoal, received: Instant)
         req.tolerance_m = g.tolerance_m;
         req.frame_id = Some(g.frame_id.clone());
         req.timeout_ms = g.timeout_ms;
+        req.cost_model = g.cost_model;
+        req.costmap = g.costmap;
         req.validate()?;
         plan(state, &req, Deadline::new(state, received, g.timeout_ms)).await
     }

@@ -1,6 +1,8 @@
 //! # map-ingest
 //!
-//! Serves occupancy maps by id over Zenoh, and keeps what it is given.
+//! Serves maps by id over Zenoh, and keeps what it is given: occupancy maps, and costmaps
+//! (a map whose [`MapMsg::layer`] is `costmap` keeps its `costmap_2d` cost layer, byte for
+//! byte, under its revisions and across restarts; astar-search then plans on those costs).
 //!
 //! - loads ROS `map_server` YAML maps at start (`--map ID=FILE.yaml`, `--maps-dir DIR`);
 //! - answers `vitastar/map/<id>` with the [`MapMsg`] (encoded once per revision, so serving a
@@ -81,8 +83,8 @@ use anyhow::{Context, bail};
 use sha3::{Digest, Sha3_256};
 use tracing::{info, warn};
 use vitastar_proto::{
-    ErrorCode, ErrorReply, MapAck, MapChanged, MapList, MapMsg, MapSummary, PROTOCOL_VERSION,
-    decode, encode, keys,
+    ErrorCode, ErrorReply, MapAck, MapChanged, MapLayer, MapList, MapMsg, MapSummary,
+    PROTOCOL_VERSION, decode, encode, keys,
 };
 use vitastar_svc::reply;
 use vitastar_svc::zenoh::{Session, bytes::ZBytes};
@@ -113,6 +115,16 @@ pub struct Args {
     /// Serve every `<DIR>/<id>/map.yaml` and every `<DIR>/<id>.yaml` under that id.
     #[arg(long = "maps-dir", value_name = "DIR", env = "VITASTAR_MAPS_DIR")]
     pub maps_dir: Option<PathBuf>,
+    /// A costmap to serve, as ID=PATH to a ROS map_server YAML file in `mode: raw` whose pixels
+    /// are costmap_2d costs (0..=252 traversable, 253 inscribed, 254 lethal, 255 unknown): kept
+    /// as they are, and planned on with the costmap model. Repeatable.
+    #[arg(
+        long = "costmap",
+        value_name = "ID=FILE.yaml",
+        env = "VITASTAR_COSTMAPS",
+        value_delimiter = ','
+    )]
+    pub costmaps: Vec<String>,
     /// Frame id of the maps' origins.
     #[arg(long = "frame-id", default_value = "map", env = "VITASTAR_FRAME_ID")]
     pub frame_id: String,
@@ -140,6 +152,7 @@ impl Default for Args {
         Self {
             zenoh: Default::default(),
             maps: vec![],
+            costmaps: vec![],
             maps_dir: None,
             frame_id: "map".into(),
             state_dir: None,
@@ -165,6 +178,9 @@ pub fn content_hash(msg: &MapMsg) -> String {
         h.update(v.to_le_bytes());
     }
     h.update(&msg.data);
+    if msg.layer == MapLayer::Costmap {
+        h.update(b"costmap");
+    }
     h.finalize().iter().map(|b| format!("{b:02x}")).collect()
 }
 
@@ -249,7 +265,7 @@ fn not_stored(e: &StateError) -> ErrorReply {
 /// cell count and values.
 pub fn validate(msg: &MapMsg) -> Result<(), ErrorReply> {
     keys::validate_id("map id", &msg.id).map_err(|e| bad(e.to_string()))?;
-    msg.to_occupancy().map_err(|e| ErrorReply::from(&e))?;
+    msg.validate_cells().map_err(|e| ErrorReply::from(&e))?;
     Ok(())
 }
 
@@ -320,6 +336,7 @@ impl Store {
             info: msg.info,
             source: source.clone(),
             hash: hash.clone(),
+            layer: msg.layer,
         };
         let file = match &self.state {
             None => None,
@@ -335,6 +352,7 @@ impl Store {
                     frame_id: msg.frame_id,
                     info: msg.info,
                     data: msg.data,
+                    layer: msg.layer,
                 })
                 .map_err(|e| not_stored(&e))?,
             ),
@@ -379,6 +397,7 @@ impl Store {
             frame_id: m.frame_id,
             info: m.info,
             data: m.data,
+            layer: m.layer,
         };
         validate(&msg).map_err(|e| e.to_string())?;
         let hash = content_hash(&msg);
@@ -396,6 +415,7 @@ impl Store {
             info: msg.info,
             source: m.source,
             hash,
+            layer: msg.layer,
         };
         self.maps.insert(
             msg.id,
@@ -466,11 +486,30 @@ impl Store {
     }
 }
 
-/// Loads one ROS YAML map as a [`MapMsg`].
-pub fn load_map(id: &str, path: &Path, frame_id: &str) -> anyhow::Result<MapMsg> {
+/// Loads one ROS YAML map as a [`MapMsg`]: an occupancy map, or with `layer` costmap a
+/// `raw`-mode costmap image (`vitastar_core::costmap::Costmap::load_raw_map_yaml`).
+pub fn load_map(id: &str, path: &Path, frame_id: &str, layer: MapLayer) -> anyhow::Result<MapMsg> {
     keys::validate_id("map id", id)?;
+    if layer == MapLayer::Costmap {
+        let c = vitastar_core::costmap::Costmap::load_raw_map_yaml(path)
+            .with_context(|| format!("costmap `{id}`"))?;
+        return Ok(MapMsg::from_costmap(id, 0, frame_id, &c));
+    }
     let occ = vitastar_core::mapio::load_map_yaml(path).with_context(|| format!("map `{id}`"))?;
     Ok(MapMsg::from_occupancy(id, 0, frame_id, &occ))
+}
+
+/// The layer of the file map `id`: costmap when `--costmap` named it.
+fn file_layer(args: &Args, id: &str) -> MapLayer {
+    let named = args
+        .costmaps
+        .iter()
+        .any(|spec| spec.split_once('=').is_some_and(|(i, _)| i == id));
+    if named {
+        MapLayer::Costmap
+    } else {
+        MapLayer::Occupancy
+    }
 }
 
 /// The (id, path) pairs named by the arguments, sorted by id; duplicates are an error.
@@ -504,11 +543,13 @@ pub fn map_files(args: &Args) -> anyhow::Result<Vec<(String, PathBuf)>> {
             }
         }
     }
-    for spec in &args.maps {
-        let (id, path) = spec
-            .split_once('=')
-            .with_context(|| format!("--map `{spec}`: expected ID=FILE.yaml"))?;
-        add(id.to_string(), PathBuf::from(path))?;
+    for (flag, specs) in [("--map", &args.maps), ("--costmap", &args.costmaps)] {
+        for spec in specs {
+            let (id, path) = spec
+                .split_once('=')
+                .with_context(|| format!("{flag} `{spec}`: expected ID=FILE.yaml"))?;
+            add(id.to_string(), PathBuf::from(path))?;
+        }
     }
     Ok(out.into_iter().collect())
 }
@@ -564,7 +605,7 @@ pub fn load_store_at(args: &Args, now_ms: u64) -> anyhow::Result<Store> {
     let mut store = Store::new(revisions, state, args.max_maps);
     let mut stored = loaded.maps;
     for (id, path) in map_files(args)? {
-        let msg = load_map(&id, &path, &args.frame_id)?;
+        let msg = load_map(&id, &path, &args.frame_id, file_layer(args, &id))?;
         let source = path.display().to_string();
         let hash = content_hash(&msg);
         if let Some(m) = stored.remove(&id) {

@@ -22,7 +22,7 @@ use std::sync::atomic::{AtomicU64, Ordering};
 
 use serde::{Deserialize, Serialize};
 use sha3::{Digest, Sha3_256};
-use vitastar_proto::{MapInfoMsg, keys};
+use vitastar_proto::{MapInfoMsg, MapLayer, keys};
 
 /// The first 8 bytes of every map file (format 1).
 pub const MAGIC: &[u8; 8] = b"VSTMAP\x00\x01";
@@ -78,6 +78,10 @@ pub struct StoredMap {
     pub info: MapInfoMsg,
     #[serde(with = "serde_bytes")]
     pub data: Vec<u8>,
+    /// What `data` holds ([`MapLayer`]); absent (occupancy) in files written before costmaps,
+    /// which therefore read back as they were.
+    #[serde(default, skip_serializing_if = "MapLayer::is_occupancy")]
+    pub layer: MapLayer,
 }
 
 /// The bytes of a map file: magic, checksum of the body, body.

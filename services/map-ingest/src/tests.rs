@@ -45,6 +45,7 @@ fn map(id: &str, hole: usize) -> MapMsg {
             origin: PoseMsg::new(-1.0, 2.0, 0.0),
         },
         data,
+        layer: MapLayer::Occupancy,
     }
 }
 
@@ -425,4 +426,71 @@ impl SummaryOf for MapList {
     fn summary_of(&self, id: &str) -> Option<&MapSummary> {
         self.maps.iter().find(|m| m.id == id)
     }
+}
+
+/// A costmap upload keeps its cost layer byte for byte, under a hash of its own (the same
+/// bytes as an occupancy map hash differently), and comes back as a costmap after a restart.
+#[test]
+fn costmaps_keep_their_cost_layer_across_restarts() {
+    let dir = Tmp::new("costmap");
+    let mut costmap = map("lab", 5);
+    costmap.layer = MapLayer::Costmap;
+    costmap.data = vec![0, 10, 128, 252, 253, 254, 255, 0, 0, 0, 99, 100];
+    let occupancy_hash = content_hash(&MapMsg {
+        layer: MapLayer::Occupancy,
+        ..costmap.clone()
+    });
+    let ack = {
+        let mut store = start(&dir.0);
+        let ack = upload(&mut store, costmap.clone());
+        assert_ne!(ack.hash, occupancy_hash, "the layer is part of the content");
+        assert_eq!(store.summary("lab").unwrap().layer, MapLayer::Costmap);
+        ack
+    };
+    let store = start(&dir.0);
+    let s = store.summary("lab").unwrap();
+    assert_eq!(
+        (s.revision, s.hash.as_str(), s.layer),
+        (ack.revision, ack.hash.as_str(), MapLayer::Costmap)
+    );
+    let served: MapMsg = decode(&store.bytes("lab").unwrap().to_bytes()).unwrap();
+    assert_eq!(served.layer, MapLayer::Costmap);
+    assert_eq!(served.data, costmap.data);
+    assert_eq!(served.revision, ack.revision);
+    drop(store);
+    // An occupancy map with costs above 100 is refused, as before.
+    let mut store = start(&dir.0);
+    let mut bad = costmap.clone();
+    bad.layer = MapLayer::Occupancy;
+    let e = store.insert(bad, "put".into(), false).unwrap_err();
+    assert_eq!(e.code, ErrorCode::BadRequest);
+    assert!(e.message.contains("outside -1..=100"), "{}", e.message);
+}
+
+/// `--costmap ID=FILE.yaml`: a raw-mode image served as a costmap, its pixels the costs; a
+/// YAML in another mode is refused with the reason.
+#[test]
+fn costmap_files_are_served_with_their_costs() {
+    let dir = Tmp::new("costmap-file");
+    let mut pgm = b"P5\n4 3\n255\n".to_vec();
+    let px: Vec<u8> = vec![0, 1, 128, 252, 253, 254, 255, 0, 0, 0, 10, 20];
+    pgm.extend(&px);
+    std::fs::write(dir.path().join("c.pgm"), pgm).unwrap();
+    let yaml = dir.path().join("c.yaml");
+    let text = "image: c.pgm\nresolution: 0.05\norigin: [0.0, 0.0, 0.0]\nnegate: 0\noccupied_thresh: 0.65\nfree_thresh: 0.196\nmode: raw\n";
+    std::fs::write(&yaml, text).unwrap();
+    let args = Args {
+        costmaps: vec![format!("lab={}", yaml.display())],
+        ..Args::default()
+    };
+    let store = load_store(&args).unwrap();
+    assert_eq!(store.summary("lab").unwrap().layer, MapLayer::Costmap);
+    let served: MapMsg = decode(&store.bytes("lab").unwrap().to_bytes()).unwrap();
+    assert_eq!((served.layer, served.data), (MapLayer::Costmap, px));
+    std::fs::write(&yaml, text.replace("mode: raw\n", "")).unwrap();
+    let e = format!("{:#}", load_store(&args).err().unwrap());
+    assert!(
+        e.contains("is in trinary mode; a costmap image is read in raw mode"),
+        "{e}"
+    );
 }

@@ -151,6 +151,7 @@ mod tests {
             search_cost: 2.0,
             alpha: None,
             fallback: None,
+            cost_model: Default::default(),
         }
     }
 

@@ -50,6 +50,7 @@ pub(crate) fn plan_for(robot: &str, goal_id: u64, pts: &[(f64, f64)]) -> RobotPl
             search_cost: 0.0,
             alpha: None,
             fallback: None,
+            cost_model: Default::default(),
         },
     )
 }
