@@ -6,8 +6,8 @@
 //! it holds, so the query and its answer cross the robot link; no answer within the probe
 //! period, or no token (astar-search is gone), is a failed probe. [`LinkWatch`] turns probe
 //! results into events: down once no probe succeeded for `execution.link_timeout_s`, up at the
-//! first success after that. The link is taken as up at start (the adapter's own plan timeout
-//! covers a planner that never appears).
+//! first success after that. The link is taken as up at start, so a planner that does not
+//! answer within the first `link_timeout_s` counts as lost like any later loss.
 
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
