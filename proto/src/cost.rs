@@ -5,7 +5,8 @@
 //! | [`CostModel::Binary`] | its octile length (1 or √2 cells) | obstacles of the thresholded map, grown by astar-search's `--inflation-radius` |
 //! | [`CostModel::Costmap`] | `L · (neutral_cost + cost_factor · c(v)) / neutral_cost`, `c(v)` the `costmap_2d` cost of the cell entered | cost ≥ 253 (inscribed, lethal; unknown unless `--allow-unknown`) |
 //!
-//! Both are defined once in `vitastar_core` (`search::step_costs` and `costmap`); this module
+//! Both are defined once in `vitastar_core` (`search::step_costs` and `costmap`); every planner
+//! but JPS plans under both (the guided ones with core's guided costmap search). This module
 //! only carries their parameters. A request without a model plans with the map's own: binary on
 //! an occupancy map, costmap on a map published as a costmap ([`crate::map::MapLayer`]).
 //!
@@ -153,18 +154,18 @@ impl CostmapParams {
 
 impl Planner {
     /// Why this planner cannot plan under `model`, if it cannot: jump point search needs
-    /// uniform octile step costs, and the guided search of the learned planners (and wastar)
-    /// is that of binary grids. Answered with `INVALID_PLANNER`.
+    /// uniform octile step costs. (A* and Dijkstra search costmaps exactly; the learned
+    /// planners and wastar run the guided costmap search of `vitastar_core::search`.)
+    /// Answered with `INVALID_PLANNER`.
     pub fn refuses(self, model: CostModel) -> Option<ErrorReply> {
-        let why = match (self, model) {
-            (_, CostModel::Binary) | (Planner::Astar | Planner::Dijkstra, _) => return None,
-            (Planner::Jps, m) => format!(
-                "jps needs uniform octile step costs and cannot plan with cost model {m}; use astar or dijkstra"
-            ),
-            (Planner::Vit | Planner::Cnn | Planner::Wastar, m) => format!(
-                "{self} is not supported on costmaps yet (its guided search is that of binary grids): cannot plan with cost model {m}; use astar or dijkstra"
-            ),
-        };
-        Some(ErrorReply::new(ErrorCode::InvalidPlanner, why))
+        match (self, model) {
+            (Planner::Jps, CostModel::Costmap) => Some(ErrorReply::new(
+                ErrorCode::InvalidPlanner,
+                format!(
+                    "jps needs uniform octile step costs and cannot plan with cost model {model}; use astar, dijkstra, wastar, vit or cnn"
+                ),
+            )),
+            _ => None,
+        }
     }
 }

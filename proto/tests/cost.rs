@@ -116,12 +116,13 @@ fn bad_cost_parameters_are_coded_errors() {
 }
 
 #[test]
-fn jps_and_the_learned_planners_refuse_costmaps_with_a_code() {
+fn jps_alone_refuses_costmaps_with_a_code() {
     for p in Planner::ALL {
         assert!(p.refuses(CostModel::Binary).is_none(), "{p}");
+        if p != Planner::Jps {
+            assert!(p.refuses(CostModel::Costmap).is_none(), "{p}");
+        }
     }
-    assert!(Planner::Astar.refuses(CostModel::Costmap).is_none());
-    assert!(Planner::Dijkstra.refuses(CostModel::Costmap).is_none());
     let e = Planner::Jps.refuses(CostModel::Costmap).unwrap();
     assert_eq!(e.code, ErrorCode::InvalidPlanner);
     assert!(
@@ -129,16 +130,6 @@ fn jps_and_the_learned_planners_refuse_costmaps_with_a_code() {
         "{}",
         e.message
     );
-    for p in [Planner::Vit, Planner::Cnn, Planner::Wastar] {
-        let e = p.refuses(CostModel::Costmap).unwrap();
-        assert_eq!(e.code, ErrorCode::InvalidPlanner);
-        assert!(
-            e.message
-                .starts_with(&format!("{p} is not supported on costmaps yet")),
-            "{}",
-            e.message
-        );
-    }
 }
 
 fn info(w: u32, h: u32) -> MapInfo {

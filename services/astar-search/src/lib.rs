@@ -12,8 +12,9 @@
 //! - Cost models (`vitastar_proto::cost`): a request's `cost_model` (default: the map's own,
 //!   binary on an occupancy map, costmap on a map stored as a costmap) and costmap parameters.
 //!   Under the costmap model A* and Dijkstra search the costmap exactly
-//!   (`vitastar_core::search::step_costs`); JPS and the guided planners (vit, cnn, wastar) are
-//!   refused with `INVALID_PLANNER` (the guided costmap search is not there yet). The costmap
+//!   (`vitastar_core::search::step_costs`), the guided planners (vit, cnn, wastar) run core's
+//!   guided costmap search (`Mode::CostmapGuidedSteps`: their guidance, the costmap's step
+//!   costs), and JPS is refused with `INVALID_PLANNER`. The costmap
 //!   of each parameter set is built once per map revision and kept with the map (the last
 //!   [`COSTMAPS_PER_MAP`]).
 //! - Maps are fetched from map-ingest once per id and revision and cached (the `--map-cache`
@@ -564,7 +565,23 @@ async fn plan(state: &State, req: &PlanRequest, deadline: Deadline) -> Result<Pl
             .unwrap_or_else(|| Searcher::new(&planning.grid));
         let constant;
         let mode = match (&guidance, planner, costmap.as_deref()) {
-            (_, _, Some(c)) => {
+            // The learned planners and wastar on a costmap: core's guided costmap search.
+            (Some(g), _, Some(c)) => Mode::CostmapGuidedSteps {
+                steps: g.as_slice(),
+                alpha,
+                costs: c.costmap.costs(),
+                step_costs: &c.step_costs,
+            },
+            (None, Planner::Wastar, Some(c)) => {
+                constant = vec![wastar_step; planning.grid.len()];
+                Mode::CostmapGuidedSteps {
+                    steps: constant.as_slice(),
+                    alpha,
+                    costs: c.costmap.costs(),
+                    step_costs: &c.step_costs,
+                }
+            }
+            (None, _, Some(c)) => {
                 let (costs, step_costs) = (c.costmap.costs(), &c.step_costs);
                 if planner == Planner::Dijkstra {
                     Mode::CostmapDijkstra { costs, step_costs }

@@ -424,7 +424,7 @@ async fn get_grid(
     }
     let opts: GridOptions = req.grid.into();
     let grid = tokio::task::spawn_blocking(move || {
-        let occ = msg.to_occupancy().map_err(|e| ErrorReply::from(&e))?;
+        let occ = msg.binary_occupancy().map_err(|e| ErrorReply::from(&e))?;
         Grid::from_occupancy(&occ, &opts).map_err(|e| ErrorReply::from(&e))
     })
     .await
