@@ -13,14 +13,16 @@ PACKAGES=(
   python3-rosmaster python3-rospy python3-rostopic python3-rosmsg python3-rosnode
   python3-actionlib python3-actionlib-msgs
   python3-std-msgs python3-geometry-msgs python3-nav-msgs python3-move-base-msgs python3-tf2-msgs
+  python3-map-msgs
   ros-std-msgs ros-geometry-msgs ros-nav-msgs ros-move-base-msgs ros-actionlib-msgs ros-tf2-msgs
+  ros-map-msgs
 )
 
 have_all() {
   command -v rosmaster >/dev/null 2>&1 &&
     command -v rostopic >/dev/null 2>&1 &&
     command -v rosmsg >/dev/null 2>&1 &&
-    /usr/bin/python3 -c 'import rospy, actionlib, move_base_msgs.msg, nav_msgs.msg, geometry_msgs.msg, tf2_msgs.msg' >/dev/null 2>&1
+    /usr/bin/python3 -c 'import rospy, actionlib, move_base_msgs.msg, nav_msgs.msg, geometry_msgs.msg, tf2_msgs.msg, map_msgs.msg' >/dev/null 2>&1
 }
 
 if have_all; then

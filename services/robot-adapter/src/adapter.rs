@@ -118,9 +118,8 @@ pub struct Adapter {
     robot_id: String,
     map_id: String,
     map_frame: String,
-    threshold: f64,
-    unknown: crate::profile::UnknownCells,
-    inflation_radius_m: f64,
+    /// How a ROS map becomes the map uploaded (occupancy or costmap, from the profile).
+    map_prep: mapconv::MapPrep,
     rigid_id: u32,
     transform: MocapTransform,
     /// Bound on how far a message stamp may lie in the future, seconds.
@@ -169,9 +168,7 @@ impl Adapter {
             robot_id: robot_id.into(),
             map_id: profile.map.map_id.clone(),
             map_frame: profile.frames.map.clone(),
-            threshold: profile.map.threshold,
-            unknown: profile.map.unknown,
-            inflation_radius_m: profile.inflation_radius_m(),
+            map_prep: mapconv::MapPrep::from_profile(profile),
             rigid_id: profile.localisation.rigid_id,
             transform: profile.mocap_transform(),
             max_clock_skew_s: profile.localisation.max_clock_skew_s,
@@ -410,19 +407,17 @@ impl Adapter {
     }
 
     fn ros_map(&mut self, map: Result<OccupancyMap, MapConvError>, out: &mut Vec<ZenohOut>) {
-        let prepared = map.map_err(|e| e.to_string()).and_then(|m| {
-            mapconv::prepare(&m, self.threshold, self.unknown, self.inflation_radius_m)
-                .map_err(|e| e.to_string())
-        });
+        let prepared = map
+            .map_err(|e| e.to_string())
+            .and_then(|m| self.map_prep.to_msg(&m, &self.map_id, &self.map_frame));
         match prepared {
-            Ok(m) => {
-                let msg =
-                    MapMsg::from_occupancy(self.map_id.clone(), 0, self.map_frame.clone(), &m);
+            Ok(msg) => {
                 info!(
                     map = %self.map_id,
-                    width = m.info.width,
-                    height = m.info.height,
-                    resolution = m.info.resolution,
+                    width = msg.info.width,
+                    height = msg.info.height,
+                    resolution = msg.info.resolution,
+                    layer = msg.layer.as_str(),
                     "forwarding the ROS map to map-ingest"
                 );
                 self.counters.maps_forwarded += 1;

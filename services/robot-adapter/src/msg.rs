@@ -12,6 +12,7 @@ rosrust::rosmsg_include!(
     nav_msgs / Path,
     nav_msgs / OccupancyGrid,
     nav_msgs / GetPlan,
+    map_msgs / OccupancyGridUpdate,
     move_base_msgs / MoveBaseActionGoal,
     move_base_msgs / MoveBaseActionResult,
     move_base_msgs / MoveBaseActionFeedback,
@@ -44,6 +45,10 @@ pub fn md5_table() -> Vec<(&'static str, String)> {
         ("geometry_msgs/Twist", geometry_msgs::Twist::md5sum()),
         ("nav_msgs/Path", nav_msgs::Path::md5sum()),
         ("nav_msgs/OccupancyGrid", nav_msgs::OccupancyGrid::md5sum()),
+        (
+            "map_msgs/OccupancyGridUpdate",
+            map_msgs::OccupancyGridUpdate::md5sum(),
+        ),
         (
             "move_base_msgs/MoveBaseActionGoal",
             move_base_msgs::MoveBaseActionGoal::md5sum(),
@@ -129,6 +134,11 @@ mod tests {
                 "nav_msgs/OccupancyGrid",
                 nav_msgs::OccupancyGrid::md5sum(),
                 "3381f2d731d4076ec5c71b0759edbe4e",
+            ),
+            (
+                "map_msgs/OccupancyGridUpdate",
+                map_msgs::OccupancyGridUpdate::md5sum(),
+                "b295be292b335c34718bd939deebe1c9",
             ),
             (
                 "move_base_msgs/MoveBaseActionGoal",

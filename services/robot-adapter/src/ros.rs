@@ -28,8 +28,8 @@ use crate::localisation::Pose3;
 use crate::makeplan::{self, PlanFn};
 use crate::mapconv;
 use crate::msg::{
-    actionlib_msgs, geometry_msgs, move_base_msgs, nav_msgs, phasespace, phasespace_msgs, std_msgs,
-    tf2_msgs,
+    actionlib_msgs, geometry_msgs, map_msgs, move_base_msgs, nav_msgs, phasespace, phasespace_msgs,
+    std_msgs, tf2_msgs,
 };
 use crate::profile::{Driver, Profile};
 
@@ -252,7 +252,9 @@ impl RosNode {
                 tracing::trace!(id = %m.status.goal_id.id, x = p.x, y = p.y, "move_base feedback");
             },
         )?;
-        {
+        if p.map.source == crate::profile::MapSource::Costmap {
+            self.subscribe_costmap(&p.topics.costmap, &map_frame, &mut subs)?;
+        } else {
             let tx = self.tx.clone();
             let frame = map_frame.clone();
             self.subscribe::<nav_msgs::OccupancyGrid, _>(&p.topics.map, 1, &mut subs, move |m| {
@@ -301,6 +303,45 @@ impl RosNode {
             .map_err(error_text)?;
         subs.push((topic.to_string(), T::msg_type(), s));
         Ok(())
+    }
+
+    /// move_base's global costmap (`map.source: costmap`): the full `nav_msgs/OccupancyGrid` on
+    /// `topic` and its `map_msgs/OccupancyGridUpdate`s on `<topic>_updates`, merged into the
+    /// last full grid; each full grid, and each update that changes a cell, goes on as a ROS
+    /// map (converted to costs by [`mapconv::MapPrep`]).
+    fn subscribe_costmap(
+        &self,
+        topic: &str,
+        map_frame: &str,
+        subs: &mut Vec<(String, String, rosrust::Subscriber)>,
+    ) -> Result<(), String> {
+        let last: Arc<Mutex<Option<nav_msgs::OccupancyGrid>>> = Default::default();
+        {
+            let (tx, frame, last) = (self.tx.clone(), map_frame.to_string(), last.clone());
+            self.subscribe::<nav_msgs::OccupancyGrid, _>(topic, 1, subs, move |m| {
+                let ev = Event::RosMap(mapconv::from_ros(&m, &frame));
+                *last.lock().unwrap() = Some(m);
+                let _ = tx.send((ev, Instant::now()));
+            })?;
+        }
+        let (tx, frame) = (self.tx.clone(), map_frame.to_string());
+        let updates = format!("{topic}_updates");
+        info!(%topic, %updates, "planning on move_base's global costmap");
+        self.subscribe::<map_msgs::OccupancyGridUpdate, _>(&updates, 16, subs, move |u| {
+            let mut last = last.lock().unwrap();
+            let Some(grid) = last.as_mut() else {
+                tracing::debug!("{}", mapconv::UpdateError::NoCostmap);
+                return;
+            };
+            match mapconv::apply_update(grid, &u) {
+                Ok(true) => {
+                    let ev = Event::RosMap(mapconv::from_ros(grid, &frame));
+                    let _ = tx.send((ev, Instant::now()));
+                }
+                Ok(false) => {}
+                Err(e) => warn!("costmap update refused: {e}"),
+            }
+        })
     }
 
     /// The `nav_msgs/GetPlan` service on `topics.make_plan` (none without a planner or a name).

@@ -53,6 +53,8 @@ fn profile() -> Profile {
     p.execution.waypoint_spacing_m = 1.0;
     p.footprint_radius_m = 0.0;
     p.map.inflation_margin_m = 0.0;
+    // The binary maps these tests check (the costmap uploads: mapconv's tests).
+    p.map.cost_model = vitastar_proto::CostModel::Binary;
     p
 }
 
