@@ -482,6 +482,49 @@ impl RosSplit {
         self.adapter.log().lines().count()
     }
 
+    /// Checks that nothing drove the robot once the loss was seen: the adapter sent no
+    /// move_base goal after its line `paused_at`, and the last goal move_base got was cancelled
+    /// and ended PREEMPTED. Goals move_base got after the first `before_drop` (the drop) are
+    /// waypoints of the plan being followed before the loss was seen, in the first
+    /// `link_timeout_s`.
+    fn assert_nothing_driven(&self, g: u64, paused_at: usize, before_drop: usize) {
+        let sent: Vec<String> = self
+            .adapter
+            .log()
+            .lines()
+            .skip(paused_at)
+            .filter(|l| l.contains("move_base goal sent"))
+            .map(String::from)
+            .collect();
+        assert!(
+            sent.is_empty(),
+            "move_base goals sent while the link was known down: {sent:?}\n{}",
+            self.logs()
+        );
+        let ids = goal_ids(&self.move_base);
+        let last = ids.last().expect("no move_base goal at all");
+        let cancelled: Vec<String> = cancels_of(&self.move_base, g)
+            .into_iter()
+            .map(|c| c.0)
+            .collect();
+        assert!(
+            cancelled.contains(last)
+                && self
+                    .move_base
+                    .log()
+                    .contains(&format!("RESULT {last} PREEMPTED")),
+            "the last move_base goal {last} was not cancelled\n{}",
+            self.logs()
+        );
+        let attempt0 = format!("vitastar-{ROBOT}-{g}-0-");
+        assert!(
+            ids[before_drop..]
+                .iter()
+                .all(|id| id.starts_with(&attempt0)),
+            "{ids:?}"
+        );
+    }
+
     /// One `GetPlan` call on the adapter's `/vit_astar/make_plan` (a rospy client on the
     /// robot): its `PLAN`/`ERROR` line and the call's wall time (rospy's start excluded).
     fn get_plan(&self, name: &str) -> (String, Duration) {
@@ -583,6 +626,7 @@ async fn ros_split_five_second_outages() {
     tokio::time::sleep(Duration::from_millis(500)).await;
     let lines = st.adapter_lines();
     let twists_before = twists(&st.twist);
+    let before_drop = goal_ids(&st.move_base).len();
     let (down, down_at) = st.link_down();
     let stop = st.expect_stop(g1, down, twists_before);
     st.wait_adapter_line(
@@ -590,14 +634,10 @@ async fn ros_split_five_second_outages() {
         &["paused, the robot is stopped", "SERVICE_UNAVAILABLE (252)"],
         Duration::from_secs(5),
     );
-    let sent_during = goal_ids(&st.move_base).len();
+    let paused_at = st.adapter_lines();
     tokio::time::sleep(Duration::from_secs(5).saturating_sub(down_at.elapsed())).await;
-    assert_eq!(
-        goal_ids(&st.move_base).len(),
-        sent_during,
-        "a move_base goal was sent while the link was down\n{}",
-        st.logs()
-    );
+    st.assert_nothing_driven(g1, paused_at, before_drop);
+    let sent_during = goal_ids(&st.move_base).len();
     st.split.link_up().unwrap();
     let up_at = Instant::now();
     st.wait_adapter_line(
@@ -701,6 +741,7 @@ async fn ros_split_sixty_second_outage() {
     tokio::time::sleep(Duration::from_millis(500)).await;
     let lines = st.adapter_lines();
     let twists_before = twists(&st.twist);
+    let before_drop = goal_ids(&st.move_base).len();
     let (down, down_at) = st.link_down();
     // GetPlan at once: the get on the session opened before the outage ends in a coded error
     // within the deadline (TIMEOUT when it went out before the loss was seen).
@@ -715,7 +756,12 @@ async fn ros_split_sixty_second_outage() {
         "{took_first:?}"
     );
     let stop = st.expect_stop(g1, down, twists_before);
-    let sent_during = goal_ids(&st.move_base).len();
+    st.wait_adapter_line(
+        lines,
+        &["paused, the robot is stopped", "SERVICE_UNAVAILABLE (252)"],
+        Duration::from_secs(5),
+    );
+    let paused_at = st.adapter_lines();
     // The goal fails once the link is not back in time (reported in the adapter's log; its
     // Zenoh status cannot cross the link).
     st.wait_adapter_line(
@@ -735,12 +781,8 @@ async fn ros_split_sixty_second_outage() {
     );
     assert!(took_late < Duration::from_secs(2), "{took_late:?}");
     tokio::time::sleep(Duration::from_secs(60).saturating_sub(down_at.elapsed())).await;
-    assert_eq!(
-        goal_ids(&st.move_base).len(),
-        sent_during,
-        "a move_base goal was sent while the link was down\n{}",
-        st.logs()
-    );
+    st.assert_nothing_driven(g1, paused_at, before_drop);
+    let sent_during = goal_ids(&st.move_base).len();
     st.split.link_up().unwrap();
     let up_at = Instant::now();
     st.wait_adapter_line(

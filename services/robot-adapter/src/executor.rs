@@ -35,8 +35,10 @@
 //!   (default 500 ms) on its own Zenoh session, a query that crosses the robot link both ways
 //!   ([`crate::adapter::link`]). No answer for `execution.link_timeout_s` (default 2 s) means
 //!   the planner is unreachable ([`Input::PlannerLink`] down); the first answer after that
-//!   means it is back. A 5 s outage is seen this way while Zenoh's session still stands
-//!   (its lease is 10 s); a longer one also closes the session, which reconnects by itself.
+//!   means it is back. Until the loss is seen (`link_timeout_s` after the last answer, so
+//!   1.5-2.5 s after a drop with the defaults) the robot goes on with the plan it follows.
+//!   A 5 s outage is seen this way while Zenoh's session still stands (its lease is 10 s); a
+//!   longer one also closes the session, which reconnects by itself.
 //! - No stale plan is executed: a map change, a re-plan or a stop can only reach the robot over
 //!   that link, so a plan is followed only while the planner is reachable. When the link is
 //!   lost while a goal runs, its move_base goal is cancelled and the robot stopped
