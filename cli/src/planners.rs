@@ -288,6 +288,23 @@ impl MapCosts {
         }
     }
 
+    /// The guided search with guidance `cost` and `alpha` under this cost model: on a costmap
+    /// its costmap form ([`Mode::on_costmap`]), with the costmap's step costs.
+    pub fn guided_mode<'a>(&'a self, cost: &'a [f32], alpha: f64) -> Mode<'a> {
+        match self {
+            MapCosts::Costmap {
+                costmap,
+                step_costs,
+            } => Mode::CostmapGuided {
+                cost,
+                alpha,
+                costs: costmap.costs(),
+                step_costs,
+            },
+            MapCosts::Binary | MapCosts::Chebyshev => Mode::Guided { cost, alpha },
+        }
+    }
+
     /// Why `kind` cannot plan under this cost model, if it cannot ([`refusal`]).
     pub fn refuses(&self, kind: Planner) -> Option<String> {
         refusal(kind, self.name())
@@ -306,16 +323,18 @@ impl CostSettings {
 }
 
 /// Why `kind` cannot plan under the cost model `model`, if it cannot: JPS needs uniform octile
-/// costs, and the learned planners' guided search and models are those of binary grids.
+/// costs; the guided search (vit, cnn, wastar) runs on binary grids and on costmaps (the models
+/// see the costmap's passable cells as their map), not under the Chebyshev model.
 fn refusal(kind: Planner, model: &str) -> Option<String> {
     match kind {
         _ if model == "binary" => None,
         Planner::Astar | Planner::Dijkstra => None,
+        Planner::Vit | Planner::Cnn | Planner::Wastar if model == "costmap" => None,
         Planner::Jps => Some(format!(
             "jps needs uniform octile step costs and cannot plan with --cost-model {model}; use astar or dijkstra"
         )),
         Planner::Vit | Planner::Cnn | Planner::Wastar => Some(format!(
-            "{kind} runs the guided search of binary grids (its models are trained on them) and cannot plan with --cost-model {model} yet; use astar or dijkstra"
+            "{kind} runs the guided search of binary grids and costmaps and cannot plan with --cost-model {model}; use astar or dijkstra"
         )),
     }
 }
@@ -522,7 +541,7 @@ impl LoadedPlanner {
             .as_ref()
             .map(|_| self.alpha.resolve(map.grid.width, map.grid.height));
         let mode = match (&guidance, alpha) {
-            (Some(g), Some(alpha)) => Mode::Guided { cost: g, alpha },
+            (Some(g), Some(alpha)) => costs.guided_mode(g, alpha),
             _ => costs.exact_mode(self.kind),
         };
         let plan = plan::plan_cells(map, searcher, start, goal, goal_pose, mode, opts)

@@ -465,8 +465,8 @@ fn bad_cost_flags_are_usage_errors_with_clear_messages() {
             "--inscribed-radius needs --cost-model costmap (the cost model is binary)",
         ),
         (
-            &["--robot-profile", "spot", "--planner", "vit"],
-            "vit runs the guided search of binary grids (its models are trained on them) and cannot plan with --cost-model costmap yet",
+            &["--cost-model", "chebyshev", "--planner", "vit"],
+            "vit runs the guided search of binary grids and costmaps and cannot plan with --cost-model chebyshev",
         ),
         (
             &["--cost-model", "chebyshev", "--planner", "astar,jps"],

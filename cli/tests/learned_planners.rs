@@ -193,3 +193,57 @@ fn auto_alpha_follows_the_map_size() {
         }
     }
 }
+
+/// The learned planners and wastar plan on costmaps (Spot's profile): the guided costmap search,
+/// a path that costs no less than costmap A*'s optimum and whose shortened cost is never above
+/// the search's, in the costmap's units (`cost_model` costmap).
+#[test]
+fn learned_planners_plan_on_costmaps() {
+    let out = succeeded(plan(
+        "astar,cnn,wastar",
+        &fixture("tiny_cnn.onnx"),
+        &[
+            "--robot-profile",
+            "spot",
+            "--cells",
+            "--start",
+            "107,90",
+            "--goal",
+            "200,82",
+            "--json",
+        ],
+    ));
+    let v = json_lines(&out);
+    let optimum = v[0]["cost"].as_f64().unwrap();
+    for p in &v[1..] {
+        assert_eq!(p["cost_model"], "costmap", "{p}");
+        let (cost, search) = (
+            p["cost"].as_f64().unwrap(),
+            p["search_cost"].as_f64().unwrap(),
+        );
+        assert!(
+            cost >= optimum - 1e-9,
+            "{}: {cost} < optimum {optimum}",
+            p["planner"]
+        );
+        assert!(
+            cost <= search,
+            "{}: shortened {cost} > search {search}",
+            p["planner"]
+        );
+        assert!(p["expansions"].as_u64().unwrap() > 0);
+    }
+    // Under the Chebyshev model the guided search is refused.
+    let err = failed_with(
+        &plan(
+            "wastar",
+            &fixture("tiny_cnn.onnx"),
+            &["--cost-model", "chebyshev"],
+        ),
+        2,
+    );
+    assert!(
+        err.contains("cannot plan with --cost-model chebyshev"),
+        "{err}"
+    );
+}
