@@ -18,7 +18,7 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::time::{Duration, Instant};
 
-use vitastar_e2e::netns::{self, Host, ROUTER_GPU_ADDR, ROUTER_ROBOT_ADDR, Split};
+use vitastar_e2e::netns::{self, Host, ROUTER_ROBOT_ADDR, Split};
 use vitastar_e2e::*;
 use vitastar_proto::{
     MapList, Plan, PlanState, PlanStatus, Planner, PoseSpec, RobotGoal, RobotPlan, keys,
@@ -57,42 +57,8 @@ impl SplitStack {
             .unwrap();
         let state = dir.path().join("state");
         let up = bin_path("vitastar");
-        let common = |profile: &str| -> Vec<String> {
-            [
-                "up",
-                "--profile",
-                profile,
-                "--secure",
-                "--state-dir",
-                state.to_str().unwrap(),
-                "--bin-dir",
-                bin_path("vitastar").parent().unwrap().to_str().unwrap(),
-            ]
-            .map(String::from)
-            .to_vec()
-        };
-        let mut a = common("router");
-        a.extend(["-l".into(), format!("tcp/0.0.0.0:{PORT}")]);
-        let router = split
-            .spawn(Host::Router, "up-router", &up, &a, &[])
-            .unwrap();
-        assert!(
-            wait_until(Duration::from_secs(30), || router
-                .log()
-                .contains("vitastar up: ready")),
-            "router not ready:\n{}",
-            router.log()
-        );
-        let mut a = common("gpu-box");
-        a.extend([
-            "-e".into(),
-            format!("tcp/{ROUTER_GPU_ADDR}:{PORT}"),
-            "--no-guidance".into(),
-            "--maps-dir".into(),
-            maps_dir().display().to_string(),
-        ]);
-        let gpu = split.spawn(Host::Gpu, "up-gpu", &up, &a, &[]).unwrap();
-        let mut a = common("onboard");
+        let (router, gpu) = split.up_router_and_gpu(&state, PORT).unwrap();
+        let mut a = netns::up_args("onboard", &state);
         a.extend([
             "-e".into(),
             format!("tcp/127.0.0.1:{PORT}"),
@@ -103,17 +69,14 @@ impl SplitStack {
             format!("--robot-start={},{},0", start.x, start.y),
         ]);
         let robot = split.spawn(Host::Robot, "up-robot", &up, &a, &[]).unwrap();
-        for p in [&gpu, &robot] {
-            assert!(
-                wait_until(Duration::from_secs(90), || p
-                    .log()
-                    .contains("vitastar up: ready")),
-                "{} not ready:\n{}\n{}",
-                p.name,
-                p.log(),
-                router.log()
-            );
-        }
+        assert!(
+            wait_until(Duration::from_secs(90), || robot
+                .log()
+                .contains("vitastar up: ready")),
+            "robot not ready:\n{}\n{}",
+            robot.log(),
+            router.log()
+        );
         let operator = Self::session(&state, "operator", &split).await;
         SplitStack {
             split,

@@ -26,7 +26,7 @@
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
 
-use vitastar_e2e::netns::{self, Host, ROUTER_GPU_ADDR, ROUTER_ROBOT_ADDR, Split};
+use vitastar_e2e::netns::{self, Host, ROUTER_ROBOT_ADDR, Split};
 use vitastar_e2e::*;
 use vitastar_proto::{MapMsg, PlanState, PlanStatus, keys};
 use vitastar_svc::zenoh::Session;
@@ -171,50 +171,7 @@ impl RosSplit {
             )
             .unwrap();
         let state = d.join("state");
-        let up = bin_path("vitastar");
-        let common = |profile: &str| -> Vec<String> {
-            [
-                "up",
-                "--profile",
-                profile,
-                "--secure",
-                "--state-dir",
-                state.to_str().unwrap(),
-                "--bin-dir",
-                up.parent().unwrap().to_str().unwrap(),
-            ]
-            .map(String::from)
-            .to_vec()
-        };
-        let mut a = common("router");
-        a.extend(["-l".into(), format!("tcp/0.0.0.0:{PORT}")]);
-        let router = split
-            .spawn(Host::Router, "up-router", &up, &a, &[])
-            .unwrap();
-        assert!(
-            wait_until(Duration::from_secs(30), || router
-                .log()
-                .contains("vitastar up: ready")),
-            "router not ready:\n{}",
-            router.log()
-        );
-        let mut a = common("gpu-box");
-        a.extend([
-            "-e".into(),
-            format!("tcp/{ROUTER_GPU_ADDR}:{PORT}"),
-            "--no-guidance".into(),
-            "--maps-dir".into(),
-            maps_dir().display().to_string(),
-        ]);
-        let gpu = split.spawn(Host::Gpu, "up-gpu", &up, &a, &[]).unwrap();
-        assert!(
-            wait_until(Duration::from_secs(90), || gpu
-                .log()
-                .contains("vitastar up: ready")),
-            "gpu box not ready:\n{}\n{}",
-            gpu.log(),
-            router.log()
-        );
+        let (router, gpu) = split.up_router_and_gpu(&state, PORT).unwrap();
 
         // The robot: a ROS master and the robot's nodes on its own loopback.
         let ros_home = d.join("ros_home");

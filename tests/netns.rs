@@ -36,7 +36,7 @@ use std::time::{Duration, Instant};
 
 use anyhow::{Context, bail};
 
-use crate::{Proc, wait_until};
+use crate::{Proc, bin_path, maps_dir, wait_until};
 
 /// The robot link: rate, round trip and loss.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -444,6 +444,57 @@ impl Split {
             Ok(String::from_utf8_lossy(&out.stdout).trim().parse()?)
         };
         Ok((read("tx_bytes")?, read("rx_bytes")?))
+    }
+}
+
+/// The arguments of `vitastar up --profile <profile>` in the secure deploy, with the
+/// credentials (and maps) in `state` and the service binaries next to `vitastar`.
+pub fn up_args(profile: &str, state: &Path) -> Vec<String> {
+    let up = bin_path("vitastar");
+    [
+        "up",
+        "--profile",
+        profile,
+        "--secure",
+        "--state-dir",
+        &state.display().to_string(),
+        "--bin-dir",
+        &up.parent().unwrap_or(Path::new(".")).display().to_string(),
+    ]
+    .map(String::from)
+    .to_vec()
+}
+
+impl Split {
+    /// Starts the router host (`vitastar up --profile router`, listening on `port` on every
+    /// address) and the GPU box (`--profile gpu-box`: map-ingest with the bundled MRPB maps and
+    /// astar-search, no guidance), secure, credentials in `state`; returns them once both
+    /// printed `vitastar up: ready`.
+    pub fn up_router_and_gpu(&self, state: &Path, port: u16) -> anyhow::Result<(Proc, Proc)> {
+        let up = bin_path("vitastar");
+        let mut a = up_args("router", state);
+        a.extend(["-l".into(), format!("tcp/0.0.0.0:{port}")]);
+        let router = self.spawn(Host::Router, "up-router", &up, &a, &[])?;
+        if !wait_until(Duration::from_secs(30), || {
+            router.log().contains("vitastar up: ready")
+        }) {
+            bail!("router not ready:\n{}", router.log());
+        }
+        let mut a = up_args("gpu-box", state);
+        a.extend([
+            "-e".into(),
+            format!("tcp/{ROUTER_GPU_ADDR}:{port}"),
+            "--no-guidance".into(),
+            "--maps-dir".into(),
+            maps_dir().display().to_string(),
+        ]);
+        let gpu = self.spawn(Host::Gpu, "up-gpu", &up, &a, &[])?;
+        if !wait_until(Duration::from_secs(90), || {
+            gpu.log().contains("vitastar up: ready")
+        }) {
+            bail!("gpu box not ready:\n{}\n{}", gpu.log(), router.log());
+        }
+        Ok((router, gpu))
     }
 }
 
