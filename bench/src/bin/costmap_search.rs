@@ -123,6 +123,9 @@ struct Guided {
     infer_ms: Vec<f64>,
     search_ms: Vec<f64>,
     shorten_ms: Vec<f64>,
+    /// Passes and grid cells read by the shortening.
+    passes: Vec<f64>,
+    cells_read: Vec<f64>,
 }
 
 impl Guided {
@@ -150,6 +153,8 @@ impl Guided {
             "mean_inference_ms": mean(&self.infer_ms),
             "mean_search_ms": mean(&self.search_ms),
             "mean_shorten_ms": mean(&self.shorten_ms),
+            "mean_shorten_passes": mean(&self.passes),
+            "mean_shorten_cells_read": mean(&self.cells_read),
             "mean_total_ms": self.total_ms(),
             "search_and_shorten_time_vs_astar": self.plan_ms() / mean(&self.astar_ms),
             "total_time_vs_astar": self.total_ms() / mean(&self.astar_ms),
@@ -362,6 +367,8 @@ fn main() -> anyhow::Result<()> {
                 g.infer_ms.push(infer_ms);
                 g.search_ms.push(ts.as_secs_f64() * 1e3);
                 g.shorten_ms.push(shorten_ms);
+                g.passes.push(short.passes as f64);
+                g.cells_read.push(short.cells_read as f64);
             }
         }
         println!(
