@@ -6,8 +6,8 @@ use std::time::Duration;
 
 use anyhow::{Context, bail};
 use vitastar_proto::{
-    ErrorCode, ErrorReply, MapAck, MapList, MapMsg, Message, Plan, PlanRequest, Planner, PoseSpec,
-    decode, encode, keys,
+    CostModel, CostmapParams, ErrorCode, ErrorReply, MapAck, MapList, MapMsg, Message, Plan,
+    PlanRequest, Planner, PoseSpec, decode, encode, keys,
 };
 use vitastar_svc::args::planner_parser;
 use vitastar_svc::{ZenohArgs, zenoh};
@@ -83,6 +83,27 @@ pub struct PlanQuery {
     /// Goal tolerance in metres. Default: the service's (0 unless configured).
     #[arg(long)]
     pub tolerance: Option<f64>,
+    /// What a move costs: binary (octile lengths on the thresholded map) or costmap (ROS
+    /// costmap_2d costs, global_planner's step costs; every planner but jps). Default: the
+    /// map's own (binary for an occupancy map, costmap for a costmap).
+    #[arg(long, value_name = "MODEL", value_parser = ["binary", "costmap"])]
+    pub cost_model: Option<String>,
+    /// Costmap model: the robot's inscribed radius, metres (cells this close to an obstacle
+    /// cannot be entered). Default 0.
+    #[arg(long, value_name = "METRES")]
+    pub inscribed_radius: Option<f64>,
+    /// Costmap model: the radius up to which costs decay around obstacles, metres. Default 0.
+    #[arg(long, value_name = "METRES")]
+    pub inflation_radius: Option<f64>,
+    /// Costmap model: decay rate of the cost beyond the inscribed radius, per metre. Default 10.
+    #[arg(long, value_name = "K")]
+    pub cost_scaling_factor: Option<f64>,
+    /// Costmap model: global_planner's neutral_cost, an integer in 1..=255. Default 50.
+    #[arg(long, value_name = "N")]
+    pub neutral_cost: Option<u32>,
+    /// Costmap model: global_planner's cost_factor, in steps of 0.001. Default 3.
+    #[arg(long, value_name = "F")]
+    pub cost_factor: Option<f64>,
     /// Print every pose (text output).
     #[arg(long)]
     pub poses: bool,
@@ -133,6 +154,10 @@ pub struct AddArgs {
     pub id: String,
     /// The map: a ROS map_server YAML file (PGM or PNG image beside it).
     pub map: PathBuf,
+    /// Upload it as a costmap: the YAML is in `mode: raw` and each pixel is a costmap_2d cost
+    /// (0..=252 traversable, 253 inscribed, 254 lethal, 255 unknown), kept as it is.
+    #[arg(long)]
+    pub costmap: bool,
     /// Frame id of the map's origin.
     #[arg(long, default_value = "map")]
     pub frame_id: String,
@@ -252,19 +277,47 @@ async fn plan(q: PlanQuery) -> anyhow::Result<ExitCode> {
     keys::validate_id("map id", &q.map)?;
     let mut req = PlanRequest::new(&q.map, q.start, q.goal, q.planner);
     req.tolerance_m = q.tolerance;
+    req.cost_model = q
+        .cost_model
+        .as_deref()
+        .map(str::parse::<CostModel>)
+        .transpose()
+        .map_err(|e| anyhow::anyhow!(e))?;
+    let given = [
+        q.inscribed_radius,
+        q.inflation_radius,
+        q.cost_scaling_factor,
+        q.neutral_cost.map(f64::from),
+        q.cost_factor,
+    ];
+    if given.iter().any(Option::is_some) {
+        let d = CostmapParams::default();
+        req.costmap = Some(CostmapParams {
+            inscribed_radius_m: q.inscribed_radius.unwrap_or(d.inscribed_radius_m),
+            inflation_radius_m: q.inflation_radius.unwrap_or(d.inflation_radius_m),
+            cost_scaling_factor: q.cost_scaling_factor.unwrap_or(d.cost_scaling_factor),
+            neutral_cost: q.neutral_cost.unwrap_or(d.neutral_cost),
+            cost_factor: q.cost_factor.unwrap_or(d.cost_factor),
+        });
+    }
     req.validate()
         .map_err(|e| anyhow::anyhow!("{}", e.message))?;
     let selector = format!("{}?{}", keys::PLAN, req.to_params());
     let reply = ask::<Plan>(&q.common, &selector, None, "astar-search").await?;
     print_reply(reply, q.common.json, |p| {
         println!(
-            "plan on {} (revision {}) by {}: {} poses, {:.3} m, cost {:.3} cells (search's path {:.3}), {} expansions{}",
+            "plan on {} (revision {}) by {}: {} poses, {:.3} m, cost {:.3} cells{} (search's path {:.3}), {} expansions{}",
             p.map_id,
             p.map_revision,
             p.planner,
             p.poses.len(),
             p.length_m,
             p.cost,
+            if p.cost_model.is_binary() {
+                ""
+            } else {
+                " (costmap, neutral-cost units)"
+            },
             p.search_cost,
             p.expansions,
             p.alpha.map(|a| format!(" (alpha {a})")).unwrap_or_default()
@@ -298,13 +351,18 @@ async fn list_maps(c: CommonArgs) -> anyhow::Result<ExitCode> {
         );
         for m in &list.maps {
             println!(
-                "{:<16} {:>16} {:>11} {:>8.3}  {:<18} {}",
+                "{:<16} {:>16} {:>11} {:>8.3}  {:<18} {}{}",
                 m.id,
                 m.revision,
                 format!("{}x{}", m.info.width, m.info.height),
                 m.info.resolution,
                 format!("({:.2}, {:.2})", m.info.origin.x, m.info.origin.y),
-                m.source
+                m.source,
+                if m.layer == vitastar_proto::MapLayer::Costmap {
+                    " [costmap]"
+                } else {
+                    ""
+                }
             );
         }
     })
@@ -366,9 +424,16 @@ async fn delete_map(d: DeleteArgs) -> anyhow::Result<ExitCode> {
 
 async fn add_map(a: AddArgs) -> anyhow::Result<ExitCode> {
     keys::validate_id("map id", &a.id)?;
-    let occ = vitastar_core::mapio::load_map_yaml(&a.map)
-        .with_context(|| format!("cannot load {}", a.map.display()))?;
-    let msg = MapMsg::from_occupancy(&a.id, 0, &a.frame_id, &occ);
+    let msg = if a.costmap {
+        let c = vitastar_core::costmap::Costmap::load_raw_map_yaml(&a.map)
+            .with_context(|| format!("cannot load the costmap {}", a.map.display()))?;
+        MapMsg::from_costmap(&a.id, 0, &a.frame_id, &c)
+    } else {
+        let occ = vitastar_core::mapio::load_map_yaml(&a.map)
+            .with_context(|| format!("cannot load {}", a.map.display()))?;
+        MapMsg::from_occupancy(&a.id, 0, &a.frame_id, &occ)
+    };
+    let (width, height) = (msg.info.width, msg.info.height);
     let payload = encode(&msg)?;
     let key = keys::map_update(&a.id)?;
     let reply = ask::<MapAck>(&a.common, &key, Some(payload), "map-ingest").await?;
@@ -377,8 +442,8 @@ async fn add_map(a: AddArgs) -> anyhow::Result<ExitCode> {
             "map {} stored as revision {} ({}x{} cells){}",
             ack.id,
             ack.revision,
-            occ.info.width,
-            occ.info.height,
+            width,
+            height,
             if ack.hash.is_empty() {
                 String::new()
             } else {
