@@ -42,10 +42,15 @@
 //! summed costs, and each replaced link is traced along a least-cost path (ties as above, closest
 //! to the straight segment). A shortcut that is shorter but runs nearer the walls is therefore
 //! not taken, and the result never costs more than the input. An optimal costmap path comes back
-//! unchanged.
+//! unchanged. On a costmap nearly every stretch is a candidate (it costs more than its octile
+//! floor wherever it runs within the inflation radius), so a pass sweeps whole cones; a later
+//! pass skips the anchors whose stretch of path is unchanged and had no cheaper shortcut (the
+//! same cells give the same costs), and so sweeps only where the path changed.
 //!
 //! The search's closed set and expansion count are those of the search: shortening changes only
 //! the path.
+
+use std::collections::HashMap;
 
 use crate::geometry::{Steps, octile_steps, step_between, steps_len};
 use crate::grid::Grid;
@@ -519,6 +524,15 @@ impl Metric for CostView<'_> {
 
 type Best = Option<(Steps, usize)>;
 
+/// A hash of a stretch of path (its cells in order), for the pass's memo.
+fn stretch_hash(cells: &[u32]) -> u64 {
+    cells.iter().fold(cells.len() as u64, |h, &c| {
+        (h ^ u64::from(c))
+            .wrapping_mul(0x9E37_79B9_7F4A_7C15)
+            .rotate_left(29)
+    })
+}
+
 /// Keeps `best[j]` the cheaper of itself and `total` reached from point `i`.
 fn relax(best: &mut [Best], j: usize, total: Steps, i: usize) {
     if best[j].is_none_or(|(t, _)| steps_len(total) < steps_len(t)) {
@@ -539,7 +553,18 @@ struct Target {
 
 /// One pass (see the module docs) under `metric`. Returns the new path and whether it got
 /// shorter (cheaper).
-fn pass<M: Metric>(metric: &M, path: &[u32], window: usize, reads: &mut usize) -> (Vec<u32>, bool) {
+///
+/// `memo` (the costmap passes): anchors of earlier passes that had no cheaper shortcut, keyed by
+/// the anchor's cell, with a hash of the stretch of path they looked ahead over. An anchor whose
+/// stretch is the same again has the same shortcuts and the same costs, so its sweeps are
+/// skipped (a later pass sweeps only where the path changed).
+fn pass<M: Metric>(
+    metric: &M,
+    path: &[u32],
+    window: usize,
+    reads: &mut usize,
+    mut memo: Option<&mut HashMap<u32, u64>>,
+) -> (Vec<u32>, bool) {
     let w = metric.width();
     let eps = metric.eps();
     let cell = |i: u32| Cell::new(i % w, i / w);
@@ -590,6 +615,17 @@ fn pass<M: Metric>(metric: &M, path: &[u32], window: usize, reads: &mut usize) -
                 });
             }
         }
+        let stretch = match (&memo, targets.is_empty()) {
+            (Some(memo), false) => {
+                let h = stretch_hash(&path[i..=last]);
+                if memo.get(&path[i]) == Some(&h) {
+                    targets.clear();
+                }
+                Some(h)
+            }
+            _ => None,
+        };
+        let mut useful = false;
         while let Some(&Target { oct, .. }) = targets.first() {
             let group = targets.iter().filter(|t| t.oct == oct);
             let depth = group.clone().map(|t| t.k).max().unwrap_or(0);
@@ -601,11 +637,19 @@ fn pass<M: Metric>(metric: &M, path: &[u32], window: usize, reads: &mut usize) -
                 match metric.cost_at(&cone, t.k, t.m, t.steps) {
                     Some(c) if steps_len(c) < steps_len(own(i, t.j)) - eps => {
                         relax(&mut best, t.j, add(c), i);
+                        useful = true;
                     }
                     _ => {}
                 }
             }
             targets.retain(|t| t.oct != oct);
+        }
+        if let (Some(memo), Some(h)) = (memo.as_deref_mut(), stretch) {
+            if useful {
+                memo.remove(&path[i]);
+            } else {
+                memo.insert(path[i], h);
+            }
         }
     }
     // The chosen chain, from the goal back to the start.
@@ -670,7 +714,7 @@ pub fn shorten(grid: &Grid, path: &[u32], window: usize, max_passes: usize) -> S
     };
     while out.passes < max_passes {
         out.passes += 1;
-        let (next, changed) = pass(&view, &out.path, window, &mut out.cells_read);
+        let (next, changed) = pass(&view, &out.path, window, &mut out.cells_read, None);
         if !changed {
             break;
         }
@@ -724,9 +768,16 @@ pub fn shorten_on_costmap(
         return out;
     }
     let window = window.min(MAX_WINDOW);
+    let mut memo = HashMap::new();
     while out.passes < max_passes {
         out.passes += 1;
-        let (next, changed) = pass(&view, &out.path, window, &mut out.cells_read);
+        let (next, changed) = pass(
+            &view,
+            &out.path,
+            window,
+            &mut out.cells_read,
+            Some(&mut memo),
+        );
         if !changed {
             break;
         }
@@ -911,6 +962,59 @@ mod tests {
         assert_eq!(steps.fold((0, 0), |t, s| (t.0 + s.0, t.1 + s.1)), (4, 2));
         let rows: Vec<u32> = s.path.iter().map(|&i| i / g.width).collect();
         assert_eq!(rows, vec![0, 0, 1, 1, 1, 2, 2], "path {:?}", s.path);
+    }
+
+    /// The costmap passes' memo only skips sweeps that would find nothing: with and without it
+    /// every pass gives the same path, on random costmaps and guided paths.
+    #[test]
+    fn the_costmap_memo_changes_no_pass() {
+        let mut rng = crate::rng::SplitMix64::new(17);
+        let sc = StepCosts::ros_default(false);
+        let (w, h) = (40u32, 30u32);
+        let mut compared = 0;
+        for _ in 0..40 {
+            let costs: Vec<u8> = (0..w * h)
+                .map(|_| match rng.below(10) {
+                    0..=4 => 0,
+                    5..=7 => rng.below(253) as u8,
+                    _ => 254,
+                })
+                .collect();
+            let g = sc.passable_grid(w, h, &costs).unwrap();
+            let guidance: Vec<f32> = (0..w * h)
+                .map(|_| (0.02 + 0.98 * rng.next_f64()) as f32)
+                .collect();
+            let (s, t) = (Cell::new(0, 0), Cell::new(w - 1, h - 1));
+            if !g.is_free(s) || !g.is_free(t) {
+                continue;
+            }
+            let mode = Mode::CostmapGuided {
+                cost: &guidance,
+                alpha: 0.3,
+                costs: &costs,
+                step_costs: &sc,
+            };
+            let out = search(&g, s, t, mode, &SearchParams::default()).unwrap();
+            if !out.found {
+                continue;
+            }
+            let view = CostView {
+                costs: &costs,
+                step_costs: &sc,
+                w: i64::from(w),
+                h: i64::from(h),
+            };
+            let (mut a, mut b) = (out.path.clone(), out.path.clone());
+            let mut memo = HashMap::new();
+            let mut reads = 0;
+            for _ in 0..DEFAULT_PASSES {
+                a = pass(&view, &a, 24, &mut reads, None).0;
+                b = pass(&view, &b, 24, &mut reads, Some(&mut memo)).0;
+                assert_eq!(a, b);
+            }
+            compared += 1;
+        }
+        assert!(compared >= 10, "only {compared} solvable maps");
     }
 
     #[test]
