@@ -254,6 +254,7 @@ fn write_profile(dir: &Path) -> PathBuf {
         .replace("  planner: vit", "  planner: astar")
         .replace("footprint_radius_m: 0.36", "footprint_radius_m: 0.1")
         .replace("  inflation_margin_m: 0.10", "  inflation_margin_m: 0.0")
+        .replace("  cost_model: costmap", "  cost_model: binary")
         .replace("  goal_tolerance_m: 0.2", "  goal_tolerance_m: 0.0")
         .replace("  waypoint_spacing_m: 0.75", "  waypoint_spacing_m: 1.0")
         .replace("  max_vel_x: 0.5", &format!("  max_vel_x: {TEST_SPEED:?}"));
@@ -290,6 +291,7 @@ fn write_spot_profile(dir: &Path) -> PathBuf {
             "  inflation_margin_m: 0.0".into(),
         ),
         ("  goal_tolerance_m: 0.3", "  goal_tolerance_m: 0.0".into()),
+        ("  cost_model: costmap", "  cost_model: binary".into()),
         ("  max_vel_x: 0.5", format!("  max_vel_x: {TEST_SPEED:?}")),
     ];
     let mut t = text;
@@ -1998,5 +2000,176 @@ async fn ros_master_only_restart_keeps_the_links_to_move_base() {
         adapter.log()
     );
     drop((mb, ps, map_pub));
+    rig.close().await;
+}
+
+// ---------------------------------------------------------------------------------------------
+// Planning on move_base's global costmap
+
+/// The Go1 test profile ([`write_profile`]) planning on move_base's global costmap
+/// (`map.source: costmap`) instead of /map.
+fn write_costmap_profile(dir: &Path) -> PathBuf {
+    let p = write_profile(dir);
+    let t = std::fs::read_to_string(&p).unwrap();
+    assert!(
+        t.contains("  source: map\n"),
+        "the Go1 profile has no map.source"
+    );
+    let t = t.replace("  source: map\n", "  source: costmap\n");
+    let p = dir.join("go1-costmap.yaml");
+    std::fs::write(&p, t).unwrap();
+    p
+}
+
+/// Where a ROS path crosses the wall's column (x = 3.0..3.1 m): the y of its points there.
+fn crossing_ys(path: &[(f64, f64, f64)]) -> Vec<f64> {
+    path.iter()
+        .filter(|p| (3.0..3.1).contains(&p.0))
+        .map(|p| p.1)
+        .collect()
+}
+
+/// The latched Path the adapter published last (read by rostopic), after `goal` succeeded.
+fn last_path(rig: &Rig, tag: &str) -> Vec<(f64, f64, f64)> {
+    let out = rig.ros.run(
+        tag,
+        "rostopic",
+        &["echo", "-n", "1", "/vit_astar/global_plan"],
+        rig.dir.path(),
+        Duration::from_secs(20),
+    );
+    let (frame, path) = path_from_echo(&out);
+    assert_eq!(frame, "map");
+    path
+}
+
+/// move_base's global costmap (costmap_2d's OccupancyGrid: 0..100, 99 inscribed, 100 lethal)
+/// published by a rospy node on `/move_base/global_costmap/costmap`, and one
+/// `map_msgs/OccupancyGridUpdate` on its `_updates` topic by `rostopic pub`: the adapter uploads
+/// the costmap to map-ingest with its costs, astar-search plans on them (costmap A*, the map's
+/// own model), and move_base gets waypoints of a path that keeps out of a costly band the
+/// binary search would cut through; after the update closes the free passage, the next plan
+/// goes through the band.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn ros_plans_on_move_base_global_costmap_and_its_updates() {
+    let rig = Rig::start("ros-costmap").await;
+    let d = rig.dir.path();
+    let profile = write_costmap_profile(d);
+    let mb = rig.move_base_for(&profile, &[]);
+    let ps = rig.phasespace(&[]);
+    // A wall at x = 3.0..3.1 m from y = 0 to 3 m (ROS rows 0..30), and above it, over
+    // x = 2.7..3.5 m and y = 3.0..3.5 m, a band of cost 98 (costmap cost 252): cheaper to walk
+    // around (the free rows y = 3.5..4 m) than through.
+    let costmap_pub = rig.ros_script(
+        "publish_costmap",
+        "publish_costmap.py",
+        &[
+            "--wall-col",
+            "30",
+            "--wall-rows",
+            "30",
+            "--band-cols",
+            "27,34",
+            "--band-rows",
+            "30,34",
+        ],
+    );
+    for p in [&mb, &ps, &costmap_pub] {
+        wait_ready(p);
+    }
+    let (session, statuses) = (&rig.session, &rig.statuses);
+    let adapter = start_adapter_with(&rig.ros, &rig.planner.router, d, &profile, &[]);
+    expect_line(&adapter, 20, "planning on move_base's global costmap");
+
+    // map-ingest holds the costmap with costmap_2d's costs (image order: row 0 is the top).
+    let m = fetched_map(session, 1)
+        .await
+        .unwrap_or_else(|| panic!("costmap never reached map-ingest:\n{}", adapter.log()));
+    assert_eq!(m.layer, vitastar_proto::MapLayer::Costmap, "{m:?}");
+    let at = |m: &MapMsg, col: usize, ros_row: usize| m.data[(39 - ros_row) * 60 + col];
+    assert_eq!((at(&m, 30, 0), at(&m, 30, 29)), (254, 254));
+    assert_eq!(
+        (at(&m, 30, 32), at(&m, 27, 30), at(&m, 30, 36)),
+        (252, 252, 0)
+    );
+    assert_eq!(m.data.iter().filter(|&&c| c == 254).count(), 30);
+
+    // The pose is fresh in the adapter before the goal.
+    let pose = Inbox::<RobotPose>::subscribe(session, &keys::robot_pose(ROBOT).unwrap()).await;
+    assert!(
+        wait_until(Duration::from_secs(20), || !pose.all().is_empty()),
+        "no pose on zenoh:\n{}",
+        adapter.log()
+    );
+    drop(pose);
+
+    // Around the band: the path crosses the wall's column only above it (y > 3.5 m).
+    let plans =
+        Inbox::<vitastar_proto::RobotPlan>::subscribe(session, &keys::robot_plan(ROBOT).unwrap())
+            .await;
+    let g1 = rig.send_goal(&[], "map", 5.0, 1.0);
+    rig.succeeded(g1, Duration::from_secs(60), &adapter);
+    let path = last_path(&rig, "rostopic-echo-path-1");
+    let ys = crossing_ys(&path);
+    assert!(!ys.is_empty() && ys.iter().all(|&y| y > 3.5), "{ys:?}");
+    // Every waypoint move_base got is a vertex of that path; the last is the goal.
+    let goals = goal_lines(&mb);
+    assert!(goals.len() >= 5, "{goals:?}");
+    for g in &goals {
+        assert!(
+            path.iter()
+                .any(|p| (p.0 - g.1).abs() < 1e-6 && (p.1 - g.2).abs() < 1e-6),
+            "{g:?} not on the path"
+        );
+    }
+    let last = goals.last().unwrap();
+    assert!(
+        (last.1 - 5.0).abs() < 1e-6 && (last.2 - 1.0).abs() < 1e-6,
+        "{last:?}"
+    );
+    // The plan astar-search sent the robot is a costmap plan (the map's own model); around the
+    // band it enters no costly cell, so it costs its octile length (about 10 cells a metre).
+    let got: Vec<vitastar_proto::Plan> = plans.all().into_iter().filter_map(|p| p.plan).collect();
+    let p = got
+        .iter()
+        .find(|p| p.cost_model == vitastar_proto::CostModel::Costmap)
+        .unwrap_or_else(|| panic!("no costmap plan for the robot: {got:?}"));
+    assert!(
+        (p.cost - p.length_m / 0.1).abs() < 2.0,
+        "{} {}",
+        p.cost,
+        p.length_m
+    );
+
+    // costmap_2d's partial update: the free rows above the band at the wall's column become
+    // lethal (x = 3.0..3.1 m, y = 3.5..4.0 m).
+    rig.ros.run(
+        "rostopic-pub-update",
+        "rostopic",
+        &[
+            "pub",
+            "-1",
+            "/move_base/global_costmap/costmap_updates",
+            "map_msgs/OccupancyGridUpdate",
+            "{header: {frame_id: map}, x: 30, y: 35, width: 1, height: 5, data: [100, 100, 100, 100, 100]}",
+        ],
+        d,
+        Duration::from_secs(20),
+    );
+    let updated = fetched_map(session, m.revision + 1)
+        .await
+        .unwrap_or_else(|| panic!("the update never reached map-ingest:\n{}", adapter.log()));
+    assert_eq!(updated.data.iter().filter(|&&c| c == 254).count(), 35);
+    assert_eq!(at(&updated, 30, 36), 254);
+    // Back to the start: now through the band, the only passage left (3.0 < y < 3.5 m).
+    let known = statuses.goal_ids();
+    let g2 = rig.send_goal(&known, "map", 1.0, 1.0);
+    rig.succeeded(g2, Duration::from_secs(60), &adapter);
+    let path = last_path(&rig, "rostopic-echo-path-2");
+    let ys = crossing_ys(&path);
+    assert!(
+        !ys.is_empty() && ys.iter().all(|&y| y > 3.0 && y < 3.5),
+        "{ys:?}"
+    );
     rig.close().await;
 }
