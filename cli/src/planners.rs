@@ -89,24 +89,28 @@ impl RobotProfile {
         }
     }
 
-    /// Half the footprint's width, metres: the radius of the largest circle inside it. The
-    /// widths are those the profiles cite (Spot: 1100 mm × 500 mm, the Spot SDK's "About
-    /// Spot"; Go1: a standing envelope of 0.65 m × 0.28 m, go1_description).
+    /// The shipped profile's costmap parameters (`vitastar_svc::robots::costmap_params`, the
+    /// rule the robot adapter uses too).
+    fn costmap(self) -> vitastar_proto::CostmapParams {
+        vitastar_svc::robots::shipped_costmap_params(self.name())
+            .unwrap_or_else(|| panic!("the shipped {} profile has costmap radii", self.name()))
+    }
+
+    /// Half the footprint's width (`footprint_width_m`), metres: the radius of the largest
+    /// circle inside it (Spot 0.25 m, Go1 0.14 m).
     pub fn inscribed_radius_m(self) -> f64 {
-        match self {
-            RobotProfile::Spot => 0.25,
-            RobotProfile::Go1 => 0.14,
-        }
+        self.costmap().inscribed_radius_m
     }
 
     /// The profile's inflation: its circumscribed radius (`footprint_radius_m`) plus its margin
     /// (`map.inflation_margin_m`), the distance the binary grid is grown by for this robot.
     pub fn inflation_radius_m(self) -> f64 {
-        let n = |path: &[&str]| {
-            vitastar_svc::robots::number(self.name(), path)
-                .unwrap_or_else(|| panic!("the shipped robot profile has a number {path:?}"))
-        };
-        n(&["footprint_radius_m"]) + n(&["map", "inflation_margin_m"])
+        self.costmap().inflation_radius_m
+    }
+
+    /// The profile's `map.cost_scaling_factor`, per metre.
+    pub fn cost_scaling_factor(self) -> f64 {
+        self.costmap().cost_scaling_factor
     }
 }
 
@@ -141,7 +145,7 @@ pub struct CostArgs {
 }
 
 /// Default cost scaling factor of the costmap mode (costmap_2d's inflation layer default).
-pub const DEFAULT_COST_SCALING_FACTOR: f64 = 10.0;
+pub const DEFAULT_COST_SCALING_FACTOR: f64 = vitastar_core::costmap::DEFAULT_COST_SCALING_FACTOR;
 
 /// The cost model of a run, checked.
 #[derive(Clone, Debug, PartialEq)]
@@ -198,6 +202,7 @@ impl CostArgs {
         };
         let scaling = self
             .cost_scaling_factor
+            .or(profile.map(RobotProfile::cost_scaling_factor))
             .unwrap_or(DEFAULT_COST_SCALING_FACTOR);
         let inflation = InflationParams::new(inscribed, inflation, scaling)
             .map_err(|e| costmap_flag_error(&e.to_string()))?;
