@@ -87,15 +87,8 @@ impl MapMsg {
         frame_id: impl Into<String>,
         map: &OccupancyMap,
     ) -> Self {
-        MapMsg {
-            version: PROTOCOL_VERSION,
-            id: id.into(),
-            revision,
-            frame_id: frame_id.into(),
-            info: map.info.into(),
-            data: map.data.iter().map(|&v| v as u8).collect(),
-            layer: MapLayer::Occupancy,
-        }
+        let data = map.data.iter().map(|&v| v as u8).collect();
+        Self::of_layer(id, revision, frame_id, map.info, data, MapLayer::Occupancy)
     }
 
     /// The wire form of a costmap ([`MapLayer::Costmap`]: the costs as they are).
@@ -105,14 +98,26 @@ impl MapMsg {
         frame_id: impl Into<String>,
         map: &Costmap,
     ) -> Self {
+        let data = map.costs().to_vec();
+        Self::of_layer(id, revision, frame_id, map.info, data, MapLayer::Costmap)
+    }
+
+    fn of_layer(
+        id: impl Into<String>,
+        revision: u64,
+        frame_id: impl Into<String>,
+        info: MapInfo,
+        data: Vec<u8>,
+        layer: MapLayer,
+    ) -> Self {
         MapMsg {
             version: PROTOCOL_VERSION,
             id: id.into(),
             revision,
             frame_id: frame_id.into(),
-            info: map.info.into(),
-            data: map.costs().to_vec(),
-            layer: MapLayer::Costmap,
+            info: info.into(),
+            data,
+            layer,
         }
     }
 
