@@ -28,8 +28,9 @@ pub enum Downsample {
 }
 
 impl Default for Downsample {
+    /// [`Downsample::Auto`], the planners' default.
     fn default() -> Self {
-        Downsample::Factor(1)
+        Downsample::Auto
     }
 }
 

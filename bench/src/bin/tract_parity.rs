@@ -154,6 +154,8 @@ fn main() -> anyhow::Result<()> {
             &args.model,
             &GuidanceOptions {
                 threads,
+                // The network at the sizes asked for: no coarsening of the input.
+                downsample: vitastar_guidance::Downsample::Factor(1),
                 ..Default::default()
             },
         )?;

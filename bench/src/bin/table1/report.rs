@@ -85,6 +85,27 @@ fn command_line() -> String {
     std::env::args().collect::<Vec<_>>().join(" ")
 }
 
+/// `--guidance-downsample` as the protocol text states it: the setting and, with `auto`, the
+/// factor each map took.
+fn downsample_text(args: &Args, results: &[MapResult]) -> String {
+    match args.guidance_downsample {
+        vitastar_guidance::Downsample::Auto => {
+            let list: Vec<String> = results
+                .iter()
+                .map(|r| {
+                    format!(
+                        "{} {}",
+                        r.name,
+                        args.guidance_downsample.factor(r.width, r.height)
+                    )
+                })
+                .collect();
+            format!("auto (by map size; here {})", list.join(", "))
+        }
+        fixed => fixed.to_string(),
+    }
+}
+
 /// `--alpha` as the protocol text states it: the setting, and with `auto` the α it took.
 fn alpha_text(args: &Args, results: &[MapResult]) -> String {
     let mut taken: Vec<f64> = results.iter().map(|r| r.alpha).collect();
@@ -111,7 +132,7 @@ pub fn markdown(args: &Args, results: &[MapResult]) -> String {
     let _ = writeln!(
         s,
         "Protocol: {} random start/goal pairs per map (free cells in one component, Euclidean separation >= {} x diagonal, seed {} + map index); \
-         unknown cells are obstacles; inference threads {}; alpha {}; path shortening lookahead {} path cells. Planning time = guidance inference + guided search \
+         unknown cells are obstacles; inference threads {}; guidance downsampling {} (the networks' input resolution divisor); alpha {}; path shortening lookahead {} path cells. Planning time = guidance inference + guided search \
          + path shortening (A*: search only, its path being optimal); the inference is split into building the input features and running the network \
          (the rest: reading and checking the output). Plans for each map size are built once before timing (listed below the table). Cost ratio: path cost / optimal (A*) cost, after the shortening; \
          `opt`: share of queries whose path is optimal; `search path`: the cost ratio and `opt` of the search's own path, before the shortening.\n",
@@ -119,6 +140,7 @@ pub fn markdown(args: &Args, results: &[MapResult]) -> String {
         args.pair_args.min_separation,
         args.pair_args.seed,
         args.threads,
+        downsample_text(args, results),
         alpha_text(args, results),
         args.shorten_window
     );
