@@ -28,9 +28,10 @@ pub enum Downsample {
 }
 
 impl Default for Downsample {
-    /// [`Downsample::Auto`], the planners' default.
+    /// `Factor(1)`, full resolution: the planners' default (the model card says why `Auto` is
+    /// not).
     fn default() -> Self {
-        Downsample::Auto
+        Downsample::Factor(1)
     }
 }
 

@@ -50,8 +50,7 @@ pub struct GuidanceOptions {
     /// Resolution of the network's input ([`Downsample`]): with factor `k > 1` the network
     /// runs on the map coarsened `k` times per side (`Grid::coarsen`: a coarse cell is free
     /// when its whole `k × k` block is), start and goal in their coarse cells, and each map
-    /// cell takes the guidance of its coarse cell. Default [`Downsample::Auto`] (full
-    /// resolution on maps up to 384 cells a side).
+    /// cell takes the guidance of its coarse cell. Default `Factor(1)`: full resolution.
     pub downsample: Downsample,
 }
 
@@ -61,7 +60,7 @@ impl Default for GuidanceOptions {
             threads: 1,
             device: Device::Cpu,
             max_cached_sizes: 8,
-            downsample: Downsample::Auto,
+            downsample: Downsample::Factor(1),
         }
     }
 }

@@ -66,7 +66,7 @@ pub struct Args {
     /// service's guidance equal the in-process ones when both use the same setting.
     #[arg(
         long,
-        default_value = "auto",
+        default_value = "1",
         value_name = "auto|K",
         env = "VITASTAR_GUIDANCE_DOWNSAMPLE"
     )]

@@ -30,7 +30,7 @@ pub struct Args {
     pub cnn: PathBuf,
     /// Resolution the guidance networks run at (as `vitastar plan --guidance-downsample`):
     /// `auto` or a factor K (1 = full resolution).
-    #[arg(long, default_value = "auto", value_name = "auto|K")]
+    #[arg(long, default_value = "1", value_name = "auto|K")]
     pub guidance_downsample: vitastar_guidance::Downsample,
     /// Threads for inference (tract's matrix kernels).
     #[arg(long, default_value_t = 2, value_name = "N")]
