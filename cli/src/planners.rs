@@ -387,7 +387,12 @@ pub struct GuidanceArgs {
     /// 384 cells on the longer side, then coarsened by the smallest power of two that brings it
     /// there; vitastar_guidance::downsample) or a factor K (1 = full resolution): the network
     /// sees the map K times coarser per side and each cell takes its coarse cell's guidance.
-    #[arg(long, default_value = "1", value_name = "auto|K", env = "VITASTAR_GUIDANCE_DOWNSAMPLE")]
+    #[arg(
+        long,
+        default_value = "1",
+        value_name = "auto|K",
+        env = "VITASTAR_GUIDANCE_DOWNSAMPLE"
+    )]
     pub guidance_downsample: vitastar_guidance::Downsample,
     /// When the guidance model cannot be loaded or run (missing or mismatched file, map over the
     /// model's size bound, NaN output), plan with plain A* instead of failing; the JSON output
