@@ -327,20 +327,24 @@ impl CostSettings {
     }
 }
 
-/// Why `kind` cannot plan under the cost model `model`, if it cannot: JPS needs uniform octile
-/// costs; the guided search (vit, cnn, wastar) runs on binary grids and on costmaps (the models
-/// see the costmap's passable cells as their map), not under the Chebyshev model.
+/// Why `kind` cannot plan under the cost model `model`, if it cannot. On binary grids and
+/// costmaps the rule is the wire's (`vitastar_proto::Planner::refuses`: JPS needs uniform octile
+/// costs); under the CLI's Chebyshev model only the exact searches run.
 fn refusal(kind: Planner, model: &str) -> Option<String> {
-    match kind {
-        _ if model == "binary" => None,
-        Planner::Astar | Planner::Dijkstra => None,
-        Planner::Vit | Planner::Cnn | Planner::Wastar if model == "costmap" => None,
-        Planner::Jps => Some(format!(
-            "jps needs uniform octile step costs and cannot plan with --cost-model {model}; use astar or dijkstra"
-        )),
-        Planner::Vit | Planner::Cnn | Planner::Wastar => Some(format!(
-            "{kind} runs the guided search of binary grids and costmaps and cannot plan with --cost-model {model}; use astar or dijkstra"
-        )),
+    match model {
+        "binary" => None,
+        "costmap" => kind
+            .refuses(vitastar_proto::CostModel::Costmap)
+            .map(|e| e.message),
+        _ => match kind {
+            Planner::Astar | Planner::Dijkstra => None,
+            Planner::Jps => Some(format!(
+                "jps needs uniform octile step costs and cannot plan with --cost-model {model}; use astar or dijkstra"
+            )),
+            _ => Some(format!(
+                "{kind} runs the guided search of binary grids and costmaps and cannot plan with --cost-model {model}; use astar or dijkstra"
+            )),
+        },
     }
 }
 
