@@ -50,6 +50,10 @@ map:
   cost_model: costmap
   cost_scaling_factor: 10.0
   source: map
+  # Shortest time between two uploads of the ROS map, seconds: maps arriving sooner (a global
+  # costmap's updates) are merged and the latest goes up when it is over. Each upload is a new
+  # revision and re-plans a running goal (counted against execution.max_replans).
+  min_upload_interval_s: 2.0
 footprint_radius_m: 0.36
 # Footprint width, metres (the 0.28 m wide standing envelope above).
 footprint_width_m: 0.28

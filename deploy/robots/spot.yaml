@@ -113,6 +113,10 @@ map:
   # `costmap` (topics.costmap, move_base's global costmap and its updates, planned on with its
   # own costs; threshold, unknown and the radii play no part).
   source: map
+  # Shortest time between two uploads of the ROS map, seconds: maps arriving sooner (a global
+  # costmap's updates) are merged and the latest goes up when it is over. Each upload is a new
+  # revision and re-plans a running goal (counted against execution.max_replans).
+  min_upload_interval_s: 2.0
 footprint_radius_m: 0.60
 # Footprint width, metres (Spot SDK "About Spot": 500 mm): twice the inscribed radius.
 footprint_width_m: 0.50

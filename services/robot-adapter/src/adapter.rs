@@ -106,6 +106,8 @@ pub struct Counters {
     pub goal_send_failures: u64,
     pub maps_forwarded: u64,
     pub maps_refused: u64,
+    /// ROS maps merged into a later upload (`map.min_upload_interval_s`).
+    pub maps_held_back: u64,
     pub bad_zenoh_messages: u64,
     /// `map → odom` transforms published on `/tf`.
     pub map_odom_published: u64,
@@ -137,6 +139,11 @@ pub struct Adapter {
     map_sent: Option<MapMsg>,
     /// When to upload the last ROS map again (map-ingest did not store it yet).
     map_retry_at: Option<Instant>,
+    /// Shortest time between two uploads (`map.min_upload_interval_s`), the last upload, and
+    /// whether `map_sent` holds a newer map than the one uploaded then.
+    min_upload_interval: Duration,
+    last_upload: Option<Instant>,
+    upload_pending: bool,
     /// Publish a zero twist when the robot is stopped (`execution.zero_twist_on_stop`).
     zero_twist_on_stop: bool,
     pub counters: Counters,
@@ -181,6 +188,9 @@ impl Adapter {
             last_pose_out: None,
             map_sent: None,
             map_retry_at: None,
+            min_upload_interval: Duration::from_secs_f64(profile.map.min_upload_interval_s),
+            last_upload: None,
+            upload_pending: false,
             zero_twist_on_stop: e.zero_twist_on_stop,
             counters: Counters::default(),
         }
@@ -265,7 +275,7 @@ impl Adapter {
                 }
             }
             Event::RosMap(map) => {
-                self.ros_map(map, &mut out);
+                self.ros_map(map, now, &mut out);
                 None
             }
             Event::ZenohGoal(Ok(g)) => self.zenoh_goal(g, &mut out),
@@ -318,6 +328,10 @@ impl Adapter {
                 Some(Input::PlannerLink { up, why })
             }
             Event::Tick => {
+                // A map held back by the upload interval goes up once the interval is over.
+                if self.upload_pending && self.upload_allowed(now) {
+                    self.upload_map(now, &mut out);
+                }
                 // /map is latched and arrives once: keep offering it until map-ingest stores it.
                 if self.map_retry_at.is_some_and(|t| now >= t) {
                     self.map_retry_at = None;
@@ -406,7 +420,28 @@ impl Adapter {
         }
     }
 
-    fn ros_map(&mut self, map: Result<OccupancyMap, MapConvError>, out: &mut Vec<ZenohOut>) {
+    /// Whether `map.min_upload_interval_s` has passed since the last upload.
+    fn upload_allowed(&self, now: Instant) -> bool {
+        self.last_upload
+            .is_none_or(|t| now.saturating_duration_since(t) >= self.min_upload_interval)
+    }
+
+    /// Uploads the latest ROS map (`map_sent`) now.
+    fn upload_map(&mut self, now: Instant, out: &mut Vec<ZenohOut>) {
+        if let Some(m) = &self.map_sent {
+            self.counters.maps_forwarded += 1;
+            self.last_upload = Some(now);
+            self.upload_pending = false;
+            out.push(ZenohOut::MapUpdate(m.clone()));
+        }
+    }
+
+    fn ros_map(
+        &mut self,
+        map: Result<OccupancyMap, MapConvError>,
+        now: Instant,
+        out: &mut Vec<ZenohOut>,
+    ) {
         let prepared = map
             .map_err(|e| e.to_string())
             .and_then(|m| self.map_prep.to_msg(&m, &self.map_id, &self.map_frame));
@@ -418,11 +453,16 @@ impl Adapter {
                     height = msg.info.height,
                     resolution = msg.info.resolution,
                     layer = msg.layer.as_str(),
-                    "forwarding the ROS map to map-ingest"
+                    "ROS map for map-ingest"
                 );
-                self.counters.maps_forwarded += 1;
-                self.map_sent = Some(msg.clone());
-                out.push(ZenohOut::MapUpdate(msg));
+                self.map_sent = Some(msg);
+                if self.upload_allowed(now) {
+                    self.upload_map(now, out);
+                } else {
+                    // Merged: the latest map goes up when the interval is over (on a tick).
+                    self.counters.maps_held_back += 1;
+                    self.upload_pending = true;
+                }
             }
             Err(e) => {
                 self.counters.maps_refused += 1;

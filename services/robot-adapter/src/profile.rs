@@ -326,6 +326,16 @@ pub struct MapSettings {
     /// Which ROS map is planned on. Default `map`.
     #[serde(default)]
     pub source: MapSource,
+    /// Shortest time between two uploads of the ROS map, seconds: changes that arrive sooner
+    /// (a global costmap's updates) are merged and the latest goes up when the time is over.
+    /// Every upload is a new map revision, which re-plans a running goal and counts against
+    /// `execution.max_replans`. Default 2.
+    #[serde(default = "default_min_upload_interval_s")]
+    pub min_upload_interval_s: f64,
+}
+
+fn default_min_upload_interval_s() -> f64 {
+    2.0
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Deserialize)]
@@ -507,11 +517,12 @@ impl Profile {
                 ),
             ));
         }
-        let non_negative: [(&'static str, f64); 5] = [
+        let non_negative: [(&'static str, f64); 6] = [
             (
                 "localisation.max_clock_skew_s",
                 self.localisation.max_clock_skew_s,
             ),
+            ("map.min_upload_interval_s", self.map.min_upload_interval_s),
             ("footprint_radius_m", self.footprint_radius_m),
             ("map.inflation_margin_m", self.map.inflation_margin_m),
             (

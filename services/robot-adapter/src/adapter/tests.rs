@@ -399,3 +399,54 @@ fn stops_cancel_move_base_and_zero_the_twist() {
     assert!(a.shutdown("SIGINT", t, &mut ros).is_empty());
     assert!(ros.calls.is_empty());
 }
+
+#[test]
+fn ros_maps_faster_than_the_upload_interval_are_merged_into_one_upload() {
+    let t = Instant::now();
+    let mut ros = FakeRos::default();
+    let mut p = profile();
+    p.map.min_upload_interval_s = 2.0;
+    let mut a = Adapter::new(&p, "go1", 10.0, 1);
+    let info = vitastar_core::MapInfo::new(2, 1, 0.1, Pose2::default()).unwrap();
+    let map = |cells: Vec<i8>| Event::RosMap(Ok(OccupancyMap::new(info, cells).unwrap()));
+    let uploads = |out: &[ZenohOut]| -> Vec<Vec<u8>> {
+        out.iter()
+            .filter_map(|o| match o {
+                ZenohOut::MapUpdate(m) => Some(m.data.clone()),
+                _ => None,
+            })
+            .collect()
+    };
+    // The first map goes up at once.
+    assert_eq!(
+        uploads(&a.handle(map(vec![0, 0]), t, &mut ros)),
+        vec![vec![0u8, 0]]
+    );
+    // Two more within the interval: held back, nothing uploaded, not on a tick either.
+    let s = Duration::from_millis(500);
+    assert!(uploads(&a.handle(map(vec![100, 0]), t + s, &mut ros)).is_empty());
+    assert!(uploads(&a.handle(map(vec![0, 100]), t + 2 * s, &mut ros)).is_empty());
+    assert!(uploads(&a.handle(Event::Tick, t + 3 * s, &mut ros)).is_empty());
+    assert_eq!(a.counters.maps_held_back, 2);
+    // The interval over: the latest of them goes up on the next tick, once.
+    assert_eq!(
+        uploads(&a.handle(Event::Tick, t + 4 * s, &mut ros)),
+        vec![vec![0u8, 100]]
+    );
+    assert!(uploads(&a.handle(Event::Tick, t + 5 * s, &mut ros)).is_empty());
+    assert_eq!(a.counters.maps_forwarded, 2);
+    // A map after a quiet interval goes up at once again.
+    assert_eq!(
+        uploads(&a.handle(map(vec![100, 100]), t + 9 * s, &mut ros)),
+        vec![vec![100u8, 100]]
+    );
+}
+
+#[test]
+fn a_negative_upload_interval_is_a_profile_error() {
+    let mut p = profile();
+    p.map.min_upload_interval_s = -1.0;
+    let e = p.validate("test").unwrap_err().to_string();
+    assert!(e.contains("map.min_upload_interval_s"), "{e}");
+    assert!(e.contains("must be a finite number >= 0, got -1"), "{e}");
+}
