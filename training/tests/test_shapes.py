@@ -85,6 +85,23 @@ def test_evaluate_per_family_with_a_baseline(site_data, tmp_path):
     bad = subprocess.run([sys.executable, "-m", "vitastar_train.family_report", str(out), "--baseline", "half"],
                          cwd=TRAINING, capture_output=True, text=True, timeout=600)
     assert bad.returncode == 1 and "'vit' is not a model of" in bad.stderr, bad.stderr
+    # The sweep: the pooled groups of two runs side by side, the numbers of their JSON.
+    out5 = tmp_path / "eval5.json"
+    run(["vitastar_train.evaluate", "--data", str(site_data), "--split", "val", "--model", "wastar=const:0.5",
+         "--model", "half=const:0.25", "--baseline", "wastar", "--families", "arena,corridors",
+         "--threads", "1", "--alpha", "0.5", "--out", str(out5)])
+    sw = run(["vitastar_train.family_report", "--sweep", f"auto={out}", "--sweep", f"a0.5={out5}",
+              "--model", "half"]).stdout
+    h5 = json.loads(out5.read_text())["groups"]["all_032x064"]["half"]["hmean"]
+    hmean = sw[:sw.index("half expansions / A*'s:")]
+    header = next(line for line in hmean.splitlines() if line.startswith("| run |"))
+    col = [c.strip() for c in header.split("|")[1:-1]].index("all_032x064")
+    row = next(line for line in hmean.splitlines() if line.startswith("| a0.5 |"))
+    assert [c.strip() for c in row.split("|")[1:-1]][col] == f"{h5:.1f}"
+    assert "| auto |" in hmean and "half expansions / the baseline's:" in sw
+    no_eq = subprocess.run([sys.executable, "-m", "vitastar_train.family_report", "--sweep", str(out)],
+                           cwd=TRAINING, capture_output=True, text=True, timeout=600)
+    assert no_eq.returncode == 1 and "--sweep takes LABEL=FILE" in no_eq.stderr, no_eq.stderr
     # Without shortening the search's paths are the reported ones.
     out0 = tmp_path / "eval0.json"
     run(["vitastar_train.evaluate", "--data", str(site_data), "--split", "val", "--model", "wastar=const:0.5",
@@ -110,3 +127,25 @@ def test_features_of_a_rectangular_map_match_the_rust_definition():
         mirror = build_input(spec, free, (3, 5), (35, 90), 64)
         assert native.shape[1:] == (64, 128), "each side padded to the size multiple on its own"
         assert np.array_equal(native, mirror), spec
+
+
+def test_evaluate_downsampled_guidance_runs_the_network_on_the_coarse_map(site_data, tmp_path):
+    """evaluate --downsample K: the network sees the map K times coarser (features.coarsen), the
+    search the full map; K is recorded, and the guidance each cell gets is its coarse cell's."""
+    from vitastar_train.data import load_split
+    from vitastar_train.evaluate import OnnxModel
+    from vitastar_train.metrics import predict
+
+    vit = ROOT / "models" / "vit.onnx"
+    out = tmp_path / "ds2.json"
+    run(["vitastar_train.evaluate", "--data", str(site_data), "--split", "val", "--model", f"vit={vit}",
+         "--sizes", "32x64", "--downsample", "2", "--threads", "1", "--out", str(out)])
+    res = json.loads(out.read_text())
+    assert res["downsample"] == 2 and res["groups"]["all_032x064"]["vit"]["success"] == 100.0
+    b = load_split(site_data, "val", sizes=[(32, 64)])[(32, 64)]
+    g = predict(OnnxModel(vit), b, np.arange(2), downsample=2)
+    assert g.shape == (2, 32, 64)
+    assert np.array_equal(g[:, 0::2, 0::2], g[:, 1::2, 1::2]), "one value per 2x2 block"
+    bad = subprocess.run([sys.executable, "-m", "vitastar_train.evaluate", "--data", str(site_data), "--split", "val",
+                          "--downsample", "0"], cwd=TRAINING, capture_output=True, text=True, timeout=600)
+    assert bad.returncode == 2 and "--downsample must be at least 1, got 0" in bad.stderr, bad.stderr

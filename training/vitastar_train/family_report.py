@@ -10,7 +10,13 @@ One row per (family, shape) group: problems, success of each planner, expansions
 A* (summed over the problems), the model's expansions relative to the baseline's (problems both
 solved), the mean cost / optimal of the shortened paths and of the search's own paths, and whether
 the model meets the target: at most ``--target`` (0.8) of the baseline's expansions at an equal or
-lower mean cost. Exit codes: 0 done, 1 bad input.
+lower mean cost.
+
+With ``--sweep LABEL=FILE`` (repeatable) it writes instead the pooled per-shape tables of several
+such runs side by side (the same maps under different ``--alpha`` or ``--shorten``): the model's
+Hmean of the shortened paths, its expansions relative to plain A*, its mean cost / optimal and its
+expansions relative to the baseline, one row per run; the table the defaults are chosen on
+(``eval/families_defaults_val.txt``). Exit codes: 0 done, 1 bad input.
 """
 
 from __future__ import annotations
@@ -65,9 +71,33 @@ def table(rs: list[dict], model: str, baseline: str, target: float, preamble: li
     return "\n".join(lines) + "\n"
 
 
+SWEEP_CELLS = (
+    ("Hmean (shortened paths)", lambda m: f"{m['hmean']:.1f}"),
+    ("expansions / A*'s", lambda m: f"{m['expansions_vs_astar']:.3f}"),
+    ("mean cost / optimal", lambda m: f"{m['mean_cost_ratio']:.4f}"),
+    ("expansions / the baseline's", lambda m: f"{m['vs_baseline']['expansions']:.3f}"),
+)
+
+
+def sweep(runs: list[tuple[str, dict]], model: str) -> str:
+    """The pooled groups (every family of a shape, and the MP classes) of several runs, one table
+    per quantity of ``SWEEP_CELLS``, one row per run."""
+    groups = [g for g in runs[0][1]["groups"] if g.startswith(("all_", "mp_"))]
+    lines = []
+    for title, cell in SWEEP_CELLS:
+        lines += [f"{model} {title}:", "", "| run | " + " | ".join(groups) + " |",
+                  "|---|" + "---:|" * len(groups)]
+        for label, res in runs:
+            lines.append(f"| {label} | " + " | ".join(cell(res["groups"][g][model]) for g in groups) + " |")
+        lines.append("")
+    return "\n".join(lines)
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("results", type=Path, help="JSON written by evaluate --baseline")
+    ap.add_argument("results", type=Path, nargs="?", help="JSON written by evaluate --baseline")
+    ap.add_argument("--sweep", action="append", default=[], metavar="LABEL=FILE",
+                    help="instead of one run's table, the pooled tables of several runs (repeatable)")
     ap.add_argument("--model", default="vit", help="the learned planner's name in the JSON (default vit)")
     ap.add_argument("--baseline", default="wastar", help="the baseline's name (default wastar)")
     ap.add_argument("--target", type=float, default=0.8,
@@ -76,6 +106,29 @@ def main(argv=None) -> int:
                     help="the command that generated the data, stated above the table (repeatable)")
     ap.add_argument("--out", type=Path, help="write the table here too")
     args = ap.parse_args(argv)
+    if args.sweep:
+        runs = []
+        for spec in args.sweep:
+            label, sep, path = spec.partition("=")
+            if not sep:
+                print(f"error: --sweep takes LABEL=FILE, got {spec!r}", file=sys.stderr)
+                return 1
+            res = json.loads(Path(path).read_text())
+            if args.model not in res["models"] or "vs_baseline" not in next(iter(res["groups"].values()))[args.model]:
+                print(f"error: {path} has no model {args.model!r} compared with a baseline", file=sys.stderr)
+                return 1
+            runs.append((label, res))
+        preamble = [f"Data: `{c}`" for c in args.data_command]
+        preamble += [f"{label}: `{res.get('command', '?')}`" for label, res in runs]
+        preamble += ["Table: `python -m vitastar_train.family_report "
+                     f"{shlex.join(sys.argv[1:] if argv is None else argv)}`", ""]
+        text = "\n".join(preamble) + "\n" + sweep(runs, args.model)
+        print(text, end="")
+        if args.out:
+            args.out.write_text(text)
+        return 0
+    if args.results is None:
+        ap.error("a results JSON or --sweep is needed")
     res = json.loads(args.results.read_text())
     for name in (args.model, args.baseline):
         if name not in res["models"]:
