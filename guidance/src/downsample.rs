@@ -5,7 +5,9 @@
 //! each map cell take the value of its coarse cell: the network and the input features then cost
 //! about `1/k²` as much, and the search still runs on the full map, so the plan stays a valid
 //! path of the full grid whatever the guidance. [`Downsample::Auto`] picks `k` by the map's longer
-//! side ([`AUTO_MAX_SIDE`]); the model card gives the validation figures the rule was chosen on.
+//! side ([`AUTO_MAX_SIDE`]). The default is full resolution: coarsening closes passages a few
+//! cells wide, and on real floor plans that costs more expansions than the inference saves
+//! (`models/MODEL_CARD.md`, *Guidance at a coarse resolution*, has the figures).
 
 use std::fmt;
 use std::str::FromStr;
