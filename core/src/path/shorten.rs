@@ -218,24 +218,41 @@ fn sweep(
 fn trace(view: &View, anchor: Cell, cone: &Cone, k: usize, m: usize) -> Vec<u32> {
     let (ar, ac) = (anchor.row as i64, anchor.col as i64);
     let o = cone.octant;
+    walk_back(o, anchor, view.w, k, m, |kk, mm| {
+        let straight = mm < kk && cone.at(kk - 1, mm);
+        // Diagonal step (kk-1, mm-1) → (kk, mm): the corner cells.
+        let diag = mm > 0 && cone.at(kk - 1, mm - 1) && {
+            let (dr, dc) = o.offset(kk, mm);
+            let (pr, pc) = o.offset(kk - 1, mm - 1);
+            view.free(ar + dr, ac + pc) && view.free(ar + pr, ac + dc)
+        };
+        (straight, diag)
+    })
+}
+
+/// The path from the anchor to cone cell (k, m) walked back one step at a time: `preds(kk, mm)`
+/// says whether the straight predecessor (kk-1, mm) and the diagonal one (kk-1, mm-1) lie on a
+/// best path to (kk, mm); between two, the one closer to the straight segment (0, 0) → (k, m)
+/// is taken, the diagonal on a tie. Flat indices of a map `w` cells wide, from the anchor.
+fn walk_back(
+    o: Octant,
+    anchor: Cell,
+    w: i64,
+    k: usize,
+    m: usize,
+    mut preds: impl FnMut(usize, usize) -> (bool, bool),
+) -> Vec<u32> {
+    let (ar, ac) = (anchor.row as i64, anchor.col as i64);
     // Distance of (k', m') from the segment (0, 0) → (k, m), up to a common factor.
     let off = |kk: usize, mm: usize| ((kk * m) as i64 - (mm * k) as i64).abs();
-    let diag_ok = |kk: usize, mm: usize| {
-        // Diagonal step (kk-1, mm-1) → (kk, mm): the corner cells.
-        let (dr, dc) = o.offset(kk, mm);
-        let (pr, pc) = o.offset(kk - 1, mm - 1);
-        view.free(ar + dr, ac + pc) && view.free(ar + pr, ac + dc)
-    };
     let mut cells = vec![(k, m)];
     let (mut kk, mut mm) = (k, m);
     while kk > 0 {
-        let straight = mm < kk && cone.at(kk - 1, mm);
-        let diag = mm > 0 && cone.at(kk - 1, mm - 1) && diag_ok(kk, mm);
-        let take_diag = match (straight, diag) {
+        let take_diag = match preds(kk, mm) {
             (true, true) => off(kk - 1, mm - 1) <= off(kk - 1, mm),
             (false, true) => true,
             (true, false) => false,
-            (false, false) => unreachable!("a reachable cone cell has a reachable predecessor"),
+            (false, false) => unreachable!("a reached cone cell has a predecessor on a best path"),
         };
         kk -= 1;
         if take_diag {
@@ -244,7 +261,6 @@ fn trace(view: &View, anchor: Cell, cone: &Cone, k: usize, m: usize) -> Vec<u32>
         cells.push((kk, mm));
     }
     cells.reverse();
-    let w = view.w;
     cells
         .into_iter()
         .map(|(kk, mm)| {
@@ -482,10 +498,7 @@ impl Metric for CostView<'_> {
     fn trace(&self, anchor: Cell, cone: &CostCone, k: usize, m: usize) -> Vec<u32> {
         let (ar, ac) = (anchor.row as i64, anchor.col as i64);
         let o = cone.octant;
-        let off = |kk: usize, mm: usize| ((kk * m) as i64 - (mm * k) as i64).abs();
-        let mut cells = vec![(k, m)];
-        let (mut kk, mut mm) = (k, m);
-        while kk > 0 {
+        walk_back(o, anchor, self.w, k, m, |kk, mm| {
             let here = cone.at(kk, mm).expect("the traced cells are reached");
             let (dr, dc) = o.offset(kk, mm);
             let weight = self.weight(ar + dr, ac + dc);
@@ -499,26 +512,8 @@ impl Metric for CostView<'_> {
                     .at(kk - 1, mm - 1)
                     .is_some_and(|p| (p.0, p.1 + weight) == here)
                 && self.corners_free(anchor, o, kk, mm);
-            let take_diag = match (straight, diag) {
-                (true, true) => off(kk - 1, mm - 1) <= off(kk - 1, mm),
-                (false, true) => true,
-                (true, false) => false,
-                (false, false) => unreachable!("a reached cone cell has a predecessor"),
-            };
-            kk -= 1;
-            if take_diag {
-                mm -= 1;
-            }
-            cells.push((kk, mm));
-        }
-        cells.reverse();
-        cells
-            .into_iter()
-            .map(|(kk, mm)| {
-                let (dr, dc) = o.offset(kk, mm);
-                ((ar + dr) * self.w + (ac + dc)) as u32
-            })
-            .collect()
+            (straight, diag)
+        })
     }
 }
 
