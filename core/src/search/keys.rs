@@ -83,6 +83,31 @@ fn heuristic_steps(c: i64, r: i64, (gc, gr): (i64, i64)) -> (u64, u64) {
     octile_steps((c - gc).unsigned_abs(), (r - gr).unsigned_abs())
 }
 
+/// `g` of the guided rules: an `f64` per cell in the side's `guided_g` buffer.
+macro_rules! guided_buffer_g {
+    () => {
+        type G = f64;
+
+        #[inline(always)]
+        fn zero() -> f64 {
+            0.0
+        }
+
+        #[inline(always)]
+        fn g(side: &Side<'_>, _state: u64, p: usize) -> f64 {
+            // SAFETY: the search passes only valid padded indices; the buffer is sized before
+            // every guided search.
+            unsafe { *side.guided_g.get_unchecked(p) }
+        }
+
+        #[inline(always)]
+        fn set_g(side: &mut Side<'_>, _state: &mut u64, p: usize, g: f64) {
+            // SAFETY: as in `g`.
+            unsafe { *side.guided_g.get_unchecked_mut(p) = g };
+        }
+    };
+}
+
 /// `g` kept in the node state (`state & STEPS`), handed on unchanged to the successors: the
 /// storage of the binary exact rules and of the Chebyshev rules.
 macro_rules! packed_state_g {
@@ -181,7 +206,6 @@ pub(super) struct GuidedKeys {
 }
 
 impl KeyRule for GuidedKeys {
-    type G = f64;
     /// g and C of the expanded node.
     type From = (f64, f64);
 
@@ -193,23 +217,7 @@ impl KeyRule for GuidedKeys {
         }
     }
 
-    #[inline(always)]
-    fn zero() -> f64 {
-        0.0
-    }
-
-    #[inline(always)]
-    fn g(side: &Side<'_>, _state: u64, p: usize) -> f64 {
-        // SAFETY: the search passes only valid padded indices; the buffer is sized before every
-        // guided search.
-        unsafe { *side.guided_g.get_unchecked(p) }
-    }
-
-    #[inline(always)]
-    fn set_g(side: &mut Side<'_>, _state: &mut u64, p: usize, g: f64) {
-        // SAFETY: as in `g`.
-        unsafe { *side.guided_g.get_unchecked_mut(p) = g };
-    }
+    guided_buffer_g!();
 
     #[inline(always)]
     fn from(side: &Side<'_>, u: usize, gu: f64) -> (f64, f64) {
@@ -391,7 +399,6 @@ pub(super) struct CostmapGuidedKeys {
 }
 
 impl KeyRule for CostmapGuidedKeys {
-    type G = f64;
     /// g of the expanded node, and its straight and diagonal step factors.
     type From = (f64, f64, f64);
 
@@ -409,23 +416,7 @@ impl KeyRule for CostmapGuidedKeys {
         }
     }
 
-    #[inline(always)]
-    fn zero() -> f64 {
-        0.0
-    }
-
-    #[inline(always)]
-    fn g(side: &Side<'_>, _state: u64, p: usize) -> f64 {
-        // SAFETY: the search passes only valid padded indices; the buffer is sized before every
-        // guided search.
-        unsafe { *side.guided_g.get_unchecked(p) }
-    }
-
-    #[inline(always)]
-    fn set_g(side: &mut Side<'_>, _state: &mut u64, p: usize, g: f64) {
-        // SAFETY: as in `g`.
-        unsafe { *side.guided_g.get_unchecked_mut(p) = g };
-    }
+    guided_buffer_g!();
 
     #[inline(always)]
     fn from(side: &Side<'_>, u: usize, gu: f64) -> (f64, f64, f64) {
