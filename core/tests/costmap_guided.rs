@@ -10,31 +10,11 @@ use vitastar_core::path::shorten::{
 };
 use vitastar_core::path::validate_path;
 use vitastar_core::rng::SplitMix64;
-use vitastar_core::search::{Mode, NoObserver, SearchOutput, SearchParams, Searcher, StepCosts};
+use vitastar_core::search::{Mode, Searcher, StepCosts};
 use vitastar_core::{Cell, Grid, MapInfo, PlanError, Pose2};
 
-/// A random costmap: mostly free, some inflated costs, some impassable cells of each kind.
-fn random_costs(w: u32, h: u32, seed: u64) -> Vec<u8> {
-    let mut rng = SplitMix64::new(seed);
-    (0..w * h)
-        .map(|_| match rng.below(20) {
-            0..=9 => 0,
-            10..=14 => 1 + rng.below(252) as u8,
-            15 => 252,
-            16 => 253,
-            17 => 254,
-            _ => 255,
-        })
-        .collect()
-}
-
-fn search(s: &mut Searcher, a: Cell, b: Cell, mode: Mode) -> Result<SearchOutput, PlanError> {
-    s.search(a, b, mode, &SearchParams::default(), &mut NoObserver)
-}
-
-fn pick(cells: &[Cell], r: u64) -> Cell {
-    cells[(r % cells.len() as u64) as usize]
-}
+mod common;
+use common::{pick, random_costs, search};
 
 /// A room with one wall and Spot's costmap around it: 40 × 24 cells at 0.05 m, a wall across
 /// columns 8..32 on rows 11 and 12, inflated with inscribed 0.25 m, inflation 0.70 m.

@@ -9,8 +9,11 @@ use vitastar_core::costmap::{Costmap, InflationParams};
 use vitastar_core::geometry::{MOVES, SQRT2, is_diagonal};
 use vitastar_core::path::validate_path;
 use vitastar_core::rng::SplitMix64;
-use vitastar_core::search::{Mode, NoObserver, SearchOutput, SearchParams, Searcher, StepCosts};
+use vitastar_core::search::{Mode, SearchOutput, Searcher, StepCosts};
 use vitastar_core::{Cell, Grid, GridOptions, MapInfo, PlanError, Pose2, mapio, query_pairs};
+
+mod common;
+use common::{pick, random_costs, search};
 
 /// Least cost from `s` to `t` by the O(n²) textbook Dijkstra (no heap: the unvisited cell of
 /// least cost is found by a scan), with `step(target, k)` the cost of move `k` into `target`
@@ -54,29 +57,6 @@ fn brute_force(
             }
         }
     }
-}
-
-/// A random costmap: mostly free, some inflated costs, some impassable cells of each kind.
-fn random_costs(w: u32, h: u32, seed: u64) -> Vec<u8> {
-    let mut rng = SplitMix64::new(seed);
-    (0..w * h)
-        .map(|_| match rng.below(20) {
-            0..=9 => 0,
-            10..=14 => 1 + rng.below(252) as u8,
-            15 => 252,
-            16 => 253,
-            17 => 254,
-            _ => 255,
-        })
-        .collect()
-}
-
-fn search(s: &mut Searcher, a: Cell, b: Cell, mode: Mode) -> Result<SearchOutput, PlanError> {
-    s.search(a, b, mode, &SearchParams::default(), &mut NoObserver)
-}
-
-fn pick(cells: &[Cell], r: u64) -> Cell {
-    cells[(r % cells.len() as u64) as usize]
 }
 
 proptest! {
