@@ -119,24 +119,6 @@ fn goal_ids(mb: &Proc) -> Vec<String> {
         .collect()
 }
 
-/// `CANCEL <id> <unix time>` lines of the mock move_base for goal `goal`.
-fn cancels_of(mb: &Proc, goal: u64) -> Vec<(String, f64)> {
-    let prefix = format!("vitastar-{ROBOT}-{goal}-");
-    mb.log()
-        .lines()
-        .filter_map(|l| {
-            let w: Vec<&str> = l.split_whitespace().collect();
-            (w.len() == 3 && w[0] == "CANCEL" && w[1].starts_with(&prefix))
-                .then(|| (w[1].to_string(), w[2].parse().unwrap()))
-        })
-        .collect()
-}
-
-/// Twists `rostopic echo /cmd_vel` printed (only the adapter publishes there).
-fn twists(echo: &Proc) -> usize {
-    echo.log().matches("linear:").count()
-}
-
 /// The hosts, the ROS robot on the robot host and an operator session from the test process.
 /// Fields drop in order: processes first, the namespaces, the folder last.
 struct RosSplit {
@@ -460,7 +442,7 @@ impl RosSplit {
         );
         let ids = goal_ids(&self.move_base);
         let last = ids.last().expect("no move_base goal at all");
-        let cancelled: Vec<String> = cancels_of(&self.move_base, g)
+        let cancelled: Vec<String> = move_base_cancels(&self.move_base, ROBOT, g)
             .into_iter()
             .map(|c| c.0)
             .collect();
@@ -544,12 +526,16 @@ impl RosSplit {
     /// the link timeout (plus the probe period and slack) of `down`; returns the delay.
     fn expect_stop(&self, g: u64, down: f64, twists_before: usize) -> f64 {
         assert!(
-            wait_until(Duration::from_secs(10), || !cancels_of(&self.move_base, g)
-                .is_empty()),
+            wait_until(Duration::from_secs(10), || !move_base_cancels(
+                &self.move_base,
+                ROBOT,
+                g
+            )
+            .is_empty()),
             "move_base got no cancel for goal {g}\n{}",
             self.logs()
         );
-        let (id, at) = cancels_of(&self.move_base, g)[0].clone();
+        let (id, at) = move_base_cancels(&self.move_base, ROBOT, g)[0].clone();
         let delay = at - down;
         assert!(
             delay > 0.0 && delay < LINK_TIMEOUT_S + 1.5,
@@ -557,7 +543,7 @@ impl RosSplit {
             self.logs()
         );
         assert!(
-            wait_until(Duration::from_secs(10), || twists(&self.twist)
+            wait_until(Duration::from_secs(10), || twists_echoed(&self.twist)
                 > twists_before),
             "no zero twist on /cmd_vel\n{}\n{}",
             self.twist.log(),
@@ -582,7 +568,7 @@ async fn ros_split_five_second_outages() {
     st.wait_state(g1, PlanState::Executing, Duration::from_secs(30));
     tokio::time::sleep(Duration::from_millis(500)).await;
     let lines = st.adapter_lines();
-    let twists_before = twists(&st.twist);
+    let twists_before = twists_echoed(&st.twist);
     let before_drop = goal_ids(&st.move_base).len();
     let (down, down_at) = st.link_down();
     let stop = st.expect_stop(g1, down, twists_before);
@@ -697,7 +683,7 @@ async fn ros_split_sixty_second_outage() {
     st.wait_state(g1, PlanState::Executing, Duration::from_secs(30));
     tokio::time::sleep(Duration::from_millis(500)).await;
     let lines = st.adapter_lines();
-    let twists_before = twists(&st.twist);
+    let twists_before = twists_echoed(&st.twist);
     let before_drop = goal_ids(&st.move_base).len();
     let (down, down_at) = st.link_down();
     // GetPlan at once: the get on the session opened before the outage ends in a coded error

@@ -288,6 +288,25 @@ impl Drop for Proc {
     }
 }
 
+/// The move_base cancels `tests/ros/mock_move_base.py` (run as `mb`) printed for goal `goal` of
+/// robot `robot`, from its `CANCEL <move_base goal id> <unix time>` lines: (id, time of arrival).
+pub fn move_base_cancels(mb: &Proc, robot: &str, goal: u64) -> Vec<(String, f64)> {
+    let prefix = format!("vitastar-{robot}-{goal}-");
+    mb.log()
+        .lines()
+        .filter_map(|l| {
+            let w: Vec<&str> = l.split_whitespace().collect();
+            (w.len() == 3 && w[0] == "CANCEL" && w[1].starts_with(&prefix))
+                .then(|| (w[1].to_string(), w[2].parse().unwrap()))
+        })
+        .collect()
+}
+
+/// Twists a `rostopic echo` of a velocity topic (run as `echo`) printed.
+pub fn twists_echoed(echo: &Proc) -> usize {
+    echo.log().matches("linear:").count()
+}
+
 /// Polls `cond` every 20 ms until it holds or `timeout` passes; returns whether it held.
 pub fn wait_until(timeout: Duration, mut cond: impl FnMut() -> bool) -> bool {
     let deadline = Instant::now() + timeout;

@@ -1658,28 +1658,10 @@ fn ended(rig: &Rig, goal: u64, state: PlanState, text: &str, adapter: &Proc) -> 
     s
 }
 
-/// The move_base cancels of goal `goal`: (move_base goal id, unix time of arrival).
-fn cancels_of(mb: &Proc, goal: u64) -> Vec<(String, f64)> {
-    let prefix = format!("vitastar-{ROBOT}-{goal}-");
-    mb.log()
-        .lines()
-        .filter_map(|l| {
-            let w: Vec<&str> = l.split_whitespace().collect();
-            (w.len() == 3 && w[0] == "CANCEL" && w[1].starts_with(&prefix))
-                .then(|| (w[1].to_string(), w[2].parse().unwrap()))
-        })
-        .collect()
-}
-
-/// Zero twists `rostopic echo` printed (the mocks publish no velocities: each is the adapter's).
-fn zero_twists(echo: &Proc) -> usize {
-    echo.log().matches("linear:").count()
-}
-
 /// Waits for one more zero twist than `before` on the echo of `topics.cmd_vel`.
 fn expect_zero_twist(echo: &Proc, before: usize, adapter: &Proc) {
     assert!(
-        wait_until(Duration::from_secs(10), || zero_twists(echo) > before),
+        wait_until(Duration::from_secs(10), || twists_echoed(echo) > before),
         "no zero twist on /cmd_vel:\n{}\nadapter:\n{}",
         echo.log(),
         adapter.log()
@@ -1753,7 +1735,7 @@ async fn safety_scenario(tag: &str, profile: fn(&Path) -> PathBuf) {
     // 1. The ROS stop topic: move_base's goal cancelled, a zero twist, the goal cancelled.
     let g = next_goal(&mut known);
     wait_executing(&rig, g, &adapter).await;
-    let twists = zero_twists(&twist);
+    let twists = twists_echoed(&twist);
     rig.ros.run(
         "rostopic-pub-cancel",
         "rostopic",
@@ -1769,7 +1751,8 @@ async fn safety_scenario(tag: &str, profile: fn(&Path) -> PathBuf) {
         &adapter,
     );
     assert!(
-        wait_until(Duration::from_secs(5), || !cancels_of(&mb, g).is_empty()),
+        wait_until(Duration::from_secs(5), || !move_base_cancels(&mb, ROBOT, g)
+            .is_empty()),
         "move_base got no cancel:\n{}",
         mb.log()
     );
@@ -1793,7 +1776,10 @@ async fn safety_scenario(tag: &str, profile: fn(&Path) -> PathBuf) {
         "stopped: stop requested on zenoh: test stop",
         &adapter,
     );
-    assert!(wait_until(Duration::from_secs(5), || !cancels_of(&mb, g).is_empty()));
+    assert!(wait_until(Duration::from_secs(5), || !move_base_cancels(
+        &mb, ROBOT, g
+    )
+    .is_empty()));
 
     // 3. A new goal mid-goal replaces it; the new one is driven to the end.
     let g = next_goal(&mut known);
@@ -1893,7 +1879,7 @@ async fn safety_scenario(tag: &str, profile: fn(&Path) -> PathBuf) {
     // twist.
     let g = next_goal(&mut known);
     wait_executing(&rig, g, &adapter).await;
-    let twists = zero_twists(&twist);
+    let twists = twists_echoed(&twist);
     mb.kill9();
     ended(
         &rig,
@@ -1910,7 +1896,7 @@ async fn safety_scenario(tag: &str, profile: fn(&Path) -> PathBuf) {
     tokio::time::sleep(Duration::from_secs(1)).await;
     let g = next_goal(&mut known);
     wait_executing(&rig, g, &adapter).await;
-    let twists = zero_twists(&twist);
+    let twists = twists_echoed(&twist);
     let t0 = std::time::SystemTime::now()
         .duration_since(std::time::UNIX_EPOCH)
         .unwrap()
@@ -1921,12 +1907,13 @@ async fn safety_scenario(tag: &str, profile: fn(&Path) -> PathBuf) {
         .status()
         .unwrap();
     assert!(
-        wait_until(Duration::from_secs(5), || !cancels_of(&mb, g).is_empty()),
+        wait_until(Duration::from_secs(5), || !move_base_cancels(&mb, ROBOT, g)
+            .is_empty()),
         "move_base got no cancel after SIGINT:\n{}\n{}",
         mb.log(),
         adapter.log()
     );
-    let (_, at) = cancels_of(&mb, g)[0].clone();
+    let (_, at) = move_base_cancels(&mb, ROBOT, g)[0].clone();
     assert!(at - t0 < 1.0, "the cancel took {:.3} s", at - t0);
     let mut code = None;
     wait_until(Duration::from_secs(10), || {
